@@ -1,0 +1,2 @@
+"""Controllers: the per-DoF cascade pose -> twist -> wrench -> thrusters (Fig. 3), the approach laws
+(eqs. 5-6) and the arm's resolved-rate control (eq. 16)."""

@@ -1,0 +1,3 @@
+"""Vehicles: the hardware abstraction interface (:mod:`vehicles.hal`) and the stub vehicle
+(:mod:`vehicles.stub`), a seeded deterministic simulation of a Girona 500 I-AUV, its sensors, cameras,
+arm and the subsea panel."""

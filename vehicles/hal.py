@@ -1,0 +1,296 @@
+"""The hardware abstraction interface: everything a behaviour may use, and the raw devices beneath it.
+
+Two layers, so that the same estimators, perception and controllers run on the stub vehicle and on a real
+one:
+
+- **The behaviour side** (:class:`Vehicle`): navigation estimate, detections, motion requests in the cola2
+  style, the arm, the clock and vehicle events. Behaviours see nothing else.
+- **The device side** (:class:`RawDevices`): thruster setpoints out; DVL, AHRS, depth, GPS, camera images
+  and joint encoders in, each stamped with the time it was taken. The stub vehicle implements it by
+  simulation; an adapter to a real Girona 500 would implement it over ROS topics (``docs/architecture.md``).
+
+Motion requests follow cola2's conventions (``shared/reference/PARAMETERS.md``): each carries a 6-DoF
+disable-axis mask ``[x, y, z, roll, pitch, yaw]`` (True = this request leaves that axis alone), a requester
+name, a priority and an expiry. Requests are merged per DoF by priority; a request that is not renewed
+expires, so a silent executive leaves the vehicle with zero thrust.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from iauv.geometry import Array
+
+# ---------------------------------------------------------------------------------------------------------
+# Priorities (cola2)
+
+
+class Priority(enum.IntEnum):
+    TELEOP_LOW = 0
+    SAFETY_LOW = 5
+    NORMAL = 10
+    SAFETY = 30
+    TELEOP = 40
+    SAFETY_HIGH = 50
+    TELEOP_HIGH = 60
+
+
+class RequestKind(enum.Enum):
+    POSE = "pose"      # values: x, y, z (NED, m), roll, pitch, yaw (rad)
+    TWIST = "twist"    # values: u, v, w (body, m/s), p, q, r (rad/s)
+    WRENCH = "wrench"  # values: X, Y, Z (body, N), K, M, N (N m)
+
+
+DOF_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def axes_mask(*free: str) -> tuple[bool, ...]:
+    """A disable-axis mask that leaves only the named DoFs active: ``axes_mask("z", "yaw")``."""
+    unknown = set(free) - set(DOF_NAMES)
+    if unknown:
+        raise ValueError(f"unknown axes {sorted(unknown)}; expected some of {DOF_NAMES}")
+    return tuple(name not in free for name in DOF_NAMES)
+
+
+@dataclass(frozen=True)
+class MotionRequest:
+    """One pose, twist or wrench request. ``disable_axis[i]`` True means this request ignores DoF i."""
+
+    kind: RequestKind
+    values: tuple[float, float, float, float, float, float]
+    disable_axis: tuple[bool, bool, bool, bool, bool, bool]
+    requester: str
+    priority: int = Priority.NORMAL
+    stamp_s: float = 0.0
+    expiry_s: float = 0.3   # about three control periods at 10 Hz, as in cola2
+
+    def active(self, now_s: float) -> bool:
+        return now_s - self.stamp_s <= self.expiry_s
+
+
+# ---------------------------------------------------------------------------------------------------------
+# What behaviours read
+
+
+@dataclass(frozen=True)
+class LandmarkEstimate:
+    """The mapped panel: its pose in the world (P in NED) and the 6 x 6 covariance of
+    ``[lx, ly, lz, lphi, ltheta, lpsi]``."""
+
+    position_m: Array
+    rpy_rad: Array
+    covariance: Array
+
+
+@dataclass(frozen=True)
+class NavigationEstimate:
+    """The filter's current estimate. Position in NED, velocity in the body frame."""
+
+    t_s: float
+    position_m: Array            # x, y, z (NED)
+    rpy_rad: Array               # roll, pitch, yaw (from the AHRS, as in the paper's filter)
+    velocity_mps: Array          # u, v, w (body)
+    angular_velocity_radps: Array  # p, q, r (body)
+    position_covariance: Array   # 3 x 3
+    velocity_covariance: Array   # 3 x 3
+    landmark: LandmarkEstimate | None = None
+
+    @property
+    def yaw_rad(self) -> float:
+        return float(self.rpy_rad[2])
+
+
+class DetectionKind(enum.Enum):
+    PANEL = "panel"
+    VALVE = "valve"
+    CONNECTOR = "connector"
+    JAW_MARKER = "jaw_marker"
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One detection: the object's pose in the camera's optical frame, with its quality.
+
+    ``covariance`` is 6 x 6 on ``[x, y, z, roll, pitch, yaw]`` of ``T_camera_object`` where the detector
+    can say it, else None. ``extras`` holds detector-specific results (``valve_angle_rad`` for the valve,
+    ``inliers`` for the panel, ...).
+    """
+
+    kind: DetectionKind
+    t_s: float
+    camera: str                  # "front", "stereo_left", ...
+    T_camera_object: Array       # 4 x 4
+    covariance: Array | None = None
+    quality: float = 1.0
+    extras: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ArmState:
+    t_s: float
+    joint_positions_rad: Array   # best estimate: hall-effect readings plus visual-servo offsets (eq. 14)
+    hall_positions_rad: Array    # raw relative encoder readings after initialisation
+    initialised: bool
+    jaw_closed: bool
+    at_limits: tuple[bool, ...]  # per joint: pressed against a mechanical limit
+
+
+class VehicleEvent(enum.Enum):
+    DOCKED = "docked"
+    UNDOCKED = "undocked"
+    FAULT = "fault"
+
+
+@dataclass(frozen=True)
+class Event:
+    kind: VehicleEvent
+    t_s: float
+    detail: str = ""
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The behaviour side
+
+
+@runtime_checkable
+class Clock(Protocol):
+    def now_s(self) -> float: ...
+
+
+@runtime_checkable
+class Navigation(Protocol):
+    def estimate(self) -> NavigationEstimate: ...
+
+
+@runtime_checkable
+class Perception(Protocol):
+    def latest(self, kind: DetectionKind) -> Detection | None:
+        """The most recent detection of that kind, or None if there has never been one."""
+        ...
+
+    def enable(self, kind: DetectionKind, enabled: bool) -> None:
+        """Switch a detector on or off (detectors cost time; the executive runs only those it needs)."""
+        ...
+
+
+@runtime_checkable
+class Motion(Protocol):
+    def request(self, request: MotionRequest) -> None:
+        """Send or renew a request; it expires ``request.expiry_s`` after ``request.stamp_s``."""
+        ...
+
+    def cancel(self, requester: str) -> None:
+        """Drop every active request from ``requester`` at once."""
+        ...
+
+    def active_requests(self) -> list[MotionRequest]: ...
+
+
+@runtime_checkable
+class Arm(Protocol):
+    def state(self) -> ArmState: ...
+
+    def request_joint_velocities(self, qdot_radps: Array, requester: str) -> None:
+        """Joint velocities for the next control period; like motion requests they expire."""
+        ...
+
+    def set_jaw(self, closed: bool) -> None: ...
+
+    def set_zero(self) -> None:
+        """Initialisation: the current encoder readings become the joints' mechanical-limit angles."""
+        ...
+
+
+@runtime_checkable
+class Vehicle(Protocol):
+    """What a behaviour is handed. ``events()`` returns events since the last call, oldest first."""
+
+    clock: Clock
+    navigation: Navigation
+    perception: Perception
+    motion: Motion
+    arm: Arm
+
+    def events(self) -> list[Event]: ...
+
+    def docked(self) -> bool:
+        """Contact sensing: all probes seated (the stub knows it; a real vehicle infers it)."""
+        ...
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The device side
+
+
+@dataclass(frozen=True)
+class DvlReading:
+    t_s: float
+    velocity_mps: Array          # u, v, w (body)
+    std_mps: float
+
+
+@dataclass(frozen=True)
+class AhrsReading:
+    t_s: float
+    rpy_rad: Array
+    angular_velocity_radps: Array
+    std_rad: float
+
+
+@dataclass(frozen=True)
+class DepthReading:
+    t_s: float
+    depth_m: float
+    std_m: float
+
+
+@dataclass(frozen=True)
+class GpsReading:
+    t_s: float
+    north_east_m: Array          # x, y (NED)
+    std_m: float
+
+
+@dataclass(frozen=True)
+class CameraImage:
+    t_s: float
+    camera: str
+    image: np.ndarray            # H x W x 3 uint8 (BGR), or H x W uint8
+
+
+@dataclass(frozen=True)
+class JointEncoderReading:
+    t_s: float
+    hall_counts_rad: Array       # relative: offset by an unknown zero until initialised
+    at_limits: tuple[bool, ...]
+
+
+@runtime_checkable
+class RawDevices(Protocol):
+    """Raw sensors and actuators. Each ``read_*`` returns the readings taken since the last call."""
+
+    def now_s(self) -> float: ...
+
+    def set_thruster_setpoints(self, setpoints: Array) -> None:
+        """One setpoint per thruster in [-1, 1]."""
+        ...
+
+    def set_joint_velocities(self, qdot_radps: Array) -> None: ...
+
+    def set_jaw(self, closed: bool) -> None: ...
+
+    def read_dvl(self) -> list[DvlReading]: ...
+
+    def read_ahrs(self) -> list[AhrsReading]: ...
+
+    def read_depth(self) -> list[DepthReading]: ...
+
+    def read_gps(self) -> list[GpsReading]: ...
+
+    def read_cameras(self) -> list[CameraImage]: ...
+
+    def read_joint_encoders(self) -> list[JointEncoderReading]: ...
