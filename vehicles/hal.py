@@ -294,3 +294,24 @@ class RawDevices(Protocol):
     def read_cameras(self) -> list[CameraImage]: ...
 
     def read_joint_encoders(self) -> list[JointEncoderReading]: ...
+
+
+@runtime_checkable
+class SimulatedVehicle(Vehicle, Protocol):
+    """A vehicle whose time the runner advances (the stub). A real vehicle runs on the wall clock instead."""
+
+    def advance(self, dt_s: float) -> None:
+        """Advance the simulation by ``dt_s`` (several fixed physics steps)."""
+        ...
+
+    def truth(self) -> dict:
+        """The true world state (vehicle, panel objects, docked) as plain JSON-able data."""
+        ...
+
+    def safe_stop(self) -> None:
+        """Cancel every motion and arm request: zero thrust, arm still."""
+        ...
+
+    def surface(self) -> None:
+        """Request an ascent to the surface (the safe action on failure when configured)."""
+        ...
