@@ -1,0 +1,28 @@
+# Cameras of the simulated Girona 500 and how the stub renders them.
+#
+# Intrinsics are pinhole, square pixels, principal point at the image centre, no distortion (the stub
+# renders undistorted images; a real camera would be rectified first). Sources per value below.
+
+front:                   # forward-looking camera that sees the textured panel (paper sec. III)
+  rate_hz: 5.0           # PARAMETERS.md: front camera 5-10 Hz
+  width: 640             # PARAMETERS.md lists 1360 x 1024; we render 640 x 480 to keep the simulation
+  height: 480            #   fast (this project's choice); the field of view is kept
+  hfov_deg: 55.0         # PARAMETERS.md: 55 deg horizontal field of view
+
+stereo:                  # down-looking stereo pair (each camera) for valve, connector and jaw marker (sec. V)
+  rate_hz: 3.0           # this project's choice: 2-5 Hz, the paper notes the valve detector runs slowly
+  width: 640             # this project's choice, as the front camera
+  height: 480
+  hfov_deg: 65.0         # this project's choice: at ~0.55 m the view is ~0.70 m x 0.51 m, enough for the
+                         #   valve (y -0.12), the connector (y +0.12) and the marker with margin
+
+underwater:              # how a rendered image is made to look underwater (this project's choice: a simple
+                         # Jaffe-McGlamery-style model, direct attenuation plus backscatter, see render.py)
+  attenuation_per_m: [0.06, 0.05, 0.25]   # B, G, R beam attenuation; clear tank water: red is lost first
+                                          #   (order of Jerlov type I-II water; chosen, not measured)
+  veiling_bgr: [70.0, 55.0, 20.0]         # backscatter / water colour seen at infinite distance (0..255)
+  light_gain: 1.1                         # brightness of the object lit by the vehicle's lamps at 1 m
+  light_falloff_m: 6.0                    # lamp illumination ~ 1 / (1 + (d / light_falloff_m)^2)
+  vignetting: 0.45                        # relative brightness lost at the image corners (lamp cone)
+  blur_sigma_px: 0.7                      # optical blur (Gaussian), scattering at small angles
+  noise_std: 3.0                          # sensor noise, std in 8-bit grey levels

@@ -1,0 +1,109 @@
+"""Camera configuration (``vehicles/config/cameras.yaml``): the front and stereo cameras' rate, resolution and
+field of view, and the parameters of the underwater look the stub renders.
+
+>>> cfg = load_camera_config()
+>>> K = cfg.front.intrinsics().K
+>>> round(float(K[0, 0]), 1)   # focal length in pixels from the 55 deg horizontal field of view
+614.7
+
+The intrinsics are an ideal pinhole: square pixels, principal point at the image centre (pixel centres at
+integer coordinates, so ``cx = (width - 1) / 2``), no distortion. A real camera would be calibrated and its
+images rectified first; the stub renders rectified images directly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field
+
+from iauv.errors import ConfigError
+from iauv.geometry import Array
+from iauv.yamlsrc import load_model
+from vehicles.layout import CONFIG_DIR, Strict
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Fraction = Annotated[float, Field(ge=0, le=1)]
+Probability = Annotated[float, Field(ge=0, lt=1)]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Vec3NonNeg = Annotated[list[NonNegative], Field(min_length=3, max_length=3)]
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics of a rectified camera: ``K`` (3 x 3), image size and distortion (all zeros)."""
+
+    K: Array
+    width: int
+    height: int
+    dist: Array = field(default_factory=lambda: np.zeros(5))
+
+    @classmethod
+    def from_hfov(cls, width: int, height: int, hfov_deg: float) -> CameraIntrinsics:
+        fx = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
+        K = np.array([[fx, 0.0, (width - 1) / 2.0], [0.0, fx, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
+        return cls(K=K, width=int(width), height=int(height))
+
+    @property
+    def fx(self) -> float:
+        return float(self.K[0, 0])
+
+    @property
+    def fy(self) -> float:
+        return float(self.K[1, 1])
+
+    @property
+    def cx(self) -> float:
+        return float(self.K[0, 2])
+
+    @property
+    def cy(self) -> float:
+        return float(self.K[1, 2])
+
+
+class CameraModel(Strict):
+    rate_hz: Positive
+    width: Annotated[int, Field(ge=16, le=8192)]
+    height: Annotated[int, Field(ge=16, le=8192)]
+    hfov_deg: Annotated[float, Field(gt=1, lt=179)]
+
+    def intrinsics(self) -> CameraIntrinsics:
+        return CameraIntrinsics.from_hfov(self.width, self.height, self.hfov_deg)
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.rate_hz
+
+
+class UnderwaterConfig(Strict):
+    """Parameters of :func:`vehicles.stub.render.underwater` (colour order B, G, R like OpenCV images)."""
+
+    attenuation_per_m: Vec3NonNeg
+    veiling_bgr: Annotated[list[Annotated[float, Field(ge=0, le=255)]], Field(min_length=3, max_length=3)]
+    light_gain: Positive
+    light_falloff_m: Positive
+    vignetting: Fraction
+    blur_sigma_px: NonNegative
+    noise_std: NonNegative
+
+
+class CameraConfig(Strict):
+    front: CameraModel
+    stereo: CameraModel
+    underwater: UnderwaterConfig
+
+
+@lru_cache(maxsize=8)
+def _load(path: str) -> CameraConfig:
+    return load_model(CameraConfig, path, error=ConfigError)
+
+
+def load_camera_config(path: str | Path | None = None) -> CameraConfig:
+    """Load and validate ``cameras.yaml`` (the shipped one by default); errors are located ConfigErrors."""
+    return _load(str(path or CONFIG_DIR / "cameras.yaml"))
