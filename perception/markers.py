@@ -1,0 +1,190 @@
+"""Square fiducial markers: the connector's marker on the panel and the marker on the arm's jaw
+(paper secs. V and VI).
+
+The paper uses ARToolkit markers [20]; this project uses ArUco markers (``cv2.aruco``), which play the same
+role: one camera, four corners, a metric pose. :class:`MarkerDetector` finds the requested marker id with
+``cv2.aruco.ArucoDetector`` (sub-pixel corner refinement) and solves its pose with ``cv2.solvePnP`` and the
+IPPE-square solver, which is exact for the four coplanar corners of a square.
+
+Marker frame (OpenCV's ArUco convention): origin at the marker's centre, x to the right of the printed
+image, y up the image, z out of the printed face towards the viewer. The panel's marker faces the vehicle
+(its z is -P x, its x is P y, its y is -P z: :func:`T_panel_marker`).
+
+The paper's fallback (sec. V) lives here too: the valve and the connector are joined by a rigid structure,
+so when only one of the two detectors runs, the other object's pose follows from the measured static
+transform between them (:func:`valve_from_connector`, :func:`connector_from_valve`), and the connector's
+pose follows from its marker's (:func:`connector_from_marker`), the marker being near, not on, the
+connector. Here "measured" means taken from ``panel.yaml``.
+
+    detector = MarkerDetector("DICT_4X4_50", intrinsics)
+    marker = detector.detect(left_bgr, t_s, marker_id=7, size_m=0.06, kind=DetectionKind.CONNECTOR)
+    if marker is not None:
+        T_camera_connector = connector_from_marker(marker.T_camera_object, T_marker_connector(panel))
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import cv2
+import numpy as np
+from numpy.typing import ArrayLike
+from pydantic import Field
+
+from iauv.geometry import Array, inv_T, make_T
+from perception.stereo import project
+from perception.valve import T_panel_valve
+from vehicles.hal import Detection, DetectionKind
+from vehicles.layout import PanelConfig, Positive, Strict
+
+# Rotation of the panel marker's frame in P: x = P y, y = -P z, z = -P x (facing the vehicle).
+R_PANEL_MARKER: Array = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+class MarkerDetectorParams(Strict):
+    """Detector tuning; the defaults are this project's choices (OpenCV's own defaults except where said)."""
+
+    corner_refinement_win_px: Annotated[int, Field(ge=1, le=15)] = 5   # sub-pixel window half-size
+    corner_refinement_max_iterations: Annotated[int, Field(ge=1)] = 50
+    corner_refinement_min_accuracy_px: Positive = 0.01
+    max_reprojection_error_px: Positive = 2.0     # reject a pose whose corners reproject worse than this
+
+
+def aruco_dictionary(name_or_dictionary: str | Any) -> Any:
+    """A ``cv2.aruco.Dictionary`` from its name (``"DICT_4X4_50"``) or the dictionary itself."""
+    if isinstance(name_or_dictionary, str):
+        if not name_or_dictionary.startswith("DICT_") or not hasattr(cv2.aruco, name_or_dictionary):
+            raise ValueError(f"unknown ArUco dictionary {name_or_dictionary!r}")
+        return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name_or_dictionary))
+    return name_or_dictionary
+
+
+def marker_corners_m(size_m: float) -> Array:
+    """The four corners (4 x 3) in the marker frame, in ArUco's order (top-left, top-right, bottom-right,
+    bottom-left of the printed image), as ``SOLVEPNP_IPPE_SQUARE`` requires."""
+    h = 0.5 * float(size_m)
+    return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+
+
+def _intrinsics_K(intrinsics: Any) -> Array:
+    K = getattr(intrinsics, "K", intrinsics)
+    K = K() if callable(K) else K
+    return np.asarray(K, dtype=float).reshape(3, 3)
+
+
+class MarkerDetector:
+    """ArUco detection and single-marker pose (no lens distortion: the simulated cameras have none)."""
+
+    def __init__(self, dictionary: str | Any, intrinsics: Any, *,
+                 params: MarkerDetectorParams | None = None, camera: str = "stereo_left") -> None:
+        self.dictionary = aruco_dictionary(dictionary)
+        self.K = _intrinsics_K(intrinsics)
+        self.params = params or MarkerDetectorParams()
+        self.camera = camera
+        p = self.params
+        detector_params = cv2.aruco.DetectorParameters()
+        detector_params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        detector_params.cornerRefinementWinSize = p.corner_refinement_win_px
+        detector_params.cornerRefinementMaxIterations = p.corner_refinement_max_iterations
+        detector_params.cornerRefinementMinAccuracy = p.corner_refinement_min_accuracy_px
+        self._detector = cv2.aruco.ArucoDetector(self.dictionary, detector_params)
+        self._dist = np.zeros(5)
+
+    def find(self, image: np.ndarray) -> dict[int, Array]:
+        """Every decoded marker in the image: id -> corners (4 x 2, sub-pixel, ArUco order). An id seen
+        more than once is left out."""
+        gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        corners, ids, _ = self._detector.detectMarkers(gray)
+        if ids is None:
+            return {}
+        found: dict[int, Array] = {}
+        repeated: set[int] = set()
+        for i, c in zip(ids.ravel(), corners, strict=True):
+            if int(i) in found:
+                repeated.add(int(i))
+            found[int(i)] = np.asarray(c, dtype=float).reshape(4, 2)
+        for i in repeated:              # the same id twice: which one is ours is unknown
+            del found[i]
+        return found
+
+    def pose(self, corners_px: ArrayLike, size_m: float) -> tuple[Array, float] | None:
+        """``T_camera_marker`` and the RMS corner reprojection error (px) from four image corners."""
+        obj = marker_corners_m(size_m)
+        img = np.asarray(corners_px, dtype=float).reshape(4, 2)
+        ok, rvec, tvec = cv2.solvePnP(obj, img, self.K, self._dist, flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        if not ok:
+            return None
+        R, _ = cv2.Rodrigues(rvec)
+        T = make_T(R, tvec.ravel())
+        if T[2, 3] <= 0.0:
+            return None
+        reprojected = project(self.K, obj @ R.T + tvec.ravel())
+        rms = float(np.sqrt(np.mean(np.sum((reprojected - img) ** 2, axis=1))))
+        return T, rms
+
+    def detect(self, image: np.ndarray, t_s: float, marker_id: int, size_m: float,
+               kind: DetectionKind) -> Detection | None:
+        """The pose of marker ``marker_id`` (``T_camera_object`` = ``T_camera_marker``), or None.
+
+        ``kind`` labels the detection (``CONNECTOR`` for the panel's marker, ``JAW_MARKER`` for the arm's);
+        the pose is the marker's own: use :func:`connector_from_marker` for the connector. ``extras`` holds
+        ``reprojection_error_px`` and ``marker_id``.
+        """
+        found = self.find(image).get(int(marker_id))
+        if found is None:
+            return None
+        solved = self.pose(found, size_m)
+        if solved is None or solved[1] > self.params.max_reprojection_error_px:
+            return None
+        T, rms = solved
+        return Detection(kind=kind, t_s=float(t_s), camera=self.camera, T_camera_object=T,
+                         quality=float(max(0.0, 1.0 - rms / self.params.max_reprojection_error_px)),
+                         extras={"reprojection_error_px": rms, "marker_id": float(marker_id)})
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Static transforms on the panel and the paper's fallback
+
+
+def T_panel_marker(panel: PanelConfig) -> Array:
+    """The panel marker's frame in P (on the lower panel's face, facing the vehicle)."""
+    return make_T(R_PANEL_MARKER, panel.marker.position_m)
+
+
+def T_panel_connector(panel: PanelConfig) -> Array:
+    """The connector (in its receptacle) in P: at ``connector.position_m``, axes parallel to P's (x along
+    the hot stab's axis, into the panel)."""
+    return make_T(np.eye(3), panel.connector.position_m)
+
+
+def T_marker_connector(panel: PanelConfig) -> Array:
+    """The measured static transform from the panel marker to the plugged connector."""
+    return inv_T(T_panel_marker(panel)) @ T_panel_connector(panel)
+
+
+def T_valve_connector(panel: PanelConfig, valve_angle_rad: float = 0.0) -> Array:
+    """The static transform from the valve handle's frame (at ``valve_angle_rad``) to the connector."""
+    return inv_T(T_panel_valve(panel, valve_angle_rad)) @ T_panel_connector(panel)
+
+
+def connector_from_marker(T_camera_marker: ArrayLike, T_marker_connector: ArrayLike) -> Array:
+    """``T_camera_connector = T_camera_marker @ T_marker_connector`` (the marker is beside the connector)."""
+    return np.asarray(T_camera_marker, dtype=float) @ np.asarray(T_marker_connector, dtype=float)
+
+
+def connector_from_valve(T_camera_valve: ArrayLike, panel: PanelConfig, valve_angle_rad: float) -> Array:
+    """The connector's pose from the valve's, when only the valve detector runs (paper sec. V).
+
+    ``T_camera_valve`` is the handle frame the valve detector reports and ``valve_angle_rad`` its snapped
+    angle (the handle frame turns with the handle; the structure joining valve and connector does not).
+    """
+    return np.asarray(T_camera_valve, dtype=float) @ T_valve_connector(panel, valve_angle_rad)
+
+
+def valve_from_connector(T_camera_connector: ArrayLike, panel: PanelConfig,
+                         valve_angle_rad: float = 0.0) -> Array:
+    """The valve handle's pose from the connector's, when only the marker detector runs (paper sec. V).
+
+    The marker says nothing about the handle's angle: pass the last known one (by default angle 0).
+    """
+    return np.asarray(T_camera_connector, dtype=float) @ inv_T(T_valve_connector(panel, valve_angle_rad))
