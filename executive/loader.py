@@ -1,0 +1,464 @@
+"""Load a mission file into a resolved, validated :class:`executive.model.Mission`.
+
+Everything is checked before anything runs, and every problem is a one-line
+:class:`iauv.errors.MissionError` naming file, line and column::
+
+    dock.yaml:14:9: retry: 'attempts' must be >= 1
+    dock.yaml:22:11: unknown behaviour or construct 'aproach'; did you mean 'approach'?
+    dock.yaml:30:24: wait: 'duration_s' (from $settle_s): Input should be a valid number
+    dock.yaml:3:5: include '../other/lib.yaml' leaves the mission's folder
+
+What loading does, in order: parse the YAML (safe loader, with marks); validate the file's top level;
+read the ``include`` files (relative to the including file, never outside the top mission file's folder
+tree, no cycles); resolve the mission parameters (defaults, then overrides); walk the tree, substituting
+``$name`` references, expanding ``call`` nodes with their arguments (type-checked against the subtree's
+declared parameters), and validating every construct's fields and every behaviour's parameters against the
+behaviour's pydantic ``Params`` model.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pydantic
+
+from executive import registry
+from executive.conditions import AllOf, AnyOf, Comparison, Condition, Not, check_comparison
+from executive.model import (
+    BODY_MODELS,
+    COMMON_KEYS,
+    CONSTRUCTS,
+    REASON_PATTERN,
+    LibraryFile,
+    Mission,
+    MissionFile,
+    NodeSpec,
+    ParameterDecl,
+    SubtreeDef,
+    describe_validation_error,
+    first_error,
+)
+from iauv.errors import MissionError
+from iauv.yamlsrc import SourcedYaml, load_yaml, parse_yaml
+
+_REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)$")
+_REASON = re.compile(REASON_PATTERN)
+Path_ = tuple[str | int, ...]
+
+
+@dataclass
+class _Subtree:
+    name: str
+    definition: SubtreeDef
+    doc: SourcedYaml
+    path: Path_              # where its definition sits in doc
+
+
+@dataclass
+class _Scope:
+    """Parameter values visible to a part of the tree (the mission's, or a subtree call's arguments)."""
+
+    values: dict[str, Any]
+    owner: str               # "mission 'x'" or "subtree 'y'", for messages
+
+
+def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Mission:
+    """Read, check and resolve the mission file at ``path``; ``overrides`` replace parameter defaults."""
+    doc = load_yaml(path, error=MissionError)
+    return _Loader(Path(path), overrides).load(doc)
+
+
+def parse_mission(text: str, file: str | Path = "<mission>",
+                  overrides: Mapping[str, Any] | None = None) -> Mission:
+    """Like :func:`load_mission` for text in memory; includes resolve relative to ``file``'s folder."""
+    doc = parse_yaml(text, file, error=MissionError)
+    return _Loader(Path(file), overrides).load(doc)
+
+
+def check_missions(paths: Sequence[str | Path]) -> list[MissionError]:
+    """Load each mission; return the errors (one per invalid file)."""
+    errors = []
+    for path in paths:
+        try:
+            load_mission(path)
+        except MissionError as exc:
+            errors.append(exc)
+    return errors
+
+
+class _Loader:
+    def __init__(self, path: Path, overrides: Mapping[str, Any] | None) -> None:
+        self.path = path
+        self.root_dir = path.resolve().parent
+        self.overrides = dict(overrides or {})
+        self.subtrees: dict[str, _Subtree] = {}
+        self.files: list[str] = []
+
+    # -- files ---------------------------------------------------------------------------------------
+    def load(self, doc: SourcedYaml) -> Mission:
+        top = self._validate(MissionFile, doc, doc.data, (), "mission file")
+        self.files.append(doc.file)
+        self._add_subtrees(top, doc)
+        self._includes(top, doc, stack=[self.path.resolve()])
+        values = self._mission_parameters(top, doc)
+        scope = _Scope(values, f"mission '{top.mission}'")
+        tree = self._node(doc, top.tree, ("tree",), scope, calls=(), parent_kind=None)
+        return Mission(name=top.mission, description=top.description, file=doc.file, parameters=values,
+                       tree=tree, files=list(self.files))
+
+    def _includes(self, model: LibraryFile, doc: SourcedYaml, stack: list[Path]) -> None:
+        here = Path(doc.file).parent
+        for index, include in enumerate(model.include):
+            where = ("include", index)
+            target = (here / include)
+            resolved = target.resolve()
+            try:
+                resolved.relative_to(self.root_dir)
+            except ValueError:
+                raise doc.error(MissionError, f"include '{include}' leaves the mission's folder "
+                                f"(includes must stay under the top mission file's directory)",
+                                where) from None
+            if resolved in stack:
+                chain = " -> ".join(p.name for p in [*stack[stack.index(resolved):], resolved])
+                raise doc.error(MissionError, f"include cycle: {chain}", where)
+            if not resolved.is_file():
+                raise doc.error(MissionError, f"include '{include}': no such file", where)
+            if str(target) in self.files:
+                continue  # the same library reached twice (not a cycle): read once
+            sub_doc = load_yaml(Path(os.path.normpath(target)), error=MissionError)
+            library = self._validate(LibraryFile, sub_doc, sub_doc.data, (), "included file")
+            self.files.append(sub_doc.file)
+            self._add_subtrees(library, sub_doc)
+            self._includes(library, sub_doc, [*stack, resolved])
+
+    def _add_subtrees(self, model: LibraryFile, doc: SourcedYaml) -> None:
+        for name, definition in model.subtrees.items():
+            if name in self.subtrees:
+                other = self.subtrees[name]
+                line, _ = other.doc.mark(other.path, key=True)
+                raise doc.error(MissionError, f"subtree '{name}' is already defined at {other.doc.file}:{line}",
+                                ("subtrees", name), key=True)
+            if registry.get(name) is not None or name in CONSTRUCTS:
+                raise doc.error(MissionError, f"subtree name '{name}' is taken by a behaviour or keyword",
+                                ("subtrees", name), key=True)
+            for pname, decl in definition.parameters.items():
+                if not decl.required:
+                    self._check_type(decl, decl.default, doc, ("subtrees", name, "parameters", pname, "default"),
+                                     f"subtree '{name}': parameter '{pname}' default")
+            self.subtrees[name] = _Subtree(name, definition, doc, ("subtrees", name))
+
+    def _mission_parameters(self, top: MissionFile, doc: SourcedYaml) -> dict[str, Any]:
+        unknown = sorted(set(self.overrides) - set(top.parameters))
+        if unknown:
+            raise MissionError(f"unknown parameter '{unknown[0]}' for mission '{top.mission}'; declared: "
+                               f"{', '.join(top.parameters) or 'none'}", file=doc.file, line=1, column=1)
+        values = {}
+        for name, decl in top.parameters.items():
+            where = ("parameters", name)
+            if name in self.overrides:
+                value = self.overrides[name]
+                values[name] = self._check_type(decl, value, doc, where, f"parameter '{name}' override")
+            elif decl.required:
+                raise doc.error(MissionError, f"parameter '{name}' has no default and was not given", where,
+                                key=True)
+            else:
+                values[name] = self._check_type(decl, decl.default, doc, (*where, "default"),
+                                                f"parameter '{name}' default")
+        return values
+
+    @staticmethod
+    def _check_type(decl: ParameterDecl, value: Any, doc: SourcedYaml, where: Path_, what: str) -> Any:
+        ok = {
+            "int": isinstance(value, int) and not isinstance(value, bool),
+            "float": isinstance(value, (int, float)) and not isinstance(value, bool),
+            "bool": isinstance(value, bool),
+            "str": isinstance(value, str),
+            "list": isinstance(value, list),
+            "dict": isinstance(value, dict),
+        }[decl.type]
+        if not ok:
+            raise doc.error(MissionError, f"{what} must be of type {decl.type}, got "
+                            f"{type(value).__name__} {value!r}", where)
+        return float(value) if decl.type == "float" else value
+
+    # -- validation helpers ---------------------------------------------------------------------------
+    @staticmethod
+    def _validate(model: type[pydantic.BaseModel], doc: SourcedYaml, data: Any, prefix: Path_, what: str,
+                  refs: Mapping[Path_, str] | None = None) -> Any:
+        try:
+            return model.model_validate(data)
+        except pydantic.ValidationError as exc:
+            err = first_error(exc)
+            loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and not _is_data_key(data, p)
+                                                      and p in ("int", "float", "str", "constrained-int")))
+            loc = tuple(p for p in loc if not (isinstance(p, str) and p.startswith(("literal[", "function-"))))
+            path = prefix + loc
+            message = describe_validation_error(err)
+            if refs:
+                ref = next((refs[path[:n]] for n in range(len(path), len(prefix), -1) if path[:n] in refs), None)
+                if ref:
+                    message = message.replace(f"'{'.'.join(map(str, loc))}'",
+                                              f"'{'.'.join(map(str, loc))}' (from ${ref})", 1)
+            raise doc.error(MissionError, f"{what}: {message}", path,
+                            key=err["type"] == "extra_forbidden") from None
+
+    def _substitute(self, value: Any, doc: SourcedYaml, path: Path_, scope: _Scope,
+                    refs: dict[Path_, str]) -> Any:
+        if isinstance(value, str):
+            if value.startswith("$$"):
+                return value[1:]
+            match = _REF.match(value)
+            if match:
+                name = match.group(1)
+                if name not in scope.values:
+                    declared = ", ".join(f"${k}" for k in scope.values) or "none"
+                    raise doc.error(MissionError, f"undeclared parameter '${name}' in {scope.owner} "
+                                    f"(declared: {declared})", path)
+                refs[path] = name
+                return scope.values[name]
+            if value.startswith("$"):
+                raise doc.error(MissionError, f"'{value}' is not a parameter reference (write $name; "
+                                f"a literal '$' is written '$$')", path)
+            return value
+        if isinstance(value, dict):
+            return {k: self._substitute(v, doc, (*path, k), scope, refs) for k, v in value.items()}
+        if isinstance(value, list):
+            return [self._substitute(v, doc, (*path, i), scope, refs) for i, v in enumerate(value)]
+        return value
+
+    # -- nodes ---------------------------------------------------------------------------------------
+    def _node(self, doc: SourcedYaml, raw: Any, path: Path_, scope: _Scope, calls: tuple[str, ...],
+              parent_kind: str | None) -> NodeSpec:
+        line, column = doc.mark(path)
+        if not isinstance(raw, dict):
+            raise doc.error(MissionError, f"a node must be a mapping with one kind key (e.g. 'sequence:'), "
+                            f"got {_type_word(raw)}", path)
+        kinds = [k for k in raw if k not in COMMON_KEYS]
+        if not kinds:
+            raise doc.error(MissionError, "node has no kind: expected a construct (sequence, selector, "
+                            "retry, ...) or a behaviour name", path)
+        if len(kinds) > 1:
+            raise doc.error(MissionError, f"node has more than one kind: '{kinds[0]}' and '{kinds[1]}' "
+                            f"(put them in a sequence)", (*path, kinds[1]), key=True)
+        kind = str(kinds[0])
+        name = raw.get("name")
+        if name is not None and (not isinstance(name, str) or not name.strip()):
+            raise doc.error(MissionError, "'name' must be a non-empty string", (*path, "name"))
+        phase = raw.get("phase")
+        if phase is not None and (not isinstance(phase, str) or not phase.strip()):
+            raise doc.error(MissionError, "'phase' must be a non-empty string", (*path, "phase"))
+        on_failure = self._on_failure(doc, raw, path, parent_kind)
+        body_path = (*path, kind)
+        body = raw[kind]
+        if kind == "call":
+            spec = self._call(doc, body, body_path, scope, calls, name)
+            spec.phase = phase or spec.phase
+            spec.on_failure = on_failure or spec.on_failure
+            return spec
+        spec = NodeSpec(kind=kind, name=name or kind, file=doc.file, line=line, column=column, phase=phase,
+                        on_failure=on_failure, explicit_name=name is not None)
+        if kind in ("sequence", "reactive_sequence", "selector", "reactive_selector"):
+            if not isinstance(body, list) or not body:
+                raise doc.error(MissionError, f"{kind}: expected a non-empty list of child nodes, got "
+                                f"{_type_word(body)}", body_path)
+            spec.children = [self._node(doc, c, (*body_path, i), scope, calls, kind) for i, c in enumerate(body)]
+        elif kind == "condition":
+            spec.condition = self._condition(doc, body, body_path, scope)
+        elif kind in CONSTRUCTS:
+            self._construct(doc, spec, body, body_path, scope, calls)
+        else:
+            self._behaviour(doc, spec, body, body_path, scope, name)
+        return spec
+
+    def _on_failure(self, doc: SourcedYaml, raw: dict, path: Path_, parent_kind: str | None) -> tuple[str, ...]:
+        if "on_failure" not in raw:
+            return ()
+        where = (*path, "on_failure")
+        if parent_kind not in ("selector", "reactive_selector"):
+            raise doc.error(MissionError, "'on_failure' is only allowed on a child of a selector", where,
+                            key=True)
+        value = raw["on_failure"]
+        reasons = [value] if isinstance(value, str) else value
+        if not isinstance(reasons, list) or not reasons or not all(
+                isinstance(r, str) and _REASON.match(r) for r in reasons):
+            raise doc.error(MissionError, "'on_failure' must be a reason code (UPPER_SNAKE_CASE) or a list "
+                            "of them", where)
+        return tuple(reasons)
+
+    def _construct(self, doc: SourcedYaml, spec: NodeSpec, body: Any, path: Path_, scope: _Scope,
+                   calls: tuple[str, ...]) -> None:
+        kind = spec.kind
+        if not isinstance(body, dict):
+            raise doc.error(MissionError, f"{kind}: expected a mapping of its fields, got {_type_word(body)}",
+                            path)
+        node_fields = {"child", "children", "body", "cleanup", "condition"}
+        refs: dict[Path_, str] = {}
+        data = {k: (v if k in node_fields else self._substitute(v, doc, (*path, k), scope, refs))
+                for k, v in body.items()}
+        model = self._validate(BODY_MODELS[kind], doc, data, path, kind, refs)
+        if kind == "parallel":
+            spec.options["success"] = model.success
+            spec.children = [self._node(doc, c, (*path, "children", i), scope, calls, kind)
+                             for i, c in enumerate(model.children)]
+            return
+        if kind == "try":
+            spec.children = [self._node(doc, model.body, (*path, "body"), scope, calls, kind),
+                             self._node(doc, model.cleanup, (*path, "cleanup"), scope, calls, kind)]
+            return
+        spec.children = [self._node(doc, model.child, (*path, "child"), scope, calls, kind)]
+        if kind == "retry":
+            spec.options["attempts"] = model.attempts
+            if model.attempt_key is not None:
+                if not all(p.isidentifier() for p in model.attempt_key.split(".")):
+                    raise doc.error(MissionError, "retry: 'attempt_key' must be dot-separated names",
+                                    (*path, "attempt_key"))
+                spec.options["attempt_key"] = model.attempt_key
+        elif kind == "timeout":
+            spec.options["timeout_s"] = float(model.timeout_s)
+        elif kind == "repeat":
+            spec.options["times"] = model.times
+        elif kind == "guard":
+            spec.condition = self._condition(doc, model.condition, (*path, "condition"), scope)
+            spec.options["reason"] = model.reason
+            spec.options["message"] = model.message
+
+    def _condition(self, doc: SourcedYaml, raw: Any, path: Path_, scope: _Scope) -> Condition:
+        if not isinstance(raw, dict):
+            raise doc.error(MissionError, f"condition: expected a mapping (key/op/value, all, any or not), "
+                            f"got {_type_word(raw)}", path)
+        for combinator in ("all", "any"):
+            if combinator in raw:
+                extra = sorted(set(raw) - {combinator})
+                if extra:
+                    raise doc.error(MissionError, f"condition: unknown key '{extra[0]}' beside '{combinator}'",
+                                    (*path, extra[0]), key=True)
+                items = raw[combinator]
+                if not isinstance(items, list) or not items:
+                    raise doc.error(MissionError, f"condition: '{combinator}' needs a non-empty list of "
+                                    f"conditions", (*path, combinator))
+                parts = tuple(self._condition(doc, c, (*path, combinator, i), scope) for i, c in enumerate(items))
+                return AllOf(parts) if combinator == "all" else AnyOf(parts)
+        if "not" in raw:
+            extra = sorted(set(raw) - {"not"})
+            if extra:
+                raise doc.error(MissionError, f"condition: unknown key '{extra[0]}' beside 'not'",
+                                (*path, extra[0]), key=True)
+            return Not(self._condition(doc, raw["not"], (*path, "not"), scope))
+        extra = sorted(set(map(str, raw)) - {"key", "op", "value"})
+        if extra:
+            raise doc.error(MissionError, f"condition: unknown key '{extra[0]}' (expected key, op, value; or "
+                            f"all, any, not)", (*path, extra[0]), key=True)
+        for required in ("key", "op"):
+            if required not in raw:
+                raise doc.error(MissionError, f"condition: missing required key '{required}'", path)
+        key, op = raw["key"], raw["op"]
+        if not isinstance(key, str):
+            raise doc.error(MissionError, "condition: 'key' must be a string", (*path, "key"))
+        if not isinstance(op, str):
+            raise doc.error(MissionError, "condition: 'op' must be a string such as \"<\"", (*path, "op"))
+        value = self._substitute(raw.get("value"), doc, (*path, "value"), scope, {})
+        problem = check_comparison(key, op, value, "value" in raw)
+        if problem:
+            where = "op" if problem.startswith(("unknown op", "op ")) else "value" if "value" in problem \
+                and "value" in raw else "key"
+            raise doc.error(MissionError, f"condition: {problem}", (*path, where))
+        return Comparison(key=key, op=op, value=value)
+
+    def _behaviour(self, doc: SourcedYaml, spec: NodeSpec, body: Any, path: Path_, scope: _Scope,
+                   name: str | None) -> None:
+        kind = spec.kind
+        cls = registry.get(kind)
+        if cls is None:
+            if kind in self.subtrees:
+                raise doc.error(MissionError, f"'{kind}' is a subtree; call it with "
+                                f"'call: {{subtree: {kind}}}'", path[:-1] + (kind,), key=True)
+            known = [*registry.behaviours(), *CONSTRUCTS]
+            close = difflib.get_close_matches(kind, known, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else "; `iauv behaviours` lists them"
+            raise doc.error(MissionError, f"unknown behaviour or construct '{kind}'{hint}", path, key=True)
+        if body is None:
+            body = {}
+        if not isinstance(body, dict):
+            raise doc.error(MissionError, f"{kind}: expected a mapping of parameters, got {_type_word(body)}",
+                            path)
+        refs: dict[Path_, str] = {}
+        data = self._substitute(body, doc, path, scope, refs)
+        params_model = cls.Params
+        try:
+            params = params_model.model_validate(data)
+        except pydantic.ValidationError as exc:
+            err = first_error(exc)
+            if err["type"] == "extra_forbidden":
+                field_name = str(err["loc"][-1])
+                expected = ", ".join(params_model.model_fields) or "none"
+                raise doc.error(MissionError, f"{kind}: unknown parameter '{field_name}' (parameters: "
+                                f"{expected})", (*path, *err["loc"]), key=True) from None
+            if err["type"] == "missing" and len(err["loc"]) == 1:
+                raise doc.error(MissionError, f"{kind}: missing parameter '{err['loc'][0]}'", path) from None
+            self._validate(params_model, doc, data, path, kind, refs)
+            raise  # pragma: no cover - _validate always raises here
+        spec.behaviour = kind
+        spec.params = params
+        spec.name = name or kind
+
+    def _call(self, doc: SourcedYaml, body: Any, path: Path_, scope: _Scope, calls: tuple[str, ...],
+              name: str | None) -> NodeSpec:
+        if isinstance(body, str):
+            raise doc.error(MissionError, f"call: write 'call: {{subtree: {body}}}'", path)
+        if not isinstance(body, dict):
+            raise doc.error(MissionError, f"call: expected a mapping with 'subtree' and 'args', got "
+                            f"{_type_word(body)}", path)
+        refs: dict[Path_, str] = {}
+        data = {k: (self._substitute(v, doc, (*path, k), scope, refs) if k == "args" else v)
+                for k, v in body.items()}
+        model = self._validate(BODY_MODELS["call"], doc, data, path, "call", refs)
+        subtree = self.subtrees.get(model.subtree)
+        if subtree is None:
+            known = ", ".join(sorted(self.subtrees)) or "none"
+            raise doc.error(MissionError, f"call: unknown subtree '{model.subtree}' (defined: {known})",
+                            (*path, "subtree"))
+        if model.subtree in calls:
+            chain = " -> ".join([*calls[calls.index(model.subtree):], model.subtree])
+            raise doc.error(MissionError, f"call: subtree '{model.subtree}' calls itself ({chain})",
+                            (*path, "subtree"))
+        declared = subtree.definition.parameters
+        values: dict[str, Any] = {}
+        for arg in model.args:
+            if arg not in declared:
+                raise doc.error(MissionError, f"call {model.subtree}: unknown argument '{arg}' (parameters: "
+                                f"{', '.join(declared) or 'none'})", (*path, "args", arg), key=True)
+        for pname, decl in declared.items():
+            if pname in model.args:
+                what = f"call {model.subtree}: argument '{pname}'"
+                if (*path, "args", pname) in refs:
+                    what += f" (from ${refs[(*path, 'args', pname)]})"
+                values[pname] = self._check_type(decl, model.args[pname], doc, (*path, "args", pname), what)
+            elif decl.required:
+                raise doc.error(MissionError, f"call {model.subtree}: missing argument '{pname}'", path)
+            else:
+                values[pname] = float(decl.default) if decl.type == "float" else decl.default
+        inner = _Scope(values, f"subtree '{model.subtree}'")
+        spec = self._node(subtree.doc, subtree.definition.tree, (*subtree.path, "tree"), inner,
+                          (*calls, model.subtree), parent_kind=None)
+        if name is not None:
+            spec.name, spec.explicit_name = name, True
+        elif not spec.explicit_name:
+            spec.name = model.subtree
+        return spec
+
+
+def _is_data_key(data: Any, key: str) -> bool:
+    return isinstance(data, dict) and key in data
+
+
+def _type_word(value: Any) -> str:
+    if value is None:
+        return "nothing"
+    return {dict: "a mapping", list: "a list", str: f"the string {value!r}", bool: f"{value}"}.get(
+        type(value), f"{type(value).__name__} {value!r}")
