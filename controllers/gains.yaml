@@ -1,0 +1,50 @@
+# Gains, limits and approach-law parameters of the vehicle controllers (controllers/config.py).
+#
+# The cascade of Palomeras et al., IROS 2014, Sec. IV and Fig. 3: pose loop (world axes, error -> velocity
+# setpoint) -> velocity loop (body axes, velocity error -> force / moment) -> thruster allocation.
+# Gains are this project's choice, tuned on the stub's dynamics (vehicles/stub/dynamics.py: 98 kg plus 49 kg
+# added mass in translation, 8 kg m^2 in yaw, the damping of vehicles/config/girona500.yaml, 0.2 s thruster
+# lag) at the 10 Hz control rate for well-damped steps (overshoot below 10 %); see
+# tests/test_controllers_cascade.py for the step responses they give. For comparison, the 2012 public
+# Girona 500 configuration (control_g500, PARAMETERS.md) used pose z kp 1.2 ki 0.2 kd 5 and yaw kp 2.0
+# ki 0.2 kd 2 on a different loop structure (normalised outputs), so its numbers do not carry over.
+
+control_period_s: 0.1          # 10 Hz; cola2's request expiry of ~3 periods is 0.3 s (PARAMETERS.md)
+max_update_interval_s: 0.5     # this project's choice: a longer gap between updates resets every loop
+request_expiry_s: 0.3          # expiry behaviours should stamp on their requests: ~3 control periods (cola2)
+max_request_age_s: 1.0         # this project's choice: no request outlives 1 s without renewal, whatever its expiry_s
+pose_conflict_tolerance: 1.0e-6  # this project's choice: equal-priority poses closer than this (m, rad) agree
+
+twist_reference_time_constant_s: 0.5  # this project's choice: requested twists are shaped by a first-order
+                               # reference model whose acceleration is fed forward through the mass, so
+                               # the velocity integrator does not wind up on a step (overshoot ~1 %)
+
+pose:                          # pose loop, world axes: kp (1/s), ki (1/s^2), kd (-)
+  x: {kp: 0.6, ki: 0.0, kd: 0.0}
+  y: {kp: 0.6, ki: 0.0, kd: 0.0}
+  z: {kp: 0.6, ki: 0.0, kd: 0.0}
+  yaw: {kp: 1.5, ki: 0.0, kd: 0.0}
+
+velocity:                      # velocity loop, body axes: kp (N s/m | N m s), ki (N/m | N m), kd
+  u: {kp: 300.0, ki: 100.0, kd: 0.0}
+  v: {kp: 300.0, ki: 100.0, kd: 0.0}
+  w: {kp: 300.0, ki: 100.0, kd: 0.0}
+  r: {kp: 80.0, ki: 200.0, kd: 0.0}
+
+max_velocity:                  # PARAMETERS.md, Girona 500 controller settings: [0.5, 0.2, 0.5, -, -, 0.3]
+  u_mps: 0.5
+  v_mps: 0.2
+  w_mps: 0.5
+  r_radps: 0.3
+
+max_wrench:                    # what the thrusters give (PARAMETERS.md): 2 x 140 N surge and heave, 1 x 140 N sway,
+  x_n: 280.0                   # about 72 N m of yaw moment from the surge pair (140 N x 2 x 0.26 m)
+  y_n: 140.0
+  z_n: 280.0
+  n_nm: 72.0
+
+approach:                      # eqs. (5)-(6) and the approach waypoint tolerance (the paper, Sec. IV)
+  angle_error_rad: 0.3
+  approach_factor: 4.0
+  max_surge_mps: 0.6
+  waypoint_tolerance_m: 0.5
