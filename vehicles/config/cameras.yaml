@@ -26,3 +26,28 @@ underwater:              # how a rendered image is made to look underwater (this
   vignetting: 0.45                        # relative brightness lost at the image corners (lamp cone)
   blur_sigma_px: 0.7                      # optical blur (Gaussian), scattering at small angles
   noise_std: 3.0                          # sensor noise, std in 8-bit grey levels
+
+panel_detector:          # ORB panel detection (paper sec. III); values are this project's choices, tuned
+                         # on rendered images at 1-4 m so that accuracy holds and a frame takes < 16 ms
+  n_features: 400        # ORB keypoints per image (the paper gives no number; fewer is faster)
+  scale_factor: 1.2      # ORB pyramid ratio (OpenCV's default)
+  n_levels: 6            # ORB pyramid levels on the image
+  patch_size_px: 31      # ORB descriptor patch (and border) size, OpenCV's default
+  fast_threshold: 12     # lower than OpenCV's 20: the underwater look lowers contrast
+  template_features: 1800          # over all template scales (matching cost grows with it)
+  template_scales: [1.0, 0.5, 0.25]  # template sizes: close up, mid range, far (panel ~100 px wide)
+  template_levels: 4               # ORB pyramid levels at each template scale
+  ratio: 0.8             # Lowe's ratio test (Lowe 2004 recommends 0.8)
+  ransac_threshold_px: 3.0
+  ransac_iterations: 2000
+  min_inliers: 20        # fewer homography inliers than this: no detection
+  full_quality_inliers: 120        # Detection.quality = min(1, inliers / this)
+  min_outline_area_px: 1500        # projected texture outline smaller than this: implausible (~8 m)
+  max_outline_side_ratio: 8.0      # outline sides more unequal than this: degenerate homography
+  max_reprojection_rms_px: 2.0
+  min_distance_m: 0.3    # accepted range of the panel (task envelope; ~8 m is beyond the tank's visibility)
+  max_distance_m: 8.0
+  max_incidence_deg: 75  # angle between the viewing ray and the panel normal
+  roi_margin_px: 40      # a region hint is grown by this before searching
+  pixel_noise_floor_px: 0.5        # lower bound on the residual std used in the covariance
+  covariance_inflation: 4.0        # residual-based covariances are optimistic (correlated matches, blur)

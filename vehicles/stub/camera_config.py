@@ -93,10 +93,38 @@ class UnderwaterConfig(Strict):
     noise_std: NonNegative
 
 
+class PanelDetectorConfig(Strict):
+    """Parameters of :class:`perception.panel.PanelDetector`."""
+
+    n_features: Annotated[int, Field(ge=50)]
+    scale_factor: Annotated[float, Field(gt=1, le=2)]
+    n_levels: Annotated[int, Field(ge=1, le=16)]
+    patch_size_px: Annotated[int, Field(ge=7, le=63)]
+    fast_threshold: Annotated[int, Field(ge=1, le=100)]
+    template_features: Annotated[int, Field(ge=100)]
+    template_scales: Annotated[list[Annotated[float, Field(gt=0, le=1)]], Field(min_length=1)]
+    template_levels: Annotated[int, Field(ge=1, le=16)]
+    ratio: Annotated[float, Field(gt=0, lt=1)]
+    ransac_threshold_px: Positive
+    ransac_iterations: Annotated[int, Field(ge=10)]
+    min_inliers: Annotated[int, Field(ge=6)]
+    full_quality_inliers: Annotated[int, Field(ge=6)]
+    min_outline_area_px: NonNegative
+    max_outline_side_ratio: Annotated[float, Field(gt=1)]
+    max_reprojection_rms_px: Positive
+    min_distance_m: NonNegative
+    max_distance_m: Positive
+    max_incidence_deg: Annotated[float, Field(gt=0, lt=90)]
+    roi_margin_px: NonNegative
+    pixel_noise_floor_px: NonNegative
+    covariance_inflation: Annotated[float, Field(ge=1)]
+
+
 class CameraConfig(Strict):
     front: CameraModel
     stereo: CameraModel
     underwater: UnderwaterConfig
+    panel_detector: PanelDetectorConfig
 
 
 @lru_cache(maxsize=8)
