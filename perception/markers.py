@@ -48,6 +48,9 @@ class MarkerDetectorParams(Strict):
     corner_refinement_max_iterations: Annotated[int, Field(ge=1)] = 50
     corner_refinement_min_accuracy_px: Positive = 0.01
     max_reprojection_error_px: Positive = 2.0     # reject a pose whose corners reproject worse than this
+    edge_refinement: bool = True                  # refit the corners from the border's four edges
+    edge_profile_half_px: Annotated[int, Field(ge=2, le=10)] = 4
+    edge_samples_per_side: Annotated[int, Field(ge=4, le=100)] = 24
 
 
 def aruco_dictionary(name_or_dictionary: str | Any) -> Any:
@@ -64,6 +67,62 @@ def marker_corners_m(size_m: float) -> Array:
     bottom-left of the printed image), as ``SOLVEPNP_IPPE_SQUARE`` requires."""
     h = 0.5 * float(size_m)
     return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
+
+
+def refine_corners_by_edges(gray: np.ndarray, corners_px: ArrayLike, *, profile_half_px: int = 4,
+                            samples_per_side: int = 24) -> Array | None:
+    """Corners re-estimated as the intersections of lines fitted to the marker's four outer edges.
+
+    Like ARToolkit, which fits lines to the square's sides: along each side (its middle 70 %), the image is
+    sampled across the edge, the edge point is where the profile crosses the level halfway between the
+    black border and the white quiet zone, and a line is fitted to these points by total least squares.
+    This is free of the inward bias that a corner-point refinement (``cornerSubPix``) shows at the
+    blurred, L-shaped outer corners of a marker. Returns None if an edge cannot be fitted.
+    """
+    C = np.asarray(corners_px, dtype=float).reshape(4, 2)
+    img = gray.astype(np.float32)
+    offsets = np.arange(-profile_half_px, profile_half_px + 0.25, 0.5)
+    lines = []
+    for i in range(4):
+        a, b = C[i], C[(i + 1) % 4]
+        d = b - a
+        length = float(np.linalg.norm(d))
+        if length < 4.0:
+            return None
+        d /= length
+        n = np.array([-d[1], d[0]])
+        s = np.linspace(0.15, 0.85, samples_per_side)
+        base = a + s[:, None] * (b - a)                                      # (S, 2)
+        pts = base[:, None, :] + offsets[None, :, None] * n                 # (S, P, 2)
+        prof = cv2.remap(img, pts[..., 0].astype(np.float32), pts[..., 1].astype(np.float32),
+                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)  # (S, P)
+        # The edge is where the profile crosses the level halfway between its two ends (dark inside,
+        # bright quiet zone outside), linearly interpolated: unbiased for a symmetric blur.
+        level = 0.5 * (prof[:, :2].mean(axis=1) + prof[:, -2:].mean(axis=1))
+        above = prof > level[:, None]
+        crossings = above[:, 1:] != above[:, :-1]
+        ok = (crossings.sum(axis=1) == 1) & (np.abs(prof[:, 0] - prof[:, -1]) > 10.0)
+        if ok.sum() < 3:
+            return None
+        rows = np.flatnonzero(ok)
+        k = np.argmax(crossings[rows], axis=1)
+        p0, p1 = prof[rows, k], prof[rows, k + 1]
+        t = offsets[k] + (level[rows] - p0) / (p1 - p0) * (offsets[1] - offsets[0])
+        edge = base[rows] + t[:, None] * n
+        centre = edge.mean(axis=0)
+        _, _, Vt = np.linalg.svd(edge - centre)
+        lines.append((centre, Vt[0]))
+    out = np.zeros((4, 2))
+    for i in range(4):                  # corner i is where side i-1 (into it) meets side i (out of it)
+        (p0, d0), (p1, d1) = lines[i - 1], lines[i]
+        A = np.column_stack([d0, -d1])
+        if abs(np.linalg.det(A)) < 1e-6:
+            return None
+        u = np.linalg.solve(A, p1 - p0)
+        out[i] = p0 + u[0] * d0
+    if np.abs(out - C).max() > profile_half_px:
+        return None
+    return out
 
 
 def _intrinsics_K(intrinsics: Any) -> Array:
@@ -130,9 +189,15 @@ class MarkerDetector:
         the pose is the marker's own: use :func:`connector_from_marker` for the connector. ``extras`` holds
         ``reprojection_error_px`` and ``marker_id``.
         """
-        found = self.find(image).get(int(marker_id))
+        gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        found = self.find(gray).get(int(marker_id))
         if found is None:
             return None
+        if self.params.edge_refinement:
+            found = refine_corners_by_edges(gray, found, profile_half_px=self.params.edge_profile_half_px,
+                                            samples_per_side=self.params.edge_samples_per_side)
+            if found is None:
+                return None
         solved = self.pose(found, size_m)
         if solved is None or solved[1] > self.params.max_reprojection_error_px:
             return None

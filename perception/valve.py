@@ -28,8 +28,11 @@ panel frame P when the handle is at angle 0 (at angle ``a`` it is P rotated by `
 measurement, in [-pi, pi)) and ``model_error_m`` (worst difference between a measured and a model side).
 
 Rejections (``detect`` returns None, never a guess): not exactly three marks in either image, marks of very
-different sizes (a mark partly hidden), no left-right pairing that passes the stereo checks, a triangle
-inconsistent with the model by more than ``max_model_error_m``, or an angle far from any quarter turn.
+different sizes, no left-right pairing that passes the stereo checks, a triangle inconsistent with the
+model by more than ``max_model_error_m``, a mark whose area differs from the area a whole mark at its
+triangulated position would have by more than ``mark_area_tolerance``, or whose left and right areas
+disagree by more than ``max_stereo_area_mismatch`` (a mark partly hidden, whose centroid is shifted), or
+an angle far from any quarter turn.
 
 Simplifications: marks are assumed to be the only paint-coloured things in view; the histogram is built
 from a synthetic patch of the configured colour, not from a sample image of the real paint, so it does not
@@ -79,6 +82,8 @@ class ValveDetectorParams(Strict):
     min_mark_area_px: Annotated[int, Field(ge=1)] = 20
     max_mark_area_px: Annotated[int, Field(ge=1)] = 6000
     max_mark_area_ratio: Annotated[float, Field(ge=1.0)] = 2.5  # largest / smallest mark in one image
+    mark_area_tolerance: Annotated[float, Field(gt=0, lt=1)] = 0.2  # measured vs expected area, relative
+    max_stereo_area_mismatch: Annotated[float, Field(gt=0, lt=1)] = 0.05  # same mark, left vs right
     max_row_error_px: Positive = 3.0                            # epipolar tolerance (rectified pair)
     min_depth_m: Positive = 0.2                                 # working range of the docked pair
     max_depth_m: Positive = 2.0
@@ -211,12 +216,14 @@ class ValveDetector:
         areas = [m.area_px for m in marks]
         return max(areas) <= self.params.max_mark_area_ratio * min(areas)
 
-    def _best_triangle(self, left: list[Mark], right: list[Mark]) -> tuple[Array, float] | None:
-        """Triangulated marks (3 x 3, left frame) of the left-right pairing that best fits the model."""
+    def _best_triangle(self, left: list[Mark], right: list[Mark]
+                       ) -> tuple[Array, float, tuple[int, ...]] | None:
+        """Triangulated marks (3 x 3, left frame, in the order of ``left``) of the left-right pairing that
+        best fits the model, its model error and the pairing (``right[perm[i]]`` is ``left[i]``)."""
         p = self.params
         d_min, d_max = disparity_range_px(self.K, self.baseline_m, p.min_depth_m, p.max_depth_m)
         uv_left = np.array([m.uv for m in left])
-        best: tuple[Array, float] | None = None
+        best: tuple[Array, float, tuple[int, ...]] | None = None
         for perm in itertools.permutations(range(3)):
             uv_right = np.array([right[j].uv for j in perm])
             if not stereo_pairs_ok(uv_left, uv_right, max_row_error_px=p.max_row_error_px,
@@ -227,11 +234,31 @@ class ValveDetector:
             sides = np.sort([np.linalg.norm(X[a] - X[b]) for a, b in ((0, 1), (1, 2), (0, 2))])
             error = float(np.abs(sides - self.model_sides_m).max())
             if best is None or error < best[1]:
-                best = (X, error)
+                best = (X, error, perm)
         return best
 
+    def _expected_areas_px(self, X: Array, axis: Array) -> Array:
+        """Image areas of whole discs of ``mark_radius_m`` at ``X`` (camera frame) with normal ``axis``:
+        ``f^2 pi r^2 |n . X| / z^3``."""
+        f2 = float(self.K[0, 0] * self.K[1, 1])
+        return f2 * math.pi * self.valve.mark_radius_m ** 2 * np.abs(X @ axis) / X[:, 2] ** 3
+
+    def _areas_as_expected(self, X: Array, left: list[Mark], right: list[Mark], axis: Array) -> bool:
+        """A partly hidden mark is smaller than a whole one, and it is hidden differently in the two views
+        (the occluder is close to the cameras): check each mark's area against the model's, and the ratio of
+        its left and right areas against the model's ratio."""
+        p = self.params
+        expected_left = self._expected_areas_px(X, axis)
+        expected_right = self._expected_areas_px(X - np.array([self.baseline_m, 0.0, 0.0]), axis)
+        area_left = np.array([m.area_px for m in left], dtype=float)
+        area_right = np.array([m.area_px for m in right], dtype=float)
+        whole = np.all(np.abs(area_left / expected_left - 1.0) <= p.mark_area_tolerance) and \
+            np.all(np.abs(area_right / expected_right - 1.0) <= p.mark_area_tolerance)
+        mismatch = np.abs((area_left / area_right) / (expected_left / expected_right) - 1.0)
+        return bool(whole and np.all(mismatch <= p.max_stereo_area_mismatch))
+
     @staticmethod
-    def _label(X: Array) -> Array:
+    def _label_order(X: Array) -> list[int]:
         """Order the three points as the model's (0, 90, 180 deg): the 90-degree stem end is opposite the
         longest side; the 0-degree end is the bar end that makes the valve axis (0 deg x 90 deg, from the
         centre) point away from the camera, i.e. into the panel."""
@@ -242,7 +269,7 @@ class ValveDetector:
         axis = np.cross(X[a] - centre, X[stem] - centre)
         if float(axis @ centre) < 0.0:      # camera at the origin: "into the panel" is along +centre
             a, c = c, a
-        return X[[a, stem, c]]
+        return [a, stem, c]
 
     def detect(self, left: np.ndarray, right: np.ndarray, t_s: float) -> Detection | None:
         """The valve's pose and angle from one stereo pair, or None if it is not seen reliably."""
@@ -256,13 +283,16 @@ class ValveDetector:
         found = self._best_triangle(marks_left, marks_right)
         if found is None or found[1] > p.max_model_error_m:
             return None
-        X, model_error_m = found
-        A = self._label(X)                    # detected points, camera frame
+        X, model_error_m, perm = found
+        order = self._label_order(X)
+        A = X[order]                          # detected points, camera frame, in the model's order
         try:
             R, t = rigid_transform(A, self.model_points)    # B = R A + t (eq. 7), solved by eqs. 8-11
         except DegeneratePointsError:
             return None
         T_camera_valve = inv_T(make_T(R, t))  # (R, t) maps camera to valve coordinates
+        if not self._areas_as_expected(X, marks_left, [marks_right[j] for j in perm], T_camera_valve[:3, 0]):
+            return None
         R_panel_valve = self.R_panel_camera @ T_camera_valve[:3, :3]
         raw = float(wrap_angle(math.atan2(R_panel_valve[2, 1], R_panel_valve[1, 1])))  # roll about P x
         snapped = snap_quarter_turn(raw)

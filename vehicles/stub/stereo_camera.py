@@ -167,11 +167,14 @@ class StereoCamera:
 
     # -- rendering ------------------------------------------------------------------------------------------
 
+    def T_world_camera(self, T_world_body: ArrayLike, side: str = "left") -> Array:
+        """The optical frame of one camera of the pair in the world."""
+        return np.asarray(T_world_body, dtype=float) @ self.T_body_camera[side]
+
     def render(self, T_world_body: ArrayLike, scene: StereoScene,
                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Left and right BGR uint8 images, each with its own sensor noise drawn from ``rng``."""
-        T_world_body = np.asarray(T_world_body, dtype=float)
-        return tuple(self._render_one(T_world_body @ self.T_body_camera[side], scene, rng)
+        return tuple(self._render_one(self.T_world_camera(T_world_body, side), scene, rng)
                      for side in ("left", "right"))  # type: ignore[return-value]
 
     def _render_one(self, T_world_camera: Array, scene: StereoScene, rng: np.random.Generator) -> np.ndarray:
