@@ -1,0 +1,44 @@
+# EKF-SLAM navigation filter (Palomeras et al., IROS 2014, sec. III): noises, gate and initial covariances.
+# All values SI; angles in rad. Loaded by estimators/config.py (load_ekf_config).
+
+# Process noise: the zero-mean white acceleration noise n = [n_u n_v n_w] of the constant-velocity model,
+# eq. (2), in the body frame. Source: this project's choice. The paper gives no value; 0.1 m/s^2 (1 sigma)
+# covers the Girona 500's accelerations under the cascade controller's velocity limits (0.5 m/s reached in
+# a few seconds, PARAMETERS.md) without letting the velocity wander between 5 Hz DVL readings.
+acceleration_noise_std_mps2: [0.1, 0.1, 0.1]
+
+# AHRS attitude noise [roll, pitch, yaw] (1 sigma). The paper takes the AHRS orientation as a noise-free
+# control input; this filter propagates this noise into the prediction (through Rot in eq. 2) and into the
+# landmark update (through Rot^T in eqs. 3-4). Source: PARAMETERS.md (AHRS: about 0.5 deg on yaw).
+# Set all three to 0 for the paper's filter exactly.
+ahrs_std_rad: [0.0087, 0.0087, 0.0087]
+
+# Initial vehicle velocity uncertainty (the filter starts at rest). Source: this project's choice: the
+# vehicle is at most drifting slowly when navigation starts; the first DVL reading (5 Hz) settles it.
+initial_velocity_std_mps: 0.2
+
+# Default noise of a panel detection when the caller gives no R, on the measurement of eqs. (3)-(4):
+# landmark position in the body frame [x y z] and landmark orientation in the world [roll pitch yaw],
+# camera error only (the AHRS part is added from ahrs_std_rad). Source: this project's choice, after the
+# paper's homing precision (sigma 2-4 cm, 0.76 deg, sec. VIII) which a single detection must not beat;
+# larger along body x, the camera's depth axis, as for any monocular pose estimate.
+landmark_position_std_m: [0.04, 0.02, 0.02]
+landmark_rpy_std_rad: [0.017, 0.017, 0.013]
+
+# Floor of the landmark's initial standard deviations when it is mapped from its first detection: the
+# propagated covariance (vehicle uncertainty + detection noise) is raised to at least this, so that a
+# lucky first detection does not freeze the map. Source: this project's choice (1 cm, 0.5 deg).
+landmark_initial_position_std_floor_m: 0.01
+landmark_initial_rpy_std_floor_rad: 0.0087
+
+# Mahalanobis gate on every update (DVL, depth, GPS, landmark): a measurement whose innovation has
+# d^2 = y^T S^-1 y above the chi-square quantile of this probability (dof = measurement size) is rejected.
+# Source: this project's choice; 0.999 rejects 1 in 1000 good measurements and any detection that is
+# decimetres off once the panel is mapped.
+gate_probability: 0.999
+
+# Covariance hygiene of the fast update path: P is symmetrised after every update and a Cholesky check
+# runs every this many updates; if it fails, eigenvalues are floored at min_eigenvalue. Source: this
+# project's choice (a 12-state filter in double precision almost never needs the repair).
+pd_check_interval: 50
+min_eigenvalue: 1.0e-12

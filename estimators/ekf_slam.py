@@ -1,0 +1,544 @@
+"""EKF-SLAM navigation with the subsea panel as the single landmark (Palomeras et al., IROS 2014, sec. III).
+
+The filter merges DVL velocities, depth, GPS (at the surface) and detections of the panel, with the AHRS
+orientation as the control input. Without GPS the vehicle's x-y uncertainty grows without bound; mapping
+the panel and re-observing it keeps it bounded.
+
+State, eq. (1)::
+
+    x = [x y z u v w lx ly lz lphi ltheta lpsi]^T
+
+position p = [x y z] in the world (NED), velocity v = [u v w] in the body frame, landmark (panel frame P)
+position l_p = [lx ly lz] and orientation l_a = [lphi ltheta lpsi] (ZYX roll-pitch-yaw) in the world.
+
+Prediction, eq. (2), over a period t with Rot = Rot(phi_k, theta_k, psi_k) from the AHRS and white
+acceleration noise n = [n_u n_v n_w] (body frame)::
+
+    p_k = p_{k-1} + Rot (v_{k-1} t + n t^2 / 2)
+    v_k = v_{k-1} + n t
+    l_k = l_{k-1}                                       (the panel is static)
+
+so, with G the Jacobian of f with respect to n and Sigma_n = diag(sigma_n^2)::
+
+    F = [[I  Rot t  0]        G = [[Rot t^2/2]        Q = G Sigma_n G^T
+         [0  I      0]             [I t      ]
+         [0  0      I]]            [0        ]]
+
+Updates, eq. (3), z = h(x) + s::
+
+    DVL       z = [u v w]            H = [0 I 0 0]
+    depth     z = [z]                H = [0 0 1 0 ...]
+    GPS       z = [x y]              H = [I2 0 ...]
+    landmark  z = [Rot^T (l_p - p)   H = [[-Rot^T  0  Rot^T  0]       eq. (4)
+                   l_a           ]        [ 0      0  0      I]]
+
+The landmark measurement is the panel position in the body frame and the panel orientation in the world;
+:func:`landmark_observation` turns a detection ``T_body_panel`` and the AHRS attitude into it.
+
+What this filter adds to the paper, all of it standard EKF practice:
+
+- **AHRS noise.** The paper takes Rot as exact. Here the AHRS noise (``ahrs_std_rad``; zero gives the
+  paper's filter) is propagated into Q through dp/d(rpy) and into the landmark update's R through the
+  derivatives of ``Rot^T (l_p - p)`` and of the measured world orientation with respect to the attitude.
+  With ``T_world_body`` perturbed on the left by a small world rotation w = W(rpy) d(rpy)::
+
+      d(Rot^T a)/d(rpy) = Rot^T [a]x W(rpy)          d(l_a)/d(rpy) = W(l_a)^-1 W(rpy)
+
+- **Landmark initialisation.** The landmark starts unmapped. Its first detection maps it:
+  ``l_p = p + Rot z_p``, ``l_a = z_a``, with covariance ``Gx P Gx^T + Gz R Gz^T + Ga Sigma_a Ga^T`` and
+  cross-covariance ``Gx P`` with the vehicle, so the vehicle's uncertainty at that moment is in the map.
+- **Time.** Measurements carry timestamps; the filter predicts to each one's time. One older than the
+  state is dropped (``dropped_stale``): there is no re-filtering of the past.
+- **Outliers.** Every update is gated on its Mahalanobis distance ``d^2 = y^T S^-1 y`` against the
+  chi-square quantile of ``gate_probability`` (``rejected_outliers``). The landmark's first detection
+  cannot be gated (there is nothing to compare it with).
+- **Angles** are wrapped in residuals and in the state.
+
+Two implementations of the same equations are selectable with ``structured``:
+
+- ``structured=False`` runs filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter` ``predict()`` and
+  ``update()`` with the dense F, Q and H above (Joseph-form covariance update). It is the reference.
+- ``structured=True`` (default) applies the same equations exploiting their structure: F touches only the
+  p rows and columns, DVL/depth/GPS select columns of P instead of multiplying by H, and the landmark's
+  ``P H^T`` is two 12 x 3 products. The covariance update is the optimal-gain form ``P - K (P H^T)^T``
+  (algebraically the Joseph form when K is the Kalman gain), followed by symmetrisation; every
+  ``pd_check_interval`` updates a Cholesky test runs and, if P has lost positive definiteness, its
+  eigenvalues are floored at ``min_eigenvalue`` (``covariance_repairs``). The tests check both paths
+  agree.
+
+Example::
+
+    ekf = EkfSlam(load_ekf_config(), initial_position_m=[0, 0, 2], initial_position_std_m=0.5, t0_s=0.0)
+    ekf.update_dvl(dvl_reading, rpy_rad=ahrs.rpy_rad)
+    ekf.update_landmark(t_s, landmark_observation(T_body_panel, ahrs.rpy_rad), None, ahrs.rpy_rad)
+    nav = ekf.estimate(ahrs.rpy_rad, ahrs.angular_velocity_radps)
+
+Simplifications: one landmark; the landmark orientation is three Euler angles (fine for an upright panel,
+singular at pitch +-90 deg); velocity is modelled in the body frame as constant between predictions while
+the orientation is held at the AHRS value given for each prediction step (as the paper does).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+from numpy.typing import ArrayLike
+from scipy.linalg.lapack import dpotrf, dtrtrs
+from scipy.stats import chi2
+
+from estimators.config import EkfConfig
+from iauv.geometry import Array, R_to_rpy, rpy_to_R, wrap_angle
+from vehicles.hal import (
+    DepthReading,
+    DvlReading,
+    GpsReading,
+    LandmarkEstimate,
+    NavigationEstimate,
+)
+
+DIM_X = 12
+# Blocks of the state vector, eq. (1).
+POS = slice(0, 3)      # x y z (world)
+VEL = slice(3, 6)      # u v w (body)
+LPOS = slice(6, 9)     # lx ly lz (world)
+LRPY = slice(9, 12)    # lphi ltheta lpsi (world)
+
+STALE_TOLERANCE_S = 1e-9
+
+_I3 = np.eye(3)
+
+
+def _selection(rows: list[int]) -> Array:
+    H = np.zeros((len(rows), DIM_X))
+    H[np.arange(len(rows)), rows] = 1.0
+    return H
+
+
+H_DVL = _selection([3, 4, 5])       # [u v w]
+H_DEPTH = _selection([2])           # [z]
+H_GPS = _selection([0, 1])          # [x y]
+
+
+def skew(a: ArrayLike) -> Array:
+    """[a]x, the cross-product matrix: skew(a) @ b == cross(a, b)."""
+    a0, a1, a2 = a if isinstance(a, list) else np.asarray(a, dtype=float).reshape(3).tolist()
+    return np.array([[0.0, -a2, a1], [a2, 0.0, -a0], [-a1, a0, 0.0]])
+
+
+def rpy_rates_to_world(rpy_rad: ArrayLike) -> Array:
+    """W(rpy): the world-frame angular velocity produced by ZYX Euler-angle rates, w = W @ d(rpy)/dt.
+
+    Equivalently, ``rpy_to_R(rpy + d) ~ (I + [W d]x) rpy_to_R(rpy)`` for a small d.
+    """
+    _, pitch, yaw = np.asarray(rpy_rad, dtype=float).reshape(3).tolist()
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
+
+
+def world_to_rpy_rates(rpy_rad: ArrayLike) -> Array:
+    """W(rpy)^-1 in closed form (singular at pitch +-90 deg)."""
+    _, pitch, yaw = np.asarray(rpy_rad, dtype=float).reshape(3).tolist()
+    cp, tp = math.cos(pitch), math.tan(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array([[cy / cp, sy / cp, 0.0], [-sy, cy, 0.0], [cy * tp, sy * tp, 1.0]])
+
+
+def _R_and_W(rpy_rad: ArrayLike) -> tuple[Array, Array]:
+    """rpy_to_R and rpy_rates_to_world sharing their trigonometry (this runs on every prediction)."""
+    roll, pitch, yaw = rpy_rad if isinstance(rpy_rad, list) else np.asarray(rpy_rad, dtype=float).tolist()
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    RW = np.array([
+        cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+        sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+        -sp, cp * sr, cp * cr,
+        cy * cp, -sy, 0.0,
+        sy * cp, cy, 0.0,
+        -sp, 0.0, 1.0,
+    ]).reshape(2, 3, 3)
+    return RW[0], RW[1]
+
+
+def _wrap(a: Array) -> Array:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def landmark_observation(T_body_panel: ArrayLike, rpy_vehicle_rad: ArrayLike) -> Array:
+    """The paper's landmark measurement (eqs. 3-4) from a panel detection.
+
+    ``T_body_panel`` is the panel pose in the body frame (``T_body_camera @ T_camera_panel``); the result
+    is ``z = [Rot^T (l_p - p), l_a]`` (6,): the panel position in the body frame and the panel orientation
+    in the world, ``rpy(Rot(rpy_vehicle) @ R_body_panel)``, with Rot from the AHRS.
+    """
+    T = np.asarray(T_body_panel, dtype=float)
+    if T.shape != (4, 4):
+        raise ValueError(f"T_body_panel must be 4 x 4, got {T.shape}")
+    z = np.empty(6)
+    z[0:3] = T[:3, 3]
+    z[3:6] = R_to_rpy(rpy_to_R(rpy_vehicle_rad) @ T[:3, :3])
+    return z
+
+
+def _column(z: ArrayLike, m: int, what: str) -> Array:
+    """z as an (m, 1) column. filterpy's update() needs a column: a flat z broadcasts silently against
+    the (m, 1) prediction into an (m, m) residual and a wrongly shaped state, so the shape is fixed here."""
+    z = np.asarray(z, dtype=float)
+    if z.size != m or z.ndim > 2 or (z.ndim == 2 and 1 not in z.shape):
+        raise ValueError(f"{what}: expected {m} values, got an array of shape {z.shape}")
+    return z.reshape(m, 1)   # a non-finite z gives a NaN Mahalanobis distance, which the gate rejects
+
+
+class EkfSlam(ExtendedKalmanFilter):
+    """The paper's 12-state EKF-SLAM (sec. III, eqs. 1-4) on filterpy's ExtendedKalmanFilter.
+
+    ``x`` is the (12, 1) state column of eq. (1) and ``P`` its 12 x 12 covariance; ``t_s`` the time they
+    refer to. Each ``update_*`` predicts to the measurement's time first and returns True if the
+    measurement was applied (False if stale or rejected by the gate).
+    """
+
+    def __init__(self, config: EkfConfig, initial_position_m: ArrayLike, initial_position_std_m: ArrayLike,
+                 t0_s: float, *, structured: bool = True) -> None:
+        super().__init__(dim_x=DIM_X, dim_z=6)
+        self.config = config
+        self.structured = structured
+        self.t_s = float(t0_s)
+        position = np.asarray(initial_position_m, dtype=float).reshape(3)
+        std_p = np.broadcast_to(np.asarray(initial_position_std_m, dtype=float), (3,))
+        self.x = np.zeros((DIM_X, 1))
+        self.x[POS, 0] = position
+        self.P = np.eye(DIM_X)   # landmark block: placeholder until mapped, uncorrelated with the vehicle
+        self.P[POS, POS] = np.diag(std_p**2)
+        self.P[VEL, VEL] = np.eye(3) * config.initial_velocity_std_mps**2
+        self._sigma_n2 = np.asarray(config.acceleration_noise_std_mps2, dtype=float) ** 2   # Sigma_n
+        self._sigma_a2 = np.asarray(config.ahrs_std_rad, dtype=float) ** 2                  # Sigma_a
+        self._ahrs_noise = bool(np.any(self._sigma_a2 > 0.0))
+        self.R_landmark = np.diag(np.concatenate([config.landmark_position_std_m,
+                                                  config.landmark_rpy_std_rad]) ** 2)
+        self._gate = {m: float(chi2.ppf(config.gate_probability, m)) for m in (1, 2, 3, 6)}
+        self._mapped = False
+        self.dropped_stale = 0
+        self.rejected_outliers = 0
+        self.covariance_repairs = 0
+        self.last_mahalanobis_sq = float("nan")
+        self._steps_since_check = 0
+        self._last_rpy: ArrayLike = np.zeros(3)   # attitude for depth/GPS predictions (no AHRS input)
+        self._rw_key: list[float] | None = None    # cache of (Rot, W) for the last attitude seen
+        self._rw: tuple[Array, Array] = (_I3, _I3)
+        self._F = np.eye(DIM_X)
+        # Work buffers of the structured path.
+        self._G = np.zeros((6, 6))                 # [d f_pv / d n, d f_pv / d rpy], see _predict_structured
+        self._sigma_na2 = np.concatenate([self._sigma_n2, self._sigma_a2])
+        self._H_lm = np.zeros((6, DIM_X))          # eq. (4)
+        self._H_lm[3:6, LRPY] = _I3
+
+    def _rot(self, rpy_rad: ArrayLike) -> tuple[Array, Array]:
+        """(Rot, W) of an attitude, cached: one AHRS reading usually serves a prediction and an update."""
+        key = rpy_rad.tolist() if isinstance(rpy_rad, np.ndarray) else [float(v) for v in rpy_rad]
+        if key != self._rw_key:
+            self._rw = _R_and_W(key)
+            self._rw_key = key
+        return self._rw
+
+    # -----------------------------------------------------------------------------------------------------
+    # Prediction, eq. (2)
+
+    def transition(self, dt_s: float, rpy_rad: ArrayLike) -> tuple[Array, Array]:
+        """Dense F and Q of eq. (2) for a period ``dt_s`` with the AHRS attitude ``rpy_rad``."""
+        Rot, W = self._rot(rpy_rad)
+        t = float(dt_s)
+        F = np.eye(DIM_X)
+        F[POS, VEL] = Rot * t
+        G = np.zeros((DIM_X, 3))           # d f / d n
+        G[POS] = Rot * (t * t / 2.0)
+        G[VEL] = _I3 * t
+        Q = G @ np.diag(self._sigma_n2) @ G.T
+        if self._ahrs_noise:               # not in the paper: AHRS noise through Rot, Ja = d f_p / d rpy
+            Ja = -skew(Rot @ self.x[VEL, 0] * t) @ W
+            Q[POS, POS] += Ja @ np.diag(self._sigma_a2) @ Ja.T
+        return F, Q
+
+    def predict_to(self, t_s: float, rpy_rad: ArrayLike) -> None:
+        """Predict the state to time ``t_s`` (eq. 2) with the AHRS attitude as control; no-op if not later."""
+        self._last_rpy = rpy_rad
+        dt = float(t_s) - self.t_s
+        if dt <= 0.0:
+            return
+        if self.structured:
+            self._predict_structured(dt, rpy_rad)
+        else:
+            self.F, self.Q = self.transition(dt, rpy_rad)
+            ExtendedKalmanFilter.predict(self)
+        self.t_s = float(t_s)
+
+    def _predict_structured(self, t: float, rpy_rad: ArrayLike) -> None:
+        """x = F x, P = F P F^T + Q with F and Q of eq. (2), in a few small products.
+
+        Q is nonzero only on the vehicle block: Q[0:6, 0:6] = G diag(Sigma_n, Sigma_a) G^T with
+        G = [[Rot t^2/2, Ja], [I t, 0]] and Ja = d p_k / d rpy = -[Rot v t]x W (zero if the AHRS is exact).
+        """
+        Rot, W = self._rot(rpy_rad)
+        F, G = self._F, self._G
+        A = Rot * t
+        F[POS, VEL] = A                              # F = [[I, Rot t, 0], [0, I, 0], [0, 0, I]]
+        Av = A @ self.x[VEL]                         # Rot v t
+        G[0:3, 0:3] = A * (t / 2.0)                  # Rot t^2/2
+        G[3:6, 0:3] = _I3 * t                        # I t
+        if self._ahrs_noise:
+            G[0:3, 3:6] = skew(Av) @ W               # -Ja; the sign cancels in G Sigma G^T
+        P = F @ self.P @ F.T
+        P[0:6, 0:6] += (G * self._sigma_na2) @ G.T   # + Q
+        self.P = P
+        self.x[POS] += Av                            # x = F x: p + Rot v t
+        self._count_step()
+
+    # -----------------------------------------------------------------------------------------------------
+    # Updates, eqs. (3)-(4)
+
+    def _admit(self, t_s: float) -> bool:
+        if t_s < self.t_s - STALE_TOLERANCE_S:
+            self.dropped_stale += 1
+            return False
+        return True
+
+    def update_dvl(self, reading: DvlReading, rpy_rad: ArrayLike) -> bool:
+        """DVL body velocity [u v w]: H = [0 I 0 0]."""
+        z = _column(reading.velocity_mps, 3, "DVL velocity")
+        if not self._admit(reading.t_s):
+            return False
+        self.predict_to(reading.t_s, rpy_rad)
+        R = _I3 * (reading.std_mps * reading.std_mps)
+        return self._update(z, z - self.x[VEL], H_DVL, R, cols=VEL)
+
+    def update_depth(self, reading: DepthReading) -> bool:
+        """Pressure depth [z]: H = [0 0 1 0 ...]. Predicted with the last attitude given (no AHRS here)."""
+        z = _column(reading.depth_m, 1, "depth")
+        if not self._admit(reading.t_s):
+            return False
+        self.predict_to(reading.t_s, self._last_rpy)
+        R = np.array([[float(reading.std_m) ** 2]])
+        return self._update(z, z - self.x[2:3], H_DEPTH, R, cols=slice(2, 3))
+
+    def update_gps(self, reading: GpsReading) -> bool:
+        """GPS north-east [x y]: H = [I2 0 ...] (only at the surface). Predicted with the last attitude."""
+        z = _column(reading.north_east_m, 2, "GPS position")
+        if not self._admit(reading.t_s):
+            return False
+        self.predict_to(reading.t_s, self._last_rpy)
+        R = np.eye(2) * float(reading.std_m) ** 2
+        return self._update(z, z - self.x[0:2], H_GPS, R, cols=slice(0, 2))
+
+    @property
+    def mapped(self) -> bool:
+        """True once the panel has been initialised in the state from a detection."""
+        return self._mapped
+
+    def landmark_jacobian(self, rpy_rad: ArrayLike) -> Array:
+        """H of eq. (4) (6 x 12), dense, for the attitude ``rpy_rad``."""
+        RotT = rpy_to_R(rpy_rad).T
+        H = np.zeros((6, DIM_X))
+        H[0:3, POS] = -RotT
+        H[0:3, LPOS] = RotT
+        H[3:6, LRPY] = _I3
+        return H
+
+    def landmark_prediction(self, rpy_rad: ArrayLike) -> Array:
+        """h(x) = [Rot^T (l_p - p); l_a] (6, 1), the expected landmark measurement, eqs. (3)-(4)."""
+        h = np.empty((6, 1))
+        h[0:3] = rpy_to_R(rpy_rad).T @ (self.x[LPOS] - self.x[POS])
+        h[3:6] = self.x[LRPY]
+        return h
+
+    def landmark_noise(self, z: ArrayLike, rpy_rad: ArrayLike, R: ArrayLike | None = None,
+                       h_p: ArrayLike | None = None) -> Array:
+        """R of a landmark measurement: the detection noise plus the AHRS noise mapped through the
+        measurement's dependence on the attitude (rows: position in body, orientation in world).
+
+        ``Ja = [-d(Rot^T a)/d rpy; d z_a/d rpy]`` with ``a = l_p - p``; as ``Rot^T [a]x = [Rot^T a]x Rot^T``
+        the first block is ``-[h_p]x Rot^T W``, ``h_p = Rot^T a`` the predicted position (passed as ``h_p``
+        by a caller that has it).
+        """
+        R = self.R_landmark if R is None else np.asarray(R, dtype=float)
+        if not self._ahrs_noise:
+            return R
+        Rot, W = self._rot(rpy_rad)
+        if h_p is None:
+            h_p = Rot.T @ (self.x[LPOS, 0] - self.x[POS, 0])
+        z = np.asarray(z, dtype=float).reshape(6)
+        Ja = np.empty((6, 3))
+        Ja[0:3] = skew([-v for v in np.asarray(h_p).tolist()]) @ (Rot.T @ W)   # -[h_p]x Rot^T W
+        Ja[3:6] = world_to_rpy_rates(z[3:6]) @ W        # d z_a / d rpy, z_a = rpy(Rot R_bp)
+        return R + (Ja * self._sigma_a2) @ Ja.T
+
+    def update_landmark(self, t_s: float, z: ArrayLike, R: ArrayLike | None, rpy_rad: ArrayLike) -> bool:
+        """Panel detection ``z`` (from :func:`landmark_observation`), eqs. (3)-(4).
+
+        ``R`` (6 x 6) is the detection's noise on ``[position in body, orientation in world]`` without the
+        AHRS contribution (added here); None uses the configured default. The first detection maps the
+        panel.
+        """
+        z = _column(z, 6, "landmark observation")
+        if R is not None:
+            R = np.asarray(R, dtype=float)
+            if R.shape != (6, 6):
+                raise ValueError(f"landmark R must be 6 x 6, got {R.shape}")
+        if not self._admit(t_s):
+            return False
+        self.predict_to(t_s, rpy_rad)
+        if not self._mapped:
+            if not np.isfinite(z).all():
+                raise ValueError(f"landmark observation is not finite: {z.ravel()}")
+            self._initialise_landmark(z, self.R_landmark if R is None else R, rpy_rad)
+            return True
+        if not self.structured:
+            R_eff = self.landmark_noise(z, rpy_rad, R)
+            y = _landmark_residual(z, self.landmark_prediction(rpy_rad))
+            return self._update(z, y, self.landmark_jacobian(rpy_rad), R_eff)
+        Rot, _ = self._rot(rpy_rad)
+        H = self._H_lm                                      # eq. (4)
+        H[0:3, LPOS] = Rot.T
+        H[0:3, POS] = -Rot.T
+        y = z - H @ self.x                                  # h(x) = H x: eq. (4) is linear given Rot
+        R_eff = self.landmark_noise(z, rpy_rad, R, h_p=z[0:3, 0] - y[0:3, 0])
+        y[3:6] = _wrap(y[3:6])
+        PHt = self.P @ H.T
+        return self._apply(y, PHt, H @ PHt + R_eff)
+
+    def _initialise_landmark(self, z: Array, R: Array, rpy_rad: ArrayLike) -> None:
+        """Map the panel: l_p = p + Rot z_p, l_a = z_a, with the covariance of that function."""
+        Rot, W = self._rot(rpy_rad)
+        x, P = self.x, self.P
+        z_p = z[0:3]
+        x[LPOS] = x[POS] + Rot @ z_p
+        x[LRPY] = _wrap(z[3:6])
+        Gz = np.zeros((6, 6))                               # d l / d z
+        Gz[0:3, 0:3] = Rot
+        Gz[3:6, 3:6] = _I3
+        P_ll = Gz @ R @ Gz.T
+        P_ll[0:3, 0:3] += P[POS, POS]                       # Gx P Gx^T, Gx = d l / d x = [[I 0 ...], [0 ...]]
+        if self._ahrs_noise:
+            Ga = np.empty((6, 3))                           # d l / d rpy
+            Ga[0:3] = -skew(Rot @ z_p[:, 0]) @ W
+            Ga[3:6] = world_to_rpy_rates(z[3:6, 0]) @ W
+            P_ll += (Ga * self._sigma_a2) @ Ga.T
+        floor = np.array([self.config.landmark_initial_position_std_floor_m] * 3
+                         + [self.config.landmark_initial_rpy_std_floor_rad] * 3) ** 2
+        d = np.diag(P_ll)
+        P_ll[np.diag_indices(6)] = np.maximum(d, floor)      # raise only: the block stays PD
+        P[6:12, :] = 0.0
+        P[:, 6:12] = 0.0
+        P[LPOS, 0:6] = P[POS, 0:6]                           # Gx P: the landmark inherits p's error
+        P[0:6, LPOS] = P[0:6, POS]
+        P[6:12, 6:12] = P_ll
+        self._mapped = True
+
+    def _update(self, z: Array, y: Array, H: Array, R: Array, *, cols: slice | None = None) -> bool:
+        """One gated EKF update with residual ``y = z - h(x)`` and observation matrix ``H``.
+
+        Structured: ``cols`` names the state components H selects, so ``P H^T`` is a column block of P.
+        Reference: filterpy's ``update()`` with the dense H (Joseph form).
+        """
+        if self.structured:
+            PHt = self.P[:, cols]
+            return self._apply(y, PHt, PHt[cols] + R)
+        PHt = self.P @ H.T
+        S = H @ PHt + R
+        if not self._gate_accepts(y, S):
+            return False
+        h = z - y                                           # the prediction, as filterpy wants Hx
+        residual: Callable[[Array, Array], Array] = _landmark_residual if z.shape[0] == 6 else np.subtract
+        ExtendedKalmanFilter.update(self, z, HJacobian=lambda _x: H, Hx=lambda _x: h, R=R,
+                                    residual=residual)
+        assert self.x.shape == (DIM_X, 1) and self.P.shape == (DIM_X, DIM_X)
+        if z.shape[0] == 6:
+            self._wrap_landmark_angles()
+        return True
+
+    def _wrap_landmark_angles(self) -> None:
+        a = self.x[LRPY, 0].tolist()
+        if max(abs(v) for v in a) > math.pi:
+            self.x[LRPY, 0] = [wrap_angle(v) for v in a]
+
+    def _gate_accepts(self, y: Array, S: Array) -> bool:
+        d2 = float((y.T @ np.linalg.solve(S, y))[0, 0])
+        self.last_mahalanobis_sq = d2
+        if d2 <= self._gate[y.shape[0]]:
+            return True
+        self.rejected_outliers += 1
+        return False
+
+    def _apply(self, y: Array, PHt: Array, S: Array) -> bool:
+        """Structured update given y, P H^T and S = H P H^T + R, through the Cholesky factor S = L L^T:
+
+            [M^T, w] = L^-1 [H P, y]       (M = P H^T L^-T, w = L^-1 y)
+            d^2 = w^T w = y^T S^-1 y       (gate)
+            x  += M w      = K y           (K = P H^T S^-1)
+            P  -= M M^T    = K S K^T = K H P
+
+        M M^T is computed as an exactly symmetric product, so the update adds no asymmetry to P.
+        """
+        L, info = dpotrf(S, lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"innovation covariance is not positive definite (info {info})")
+        X, info = dtrtrs(L, np.concatenate((PHt.T, y), axis=1), lower=1)
+        w = X[:, DIM_X:]
+        d2 = float(np.vdot(w, w))
+        self.last_mahalanobis_sq = d2
+        if not d2 <= self._gate[y.shape[0]]:
+            self.rejected_outliers += 1
+            return False
+        Mt = X[:, :DIM_X]
+        self.x += Mt.T @ w
+        self.P -= Mt.T @ Mt
+        self.y, self.S = y, S
+        if y.shape[0] == 6:
+            self._wrap_landmark_angles()
+        self._count_step()
+        return True
+
+    def _count_step(self) -> None:
+        self._steps_since_check += 1
+        if self._steps_since_check >= self.config.pd_check_interval:
+            self._steps_since_check = 0
+            self._ensure_positive_definite()
+
+    def _ensure_positive_definite(self) -> None:
+        """Symmetrise P (predictions leave roundoff asymmetry) and floor its eigenvalues if it is not PD."""
+        self.P = 0.5 * (self.P + self.P.T)
+        try:
+            np.linalg.cholesky(self.P)
+        except np.linalg.LinAlgError:
+            w, V = np.linalg.eigh(self.P)
+            self.P[:] = (V * np.maximum(w, self.config.min_eigenvalue)) @ V.T
+            self.covariance_repairs += 1
+
+    # -----------------------------------------------------------------------------------------------------
+    # Output
+
+    def estimate(self, rpy_rad: ArrayLike, angular_velocity: ArrayLike) -> NavigationEstimate:
+        """The navigation estimate at ``t_s``; attitude and angular velocity pass through from the AHRS."""
+        x, P = self.x[:, 0], self.P
+        landmark = None
+        if self._mapped:
+            landmark = LandmarkEstimate(position_m=x[LPOS].copy(), rpy_rad=x[LRPY].copy(),
+                                        covariance=P[6:12, 6:12].copy())
+        return NavigationEstimate(
+            t_s=self.t_s,
+            position_m=x[POS].copy(),
+            rpy_rad=np.asarray(rpy_rad, dtype=float).reshape(3).copy(),
+            velocity_mps=x[VEL].copy(),
+            angular_velocity_radps=np.asarray(angular_velocity, dtype=float).reshape(3).copy(),
+            position_covariance=P[POS, POS].copy(),
+            velocity_covariance=P[VEL, VEL].copy(),
+            landmark=landmark,
+        )
+
+
+def _landmark_residual(a: Array, b: Array) -> Array:
+    y = a - b
+    y[3:6] = _wrap(y[3:6])
+    return y
