@@ -1,8 +1,8 @@
 # The ECA / CSIP ARM 5E manipulator: 4 DoF (slew, shoulder, elbow, jaw rotation) plus a jaw.
 #
 # Angles in rad, lengths in m, speeds in rad/s. Sources:
-# - DH table, limits, minimum commanded speeds: ../../../shared PARAMETERS.md "ECA / CSIP ARM 5E"
-#   (IRSLab arm5e model), i.e. the reference parameters this project is built on.
+# - DH table, limits, minimum commanded speeds: the reference PARAMETERS.md, "ECA / CSIP ARM 5E"
+#   (from the IRSLab arm5e model).
 # - Everything marked "this project's choice" is not given by the paper or PARAMETERS.md; the reason is
 #   given beside it.
 #
@@ -34,7 +34,7 @@ joints:
     a_m: 0.44278
     alpha_rad: 0.0
     d_m: 0.0
-    theta_offset_rad: 0.13927432442  # 7.98 deg, PARAMETERS.md
+    theta_offset_rad: 0.1392772743091475  # 7.98 deg, PARAMETERS.md
     lower_rad: 0.0                    # 0 deg
     upper_rad: 1.5707963267948966     # 90 deg
     min_speed_radps: 0.06
@@ -52,7 +52,7 @@ joints:
     a_m: -0.083
     alpha_rad: 1.5707963267948966
     d_m: 0.0
-    theta_offset_rad: 1.97222205475   # 113 deg, PARAMETERS.md
+    theta_offset_rad: 1.9722220547535925  # 113 deg, PARAMETERS.md
     lower_rad: 0.0                    # 0 deg
     upper_rad: 2.0943951023931953     # 120 deg
     min_speed_radps: 0.06
