@@ -246,7 +246,8 @@ class _Loader:
         if len(kinds) > 1:
             raise doc.error(MissionError, f"node has more than one kind: '{kinds[0]}' and '{kinds[1]}' "
                             f"(put them in a sequence)", (*path, kinds[1]), key=True)
-        kind = str(kinds[0])
+        kind_key = kinds[0]
+        kind = str(kind_key)
         name = raw.get("name")
         if name is not None and (not isinstance(name, str) or not name.strip()):
             raise doc.error(MissionError, "'name' must be a non-empty string", (*path, "name"))
@@ -254,8 +255,8 @@ class _Loader:
         if phase is not None and (not isinstance(phase, str) or not phase.strip()):
             raise doc.error(MissionError, "'phase' must be a non-empty string", (*path, "phase"))
         on_failure = self._on_failure(doc, raw, path, parent_kind)
-        body_path = (*path, kind)
-        body = raw[kind]
+        body_path = (*path, kind_key)
+        body = raw[kind_key]
         if kind == "call":
             spec = self._call(doc, body, body_path, scope, calls, name)
             spec.phase = phase or spec.phase
@@ -365,8 +366,12 @@ class _Loader:
         value = self._substitute(raw.get("value"), doc, (*path, "value"), scope, {})
         problem = check_comparison(key, op, value, "value" in raw)
         if problem:
-            where = "op" if problem.startswith(("unknown op", "op ")) else "value" if "value" in problem \
-                and "value" in raw else "key"
+            if problem.startswith("unknown op"):
+                where = "op"
+            elif problem.startswith("unknown key") or "blackboard key" in problem:
+                where = "key"
+            else:
+                where = "value" if "value" in raw else "op"
             raise doc.error(MissionError, f"condition: {problem}", (*path, where))
         return Comparison(key=key, op=op, value=value)
 

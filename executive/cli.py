@@ -1,0 +1,180 @@
+"""The ``iauv`` command line.
+
+::
+
+    iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
+             [--timeout-s S] [--quiet]
+    iauv check MISSION...
+    iauv show MISSION [--format ascii|unicode|dot|svg]
+    iauv behaviours [--json]
+    iauv schema
+
+Exit status: 0 success, 1 the mission failed, 2 invalid input (a bad mission, scenario, file name, seed or
+option), reported as one line on stderr without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+
+from executive import registry
+from executive.display import FORMATS, render
+from executive.loader import load_mission
+from executive.model import mission_json_schema
+from iauv.errors import CommandLineError, InputError
+
+VehicleFactory = Callable[..., Any]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise CommandLineError(f"{self.prog}: {message}")
+
+
+def bundled_missions_dir() -> Path:
+    import missions
+
+    return Path(missions.__file__).resolve().parent
+
+
+def default_mission() -> Path:
+    """``missions/triton.yaml`` if it exists, else ``missions/dock.yaml`` (from the installed package)."""
+    folder = bundled_missions_dir()
+    triton = folder / "triton.yaml"
+    return triton if triton.is_file() else folder / "dock.yaml"
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid seed '{text}': expected a whole number >= 0") from None
+    if value < 0 or value >= 2**63:
+        raise argparse.ArgumentTypeError(f"invalid seed '{text}': expected a whole number in [0, 2^63)")
+    return value
+
+
+def _positive_s(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0")
+    return value
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="iauv", description="Behaviour-tree missions for intervention AUVs.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser("run", help="run a mission on the simulated Girona 500")
+    run.add_argument("mission", nargs="?", help="mission file (default: the bundled TRITON or dock mission)")
+    run.add_argument("--scenario", help="scenario file (start pose, currents, noise, faults)")
+    run.add_argument("--seed", type=_seed, default=0, help="seed of the run's random generator (default 0)")
+    run.add_argument("--perception", choices=("images", "model"), default="model",
+                     help="render camera images and run the detectors, or use the detection error model")
+    run.add_argument("--json", metavar="PATH|-", help="write the JSON summary to PATH, or to stdout with -")
+    run.add_argument("--timeout-s", type=_positive_s, default=None, help="mission timeout (s, default 3600)")
+    run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    check = sub.add_parser("check", help="validate mission files")
+    check.add_argument("missions", nargs="+", metavar="MISSION")
+    show = sub.add_parser("show", help="draw a mission tree")
+    show.add_argument("mission")
+    show.add_argument("--format", choices=FORMATS, default="unicode")
+    behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
+    behaviours.add_argument("--json", action="store_true", help="as JSON")
+    sub.add_parser("schema", help="print the JSON Schema of mission files")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory | None = None) -> int:
+    try:
+        args = make_parser().parse_args(argv)
+        if args.command == "run":
+            return _run(args, vehicle_factory)
+        if args.command == "check":
+            return _check(args.missions)
+        if args.command == "show":
+            print(render(load_mission(args.mission), args.format), end="")
+            return 0
+        if args.command == "behaviours":
+            return _behaviours(args.json)
+        print(json.dumps(mission_json_schema(), indent=2))
+        return 0
+    except InputError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+
+
+def _check(paths: Sequence[str]) -> int:
+    bad = 0
+    for path in paths:
+        try:
+            mission = load_mission(path)
+        except InputError as exc:
+            print(str(exc), file=sys.stderr)
+            bad += 1
+            continue
+        nodes = sum(1 for _ in mission.tree.walk())
+        print(f"{path}: ok (mission '{mission.name}', {nodes} nodes)")
+    return 2 if bad else 0
+
+
+def _behaviours(as_json: bool) -> int:
+    described = [registry.describe(name) for name in registry.behaviours()]
+    if as_json:
+        print(json.dumps(described, indent=2))
+        return 0
+    for entry in described:
+        print(f"{entry['name']}: {entry['summary']}")
+        for pname, p in entry["parameters"].items():
+            default = "required" if p["required"] else f"default {p['default']!r}"
+            print(f"    {pname} ({p['type']}, {default}): {p['description']}")
+    return 0
+
+
+def _stub_factory() -> VehicleFactory:
+    try:
+        from vehicles.stub.vehicle import make_stub_vehicle
+    except ModuleNotFoundError as exc:
+        if exc.name != "vehicles.stub.vehicle":
+            raise
+        raise CommandLineError("the stub vehicle (vehicles.stub.vehicle) is not installed") from None
+    return make_stub_vehicle
+
+
+def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> int:
+    from executive.runner import MissionRunner
+
+    mission_path = Path(args.mission) if args.mission else default_mission()
+    mission = load_mission(mission_path)
+    if args.scenario is not None and not Path(args.scenario).is_file():
+        raise CommandLineError(f"--scenario: no such file '{args.scenario}'")
+    json_out = None
+    if args.json not in (None, "-"):
+        json_out = Path(args.json)
+        if not json_out.parent.is_dir():
+            raise CommandLineError(f"--json: no such directory '{json_out.parent}'")
+    factory = vehicle_factory or _stub_factory()
+    vehicle = factory(args.seed, args.scenario, perception=args.perception)
+    # The run's generator is derived from the seed but independent of the vehicle's own streams.
+    rng = np.random.default_rng([args.seed, 1])
+    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    runner = MissionRunner(mission, vehicle, rng, seed=args.seed, timeout_s=args.timeout_s, progress=progress)
+    result = runner.run()
+    text = json.dumps(result.summary, indent=2)
+    if args.json == "-":
+        print(text)
+    elif json_out is not None:
+        try:
+            json_out.write_text(text + "\n", encoding="utf-8")
+        except OSError as exc:
+            raise CommandLineError(f"--json: cannot write '{json_out}': {exc.strerror}") from None
+    return 0 if result.succeeded else 1
