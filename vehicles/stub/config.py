@@ -1,0 +1,190 @@
+"""Configuration of the stub vehicle's world: the navigation sensors (``vehicles/config/sensors.yaml``), the
+tank, its current-making thruster and the contact mechanics (``vehicles/config/tank.yaml``), and
+:class:`StubConfig`, which bundles them with the vehicle parameters, the panel and the vehicle layout.
+
+Every file is validated by the pydantic models below; a malformed file raises
+:class:`iauv.errors.ConfigError` as ``file:line:col: message``.
+
+>>> cfg = load_stub_config()
+>>> cfg.sensors.dvl.rate_hz, cfg.tank.size_m
+(5.0, [16.0, 8.0, 5.0])
+
+``load_stub_config(overrides_dir)`` takes each file from ``overrides_dir`` when it is there and from
+``vehicles/config`` otherwise, so a test or a user can replace one file without copying the others.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import Field, model_validator
+
+from iauv.errors import ConfigError
+from iauv.yamlsrc import load_model
+from vehicles.layout import (
+    CONFIG_DIR,
+    LayoutConfig,
+    PanelConfig,
+    Positive,
+    Strict,
+    Vec2,
+    Vec3,
+    load_layout,
+    load_panel,
+)
+from vehicles.params import VehicleParams, load_vehicle_params
+
+NonNegative = Annotated[float, Field(ge=0)]
+Fraction = Annotated[float, Field(ge=0, le=1)]
+PositiveVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3)]
+
+
+def _ordered(pair: list[float], what: str) -> None:
+    if pair[0] > pair[1]:
+        raise ValueError(f"{what} must be [low, high] with low <= high, got {pair}")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# sensors.yaml
+
+
+class DvlConfig(Strict):
+    rate_hz: Positive
+    velocity_std_mps: NonNegative
+
+
+class AhrsConfig(Strict):
+    rate_hz: Positive
+    roll_pitch_std_rad: NonNegative
+    yaw_std_rad: NonNegative
+    angular_velocity_std_radps: NonNegative
+
+
+class DepthConfig(Strict):
+    rate_hz: Positive
+    std_m: NonNegative
+
+
+class GpsConfig(Strict):
+    rate_hz: Positive
+    std_m: NonNegative
+    max_depth_m: Positive          # fixes only while the antenna is out of the water
+
+
+class SensorsConfig(Strict):
+    dvl: DvlConfig
+    ahrs: AhrsConfig
+    depth: DepthConfig
+    gps: GpsConfig
+
+
+# ---------------------------------------------------------------------------------------------------------
+# tank.yaml
+
+
+class PhysicsConfig(Strict):
+    dt_s: Annotated[float, Field(gt=0, le=0.1)] = 0.02
+    contact_substeps: Annotated[int, Field(ge=1, le=50)] = 4
+    contact_margin_m: NonNegative = 0.3   # substeps only while a contact point is this close to the panel
+
+
+class WallsConfig(Strict):
+    hull_radius_m: Positive               # the vehicle as a sphere of this radius against walls and floor
+    stiffness_n_per_m: Positive
+    damping_ns_per_m: NonNegative
+
+
+class TankThrusterConfig(Strict):
+    """The current-making thruster beside the panel (paper sec. VIII) and the jet it makes."""
+
+    enabled: bool = False
+    position_in_panel_m: Vec3
+    yaw_in_panel_rad: float
+    max_thrust_n: Positive
+    setpoint_range: Annotated[list[Fraction], Field(min_length=2, max_length=2)]
+    redraw_period_s: Positive
+    time_constant_s: NonNegative
+    nozzle_radius_m: Positive
+    half_angle_rad: Annotated[float, Field(gt=0, lt=math.pi / 2)]
+    decay_length_m: Positive
+    drag_coefficient: Positive
+    vehicle_projected_area_m2: PositiveVec3
+    max_range_m: Positive
+
+    @model_validator(mode="after")
+    def _check(self) -> TankThrusterConfig:
+        _ordered(self.setpoint_range, "setpoint_range")
+        return self
+
+
+class ContactConfig(Strict):
+    stiffness_n_per_m: Positive
+    damping_ns_per_m: NonNegative
+    wall_damping_ns_per_m: NonNegative
+    friction_coefficient: NonNegative
+    friction_damping_ns_per_m: NonNegative
+    seat_tolerance_m: Positive
+    radial_tolerance_m: NonNegative
+    hull_points_m: Annotated[list[Vec3], Field(min_length=0)]
+    face_y_m: Vec2
+    face_z_m: Vec2
+
+    @model_validator(mode="after")
+    def _check(self) -> ContactConfig:
+        _ordered(self.face_y_m, "face_y_m")
+        _ordered(self.face_z_m, "face_z_m")
+        return self
+
+
+class TankConfig(Strict):
+    size_m: PositiveVec3
+    origin_ned_m: Vec3                    # the tank's north-west corner at the surface
+    physics: PhysicsConfig = PhysicsConfig()
+    walls: WallsConfig
+    thruster: TankThrusterConfig
+    contact: ContactConfig
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Loaders
+
+
+def load_sensors_config(path: str | Path | None = None) -> SensorsConfig:
+    return load_model(SensorsConfig, path or CONFIG_DIR / "sensors.yaml", error=ConfigError)
+
+
+def load_tank_config(path: str | Path | None = None) -> TankConfig:
+    return load_model(TankConfig, path or CONFIG_DIR / "tank.yaml", error=ConfigError)
+
+
+@dataclass(frozen=True)
+class StubConfig:
+    """Everything the stub world needs to know before a scenario is applied."""
+
+    params: VehicleParams
+    panel: PanelConfig
+    layout: LayoutConfig
+    sensors: SensorsConfig
+    tank: TankConfig
+
+
+def load_stub_config(overrides_dir: str | Path | None = None) -> StubConfig:
+    """Load the five configuration files, each from ``overrides_dir`` if it holds one by that name."""
+
+    def pick(name: str) -> Path:
+        if overrides_dir is not None:
+            candidate = Path(overrides_dir) / name
+            if candidate.exists():
+                return candidate
+        return CONFIG_DIR / name
+
+    return StubConfig(
+        params=load_vehicle_params(pick("girona500.yaml")),
+        panel=load_panel(pick("panel.yaml")),
+        layout=load_layout(pick("layout.yaml")),
+        sensors=load_sensors_config(pick("sensors.yaml")),
+        tank=load_tank_config(pick("tank.yaml")),
+    )

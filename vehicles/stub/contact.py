@@ -1,0 +1,296 @@
+"""Contact mechanics between the vehicle and the panel (and the tank's walls), with penalty forces.
+
+The panel (``vehicles/config/panel.yaml``, frame P: x into the panel, y right, z down) carries three
+funnels: cones on axes parallel to P x through ``centres_yz_m``, opening towards -x with ``mouth_radius_m``
+at the panel face ``x = mouth_x_m``, narrowing linearly to ``throat_radius_m`` at the seat ``depth_m``
+further in. The vehicle carries three probes (``vehicles/config/layout.yaml`` ``probes_tip_m``, radius
+``probe_radius_m``), one per funnel in the same order, and a few hull points on its bow
+(``tank.yaml`` ``contact.hull_points_m``). This is the funnel-based passive accommodation of the paper
+(Palomeras et al., IROS 2014, sec. II): pushed forward, a probe that enters a mouth slides along the cone
+wall to the throat, absorbing lateral errors up to about the mouth radius.
+
+Contacts, each a spring-damper acting only while penetrating and only pushing (``f = k d + c d_dot``,
+clamped at zero; the seat and face use ``damping_ns_per_m``, near critical for the vehicle's mass, the
+funnel walls the lighter ``wall_damping_ns_per_m``, since a lateral push at a probe tip moves a much
+smaller effective mass through the yaw inertia):
+
+- **funnel wall**: the probe's front disk (radius ``probe_radius_m``, at the tip, perpendicular to P x)
+  against the cone; penetration is measured along the wall normal and the force pushes the probe back
+  along it (towards the axis and out of the funnel). Past the seat the wall is the throat's cylinder.
+- **seat**: the probe tip against the bottom of the funnel, ``x = mouth_x_m + depth_m``.
+- **face**: a probe tip outside every funnel mouth, or a hull point, against the plane ``x = mouth_x_m``
+  within the face's extent (``contact.face_y_m``, ``contact.face_z_m``).
+- **friction** on the seat and on probe tips against the face: viscous
+  (``friction_damping_ns_per_m``), capped at Coulomb's ``friction_coefficient`` times the normal force. The
+  cone walls are frictionless, so they guide the probes in.
+
+A probe is **seated** while its tip is within ``seat_tolerance_m`` of its funnel's seat and radially inside
+the throat (up to ``radial_tolerance_m`` of penetration). The vehicle is docked while all probes are seated.
+There is no latch (as in the paper): it stays docked only while it pushes.
+
+Simplifications: the probes are treated as parallel to P x whatever the vehicle's yaw (the small yaw errors
+of a docking make the tilt of a 2 cm probe negligible); only the probe's front disk and the listed hull
+points can touch the panel, not the rest of the frame; friction only as described; the panel is rigid.
+Contact forces are computed from the state at the start of each (sub)step, so ``tank.yaml`` keeps the
+stiffness within what the integrator's step resolves and the world sub-steps near the panel.
+
+>>> from vehicles.layout import load_layout, load_panel, T_world_panel
+>>> from vehicles.stub.dynamics import RigidBodyState
+>>> model = ContactModel(load_panel(), load_layout())
+>>> tau, seated = model.wrench(T_world_panel(load_panel()), RigidBodyState.at([-3.0, 0.0, 3.0]))
+>>> float(abs(tau).sum()), seated
+(0.0, (False, False, False))
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from iauv.geometry import Array
+from vehicles.layout import LayoutConfig, PanelConfig
+from vehicles.stub.config import ContactConfig, TankConfig, WallsConfig, load_tank_config
+from vehicles.stub.dynamics import RigidBodyState
+
+
+class ContactModel:
+    """Penalty contact between the vehicle's probes and bow and the panel's funnels and face."""
+
+    def __init__(self, panel_cfg: PanelConfig, layout_cfg: LayoutConfig,
+                 contact_cfg: ContactConfig | None = None) -> None:
+        cc = contact_cfg if contact_cfg is not None else load_tank_config().contact
+        f = panel_cfg.funnels
+        if len(layout_cfg.probes_tip_m) != len(f.centres_yz_m):
+            raise ValueError(f"{len(layout_cfg.probes_tip_m)} probes for {len(f.centres_yz_m)} funnels")
+        self.cfg = cc
+        self.k = float(cc.stiffness_n_per_m)
+        self.c = float(cc.damping_ns_per_m)
+        self.c_wall = float(cc.wall_damping_ns_per_m)
+        self.mu = float(cc.friction_coefficient)
+        self.c_t = float(cc.friction_damping_ns_per_m)
+        self.mouth_x = float(f.mouth_x_m)
+        self.depth = float(f.depth_m)
+        self.seat_x = self.mouth_x + self.depth
+        self.r_mouth = float(f.mouth_radius_m)
+        self.r_throat = float(f.throat_radius_m)
+        self.r_probe = float(layout_cfg.probe_radius_m)
+        self.slope = (self.r_mouth - self.r_throat) / self.depth   # -dR/dx of the cone wall
+        self.wall_norm = math.sqrt(1.0 + self.slope * self.slope)
+        self.centres = [(float(y), float(z)) for y, z in f.centres_yz_m]
+        self.probes = [tuple(float(v) for v in p) for p in layout_cfg.probes_tip_m]
+        self.hull = [tuple(float(v) for v in p) for p in cc.hull_points_m]
+        self.face_y = (float(cc.face_y_m[0]), float(cc.face_y_m[1]))
+        self.face_z = (float(cc.face_z_m[0]), float(cc.face_z_m[1]))
+        self.seat_tol = float(cc.seat_tolerance_m)
+        self.radial_tol = float(cc.radial_tolerance_m)
+        self._front = max(p[0] for p in self.probes + self.hull)   # furthest-forward contact point
+        self.reach_m = max(math.hypot(p[0], p[1]) for p in self.probes + self.hull)
+
+    def _friction(self, normal_n: float, vy: float, vz: float) -> tuple[float, float]:
+        """Tangential friction on a seat or face contact: viscous, capped by Coulomb's ``mu N``."""
+        speed = math.sqrt(vy * vy + vz * vz)
+        if speed < 1e-12:
+            return 0.0, 0.0
+        f = self.c_t * speed
+        cap = self.mu * normal_n
+        if f > cap:
+            f = cap
+        return -f * vy / speed, -f * vz / speed
+
+    # -----------------------------------------------------------------------------------------------------
+
+    def nearest_face_gap_m(self, T_world_panel: ArrayLike, eta: ArrayLike) -> float:
+        """A lower bound on the distance (along P x) between any contact point and the panel face; used to
+        decide when the world must sub-step. Negative or small means contact is possible."""
+        T = np.asarray(T_world_panel)
+        ppsi = math.atan2(T[1, 0], T[0, 0])
+        c, s = math.cos(ppsi), math.sin(ppsi)
+        dxw = float(eta[0]) - T[0, 3]
+        dyw = float(eta[1]) - T[1, 3]
+        qx = c * dxw + s * dyw
+        return self.mouth_x - (qx + self.reach_m)
+
+    def wrench(self, T_world_panel: ArrayLike, state: RigidBodyState) -> tuple[Array, tuple[bool, ...]]:
+        """Body wrench ``[X, Y, Z, K, M, N]`` of the contact forces on the vehicle (about its centre of
+        mass) and the per-probe seated flags."""
+        T = np.asarray(T_world_panel, dtype=float)
+        tau, seated = self.wrench_lists(
+            (T[0, 3], T[1, 3], T[2, 3], math.atan2(T[1, 0], T[0, 0])),
+            state.eta.tolist(), state.nu.tolist())
+        return np.array(tau), seated
+
+    def wrench_lists(self, panel: tuple[float, float, float, float], eta: list[float],
+                     nu: list[float]) -> tuple[list[float], tuple[bool, ...]]:
+        """:meth:`wrench` on plain numbers: ``panel = (x, y, z, yaw)`` of P in the world (P level)."""
+        px0, py0, pz0, ppsi = panel
+        cp, sp = math.cos(ppsi), math.sin(ppsi)
+        dxw = eta[0] - px0
+        dyw = eta[1] - py0
+        # Vehicle origin in P and relative heading.
+        qx = cp * dxw + sp * dyw
+        n_probes = len(self.probes)
+        if qx + self.reach_m < self.mouth_x:      # nothing can reach the face: the common, cheap case
+            return [0.0] * 6, (False,) * n_probes
+        qy = -sp * dxw + cp * dyw
+        qz = eta[2] - pz0
+        d = eta[5] - ppsi
+        cd, sd = math.cos(d), math.sin(d)
+        u, v, w, r = nu[0], nu[1], nu[2], nu[5]
+        k, c = self.k, self.c
+        mouth_x, r_mouth = self.mouth_x, self.r_mouth
+        centres = self.centres
+        X = Y = Z = K = M = N = 0.0
+        seated = []
+
+        for i, (bx, by, bz) in enumerate(self.probes):
+            x = qx + cd * bx - sd * by
+            a = x - mouth_x
+            if a <= 0.0:
+                seated.append(False)
+                continue
+            y = qy + sd * bx + cd * by
+            z = qz + bz
+            # Velocity of the tip in P.
+            vbx = u - r * by
+            vby = v + r * bx
+            vx = cd * vbx - sd * vby
+            vy = sd * vbx + cd * vby
+            vz = w
+            # The funnel the tip is in: its own first (the mouths do not overlap), else the nearest.
+            fy, fz = centres[i]
+            ey_best = y - fy
+            ez_best = z - fz
+            rho2_best = ey_best * ey_best + ez_best * ez_best
+            j_best = i
+            if rho2_best >= r_mouth * r_mouth:
+                for j, (fy, fz) in enumerate(centres):
+                    ey = y - fy
+                    ez = z - fz
+                    rho2 = ey * ey + ez * ez
+                    if rho2 < rho2_best:
+                        j_best, rho2_best, ey_best, ez_best = j, rho2, ey, ez
+            rho = math.sqrt(rho2_best)
+            fx = fy_ = fz_ = 0.0
+            if rho >= self.r_mouth:
+                # Outside every mouth: the face stops the tip.
+                if self.face_y[0] <= y <= self.face_y[1] and self.face_z[0] <= z <= self.face_z[1]:
+                    f = k * a + c * vx
+                    if f > 0.0:
+                        fx = -f
+                        fy_, fz_ = self._friction(f, vy, vz)
+                seated.append(False)
+            else:
+                if rho > 1e-9:
+                    ny, nz = ey_best / rho, ez_best / rho
+                    v_rad = vy * ny + vz * nz
+                else:
+                    ny = nz = v_rad = 0.0
+                if a < self.depth:
+                    # Cone wall: g = rho + r_p - R(a), R(a) = R_mouth - slope a; normal (slope, 1)/norm.
+                    g = rho + self.r_probe - (self.r_mouth - self.slope * a)
+                    if g > 0.0:
+                        pen = g / self.wall_norm
+                        pen_rate = (self.slope * vx + v_rad) / self.wall_norm
+                        f = k * pen + self.c_wall * pen_rate
+                        if f > 0.0:
+                            fx -= f * self.slope / self.wall_norm
+                            fr = f / self.wall_norm
+                            fy_ -= fr * ny
+                            fz_ -= fr * nz
+                else:
+                    # Throat cylinder and seat.
+                    g = rho + self.r_probe - self.r_throat
+                    if g > 0.0:
+                        f = k * g + self.c_wall * v_rad
+                        if f > 0.0:
+                            fy_ -= f * ny
+                            fz_ -= f * nz
+                    f = k * (a - self.depth) + c * vx
+                    if f > 0.0:
+                        fx -= f
+                        ty, tz = self._friction(f, vy, vz)
+                        fy_ += ty
+                        fz_ += tz
+                seated.append(
+                    j_best == i
+                    and a >= self.depth - self.seat_tol
+                    and rho + self.r_probe <= self.r_throat + self.radial_tol
+                )
+            if fx != 0.0 or fy_ != 0.0 or fz_ != 0.0:
+                # To the body frame and the moment about the centre of mass.
+                fbx = cd * fx + sd * fy_
+                fby = -sd * fx + cd * fy_
+                fbz = fz_
+                X += fbx
+                Y += fby
+                Z += fbz
+                K += by * fbz - bz * fby
+                M += bz * fbx - bx * fbz
+                N += bx * fby - by * fbx
+
+        for bx, by, bz in self.hull:
+            x = qx + cd * bx - sd * by
+            a = x - self.mouth_x
+            if a <= 0.0:
+                continue
+            y = qy + sd * bx + cd * by
+            z = qz + bz
+            if not (self.face_y[0] <= y <= self.face_y[1] and self.face_z[0] <= z <= self.face_z[1]):
+                continue
+            vx = cd * (u - r * by) - sd * (v + r * bx)
+            f = k * a + c * vx
+            if f <= 0.0:
+                continue
+            fbx = -cd * f
+            fby = sd * f
+            X += fbx
+            Y += fby
+            K += -bz * fby
+            M += bz * fbx
+            N += bx * fby - by * fbx
+        return [X, Y, Z, K, M, N], tuple(seated)
+
+
+class TankWalls:
+    """The tank's walls, floor and surface as penalty forces on a sphere of ``hull_radius_m`` around the
+    centre of mass (the surface keeps the centre of mass in the water). Simplified: no moments."""
+
+    def __init__(self, tank: TankConfig) -> None:
+        w: WallsConfig = tank.walls
+        ox, oy, oz = (float(v) for v in tank.origin_ned_m)
+        sx, sy, sz = (float(v) for v in tank.size_m)
+        r = float(w.hull_radius_m)
+        self.lo = (ox + r, oy + r, oz)
+        self.hi = (ox + sx - r, oy + sy - r, oz + sz - r)
+        self.k = float(w.stiffness_n_per_m)
+        self.c = float(w.damping_ns_per_m)
+
+    def inside(self, position_ned_m: ArrayLike) -> bool:
+        p = [float(v) for v in position_ned_m]
+        return all(lo <= x <= hi for lo, x, hi in zip(self.lo, p, self.hi, strict=True))
+
+    def force_ned(self, eta: list[float], velocity_ned: tuple[float, float, float]) -> tuple[float, ...]:
+        out = [0.0, 0.0, 0.0]
+        for i in range(3):
+            x = eta[i]
+            if x < self.lo[i]:
+                f = self.k * (self.lo[i] - x) - self.c * velocity_ned[i]
+                out[i] = f if f > 0.0 else 0.0
+            elif x > self.hi[i]:
+                f = self.k * (x - self.hi[i]) + self.c * velocity_ned[i]
+                out[i] = -f if f > 0.0 else 0.0
+        return tuple(out)
+
+    def wrench_lists(self, eta: list[float], nu: list[float]) -> list[float] | None:
+        """Body wrench of the walls, or None when the vehicle touches none (the common case)."""
+        x, y, z = eta[0], eta[1], eta[2]
+        lo, hi = self.lo, self.hi
+        if lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and lo[2] <= z <= hi[2]:
+            return None
+        c, s = math.cos(eta[5]), math.sin(eta[5])
+        u, v = nu[0], nu[1]
+        vel = (c * u - s * v, s * u + c * v, nu[2])
+        fn, fe, fd = self.force_ned(eta, vel)
+        return [c * fn + s * fe, -s * fn + c * fe, fd, 0.0, 0.0, 0.0]

@@ -1,0 +1,275 @@
+"""Rigid-body dynamics of the stub Girona 500 and its thrusters, in Fossen's style.
+
+The vehicle is modelled in 4 DoF, surge, sway, heave and yaw; roll and pitch are held at zero (the Girona
+500 is passively stable in both, with its centre of buoyancy well above its centre of gravity). With body
+velocity ``nu = [u, v, w, p, q, r]`` and the velocity relative to the water ``nu_r = nu - nu_c``
+(``nu_c`` the current rotated into the body frame), the model is Fossen's (Handbook of Marine Craft
+Hydrodynamics and Motion Control, 2011: ch. 6 for the rigid body and hydrodynamics, ch. 10 for currents)::
+
+    M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r = tau
+
+with the added mass ``M_A`` and the damping ``D(nu_r) = D_l + D_q |nu_r|`` of
+``vehicles/config/girona500.yaml`` (no restoring forces: the vehicle is neutrally buoyant and roll/pitch are
+not modelled). For a current constant in NED, ``nu_c`` turns with the vehicle: ``nu_c_dot = -S(omega)
+nu_c``. In the horizontal plane, with the body origin at the centre of gravity, the Coriolis terms are::
+
+    C_RB nu   = [-m v r,  m u r, 0]                        (surge, sway, yaw rows)
+    C_A nu_r  = [-Yv v_r r, Xu u_r r, (Yv - Xu) u_r v_r]   (Xu, Yv the added masses; Munk moment)
+
+Integration is semi-implicit (symplectic Euler): each velocity is advanced with its damping treated
+implicitly, ``nu' = (M nu + dt (F + d nu_c)) / (M + dt d)`` with ``d = D_l + D_q |nu_r|`` taken at the old
+velocity, then the pose is advanced with the new velocity. The damping term cannot make it unstable at any
+step; at dt 0.02 s the explicit Coriolis terms are far inside their stability limit.
+
+Simplifications: 4 DoF only (roll and pitch moments in ``tau`` are ignored), constant added mass and
+damping coefficients (no dependence on the vehicle's attitude or on the arm's configuration), the centre of
+gravity at the body origin.
+
+>>> from vehicles.params import load_vehicle_params
+>>> params = load_vehicle_params()
+>>> s = RigidBodyState.at([0.0, 0.0, 2.0], 0.0)
+>>> for _ in range(1500):
+...     s = dynamics_step(s, [280.0, 0, 0, 0, 0, 0], [0.0, 0.0, 0.0], params, 0.02)
+>>> round(float(s.nu[0]), 2)   # sqrt(280 / 148)
+1.38
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from iauv.geometry import Array
+from vehicles.params import VehicleParams
+
+
+def _vec6(values: ArrayLike | None) -> Array:
+    if values is None:
+        return np.zeros(6)
+    out = np.array(values, dtype=float).reshape(6)
+    return out
+
+
+@dataclass
+class RigidBodyState:
+    """True state of the vehicle: NED pose ``eta = [x, y, z, roll, pitch, yaw]`` (m, rad) and body twist
+    ``nu = [u, v, w, p, q, r]`` (m/s, rad/s)."""
+
+    eta: Array = field(default_factory=lambda: np.zeros(6))
+    nu: Array = field(default_factory=lambda: np.zeros(6))
+
+    def __post_init__(self) -> None:
+        self.eta = _vec6(self.eta)
+        self.nu = _vec6(self.nu)
+
+    @classmethod
+    def at(cls, position_m: ArrayLike, yaw_rad: float = 0.0, nu: ArrayLike | None = None) -> RigidBodyState:
+        """A state at ``position_m`` (NED) heading ``yaw_rad``, level, with twist ``nu`` (default at rest)."""
+        p = np.asarray(position_m, dtype=float).reshape(3)
+        return cls(np.array([p[0], p[1], p[2], 0.0, 0.0, float(yaw_rad)]), _vec6(nu))
+
+    def copy(self) -> RigidBodyState:
+        return RigidBodyState(self.eta.copy(), self.nu.copy())
+
+    @property
+    def position_m(self) -> Array:
+        return self.eta[:3]
+
+    @property
+    def yaw_rad(self) -> float:
+        return float(self.eta[5])
+
+
+@dataclass(frozen=True)
+class _Coefficients:
+    """Per-DoF constants precomputed from :class:`VehicleParams` for the hot path."""
+
+    m: float
+    xu: float     # added masses (positive numbers: -X_udot, -Y_vdot, -Z_wdot, -N_rdot)
+    yv: float
+    zw: float
+    nr: float
+    m11: float
+    m22: float
+    m33: float
+    m66: float
+    dl: tuple[float, float, float, float]   # linear damping u, v, w, r
+    dq: tuple[float, float, float, float]   # quadratic damping u, v, w, r
+
+
+_COEFFICIENTS: dict[int, tuple[VehicleParams, _Coefficients]] = {}
+
+
+def coefficients(params: VehicleParams) -> _Coefficients:
+    """The 4-DoF model constants of ``params`` (cached per params object)."""
+    hit = _COEFFICIENTS.get(id(params))
+    if hit is not None and hit[0] is params:
+        return hit[1]
+    a = params.added_mass
+    dl = params.linear_damping
+    dq = params.quadratic_damping
+    m = float(params.mass_kg)
+    iz = float(params.inertia_kgm2[2])
+    c = _Coefficients(
+        m=m, xu=float(a[0]), yv=float(a[1]), zw=float(a[2]), nr=float(a[5]),
+        m11=m + a[0], m22=m + a[1], m33=m + a[2], m66=iz + a[5],
+        dl=(float(dl[0]), float(dl[1]), float(dl[2]), float(dl[5])),
+        dq=(float(dq[0]), float(dq[1]), float(dq[2]), float(dq[5])),
+    )
+    _COEFFICIENTS[id(params)] = (params, c)
+    return c
+
+
+def step_lists(eta: list[float], nu: list[float], tau: list[float], current_ned_mps: list[float],
+               c: _Coefficients, dt_s: float) -> tuple[list[float], list[float]]:
+    """The dynamics step on plain lists (the world's hot path); see :func:`dynamics_step`."""
+    x, y, z, _, _, psi = eta
+    u, v, w, _, _, r = nu
+    cy = math.cos(psi)
+    sy = math.sin(psi)
+    # Current in the body frame (roll = pitch = 0): nu_c = R(psi)^T v_c.
+    cn, ce, cd = current_ned_mps
+    uc = cy * cn + sy * ce
+    vc = -sy * cn + cy * ce
+    wc = cd
+    ur = u - uc
+    vr = v - vc
+    wr = w - wc
+    m = c.m
+    dl = c.dl
+    dq = c.dq
+    # Explicit forces: thrust and contact + rigid-body and added-mass Coriolis + M_A nu_c_dot,
+    # with nu_c_dot = -S(omega) nu_c = [r vc, -r uc, 0].
+    fx = tau[0] + m * v * r + c.yv * vr * r + c.xu * r * vc
+    fy = tau[1] - m * u * r - c.xu * ur * r - c.yv * r * uc
+    fz = tau[2]
+    fn = tau[5] + (c.xu - c.yv) * ur * vr
+    # Semi-implicit damping: d (nu' - nu_c), d evaluated at the old relative velocity.
+    du = dl[0] + dq[0] * abs(ur)
+    dv = dl[1] + dq[1] * abs(vr)
+    dw = dl[2] + dq[2] * abs(wr)
+    dr = dl[3] + dq[3] * abs(r)
+    u1 = (c.m11 * u + dt_s * (fx + du * uc)) / (c.m11 + dt_s * du)
+    v1 = (c.m22 * v + dt_s * (fy + dv * vc)) / (c.m22 + dt_s * dv)
+    w1 = (c.m33 * w + dt_s * (fz + dw * wc)) / (c.m33 + dt_s * dw)
+    r1 = (c.m66 * r + dt_s * fn) / (c.m66 + dt_s * dr)
+    # Kinematics, eta_dot = J(eta) nu, with the new velocities and the mid-step heading.
+    psi_mid = psi + 0.5 * dt_s * r1
+    cm = math.cos(psi_mid)
+    sm = math.sin(psi_mid)
+    psi1 = psi + dt_s * r1
+    if psi1 >= math.pi or psi1 < -math.pi:
+        psi1 = (psi1 + math.pi) % (2.0 * math.pi) - math.pi
+    return (
+        [x + dt_s * (cm * u1 - sm * v1), y + dt_s * (sm * u1 + cm * v1), z + dt_s * w1, 0.0, 0.0, psi1],
+        [u1, v1, w1, 0.0, 0.0, r1],
+    )
+
+
+def dynamics_step(state: RigidBodyState, tau_body: ArrayLike, current_ned_mps: ArrayLike,
+                  params: VehicleParams, dt_s: float) -> RigidBodyState:
+    """Advance ``state`` by ``dt_s`` under the body wrench ``tau_body = [X, Y, Z, K, M, N]`` (N, N m) in a
+    water current ``current_ned_mps`` (NED, m/s). Roll and pitch stay zero; ``K`` and ``M`` are ignored."""
+    eta, nu = step_lists(
+        state.eta.tolist(), state.nu.tolist(), np.asarray(tau_body, dtype=float).reshape(6).tolist(),
+        np.asarray(current_ned_mps, dtype=float).reshape(3).tolist(), coefficients(params), dt_s)
+    return RigidBodyState(np.array(eta), np.array(nu))
+
+
+class ThrusterBank:
+    """The vehicle's thrusters: setpoints in [-1, 1] with a first-order lag per thruster, thrust
+    ``max_thrust_n * u |u|`` and the body wrench through the thruster allocation matrix.
+
+    The lag is discretised exactly, ``u += (sp - u) (1 - exp(-dt / T))``. A failed thruster produces no
+    thrust whatever its setpoint until it is restored (then it spins up from zero through its lag).
+
+    >>> from vehicles.params import load_vehicle_params
+    >>> bank = ThrusterBank(load_vehicle_params())
+    >>> for _ in range(100):
+    ...     tau = bank.step([1.0, 1.0, 0.0, 0.0, 0.0], 0.02)
+    >>> round(float(tau[0]))
+    280
+    """
+
+    def __init__(self, params: VehicleParams) -> None:
+        self.names: tuple[str, ...] = tuple(t.name for t in params.thrusters)
+        self.n = len(self.names)
+        self._max = [float(t.max_thrust_n) for t in params.thrusters]
+        self._tc = [float(t.time_constant_s) for t in params.thrusters]
+        tam = params.thruster_allocation_matrix()
+        self.tam: Array = tam
+        # Columns as tuples of (row, coefficient) for the non-zero entries: cheap scalar accumulation.
+        self._cols = [tuple((i, float(tam[i, j])) for i in range(6) if abs(tam[i, j]) > 1e-12)
+                      for j in range(self.n)]
+        self._u = [0.0] * self.n
+        self._thrust = [0.0] * self.n
+        self._failed = [False] * self.n
+        self._alpha_dt = -1.0
+        self._alpha = [1.0] * self.n
+
+    def index(self, thruster: int | str) -> int:
+        """Index of a thruster given by index or name; ValueError if there is no such thruster."""
+        if isinstance(thruster, str):
+            if thruster not in self.names:
+                raise ValueError(f"no thruster named '{thruster}'; expected one of {list(self.names)}")
+            return self.names.index(thruster)
+        i = int(thruster)
+        if not 0 <= i < self.n:
+            raise ValueError(f"thruster index {i} out of range 0..{self.n - 1}")
+        return i
+
+    def fail(self, index: int | str) -> None:
+        i = self.index(index)
+        self._failed[i] = True
+        self._u[i] = 0.0
+        self._thrust[i] = 0.0
+
+    def restore(self, index: int | str) -> None:
+        self._failed[self.index(index)] = False
+
+    @property
+    def failed(self) -> tuple[bool, ...]:
+        return tuple(self._failed)
+
+    @property
+    def thrust_n(self) -> Array:
+        """Current thrust of each thruster (N)."""
+        return np.array(self._thrust)
+
+    @property
+    def actual_setpoints(self) -> Array:
+        """The lagged setpoints each thruster is actually running at."""
+        return np.array(self._u)
+
+    def step(self, setpoints: ArrayLike, dt_s: float) -> Array:
+        """Advance the thrusters by ``dt_s`` towards ``setpoints`` (clipped to [-1, 1]); return the body
+        wrench ``[X, Y, Z, K, M, N]`` they produce at the end of the step."""
+        sp = setpoints.tolist() if isinstance(setpoints, np.ndarray) else list(setpoints)
+        return np.array(self.step_list(sp, dt_s))
+
+    def step_list(self, sp: list[float], dt_s: float) -> list[float]:
+        """:meth:`step` on plain lists (the world's hot path)."""
+        if len(sp) != self.n:
+            raise ValueError(f"expected {self.n} thruster setpoints, got {len(sp)}")
+        if dt_s != self._alpha_dt:
+            self._alpha = [1.0 - math.exp(-dt_s / tc) if tc > 0 else 1.0 for tc in self._tc]
+            self._alpha_dt = dt_s
+        tau = [0.0] * 6
+        u = self._u
+        for j in range(self.n):
+            if self._failed[j]:
+                continue
+            s = float(sp[j])
+            s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
+            if s != s:  # NaN setpoint: treat as zero
+                s = 0.0
+            uj = u[j] + (s - u[j]) * self._alpha[j]
+            u[j] = uj
+            f = self._max[j] * uj * abs(uj)
+            self._thrust[j] = f
+            for i, k in self._cols[j]:
+                tau[i] += k * f
+        return tau
