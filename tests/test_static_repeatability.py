@@ -2,19 +2,11 @@
 sensor noise. Repeatability = mean and standard deviation of the distance of each estimate to the mean
 estimate. The paper measured 0.57 +- 0.53 mm for the valve and 0.9 +- 0.79 mm for the marker."""
 
-import math
-
 import numpy as np
 import pytest
 
-from iauv.geometry import Array, pose_to_T
-from perception.markers import MarkerDetector
-from perception.valve import ValveDetector
-from vehicles.hal import DetectionKind
-from vehicles.layout import T_world_panel as panel_in_world
-from vehicles.layout import docking_pose_in_panel, load_layout, load_panel
 from vehicles.stub.camera_config import load_camera_config
-from vehicles.stub.stereo_camera import StereoCamera, StereoScene
+from vehicles.stub.stereo_camera import repeatability_mm, static_test
 
 DURATION_S = 30.0
 # Bounds asserted on our simulation; they sit at the paper's figures, which include effects the stub does
@@ -23,41 +15,9 @@ VALVE_BOUND_MM = (0.57, 0.53)
 MARKER_BOUND_MM = (0.9, 0.79)
 
 
-def repeatability_mm(positions_m: Array) -> tuple[float, float]:
-    """Mean and standard deviation (mm) of each estimate's distance to the mean estimate."""
-    P = np.asarray(positions_m, dtype=float).reshape(-1, 3)
-    d = np.linalg.norm(P - P.mean(axis=0), axis=1)
-    return 1000.0 * float(d.mean()), 1000.0 * float(d.std())
-
-
-def static_test(seed: int, duration_s: float = DURATION_S) -> dict[str, object]:
-    panel, layout, cameras = load_panel(), load_layout(), load_camera_config()
-    camera = StereoCamera(cameras, panel, layout)
-    rng = np.random.default_rng(seed)
-    T_world_panel = panel_in_world(panel)
-    # Docked, seated a little off the nominal pose (one draw), then still for the whole test.
-    T_world_body = T_world_panel @ docking_pose_in_panel(layout.docked_x_m) @ pose_to_T(
-        rng.normal(0.0, 0.002, 3), rng.normal(0.0, math.radians(0.2), 3))
-    scene = StereoScene(T_world_panel, valve_angle_rad=0.0)
-    valve = ValveDetector(panel.valve, camera.intrinsics, camera.baseline_m)
-    marker = MarkerDetector(panel.marker.dictionary, camera.intrinsics)
-    n_frames = int(round(duration_s * cameras.stereo.rate_hz))
-    valve_positions, marker_positions = [], []
-    for k in range(n_frames):
-        t_s = k / cameras.stereo.rate_hz
-        left, right = camera.render(T_world_body, scene, rng)
-        v = valve.detect(left, right, t_s)
-        if v is not None:
-            valve_positions.append(v.T_camera_object[:3, 3])
-        m = marker.detect(left, t_s, panel.marker.id, panel.marker.size_m, DetectionKind.CONNECTOR)
-        if m is not None:
-            marker_positions.append(m.T_camera_object[:3, 3])
-    return {"frames": n_frames, "valve": np.array(valve_positions), "marker": np.array(marker_positions)}
-
-
 @pytest.fixture(scope="module")
 def result():
-    return static_test(seed=2014)
+    return static_test(np.random.default_rng(2014), duration_s=DURATION_S)
 
 
 def test_static_test_detects_the_valve_and_the_marker_in_every_frame(result):

@@ -46,13 +46,23 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from iauv.geometry import Array, inv_T, make_T, transform_points
+from iauv.geometry import Array, inv_T, make_T, pose_to_T, transform_points
 from iauv.yamlsrc import load_yaml
-from perception.markers import T_panel_connector, T_panel_marker, aruco_dictionary
-from perception.valve import valve_mark_points
-from vehicles.layout import CONFIG_DIR, LayoutConfig, PanelConfig, T_body_stereo
+from perception.markers import MarkerDetector, T_panel_connector, T_panel_marker, aruco_dictionary
+from perception.valve import ValveDetector, valve_mark_points
+from vehicles.hal import DetectionKind
+from vehicles.layout import (
+    CONFIG_DIR,
+    LayoutConfig,
+    PanelConfig,
+    T_body_stereo,
+    T_world_panel,
+    docking_pose_in_panel,
+    load_layout,
+    load_panel,
+)
 from vehicles.stub import render
-from vehicles.stub.camera_config import CameraConfig, CameraIntrinsics
+from vehicles.stub.camera_config import CameraConfig, CameraIntrinsics, load_camera_config
 
 # Appearance: this project's choices (the paper gives none). BGR, 0..255.
 FACE_BGR = (150.0, 150.0, 150.0)          # grey painted panel
@@ -345,3 +355,48 @@ def _hsv_to_bgr(hsv: Sequence[int]) -> tuple[float, float, float]:
     b, g, r = cv2.cvtColor(pixel, cv2.COLOR_HSV2BGR)[0, 0]
     return float(b), float(g), float(r)
 
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The paper's static test (sec. VIII, Fig. 7)
+
+
+def repeatability_mm(positions_m: ArrayLike) -> tuple[float, float]:
+    """Mean and standard deviation (mm) of each estimate's distance to the mean estimate: the paper's
+    repeatability figure for its static test."""
+    P = np.asarray(positions_m, dtype=float).reshape(-1, 3)
+    d = np.linalg.norm(P - P.mean(axis=0), axis=1)
+    return 1000.0 * float(d.mean()), 1000.0 * float(d.std())
+
+
+def static_test(rng: np.random.Generator, duration_s: float = 30.0, valve_angle_rad: float = 0.0,
+                seat_offset_std: tuple[float, float] = (0.002, math.radians(0.2))) -> dict[str, Array | int]:
+    """Docked and still for ``duration_s``; one stereo pair per period of ``cameras.yaml`` ``stereo``, each
+    with new sensor noise; the valve detector on the pair and the marker detector on the left image.
+
+    The vehicle is seated once, off the nominal docked pose by a draw of ``seat_offset_std`` (position in
+    m, attitude in rad), then does not move. Returns ``frames`` and the ``valve`` and ``marker`` position
+    estimates (N x 3, left camera frame), one row per frame where the detector answered.
+    """
+    panel, layout, cameras = load_panel(), load_layout(), load_camera_config()
+    camera = StereoCamera(cameras, panel, layout)
+    T_wp = T_world_panel(panel)
+    pos_std_m, rpy_std_rad = seat_offset_std
+    seat = pose_to_T(rng.normal(0.0, pos_std_m, 3), rng.normal(0.0, rpy_std_rad, 3))
+    T_world_body = T_wp @ docking_pose_in_panel(layout.docked_x_m) @ seat
+    scene = StereoScene(T_wp, valve_angle_rad=valve_angle_rad)
+    valve = ValveDetector(panel.valve, camera.intrinsics, camera.baseline_m)
+    marker = MarkerDetector(panel.marker.dictionary, camera.intrinsics)
+    n_frames = int(round(duration_s * cameras.stereo.rate_hz))
+    valve_positions, marker_positions = [], []
+    for k in range(n_frames):
+        t_s = k * cameras.stereo.period_s
+        left, right = camera.render(T_world_body, scene, rng)
+        v = valve.detect(left, right, t_s)
+        if v is not None:
+            valve_positions.append(v.T_camera_object[:3, 3])
+        m = marker.detect(left, t_s, panel.marker.id, panel.marker.size_m, DetectionKind.CONNECTOR)
+        if m is not None:
+            marker_positions.append(m.T_camera_object[:3, 3])
+    return {"frames": n_frames, "valve": np.array(valve_positions).reshape(-1, 3),
+            "marker": np.array(marker_positions).reshape(-1, 3)}
