@@ -48,17 +48,28 @@ from executive.nodes import (
 class BuiltTree:
     root: Behaviour
     context: MissionContext
-    phases: list[tuple[Behaviour, str]]     # nodes marked ``phase:``, in tree order
-    sources: dict[int, NodeSpec]            # id(node) -> the spec it came from (file, line, column)
+    phases: list[tuple[Behaviour, str]]  # nodes marked ``phase:``, in tree order
+    sources: dict[int, NodeSpec]  # id(node) -> the spec it came from (file, line, column)
 
 
-def build_tree(mission: Mission | NodeSpec, context: MissionContext,
-               substitutions: Mapping[str, BehaviourFactory] | None = None) -> BuiltTree:
+def build_tree(
+    mission: Mission | NodeSpec,
+    context: MissionContext,
+    substitutions: Mapping[str, BehaviourFactory] | None = None,
+) -> BuiltTree:
     """Build the py-trees tree of ``mission`` (or of one resolved node) for the run ``context``."""
     spec = mission.tree if isinstance(mission, Mission) else mission
     builder = _Builder(context, dict(substitutions or {}))
     root = builder.node(spec)
-    return BuiltTree(root=root, context=context, phases=builder.phases, sources=builder.sources)
+    order = {id(node): index for index, node in enumerate(_preorder(root))}
+    phases = sorted(builder.phases, key=lambda item: order[id(item[0])])  # parents before children
+    return BuiltTree(root=root, context=context, phases=phases, sources=builder.sources)
+
+
+def _preorder(node: Behaviour):
+    yield node
+    for child in node.children:
+        yield from _preorder(child)
 
 
 class _Builder:
@@ -86,20 +97,26 @@ class _Builder:
             factory = self.substitutions.get(spec.behaviour) or registry.behaviours()[spec.behaviour]
             return factory(spec.name, spec.params, ctx)
         if kind in ("sequence", "reactive_sequence"):
-            return composites.Sequence(name=spec.name, memory=kind == "sequence",
-                                       children=[self.node(c) for c in spec.children])
+            return composites.Sequence(
+                name=spec.name, memory=kind == "sequence", children=[self.node(c) for c in spec.children]
+            )
         if kind in ("selector", "reactive_selector"):
             memory = kind == "selector"
             if any(c.on_failure for c in spec.children):
                 children = [self._gated(c) for c in spec.children]
                 return RecoverySelector(name=spec.name, memory=memory, children=children, context=ctx)
-            return composites.Selector(name=spec.name, memory=memory,
-                                       children=[self.node(c) for c in spec.children])
+            return composites.Selector(
+                name=spec.name, memory=memory, children=[self.node(c) for c in spec.children]
+            )
         if kind == "parallel":
-            policy = ParallelPolicy.SuccessOnAll(synchronise=True) if spec.options["success"] == "all" \
+            policy = (
+                ParallelPolicy.SuccessOnAll(synchronise=True)
+                if spec.options["success"] == "all"
                 else ParallelPolicy.SuccessOnOne()
-            return composites.Parallel(name=spec.name, policy=policy,
-                                       children=[self.node(c) for c in spec.children])
+            )
+            return composites.Parallel(
+                name=spec.name, policy=policy, children=[self.node(c) for c in spec.children]
+            )
         if kind == "condition":
             assert spec.condition is not None
             return ConditionNode(spec.name, spec.condition, ctx)
@@ -113,8 +130,9 @@ class _Builder:
             return TimeoutNode(spec.name, child, spec.options["timeout_s"], ctx)
         if kind == "guard":
             assert spec.condition is not None
-            return GuardNode(spec.name, child, spec.condition, spec.options["reason"], spec.options["message"],
-                             ctx)
+            return GuardNode(
+                spec.name, child, spec.condition, spec.options["reason"], spec.options["message"], ctx
+            )
         if kind == "inverter":
             return decorators.Inverter(name=spec.name, child=child)
         if kind == "force_success":
@@ -123,7 +141,9 @@ class _Builder:
             return decorators.SuccessIsFailure(name=spec.name, child=child)
         if kind == "repeat":
             times = spec.options["times"]
-            return decorators.Repeat(name=spec.name, child=child, num_success=-1 if times == "forever" else times)
+            return decorators.Repeat(
+                name=spec.name, child=child, num_success=-1 if times == "forever" else times
+            )
         if kind == "once":
             return decorators.OneShot(name=spec.name, child=child, policy=OneShotPolicy.ON_COMPLETION)
         raise ValueError(f"cannot build node kind '{kind}'")  # the loader admits no other kind

@@ -57,7 +57,7 @@ class _Subtree:
     name: str
     definition: SubtreeDef
     doc: SourcedYaml
-    path: Path_              # where its definition sits in doc
+    path: Path_  # where its definition sits in doc
 
 
 @dataclass
@@ -65,7 +65,7 @@ class _Scope:
     """Parameter values visible to a part of the tree (the mission's, or a subtree call's arguments)."""
 
     values: dict[str, Any]
-    owner: str               # "mission 'x'" or "subtree 'y'", for messages
+    owner: str  # "mission 'x'" or "subtree 'y'", for messages
 
 
 def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Mission:
@@ -74,8 +74,9 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -
     return _Loader(Path(path), overrides).load(doc)
 
 
-def parse_mission(text: str, file: str | Path = "<mission>",
-                  overrides: Mapping[str, Any] | None = None) -> Mission:
+def parse_mission(
+    text: str, file: str | Path = "<mission>", overrides: Mapping[str, Any] | None = None
+) -> Mission:
     """Like :func:`load_mission` for text in memory; includes resolve relative to ``file``'s folder."""
     doc = parse_yaml(text, file, error=MissionError)
     return _Loader(Path(file), overrides).load(doc)
@@ -109,23 +110,32 @@ class _Loader:
         values = self._mission_parameters(top, doc)
         scope = _Scope(values, f"mission '{top.mission}'")
         tree = self._node(doc, top.tree, ("tree",), scope, calls=(), parent_kind=None)
-        return Mission(name=top.mission, description=top.description, file=doc.file, parameters=values,
-                       tree=tree, files=list(self.files))
+        return Mission(
+            name=top.mission,
+            description=top.description,
+            file=doc.file,
+            parameters=values,
+            tree=tree,
+            files=list(self.files),
+        )
 
     def _includes(self, model: LibraryFile, doc: SourcedYaml, stack: list[Path]) -> None:
         here = Path(doc.file).parent
         for index, include in enumerate(model.include):
             where = ("include", index)
-            target = (here / include)
+            target = here / include
             resolved = target.resolve()
             try:
                 resolved.relative_to(self.root_dir)
             except ValueError:
-                raise doc.error(MissionError, f"include '{include}' leaves the mission's folder "
-                                f"(includes must stay under the top mission file's directory)",
-                                where) from None
+                raise doc.error(
+                    MissionError,
+                    f"include '{include}' leaves the mission's folder "
+                    f"(includes must stay under the top mission file's directory)",
+                    where,
+                ) from None
             if resolved in stack:
-                chain = " -> ".join(p.name for p in [*stack[stack.index(resolved):], resolved])
+                chain = " -> ".join(p.name for p in [*stack[stack.index(resolved) :], resolved])
                 raise doc.error(MissionError, f"include cycle: {chain}", where)
             if not resolved.is_file():
                 raise doc.error(MissionError, f"include '{include}': no such file", where)
@@ -142,22 +152,40 @@ class _Loader:
             if name in self.subtrees:
                 other = self.subtrees[name]
                 line, _ = other.doc.mark(other.path, key=True)
-                raise doc.error(MissionError, f"subtree '{name}' is already defined at {other.doc.file}:{line}",
-                                ("subtrees", name), key=True)
+                raise doc.error(
+                    MissionError,
+                    f"subtree '{name}' is already defined at {other.doc.file}:{line}",
+                    ("subtrees", name),
+                    key=True,
+                )
             if registry.get(name) is not None or name in CONSTRUCTS:
-                raise doc.error(MissionError, f"subtree name '{name}' is taken by a behaviour or keyword",
-                                ("subtrees", name), key=True)
+                raise doc.error(
+                    MissionError,
+                    f"subtree name '{name}' is taken by a behaviour or keyword",
+                    ("subtrees", name),
+                    key=True,
+                )
             for pname, decl in definition.parameters.items():
                 if not decl.required:
-                    self._check_type(decl, decl.default, doc, ("subtrees", name, "parameters", pname, "default"),
-                                     f"subtree '{name}': parameter '{pname}' default")
+                    self._check_type(
+                        decl,
+                        decl.default,
+                        doc,
+                        ("subtrees", name, "parameters", pname, "default"),
+                        f"subtree '{name}': parameter '{pname}' default",
+                    )
             self.subtrees[name] = _Subtree(name, definition, doc, ("subtrees", name))
 
     def _mission_parameters(self, top: MissionFile, doc: SourcedYaml) -> dict[str, Any]:
         unknown = sorted(set(self.overrides) - set(top.parameters))
         if unknown:
-            raise MissionError(f"unknown parameter '{unknown[0]}' for mission '{top.mission}'; declared: "
-                               f"{', '.join(top.parameters) or 'none'}", file=doc.file, line=1, column=1)
+            raise MissionError(
+                f"unknown parameter '{unknown[0]}' for mission '{top.mission}'; declared: "
+                f"{', '.join(top.parameters) or 'none'}",
+                file=doc.file,
+                line=1,
+                column=1,
+            )
         values = {}
         for name, decl in top.parameters.items():
             where = ("parameters", name)
@@ -165,11 +193,13 @@ class _Loader:
                 value = self.overrides[name]
                 values[name] = self._check_type(decl, value, doc, where, f"parameter '{name}' override")
             elif decl.required:
-                raise doc.error(MissionError, f"parameter '{name}' has no default and was not given", where,
-                                key=True)
+                raise doc.error(
+                    MissionError, f"parameter '{name}' has no default and was not given", where, key=True
+                )
             else:
-                values[name] = self._check_type(decl, decl.default, doc, (*where, "default"),
-                                                f"parameter '{name}' default")
+                values[name] = self._check_type(
+                    decl, decl.default, doc, (*where, "default"), f"parameter '{name}' default"
+                )
         return values
 
     @staticmethod
@@ -183,33 +213,56 @@ class _Loader:
             "dict": isinstance(value, dict),
         }[decl.type]
         if not ok:
-            raise doc.error(MissionError, f"{what} must be of type {decl.type}, got "
-                            f"{type(value).__name__} {value!r}", where)
+            raise doc.error(
+                MissionError,
+                f"{what} must be of type {decl.type}, got {type(value).__name__} {value!r}",
+                where,
+            )
         return float(value) if decl.type == "float" else value
 
     # -- validation helpers ---------------------------------------------------------------------------
     @staticmethod
-    def _validate(model: type[pydantic.BaseModel], doc: SourcedYaml, data: Any, prefix: Path_, what: str,
-                  refs: Mapping[Path_, str] | None = None) -> Any:
+    def _validate(
+        model: type[pydantic.BaseModel],
+        doc: SourcedYaml,
+        data: Any,
+        prefix: Path_,
+        what: str,
+        refs: Mapping[Path_, str] | None = None,
+    ) -> Any:
         try:
             return model.model_validate(data)
         except pydantic.ValidationError as exc:
             err = first_error(exc)
-            loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and not _is_data_key(data, p)
-                                                      and p in ("int", "float", "str", "constrained-int")))
-            loc = tuple(p for p in loc if not (isinstance(p, str) and p.startswith(("literal[", "function-"))))
+            loc = tuple(
+                p
+                for p in err["loc"]
+                if not (
+                    isinstance(p, str)
+                    and not _is_data_key(data, p)
+                    and p in ("int", "float", "str", "constrained-int")
+                )
+            )
+            loc = tuple(
+                p for p in loc if not (isinstance(p, str) and p.startswith(("literal[", "function-")))
+            )
             path = prefix + loc
             message = describe_validation_error(err)
             if refs:
-                ref = next((refs[path[:n]] for n in range(len(path), len(prefix), -1) if path[:n] in refs), None)
+                ref = next(
+                    (refs[path[:n]] for n in range(len(path), len(prefix), -1) if path[:n] in refs), None
+                )
                 if ref:
-                    message = message.replace(f"'{'.'.join(map(str, loc))}'",
-                                              f"'{'.'.join(map(str, loc))}' (from ${ref})", 1)
-            raise doc.error(MissionError, f"{what}: {message}", path,
-                            key=err["type"] == "extra_forbidden") from None
+                    message = message.replace(
+                        f"'{'.'.join(map(str, loc))}'", f"'{'.'.join(map(str, loc))}' (from ${ref})", 1
+                    )
+            raise doc.error(
+                MissionError, f"{what}: {message}", path, key=err["type"] == "extra_forbidden"
+            ) from None
 
-    def _substitute(self, value: Any, doc: SourcedYaml, path: Path_, scope: _Scope,
-                    refs: dict[Path_, str]) -> Any:
+    def _substitute(
+        self, value: Any, doc: SourcedYaml, path: Path_, scope: _Scope, refs: dict[Path_, str]
+    ) -> Any:
         if isinstance(value, str):
             if value.startswith("$$"):
                 return value[1:]
@@ -218,13 +271,19 @@ class _Loader:
                 name = match.group(1)
                 if name not in scope.values:
                     declared = ", ".join(f"${k}" for k in scope.values) or "none"
-                    raise doc.error(MissionError, f"undeclared parameter '${name}' in {scope.owner} "
-                                    f"(declared: {declared})", path)
+                    raise doc.error(
+                        MissionError,
+                        f"undeclared parameter '${name}' in {scope.owner} (declared: {declared})",
+                        path,
+                    )
                 refs[path] = name
                 return scope.values[name]
             if value.startswith("$"):
-                raise doc.error(MissionError, f"'{value}' is not a parameter reference (write $name; "
-                                f"a literal '$' is written '$$')", path)
+                raise doc.error(
+                    MissionError,
+                    f"'{value}' is not a parameter reference (write $name; a literal '$' is written '$$')",
+                    path,
+                )
             return value
         if isinstance(value, dict):
             return {k: self._substitute(v, doc, (*path, k), scope, refs) for k, v in value.items()}
@@ -233,19 +292,36 @@ class _Loader:
         return value
 
     # -- nodes ---------------------------------------------------------------------------------------
-    def _node(self, doc: SourcedYaml, raw: Any, path: Path_, scope: _Scope, calls: tuple[str, ...],
-              parent_kind: str | None) -> NodeSpec:
+    def _node(
+        self,
+        doc: SourcedYaml,
+        raw: Any,
+        path: Path_,
+        scope: _Scope,
+        calls: tuple[str, ...],
+        parent_kind: str | None,
+    ) -> NodeSpec:
         line, column = doc.mark(path)
         if not isinstance(raw, dict):
-            raise doc.error(MissionError, f"a node must be a mapping with one kind key (e.g. 'sequence:'), "
-                            f"got {_type_word(raw)}", path)
+            raise doc.error(
+                MissionError,
+                f"a node must be a mapping with one kind key (e.g. 'sequence:'), got {_type_word(raw)}",
+                path,
+            )
         kinds = [k for k in raw if k not in COMMON_KEYS]
         if not kinds:
-            raise doc.error(MissionError, "node has no kind: expected a construct (sequence, selector, "
-                            "retry, ...) or a behaviour name", path)
+            raise doc.error(
+                MissionError,
+                "node has no kind: expected a construct (sequence, selector, retry, ...) or a behaviour name",
+                path,
+            )
         if len(kinds) > 1:
-            raise doc.error(MissionError, f"node has more than one kind: '{kinds[0]}' and '{kinds[1]}' "
-                            f"(put them in a sequence)", (*path, kinds[1]), key=True)
+            raise doc.error(
+                MissionError,
+                f"node has more than one kind: '{kinds[0]}' and '{kinds[1]}' (put them in a sequence)",
+                (*path, kinds[1]),
+                key=True,
+            )
         kind_key = kinds[0]
         kind = str(kind_key)
         name = raw.get("name")
@@ -262,13 +338,26 @@ class _Loader:
             spec.phase = phase or spec.phase
             spec.on_failure = on_failure or spec.on_failure
             return spec
-        spec = NodeSpec(kind=kind, name=name or kind, file=doc.file, line=line, column=column, phase=phase,
-                        on_failure=on_failure, explicit_name=name is not None)
+        spec = NodeSpec(
+            kind=kind,
+            name=name or kind,
+            file=doc.file,
+            line=line,
+            column=column,
+            phase=phase,
+            on_failure=on_failure,
+            explicit_name=name is not None,
+        )
         if kind in ("sequence", "reactive_sequence", "selector", "reactive_selector"):
             if not isinstance(body, list) or not body:
-                raise doc.error(MissionError, f"{kind}: expected a non-empty list of child nodes, got "
-                                f"{_type_word(body)}", body_path)
-            spec.children = [self._node(doc, c, (*body_path, i), scope, calls, kind) for i, c in enumerate(body)]
+                raise doc.error(
+                    MissionError,
+                    f"{kind}: expected a non-empty list of child nodes, got {_type_word(body)}",
+                    body_path,
+                )
+            spec.children = [
+                self._node(doc, c, (*body_path, i), scope, calls, kind) for i, c in enumerate(body)
+            ]
         elif kind == "condition":
             spec.condition = self._condition(doc, body, body_path, scope)
         elif kind in CONSTRUCTS:
@@ -277,48 +366,66 @@ class _Loader:
             self._behaviour(doc, spec, body, body_path, scope, name)
         return spec
 
-    def _on_failure(self, doc: SourcedYaml, raw: dict, path: Path_, parent_kind: str | None) -> tuple[str, ...]:
+    def _on_failure(
+        self, doc: SourcedYaml, raw: dict, path: Path_, parent_kind: str | None
+    ) -> tuple[str, ...]:
         if "on_failure" not in raw:
             return ()
         where = (*path, "on_failure")
         if parent_kind not in ("selector", "reactive_selector"):
-            raise doc.error(MissionError, "'on_failure' is only allowed on a child of a selector", where,
-                            key=True)
+            raise doc.error(
+                MissionError, "'on_failure' is only allowed on a child of a selector", where, key=True
+            )
         value = raw["on_failure"]
         reasons = [value] if isinstance(value, str) else value
-        if not isinstance(reasons, list) or not reasons or not all(
-                isinstance(r, str) and _REASON.match(r) for r in reasons):
-            raise doc.error(MissionError, "'on_failure' must be a reason code (UPPER_SNAKE_CASE) or a list "
-                            "of them", where)
+        if (
+            not isinstance(reasons, list)
+            or not reasons
+            or not all(isinstance(r, str) and _REASON.match(r) for r in reasons)
+        ):
+            raise doc.error(
+                MissionError, "'on_failure' must be a reason code (UPPER_SNAKE_CASE) or a list of them", where
+            )
         return tuple(reasons)
 
-    def _construct(self, doc: SourcedYaml, spec: NodeSpec, body: Any, path: Path_, scope: _Scope,
-                   calls: tuple[str, ...]) -> None:
+    def _construct(
+        self, doc: SourcedYaml, spec: NodeSpec, body: Any, path: Path_, scope: _Scope, calls: tuple[str, ...]
+    ) -> None:
         kind = spec.kind
         if not isinstance(body, dict):
-            raise doc.error(MissionError, f"{kind}: expected a mapping of its fields, got {_type_word(body)}",
-                            path)
+            raise doc.error(
+                MissionError, f"{kind}: expected a mapping of its fields, got {_type_word(body)}", path
+            )
         node_fields = {"child", "children", "body", "cleanup", "condition"}
         refs: dict[Path_, str] = {}
-        data = {k: (v if k in node_fields else self._substitute(v, doc, (*path, k), scope, refs))
-                for k, v in body.items()}
+        data = {
+            k: (v if k in node_fields else self._substitute(v, doc, (*path, k), scope, refs))
+            for k, v in body.items()
+        }
         model = self._validate(BODY_MODELS[kind], doc, data, path, kind, refs)
         if kind == "parallel":
             spec.options["success"] = model.success
-            spec.children = [self._node(doc, c, (*path, "children", i), scope, calls, kind)
-                             for i, c in enumerate(model.children)]
+            spec.children = [
+                self._node(doc, c, (*path, "children", i), scope, calls, kind)
+                for i, c in enumerate(model.children)
+            ]
             return
         if kind == "try":
-            spec.children = [self._node(doc, model.body, (*path, "body"), scope, calls, kind),
-                             self._node(doc, model.cleanup, (*path, "cleanup"), scope, calls, kind)]
+            spec.children = [
+                self._node(doc, model.body, (*path, "body"), scope, calls, kind),
+                self._node(doc, model.cleanup, (*path, "cleanup"), scope, calls, kind),
+            ]
             return
         spec.children = [self._node(doc, model.child, (*path, "child"), scope, calls, kind)]
         if kind == "retry":
             spec.options["attempts"] = model.attempts
             if model.attempt_key is not None:
                 if not all(p.isidentifier() for p in model.attempt_key.split(".")):
-                    raise doc.error(MissionError, "retry: 'attempt_key' must be dot-separated names",
-                                    (*path, "attempt_key"))
+                    raise doc.error(
+                        MissionError,
+                        "retry: 'attempt_key' must be dot-separated names",
+                        (*path, "attempt_key"),
+                    )
                 spec.options["attempt_key"] = model.attempt_key
         elif kind == "timeout":
             spec.options["timeout_s"] = float(model.timeout_s)
@@ -331,30 +438,50 @@ class _Loader:
 
     def _condition(self, doc: SourcedYaml, raw: Any, path: Path_, scope: _Scope) -> Condition:
         if not isinstance(raw, dict):
-            raise doc.error(MissionError, f"condition: expected a mapping (key/op/value, all, any or not), "
-                            f"got {_type_word(raw)}", path)
+            raise doc.error(
+                MissionError,
+                f"condition: expected a mapping (key/op/value, all, any or not), got {_type_word(raw)}",
+                path,
+            )
         for combinator in ("all", "any"):
             if combinator in raw:
                 extra = sorted(set(raw) - {combinator})
                 if extra:
-                    raise doc.error(MissionError, f"condition: unknown key '{extra[0]}' beside '{combinator}'",
-                                    (*path, extra[0]), key=True)
+                    raise doc.error(
+                        MissionError,
+                        f"condition: unknown key '{extra[0]}' beside '{combinator}'",
+                        (*path, extra[0]),
+                        key=True,
+                    )
                 items = raw[combinator]
                 if not isinstance(items, list) or not items:
-                    raise doc.error(MissionError, f"condition: '{combinator}' needs a non-empty list of "
-                                    f"conditions", (*path, combinator))
-                parts = tuple(self._condition(doc, c, (*path, combinator, i), scope) for i, c in enumerate(items))
+                    raise doc.error(
+                        MissionError,
+                        f"condition: '{combinator}' needs a non-empty list of conditions",
+                        (*path, combinator),
+                    )
+                parts = tuple(
+                    self._condition(doc, c, (*path, combinator, i), scope) for i, c in enumerate(items)
+                )
                 return AllOf(parts) if combinator == "all" else AnyOf(parts)
         if "not" in raw:
             extra = sorted(set(raw) - {"not"})
             if extra:
-                raise doc.error(MissionError, f"condition: unknown key '{extra[0]}' beside 'not'",
-                                (*path, extra[0]), key=True)
+                raise doc.error(
+                    MissionError,
+                    f"condition: unknown key '{extra[0]}' beside 'not'",
+                    (*path, extra[0]),
+                    key=True,
+                )
             return Not(self._condition(doc, raw["not"], (*path, "not"), scope))
         extra = sorted(set(map(str, raw)) - {"key", "op", "value"})
         if extra:
-            raise doc.error(MissionError, f"condition: unknown key '{extra[0]}' (expected key, op, value; or "
-                            f"all, any, not)", (*path, extra[0]), key=True)
+            raise doc.error(
+                MissionError,
+                f"condition: unknown key '{extra[0]}' (expected key, op, value; or all, any, not)",
+                (*path, extra[0]),
+                key=True,
+            )
         for required in ("key", "op"):
             if required not in raw:
                 raise doc.error(MissionError, f"condition: missing required key '{required}'", path)
@@ -375,14 +502,19 @@ class _Loader:
             raise doc.error(MissionError, f"condition: {problem}", (*path, where))
         return Comparison(key=key, op=op, value=value)
 
-    def _behaviour(self, doc: SourcedYaml, spec: NodeSpec, body: Any, path: Path_, scope: _Scope,
-                   name: str | None) -> None:
+    def _behaviour(
+        self, doc: SourcedYaml, spec: NodeSpec, body: Any, path: Path_, scope: _Scope, name: str | None
+    ) -> None:
         kind = spec.kind
         cls = registry.get(kind)
         if cls is None:
             if kind in self.subtrees:
-                raise doc.error(MissionError, f"'{kind}' is a subtree; call it with "
-                                f"'call: {{subtree: {kind}}}'", path[:-1] + (kind,), key=True)
+                raise doc.error(
+                    MissionError,
+                    f"'{kind}' is a subtree; call it with 'call: {{subtree: {kind}}}'",
+                    path[:-1] + (kind,),
+                    key=True,
+                )
             known = [*registry.behaviours(), *CONSTRUCTS]
             close = difflib.get_close_matches(kind, known, n=1)
             hint = f"; did you mean '{close[0]}'?" if close else "; `iauv behaviours` lists them"
@@ -390,8 +522,9 @@ class _Loader:
         if body is None:
             body = {}
         if not isinstance(body, dict):
-            raise doc.error(MissionError, f"{kind}: expected a mapping of parameters, got {_type_word(body)}",
-                            path)
+            raise doc.error(
+                MissionError, f"{kind}: expected a mapping of parameters, got {_type_word(body)}", path
+            )
         refs: dict[Path_, str] = {}
         data = self._substitute(body, doc, path, scope, refs)
         params_model = cls.Params
@@ -402,8 +535,12 @@ class _Loader:
             if err["type"] == "extra_forbidden":
                 field_name = str(err["loc"][-1])
                 expected = ", ".join(params_model.model_fields) or "none"
-                raise doc.error(MissionError, f"{kind}: unknown parameter '{field_name}' (parameters: "
-                                f"{expected})", (*path, *err["loc"]), key=True) from None
+                raise doc.error(
+                    MissionError,
+                    f"{kind}: unknown parameter '{field_name}' (parameters: {expected})",
+                    (*path, *err["loc"]),
+                    key=True,
+                ) from None
             if err["type"] == "missing" and len(err["loc"]) == 1:
                 raise doc.error(MissionError, f"{kind}: missing parameter '{err['loc'][0]}'", path) from None
             self._validate(params_model, doc, data, path, kind, refs)
@@ -412,32 +549,53 @@ class _Loader:
         spec.params = params
         spec.name = name or kind
 
-    def _call(self, doc: SourcedYaml, body: Any, path: Path_, scope: _Scope, calls: tuple[str, ...],
-              name: str | None) -> NodeSpec:
+    def _call(
+        self,
+        doc: SourcedYaml,
+        body: Any,
+        path: Path_,
+        scope: _Scope,
+        calls: tuple[str, ...],
+        name: str | None,
+    ) -> NodeSpec:
         if isinstance(body, str):
             raise doc.error(MissionError, f"call: write 'call: {{subtree: {body}}}'", path)
         if not isinstance(body, dict):
-            raise doc.error(MissionError, f"call: expected a mapping with 'subtree' and 'args', got "
-                            f"{_type_word(body)}", path)
+            raise doc.error(
+                MissionError,
+                f"call: expected a mapping with 'subtree' and 'args', got {_type_word(body)}",
+                path,
+            )
         refs: dict[Path_, str] = {}
-        data = {k: (self._substitute(v, doc, (*path, k), scope, refs) if k == "args" else v)
-                for k, v in body.items()}
+        data = {
+            k: (self._substitute(v, doc, (*path, k), scope, refs) if k == "args" else v)
+            for k, v in body.items()
+        }
         model = self._validate(BODY_MODELS["call"], doc, data, path, "call", refs)
         subtree = self.subtrees.get(model.subtree)
         if subtree is None:
             known = ", ".join(sorted(self.subtrees)) or "none"
-            raise doc.error(MissionError, f"call: unknown subtree '{model.subtree}' (defined: {known})",
-                            (*path, "subtree"))
+            raise doc.error(
+                MissionError,
+                f"call: unknown subtree '{model.subtree}' (defined: {known})",
+                (*path, "subtree"),
+            )
         if model.subtree in calls:
-            chain = " -> ".join([*calls[calls.index(model.subtree):], model.subtree])
-            raise doc.error(MissionError, f"call: subtree '{model.subtree}' calls itself ({chain})",
-                            (*path, "subtree"))
+            chain = " -> ".join([*calls[calls.index(model.subtree) :], model.subtree])
+            raise doc.error(
+                MissionError, f"call: subtree '{model.subtree}' calls itself ({chain})", (*path, "subtree")
+            )
         declared = subtree.definition.parameters
         values: dict[str, Any] = {}
         for arg in model.args:
             if arg not in declared:
-                raise doc.error(MissionError, f"call {model.subtree}: unknown argument '{arg}' (parameters: "
-                                f"{', '.join(declared) or 'none'})", (*path, "args", arg), key=True)
+                raise doc.error(
+                    MissionError,
+                    f"call {model.subtree}: unknown argument '{arg}' (parameters: "
+                    f"{', '.join(declared) or 'none'})",
+                    (*path, "args", arg),
+                    key=True,
+                )
         for pname, decl in declared.items():
             if pname in model.args:
                 what = f"call {model.subtree}: argument '{pname}'"
@@ -449,8 +607,14 @@ class _Loader:
             else:
                 values[pname] = float(decl.default) if decl.type == "float" else decl.default
         inner = _Scope(values, f"subtree '{model.subtree}'")
-        spec = self._node(subtree.doc, subtree.definition.tree, (*subtree.path, "tree"), inner,
-                          (*calls, model.subtree), parent_kind=None)
+        spec = self._node(
+            subtree.doc,
+            subtree.definition.tree,
+            (*subtree.path, "tree"),
+            inner,
+            (*calls, model.subtree),
+            parent_kind=None,
+        )
         if name is not None:
             spec.name, spec.explicit_name = name, True
         elif not spec.explicit_name:
@@ -466,4 +630,5 @@ def _type_word(value: Any) -> str:
     if value is None:
         return "nothing"
     return {dict: "a mapping", list: "a list", str: f"the string {value!r}", bool: f"{value}"}.get(
-        type(value), f"{type(value).__name__} {value!r}")
+        type(value), f"{type(value).__name__} {value!r}"
+    )

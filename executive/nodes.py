@@ -39,8 +39,14 @@ from executive.conditions import Condition, StateReader, describe
 class RetryNode(Retry):
     """``retry``: up to ``attempts`` attempts of the child; exposes the attempt number."""
 
-    def __init__(self, name: str, child: Behaviour, attempts: int, context: MissionContext,
-                 attempt_key: str | None = None) -> None:
+    def __init__(
+        self,
+        name: str,
+        child: Behaviour,
+        attempts: int,
+        context: MissionContext,
+        attempt_key: str | None = None,
+    ) -> None:
         super().__init__(name=name, child=child, num_failures=attempts)
         self._key = attempt_key.replace(".", "/") if attempt_key else None
         self._client = None
@@ -101,8 +107,15 @@ class TimeoutNode(Decorator):
 class GuardNode(Decorator):
     """``guard``: run the child while the condition holds; fail with ``reason`` when it turns false."""
 
-    def __init__(self, name: str, child: Behaviour, condition: Condition, reason: str, message: str,
-                 context: MissionContext) -> None:
+    def __init__(
+        self,
+        name: str,
+        child: Behaviour,
+        condition: Condition,
+        reason: str,
+        message: str,
+        context: MissionContext,
+    ) -> None:
         super().__init__(name=name, child=child)
         self.condition = condition
         self.reason = reason
@@ -117,8 +130,9 @@ class GuardNode(Decorator):
             if self.decorated.status == Status.RUNNING:
                 self.decorated.stop(Status.INVALID)
             self.feedback_message = f"{self.reason}: {self.message}"
-            self.context.report.add_failure(node=self.name, reason=self.reason, message=self.message,
-                                            t_s=self.context.now_s())
+            self.context.report.add_failure(
+                node=self.name, reason=self.reason, message=self.message, t_s=self.context.now_s()
+            )
             self.stop(Status.FAILURE)
             yield self
             return
@@ -155,7 +169,9 @@ class RecoverySelector(Selector):
 class FailureGate(Decorator):
     """``on_failure: [REASON, ...]`` on a selector child: enter only after a failure with one of them."""
 
-    def __init__(self, name: str, child: Behaviour, reasons: tuple[str, ...], context: MissionContext) -> None:
+    def __init__(
+        self, name: str, child: Behaviour, reasons: tuple[str, ...], context: MissionContext
+    ) -> None:
         super().__init__(name=name, child=child)
         self.reasons = reasons
         self.context = context
@@ -246,6 +262,12 @@ def halt(root: Behaviour) -> None:
 
 
 __all__ = [
-    "ConditionNode", "FailureGate", "GuardNode", "RecoverySelector", "RetryNode", "TimeoutNode", "TryNode",
+    "ConditionNode",
+    "FailureGate",
+    "GuardNode",
+    "RecoverySelector",
+    "RetryNode",
+    "TimeoutNode",
+    "TryNode",
     "halt",
 ]

@@ -308,13 +308,15 @@ class MissionRunner:
 
     def _report_progress(self, now_s: float, start_s: float, next_s: float, tracker: _PhaseTracker) -> float:
         stamp = f"[{now_s - start_s:7.1f} s]"
-        for event in tracker.events:  # at most a few phase lines per progress interval
+        periodic = now_s >= next_s - 1e-9
+        if periodic:
+            self._phase_lines = 0
+        for event in tracker.events:  # at most three phase lines per progress interval
             if self._phase_lines < 3:
                 self.progress(f"{stamp} {event}")
             self._phase_lines += 1
         tracker.events.clear()
-        if now_s >= next_s - 1e-9:
-            self._phase_lines = 0
+        if periodic:
             phase = tracker.current() or "-"
             self.progress(f"{stamp} phase {phase} | {active_branch(self.root)}")
             next_s += self.config.progress_interval_s * max(1, int((now_s - next_s)
