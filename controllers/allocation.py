@@ -61,7 +61,8 @@ class ThrusterAllocator:
         tau = np.asarray(wrench_n, dtype=float).reshape(6)
         f = self.B_pinv @ tau
         ratio = np.max(np.abs(f) / self.max_thrust_n) if f.size else 0.0
-        self.last_scale = 1.0 / ratio if ratio > 1.0 else 1.0
+        # A thruster exactly at its limit (up to rounding) is feasible, not saturated.
+        self.last_scale = 1.0 / ratio if ratio > 1.0 + 1e-9 else 1.0
         return f * self.last_scale
 
     def allocate(self, wrench_n: ArrayLike) -> Array:

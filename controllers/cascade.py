@@ -32,7 +32,8 @@ thrust. A request from the same requester and of the same kind replaces the prev
 Loop state: a DoF's pose integrator is reset when the DoF leaves POSE mode, and its velocity integrator
 when the velocity loop stops being used (the DoF goes to WRENCH or idle). Switching between POSE and TWIST
 keeps the velocity integrator, so what it had learnt (a current, say) carries over without a bump. A gap
-between updates longer than ``max_update_interval_s`` resets every loop.
+between updates longer than ``max_update_interval_s`` resets every loop; the first update after that (and
+the very first one) integrates over the nominal ``control_period_s``.
 
 Simplifications: roll and pitch are passive on the Girona 500 (righting moment from its buoyancy and
 weight) and are not controlled; requests on them are ignored and the wrench on them is zero. The pose loop
@@ -41,7 +42,7 @@ only one of ``x`` and ``y`` acts through the body axis of the same index only, s
 aligned with the world axes part of that correction is dropped; poses on ``x`` and ``y`` go together in
 practice (homing).
 
->>> from vehicles.hal import MotionRequest, RequestKind, axes_mask
+>>> from vehicles.hal import MotionRequest, NavigationEstimate, RequestKind, axes_mask
 >>> ctl = CascadeController()
 >>> ctl.request(MotionRequest(RequestKind.POSE, (0, 0, 5.0, 0, 0, 0), axes_mask("z"), "depth", stamp_s=0.0))
 >>> u = ctl.update(0.0, [0, 0, 4.0], [0, 0, 0], [0, 0, 0], [0, 0, 0])
@@ -69,7 +70,7 @@ from controllers.merge import (
 )
 from controllers.pid import PID
 from iauv.geometry import Array, rpy_to_R, wrap_angle
-from vehicles.hal import MotionRequest, RequestKind
+from vehicles.hal import MotionRequest, NavigationEstimate, RequestKind
 from vehicles.params import VehicleParams, load_vehicle_params
 
 CONTROLLED_DOFS = (0, 1, 2, 5)     # x/u, y/v, z/w, yaw/r; roll and pitch are passive
@@ -94,9 +95,9 @@ class CascadeController:
         added = np.asarray(self.params.added_mass, dtype=float)
         inertia = np.asarray(self.params.inertia_kgm2, dtype=float)
         self.mass = np.concatenate([self.params.mass_kg + added[:3], inertia + added[3:]])
-        lin_limit = float(max(self.max_velocity[0], self.max_velocity[1]))
-        pose_limits = {0: lin_limit, 1: lin_limit, 2: float(self.max_velocity[2]),
-                       5: float(self.max_velocity[5])}
+        # The linear pose PIDs are not clamped one by one: their outputs are scaled together to the velocity
+        # limits in the body frame (keeping the direction of travel), and told what was applied.
+        pose_limits = {0: math.inf, 1: math.inf, 2: math.inf, 5: float(self.max_velocity[5])}
         self._pose_pid = {d: _pid(g, pose_limits[d]) for d, g in self.gains.pose.by_dof().items()}
         self._vel_pid = {d: _pid(g, float(self.max_wrench[d]))
                          for d, g in self.gains.velocity.by_dof().items()}
@@ -177,10 +178,14 @@ class CascadeController:
         acceleration it asks for over the next step (fed forward through the mass)."""
         ref = self._twist_ref[d]
         if not np.isfinite(ref):
-            # Entering TWIST mode: start from the previous setpoint (from the pose loop) or the measured
-            # velocity, so there is no bump.
             last = self.last_twist_setpoint[d]
-            ref = float(last) if np.isfinite(last) else float(measured)
+            if np.isfinite(last):
+                ref = float(last)          # from the pose loop: continue from its setpoint, no bump
+            else:
+                # From idle or wrench: start from the measured velocity when speeding up (that is what
+                # the shaping is for), but take a request to slow down at once: the point of the segment
+                # [0, measured] nearest the target.
+                ref = min(max(target, min(0.0, measured)), max(0.0, measured))
         alpha = 1.0 - math.exp(-dt / self.gains.twist_reference_time_constant_s) if dt > 0 else 0.0
         nxt = ref + (target - ref) * alpha
         self._twist_ref[d] = nxt
@@ -196,7 +201,7 @@ class CascadeController:
         if self._last_t is None or now_s - self._last_t > self.gains.max_update_interval_s:
             if self._last_t is not None:
                 self.reset()
-            dt = 0.0
+            dt = self.gains.control_period_s      # first step (or after a gap): the nominal period
         else:
             dt = max(0.0, now_s - self._last_t)
         self._last_t = now_s
@@ -245,6 +250,10 @@ class CascadeController:
         else:
             self.last_setpoints = self.allocator.allocate(tau)
         return self.last_setpoints.copy()
+
+    def update_from_estimate(self, nav: NavigationEstimate) -> Array:
+        """:meth:`update` from a navigation estimate, at the estimate's time."""
+        return self.update(nav.t_s, nav.position_m, nav.rpy_rad, nav.velocity_mps, nav.angular_velocity_radps)
 
     def _pose_loop(self, command: MergedCommand, modes: Sequence[ControlMode | None], eta_pos: Array,
                    rpy: Array, nu: Array, dt: float, twist_sp: Array) -> None:

@@ -141,7 +141,7 @@ def merge_requests(requests: Sequence[MotionRequest], now_s: float, *,
     conflicts = find_conflicts(active, pose_tolerance=pose_tolerance)
     if conflicts:
         raise RequestConflictError("; ".join(conflicts))
-    # Deterministic order (sums of floats do not depend on the order the requests arrived in).
+    # Deterministic order; the sums are exactly rounded (fsum), so they do not depend on it either.
     active.sort(key=lambda r: (-int(r.priority), r.requester, r.kind.value))
 
     dofs: list[DofCommand | None] = []
@@ -159,8 +159,8 @@ def merge_requests(requests: Sequence[MotionRequest], now_s: float, *,
             mode=_MODE_OF_KIND[kind],
             priority=top,
             pose=float(poses[0]) if poses else None,
-            twist=float(sum(r.values[dof] for r in level if r.kind is RequestKind.TWIST)),
-            wrench=float(sum(r.values[dof] for r in level if r.kind is RequestKind.WRENCH)),
+            twist=math.fsum(r.values[dof] for r in level if r.kind is RequestKind.TWIST),
+            wrench=math.fsum(r.values[dof] for r in level if r.kind is RequestKind.WRENCH),
             requesters=tuple(dict.fromkeys(r.requester for r in level)),
         ))
     return MergedCommand(tuple(dofs))
