@@ -78,8 +78,12 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("mission", nargs="?", help="mission file (default: the bundled TRITON or dock mission)")
     run.add_argument("--scenario", help="scenario file (start pose, currents, noise, faults)")
     run.add_argument("--seed", type=_seed, default=0, help="seed of the run's random generator (default 0)")
-    run.add_argument("--perception", choices=("images", "model"), default="model",
-                     help="render camera images and run the detectors, or use the detection error model")
+    run.add_argument(
+        "--perception",
+        choices=("images", "model"),
+        default="model",
+        help="render camera images and run the detectors, or use the detection error model",
+    )
     run.add_argument("--json", metavar="PATH|-", help="write the JSON summary to PATH, or to stdout with -")
     run.add_argument("--timeout-s", type=_positive_s, default=None, help="mission timeout (s, default 3600)")
     run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")

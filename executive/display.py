@@ -23,8 +23,13 @@ FORMATS = ("ascii", "unicode", "dot", "svg")
 
 # Fill colours by node family (this project's choice, in the spirit of py-trees' dot colours).
 _COLOURS = {
-    "sequence": "#f4a582", "reactive_sequence": "#f4a582", "selector": "#92c5de",
-    "reactive_selector": "#92c5de", "parallel": "#fddbc7", "try": "#d1e5f0", "condition": "#e0e0e0",
+    "sequence": "#f4a582",
+    "reactive_sequence": "#f4a582",
+    "selector": "#92c5de",
+    "reactive_selector": "#92c5de",
+    "parallel": "#fddbc7",
+    "try": "#d1e5f0",
+    "condition": "#e0e0e0",
 }
 _DECORATOR_COLOUR = "#fff7bc"
 _BEHAVIOUR_COLOUR = "#b8e186"
@@ -54,7 +59,7 @@ def render(mission: Mission, fmt: str) -> str:
 def _kind(built: BuiltTree, node: Behaviour) -> str:
     spec = built.sources.get(id(node))
     if spec is None:
-        return "on_failure"          # the gate the builder adds in front of a recovery branch
+        return "on_failure"  # the gate the builder adds in front of a recovery branch
     return spec.behaviour or spec.kind
 
 
@@ -79,8 +84,11 @@ def _colour(built: BuiltTree, node: Behaviour) -> str:
 
 
 def to_dot(built: BuiltTree, title: str) -> str:
-    lines = [f'digraph "{_dot_escape(title)}" {{', "  graph [rankdir=TB, ordering=out];",
-             '  node [shape=box, style="rounded,filled", fontname="Helvetica", fontsize=11];']
+    lines = [
+        f'digraph "{_dot_escape(title)}" {{',
+        "  graph [rankdir=TB, ordering=out];",
+        '  node [shape=box, style="rounded,filled", fontname="Helvetica", fontsize=11];',
+    ]
     ids: dict[int, str] = {}
     for index, node in enumerate(_preorder(built.root)):
         ids[id(node)] = f"n{index}"
@@ -137,28 +145,38 @@ def to_svg(built: BuiltTree, title: str) -> str:
     depth = max(b.depth for b in boxes)
     total_w = next_slot[0] * slot + GAP_X
     total_h = (depth + 1) * (height + GAP_Y) + 30
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{total_w:.0f}" height="{total_h:.0f}" '
-           f'viewBox="0 0 {total_w:.0f} {total_h:.0f}" font-family="Helvetica, Arial, sans-serif" '
-           f'font-size="11">',
-           f"<title>{escape(title)}</title>",
-           f'<text x="{GAP_X}" y="18" font-size="14" font-weight="bold">{escape(title)}</text>']
+    out = [
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{total_w:.0f}" height="{total_h:.0f}" '
+        f'viewBox="0 0 {total_w:.0f} {total_h:.0f}" font-family="Helvetica, Arial, sans-serif" '
+        f'font-size="11">',
+        f"<title>{escape(title)}</title>",
+        f'<text x="{GAP_X}" y="18" font-size="14" font-weight="bold">{escape(title)}</text>',
+    ]
 
     def top(box: _Box) -> float:
         return 30 + box.depth * (height + GAP_Y)
 
     for box in boxes:
         for child in box.children:
-            out.append(f'<line x1="{box.x:.1f}" y1="{top(box) + height:.1f}" x2="{child.x:.1f}" '
-                       f'y2="{top(child):.1f}" stroke="#555" stroke-width="1"/>')
+            out.append(
+                f'<line x1="{box.x:.1f}" y1="{top(box) + height:.1f}" x2="{child.x:.1f}" '
+                f'y2="{top(child):.1f}" stroke="#555" stroke-width="1"/>'
+            )
     for box in boxes:
         x0, y0 = box.x - width / 2, top(box)
-        out.append(f'<g><rect x="{x0:.1f}" y="{y0:.1f}" width="{width:.1f}" height="{height:.1f}" rx="6" '
-                   f'fill="{_colour(built, box.node)}" stroke="#333"/>')
-        out.append(f'<text x="{box.x:.1f}" y="{y0 + PAD / 2 + LINE_H - 3:.1f}" text-anchor="middle" '
-                   f'font-weight="bold">{escape(box.lines[0])}</text>')
+        out.append(
+            f'<g><rect x="{x0:.1f}" y="{y0:.1f}" width="{width:.1f}" height="{height:.1f}" rx="6" '
+            f'fill="{_colour(built, box.node)}" stroke="#333"/>'
+        )
+        out.append(
+            f'<text x="{box.x:.1f}" y="{y0 + PAD / 2 + LINE_H - 3:.1f}" text-anchor="middle" '
+            f'font-weight="bold">{escape(box.lines[0])}</text>'
+        )
         if box.lines[1]:
-            out.append(f'<text x="{box.x:.1f}" y="{y0 + PAD / 2 + 2 * LINE_H - 3:.1f}" text-anchor="middle" '
-                       f'fill="#333">{escape(box.lines[1])}</text>')
+            out.append(
+                f'<text x="{box.x:.1f}" y="{y0 + PAD / 2 + 2 * LINE_H - 3:.1f}" text-anchor="middle" '
+                f'fill="#333">{escape(box.lines[1])}</text>'
+            )
         out.append("</g>")
     out.append("</svg>")
     return "\n".join(out) + "\n"

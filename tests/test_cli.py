@@ -1,0 +1,168 @@
+"""The ``iauv`` command line: exit status 0 / 1 / 2, one-line errors on stderr, JSON summary, drawings."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+from test_runner import FakeVehicle
+
+from executive import cli
+from executive.registry import behaviours
+
+DATA = Path(__file__).parent / "data" / "missions"
+BASIC = str(DATA / "basic.yaml")
+
+
+def fake_factory(calls: list | None = None):
+    def make(seed, scenario=None, perception="model"):
+        if calls is not None:
+            calls.append((seed, scenario, perception))
+        return FakeVehicle()
+
+    return make
+
+
+def test_run_succeeds_with_exit_0_and_writes_the_json_summary(tmp_path, capsys):
+    out = tmp_path / "summary.json"
+    calls = []
+    code = cli.main(
+        ["run", BASIC, "--seed", "4", "--json", str(out), "--perception", "images"],
+        vehicle_factory=fake_factory(calls),
+    )
+    assert code == 0
+    summary = json.loads(out.read_text())
+    assert summary["status"] == "SUCCESS" and summary["seed"] == 4 and summary["ticks"] > 0
+    assert calls == [(4, None, "images")]
+    assert "mission basic: SUCCESS" in capsys.readouterr().err
+
+
+def test_run_of_a_failing_mission_exits_1_and_prints_json_to_stdout(tmp_path, capsys):
+    mission = tmp_path / "m.yaml"
+    mission.write_text("mission: m\ntree: {fail: {reason: NOT_SEATED, message: probes not seated}}\n")
+    code = cli.main(["run", str(mission), "--json", "-", "--quiet"], vehicle_factory=fake_factory())
+    captured = capsys.readouterr()
+    assert code == 1
+    summary = json.loads(captured.out)
+    assert summary["status"] == "FAILURE"
+    assert summary["failures"][0]["reason"] == "NOT_SEATED"
+    assert captured.err == ""  # --quiet
+
+
+def test_run_timeout_option_sets_the_mission_timeout(capsys, tmp_path):
+    mission = tmp_path / "m.yaml"
+    mission.write_text("mission: m\ntree: {idle: }\n")
+    code = cli.main(
+        ["run", str(mission), "--timeout-s", "2", "--json", "-", "--quiet"], vehicle_factory=fake_factory()
+    )
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 1 and summary["failures"][0]["reason"] == "MISSION_TIMEOUT"
+    assert summary["sim_time_s"] == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["run", BASIC, "--seed", "x"], "iauv run: argument --seed: invalid seed 'x'"),
+        (["run", BASIC, "--seed", "-1"], "iauv run: argument --seed: invalid seed '-1'"),
+        (["run", BASIC, "--perception", "sonar"], "iauv run: argument --perception: invalid choice: 'sonar'"),
+        (["run", BASIC, "--timeout-s", "0"], "iauv run: argument --timeout-s: invalid duration '0'"),
+        (["run", "no/such/mission.yaml"], "no/such/mission.yaml: no such file"),
+        (["run", BASIC, "--scenario", "no/such/scenario.yaml"], "--scenario: no such file"),
+        (["run", BASIC, "--json", "no/such/dir/out.json"], "--json: no such directory"),
+        (["show", BASIC, "--format", "png"], "iauv show: argument --format: invalid choice: 'png'"),
+        (["check"], "iauv check: the following arguments are required: MISSION"),
+        (["fly"], "iauv: argument command: invalid choice: 'fly'"),
+        ([], "iauv: the following arguments are required: command"),
+    ],
+)
+def test_invalid_input_prints_one_line_and_exits_2(argv, expected, capsys):
+    assert cli.main(argv, vehicle_factory=fake_factory()) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(expected), err
+    assert err.count("\n") == 1
+
+
+def test_check_reports_each_invalid_file_on_its_own_line(tmp_path, capsys):
+    bad1 = tmp_path / "a.yaml"
+    bad1.write_text("mission: a\ntree: {wait: {}}\n")
+    bad2 = tmp_path / "b.yaml"
+    bad2.write_text("")
+    assert cli.main(["check", BASIC, str(bad1), str(bad2)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out.startswith(f"{BASIC}: ok (mission 'basic'")
+    lines = captured.err.splitlines()
+    assert len(lines) == 2
+    assert lines[0].endswith("a.yaml:2:14: wait: missing parameter 'duration_s'")
+    assert lines[1].endswith("b.yaml:1:1: the file is empty; expected a mapping")
+
+
+def test_check_of_valid_missions_exits_0(capsys):
+    assert cli.main(["check", BASIC, str(DATA / "intervention.yaml")]) == 0
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "unicode"])
+def test_show_draws_the_tree_as_text(fmt, capsys):
+    assert cli.main(["show", BASIC, "--format", fmt]) == 0
+    out = capsys.readouterr().out
+    assert "Work" in out and "settle" in out and "on PANEL_LOST" in out
+
+
+def test_show_dot_lists_every_node_and_edge(capsys):
+    assert cli.main(["show", str(DATA / "intervention.yaml"), "--format", "dot"]) == 0
+    out = capsys.readouterr().out
+    nodes = [line for line in out.splitlines() if "[label=" in line]
+    edges = [line for line in out.splitlines() if "->" in line]
+    assert out.startswith('digraph "intervention"') and len(edges) == len(nodes) - 1
+    assert 'label="Redock\\nretry [phase Redocking]"' in out
+
+
+def test_show_svg_is_well_formed_with_one_box_per_node_and_no_overlaps(capsys):
+    assert cli.main(["show", str(DATA / "intervention.yaml"), "--format", "svg"]) == 0
+    root = ET.fromstring(capsys.readouterr().out)
+    ns = {"s": "http://www.w3.org/2000/svg"}
+    rects = [
+        (float(r.get("x")), float(r.get("y")), float(r.get("width"))) for r in root.iterfind(".//s:rect", ns)
+    ]
+    lines = root.findall(".//s:line", ns)
+    assert len(lines) == len(rects) - 1
+    for i, (x, y, w) in enumerate(rects):
+        for x2, y2, _ in rects[i + 1 :]:
+            assert y != y2 or abs(x - x2) >= w  # boxes on the same row do not overlap
+
+
+def test_behaviours_json_lists_every_behaviour_with_parameters(capsys):
+    assert cli.main(["behaviours", "--json"]) == 0
+    listed = {entry["name"]: entry for entry in json.loads(capsys.readouterr().out)}
+    assert set(listed) == set(behaviours())
+    assert listed["wait"]["parameters"]["duration_s"]["required"] is True
+    assert listed["fail"]["parameters"]["reason"]["default"] == "FAILED"
+
+
+def test_behaviours_text_shows_parameters_with_units(capsys):
+    assert cli.main(["behaviours"]) == 0
+    assert "duration_s (float, required)" in capsys.readouterr().out
+
+
+def test_schema_prints_a_json_schema(capsys):
+    assert cli.main(["schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert schema["$schema"].endswith("2020-12/schema") and "node" in schema["$defs"]
+
+
+def test_python_dash_m_executive_is_the_command_line():
+    done = subprocess.run(
+        [sys.executable, "-m", "executive", "check", BASIC], capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 0 and "ok" in done.stdout
+    done = subprocess.run(
+        [sys.executable, "-m", "executive", "check", "missing.yaml"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 2 and done.stderr == "missing.yaml: no such file\n"
