@@ -77,6 +77,11 @@ CONTROLLED_DOFS = (0, 1, 2, 5)     # x/u, y/v, z/w, yaw/r; roll and pitch are pa
 LINEAR_DOFS = (0, 1, 2)
 
 
+def _clip(value: float, limit: float) -> float:
+    limit = float(limit)
+    return min(limit, max(-limit, float(value)))
+
+
 def _pid(g: PidGains, limit: float) -> PID:
     return PID(g.kp, g.ki, g.kd, output_limit=limit, integral_limit=g.integral_limit)
 
@@ -157,6 +162,7 @@ class CascadeController:
         self._modes = [None] * 6
         self._last_t = None
         self._twist_ref[:] = np.nan
+        self.last_twist_setpoint = np.full(6, np.nan)
 
     @property
     def modes(self) -> list[ControlMode | None]:
@@ -229,10 +235,10 @@ class CascadeController:
             if cmd is None:
                 continue
             if modes[d] is ControlMode.TWIST:
-                target = float(np.clip(cmd.twist, -self.max_velocity[d], self.max_velocity[d]))
+                target = _clip(cmd.twist, self.max_velocity[d])
                 twist_sp[d], accel[d] = self._shape_twist(d, target, nu[d], dt)
             if modes[d] is ControlMode.WRENCH:
-                tau[d] = float(np.clip(cmd.wrench, -self.max_wrench[d], self.max_wrench[d]))
+                tau[d] = _clip(cmd.wrench, self.max_wrench[d])
                 continue
             # Velocity loop with damping and requested-wrench feed-forward (POSE and TWIST DoFs).
             sp = float(twist_sp[d])
@@ -275,7 +281,7 @@ class CascadeController:
             body /= ratio                 # keep the direction of travel
         for d in LINEAR_DOFS:
             if in_pose[d]:
-                twist_sp[d] = float(np.clip(body[d] + command.dofs[d].twist, -limits[d], limits[d]))
+                twist_sp[d] = _clip(body[d] + command.dofs[d].twist, limits[d])
         # Anti-windup across the rotation and the scaling: what each world axis actually got.
         applied_world = R @ body
         for d in LINEAR_DOFS:
@@ -286,5 +292,4 @@ class CascadeController:
             yaw_rate = (nu[4] * math.sin(roll) + nu[5] * math.cos(roll)) / max(math.cos(pitch), 1e-3)
             e = float(wrap_angle(command.dofs[5].pose - yaw))
             r_sp = self._pose_pid[5].update(e, yaw, dt, measurement_rate=yaw_rate)
-            twist_sp[5] = float(np.clip(r_sp + command.dofs[5].twist, -self.max_velocity[5],
-                                        self.max_velocity[5]))
+            twist_sp[5] = _clip(r_sp + command.dofs[5].twist, self.max_velocity[5])

@@ -397,3 +397,16 @@ def test_update_from_a_navigation_estimate_matches_update_with_its_fields():
     np.testing.assert_array_equal(a.update_from_estimate(nav),
                                   b.update(2.0, [0, 0, 4.0], [0, 0, 0], [0.1, 0, 0], [0, 0, 0]))
     assert a.last_wrench_n[Z] > 0
+
+
+def test_a_long_gap_between_updates_resets_the_loops(ctl):
+    for k in range(5):
+        ctl.request(req(RequestKind.POSE, (0, 0, 6, 0, 0, 0), ("z",), stamp_s=0.1 * k))
+        ctl.update(0.1 * k, *AT_REST)
+    assert ctl._vel_pid[Z].integral > 0
+    gap = ctl.gains.max_update_interval_s + 0.5
+    ctl.request(req(RequestKind.POSE, (0, 0, 6, 0, 0, 0), ("z",), stamp_s=0.4 + gap))
+    ctl.update(0.4 + gap, *AT_REST)
+    # Only one nominal period's worth of integration since the reset.
+    one_period = ctl.gains.velocity.w.ki * ctl.last_twist_setpoint[Z] * ctl.gains.control_period_s
+    assert ctl._vel_pid[Z].integral == pytest.approx(one_period)
