@@ -273,9 +273,11 @@ class ValveDetector:
 
     def detect(self, left: np.ndarray, right: np.ndarray, t_s: float) -> Detection | None:
         """The valve's pose and angle from one stereo pair, or None if it is not seen reliably."""
+        return self.estimate(self.find_marks(left), self.find_marks(right), t_s)
+
+    def estimate(self, marks_left: list[Mark], marks_right: list[Mark], t_s: float) -> Detection | None:
+        """Steps 2-4 (stereo, pose, angle) on marks already found in the left and right images."""
         p = self.params
-        marks_left = self.find_marks(left)
-        marks_right = self.find_marks(right)
         if len(marks_left) != 3 or len(marks_right) != 3:
             return None
         if not (self._areas_consistent(marks_left) and self._areas_consistent(marks_right)):

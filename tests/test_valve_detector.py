@@ -3,12 +3,14 @@
 import math
 
 import cv2
+import hypothesis.strategies as st
 import numpy as np
 import pytest
+from hypothesis import given, settings
 
 from iauv.geometry import Array, inv_T, pose_to_T, transform_points, wrap_angle
 from perception.stereo import StereoGeometryError, project, projection_matrices, triangulate
-from perception.valve import T_panel_valve, ValveDetector, valve_mark_points
+from perception.valve import Mark, T_panel_valve, ValveDetector, valve_mark_points
 from vehicles.hal import DetectionKind
 from vehicles.layout import T_world_panel as panel_in_world
 from vehicles.layout import docking_pose_in_panel, load_layout, load_panel
@@ -186,3 +188,34 @@ def test_model_marks_form_a_t_at_the_handle_radius():
     np.testing.assert_allclose(marks[0], [0.0, 0.0, r], atol=1e-12)     # the 0-deg end turned to +z
     np.testing.assert_allclose(marks[2], -marks[0], atol=1e-12)
     np.testing.assert_allclose(T_panel_valve(PANEL, 0.0)[:3, :3], np.eye(3))
+
+
+# --- the geometry of steps 2-4 on exact marks ---------------------------------------------------------------
+
+
+@settings(max_examples=60, deadline=None)
+@given(quarter=st.integers(0, 3), raw_offset_deg=st.floats(-10.0, 10.0),
+       offset_m=st.tuples(*[st.floats(-0.03, 0.03)] * 3), rpy_deg=st.tuples(*[st.floats(-3.0, 3.0)] * 3))
+def test_pose_and_angle_from_exact_marks_match_the_truth(quarter, raw_offset_deg, offset_m, rpy_deg):
+    """Marks projected exactly (no rendering): the pose is recovered to numerical precision and the angle
+    snaps to the quarter turn, for any small offset of the docked vehicle and any mark order."""
+    angle = quarter * math.pi / 2 + math.radians(raw_offset_deg)
+    T_world_body = docked_body() @ pose_to_T(offset_m, np.radians(rpy_deg))
+    truth = true_T_camera_valve(T_world_body, angle)
+    det = detector()
+    X = transform_points(truth, valve_mark_points(PANEL.valve, 0.0))        # handle frame -> camera
+    axis = truth[:3, 0]
+    right_X = X - [CAMERA.baseline_m, 0.0, 0.0]
+    def marks(points):
+        areas = det._expected_areas_px(points, axis)
+        return [Mark((float(u), float(v)), int(round(a))) for (u, v), a in
+                zip(project(CAMERA.K, points), areas, strict=True)]
+
+    marks_left, marks_right = marks(X), marks(right_X)
+    detection = det.estimate(marks_left[::-1], [marks_right[i] for i in (1, 2, 0)], t_s=0.0)
+    assert detection is not None
+    np.testing.assert_allclose(detection.T_camera_object, truth, atol=1e-9)
+    assert detection.extras["valve_angle_rad"] == pytest.approx(quarter * math.pi / 2)
+    # The panel is only nearly parallel to the camera's nominal docked orientation: the raw angle is off
+    # by about the vehicle's roll.
+    assert abs(wrap_angle(detection.extras["valve_angle_raw_rad"] - angle)) < math.radians(3.5)
