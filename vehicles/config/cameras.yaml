@@ -51,3 +51,53 @@ panel_detector:          # ORB panel detection (paper sec. III); values are this
   roi_margin_px: 40      # a region hint is grown by this before searching
   pixel_noise_floor_px: 0.5        # lower bound on the residual std used in the covariance
   covariance_inflation: 4.0        # residual-based covariances are optimistic (correlated matches, blur)
+
+modelled:                # the modelled perception mode (fast Monte Carlo, no images): same visibility rules
+                         # as the image mode, Gaussian pose noise in the camera frame. Noise std at distance d
+                         # = std * (d / reference_distance_m) ** distance_exponent.
+  panel:                 # stds: this project's measurements of the image-mode detector (tests/test_panel_
+                         # detector.py): ~1 mm median position error at 2 m, ~1 cm at 4 m, growing ~ d^2
+    position_std_m: [0.0008, 0.0008, 0.002]   # camera x, y, z (z along the optical axis: depth is worst)
+    rotation_std_rad: [0.006, 0.006, 0.003]   # about camera x, y (tilts: the planar pose's weak axes), z
+    reference_distance_m: 2.0
+    distance_exponent: 2.0
+    min_distance_m: 0.3    # as the image mode's plausibility range (cameras.yaml panel_detector)...
+    max_distance_m: 4.5    # ...but capped where the image-mode detector stops finding the panel (~4.5 m)
+    min_visible_fraction: 0.5   # of the texture in the image: the image mode copes with half of it hidden
+    max_incidence_deg: 70
+    edge_margin_px: 0
+    dropout_probability: 0.02   # this project's choice: an occasional missed frame
+    nominal_inliers: 235        # image mode: ~235 homography inliers up to 2 m, ~60 at 4 m (~ d^-2 beyond)
+  valve:                 # paper sec. VIII: repeatability 0.57 mm mean, 0.53 mm std (static test, ~0.55 m)
+    position_std_m: [0.0005, 0.0005, 0.0008]
+    rotation_std_rad: [0.01, 0.01, 0.01]
+    reference_distance_m: 0.55
+    distance_exponent: 2.0
+    min_distance_m: 0.2    # this project's choice: the stereo working range
+    max_distance_m: 1.5
+    min_visible_fraction: 1.0   # all three painted ends in both images
+    max_incidence_deg: 70
+    edge_margin_px: 12     # about a mark's radius in pixels at 0.55 m: a mark cut by the border is lost
+    dropout_probability: 0.1    # paper: colour detection suffered from light changes and occlusions
+  connector:             # the panel's marker beside the connector; paper sec. VIII: ARMarker 0.9 mm mean,
+    position_std_m: [0.0006, 0.0006, 0.0012]  #   0.79 mm std
+    rotation_std_rad: [0.01, 0.01, 0.01]
+    reference_distance_m: 0.55
+    distance_exponent: 2.0
+    min_distance_m: 0.1
+    max_distance_m: 2.0
+    min_visible_fraction: 1.0   # all four corners in the image
+    max_incidence_deg: 65
+    edge_margin_px: 4
+    dropout_probability: 0.03   # paper: markers "worked out of the box", more robust than colour
+  jaw_marker:            # as the panel marker (same detector); closer to the camera, hence a little better
+    position_std_m: [0.0005, 0.0005, 0.001]
+    rotation_std_rad: [0.01, 0.01, 0.01]
+    reference_distance_m: 0.45
+    distance_exponent: 2.0
+    min_distance_m: 0.1
+    max_distance_m: 2.0
+    min_visible_fraction: 1.0
+    max_incidence_deg: 65
+    edge_margin_px: 4
+    dropout_probability: 0.03

@@ -120,11 +120,41 @@ class PanelDetectorConfig(Strict):
     covariance_inflation: Annotated[float, Field(ge=1)]
 
 
+class ModelledObject(Strict):
+    """Visibility rules and pose noise of one object in :class:`perception.modelled.ModelledPerception`.
+
+    Noise std at distance d is ``std * (d / reference_distance_m) ** distance_exponent``; position noise
+    is along the camera's optical axes (z = depth), rotation noise a small rotation about them."""
+
+    position_std_m: Vec3NonNeg
+    rotation_std_rad: Vec3NonNeg
+    reference_distance_m: Positive
+    distance_exponent: NonNegative
+    min_distance_m: NonNegative
+    max_distance_m: Positive
+    min_visible_fraction: Annotated[float, Field(gt=0, le=1)]
+    max_incidence_deg: Annotated[float, Field(gt=0, le=90)]
+    edge_margin_px: NonNegative
+    dropout_probability: Probability
+
+
+class ModelledPanel(ModelledObject):
+    nominal_inliers: Positive          # modelled inlier count at the reference distance, whole panel seen
+
+
+class ModelledConfig(Strict):
+    panel: ModelledPanel
+    valve: ModelledObject
+    connector: ModelledObject
+    jaw_marker: ModelledObject
+
+
 class CameraConfig(Strict):
     front: CameraModel
     stereo: CameraModel
     underwater: UnderwaterConfig
     panel_detector: PanelDetectorConfig
+    modelled: ModelledConfig
 
 
 @lru_cache(maxsize=8)

@@ -46,6 +46,8 @@ from vehicles.stub.camera_config import UnderwaterConfig
 
 _SHIFT = 4                 # sub-pixel bits for cv2 drawing functions
 _SCALE = float(1 << _SHIFT)
+_DISK_BIAS_PX = 0.5        # see draw_disk
+_FILL_BIAS_PX = 0.5        # see shrink_polygon
 DISTANCE_BIN_M = 0.05      # distance resolution of the underwater look-up tables (bins 0..254; 255 = water)
 
 
@@ -103,9 +105,35 @@ def plane_homography(K: ArrayLike, T_camera_plane: ArrayLike, axes: tuple[int, i
     return K @ M
 
 
+def shrink_polygon(polygon_uv: ArrayLike, offset_px: float) -> Array:
+    """Move every edge of a simple polygon (M, 2) inwards by ``offset_px`` (mitred corners, the miter
+    capped at 4 offsets). OpenCV's fill paints the boundary pixels in full, so a polygon filled as given
+    is about half a pixel too large all round; :func:`draw_polygon` compensates with this."""
+    P = np.asarray(polygon_uv, dtype=float).reshape(-1, 2)
+    n = len(P)
+    if n < 3 or offset_px == 0:
+        return P
+    area2 = float(np.dot(P[:, 0], np.roll(P[:, 1], -1)) - np.dot(P[:, 1], np.roll(P[:, 0], -1)))
+    if abs(area2) < 1e-9:
+        return P
+    e = np.roll(P, -1, axis=0) - P                                   # edge i: P[i] -> P[i+1]
+    length = np.linalg.norm(e, axis=1)
+    length[length == 0] = 1.0
+    e /= length[:, None]
+    # Inward normal: left of the edge for counter-clockwise polygons in image coordinates (y down).
+    sign = 1.0 if area2 > 0 else -1.0
+    normal = sign * np.column_stack([-e[:, 1], e[:, 0]])
+    n_prev, n_next = np.roll(normal, 1, axis=0), normal              # edges meeting at vertex i
+    bis = n_prev + n_next
+    cos_half2 = np.maximum((1.0 + np.sum(n_prev * n_next, axis=1)) / 2.0, 1.0 / 16.0)
+    bis_norm = np.linalg.norm(bis, axis=1)
+    bis_norm[bis_norm == 0] = 1.0
+    return P + (bis / bis_norm[:, None]) * (offset_px / np.sqrt(cos_half2))[:, None]
+
+
 def _polygon_mask(shape: tuple[int, int], polygon_uv: Array) -> Array:
     mask = np.zeros(shape, np.uint8)
-    pts = np.round(np.asarray(polygon_uv, dtype=float) * _SCALE).astype(np.int32)
+    pts = np.round(shrink_polygon(polygon_uv, _FILL_BIAS_PX) * _SCALE).astype(np.int32)
     cv2.fillPoly(mask, [pts], 255, cv2.LINE_8, _SHIFT)
     return mask
 
@@ -162,21 +190,26 @@ def warp_planar_texture(image: np.ndarray, texture: np.ndarray, corners_uv: Arra
 
 
 def draw_polygon(image: np.ndarray, polygon_uv: ArrayLike, colour: ArrayLike | float) -> None:
-    """Fill a polygon (M, 2) in pixels, anti-aliased, with sub-pixel vertices, in place."""
+    """Fill a polygon (M, 2) in pixels, anti-aliased, with sub-pixel vertices, in place (shrunk by
+    OpenCV's half-pixel boundary bias, so the painted area matches the polygon's)."""
     poly = np.asarray(polygon_uv, dtype=float).reshape(-1, 2)
     if len(poly) < 3 or not np.all(np.isfinite(poly)):
         return
-    pts = np.round(poly * _SCALE).astype(np.int32)
+    pts = np.round(shrink_polygon(poly, _FILL_BIAS_PX) * _SCALE).astype(np.int32)
     cv2.fillPoly(image, [pts], _colour(colour, image), cv2.LINE_AA, _SHIFT)
 
 
 def draw_disk(image: np.ndarray, centre_uv: ArrayLike, radius_px: float, colour: ArrayLike | float) -> None:
-    """Fill a disk, anti-aliased, with a sub-pixel centre and radius, in place."""
+    """Fill a disk, anti-aliased, with a sub-pixel centre and radius, in place.
+
+    OpenCV's rasteriser paints the boundary pixels in full, which makes a disk about half a pixel larger
+    in radius than asked; the radius is reduced by ``_DISK_BIAS_PX`` so that the painted area is pi r^2."""
     c = np.asarray(centre_uv, dtype=float).reshape(2)
     if not np.all(np.isfinite(c)) or not np.isfinite(radius_px) or radius_px <= 0:
         return
     centre = (int(round(c[0] * _SCALE)), int(round(c[1] * _SCALE)))
-    cv2.circle(image, centre, max(1, int(round(radius_px * _SCALE))), _colour(colour, image), -1,
+    r = max(radius_px - _DISK_BIAS_PX, 0.5 * radius_px)
+    cv2.circle(image, centre, max(1, int(round(r * _SCALE))), _colour(colour, image), -1,
                cv2.LINE_AA, _SHIFT)
 
 

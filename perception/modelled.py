@@ -1,0 +1,208 @@
+"""The modelled perception mode: detections from the true poses, without rendering images.
+
+Monte Carlo runs of a mission need many simulated minutes; rendering and running the image detectors
+would dominate their cost. In the modelled mode a detection is produced straight from the truth, under the
+same rules that make the image detectors succeed or fail, and with their accuracy as Gaussian noise:
+
+- **Field of view.** A grid of points on the object (the panel's texture, the valve's three painted ends,
+  a marker's four corners) is projected with the camera's intrinsics; at least ``min_visible_fraction`` of
+  them must be in front of the camera and inside the image, ``edge_margin_px`` from its border. The valve
+  must be seen by both stereo cameras.
+- **Range and incidence.** The object's distance must be within ``[min_distance_m, max_distance_m]`` and
+  the angle between the viewing ray and the object's face normal below ``max_incidence_deg``.
+- **Dropout.** A visible object is still missed with ``dropout_probability`` (one draw per call).
+- **Noise.** The true ``T_camera_object`` gets position noise along the camera axes and a small rotation
+  about them, std ``std * (d / reference_distance_m) ** distance_exponent``. The reported covariance is
+  that noise's, on ``[x, y, z, rx, ry, rz]`` as :mod:`perception.panel` documents.
+
+Parameters are in ``vehicles/config/cameras.yaml`` ``modelled``; their sources are given there (the
+image-mode panel detector's measured accuracy; the paper's repeatability figures for the valve and the
+marker).
+
+The detections have the image detectors' conventions (kind, camera name, object frame), so the same
+consumers read them: the panel is P in the front camera; the valve is the handle frame of
+:func:`perception.valve.T_panel_valve` in the left stereo camera, with ``extras["valve_angle_rad"]``
+snapped to a quarter turn; the connector detection is, as the image mode's, the pose of the panel's
+marker (:func:`perception.markers.T_panel_marker`), from which the consumer derives the connector; the jaw
+marker is the marker's own frame. ``extras`` carry what the image detectors report where it can be modelled
+(``inliers`` for the panel is a modelled count: ``nominal_inliers`` scaled by the visible fraction and by
+``min(1, (reference_distance_m / d)^2)``), plus ``modelled = 1`` and ``visible_fraction``.
+
+Simplifications: occlusion by the arm or the vehicle itself is not modelled, nor is lighting; noise is
+independent from one call to the next (the image detectors' errors are partly correlated in time, e.g. the
+valve marks' centroid shift the paper reports depends on the vantage point).
+
+    perception = ModelledPerception(load_camera_config(), load_panel(), load_layout())
+    detection = perception.panel(T_world_body, T_world_panel(panel), t_s, rng)
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from numpy.typing import ArrayLike
+
+from iauv.geometry import inv_T, make_T, transform_points, wrap_angle
+from iauv.yamlsrc import load_yaml
+from perception.markers import T_panel_marker, marker_corners_m
+from perception.valve import T_panel_valve, snap_quarter_turn, valve_mark_points
+from vehicles.hal import Detection, DetectionKind
+from vehicles.layout import CONFIG_DIR, LayoutConfig, PanelConfig, T_body_front_camera
+from vehicles.stub.camera_config import CameraConfig, CameraIntrinsics, ModelledConfig, ModelledObject
+
+_PANEL_GRID = (9, 7)     # points across the texture used for the visible fraction
+
+
+def _jaw_marker_size_m() -> float:
+    """The jaw marker's side from ``vehicles/config/arm.yaml`` (section ``marker``)."""
+    return float(load_yaml(CONFIG_DIR / "arm.yaml").data["marker"]["size_m"])
+
+
+class ModelledPerception:
+    """Detections of the panel, valve, connector and jaw marker from true poses (see the module doc)."""
+
+    def __init__(self, camera_cfg: CameraConfig, panel_cfg: PanelConfig, layout_cfg: LayoutConfig,
+                 noise_cfg: ModelledConfig | None = None) -> None:
+        self.camera_cfg = camera_cfg
+        self.panel_cfg = panel_cfg
+        self.layout_cfg = layout_cfg
+        self.cfg = noise_cfg or camera_cfg.modelled
+        self.front = camera_cfg.front.intrinsics()
+        self.stereo = camera_cfg.stereo.intrinsics()
+        self.T_body_front = T_body_front_camera(layout_cfg)
+        self.T_left_right = make_T(np.eye(3), [layout_cfg.stereo_camera.baseline_m, 0.0, 0.0])
+        w, h = panel_cfg.texture.width_m, panel_cfg.texture.height_m
+        gy, gz = np.meshgrid(np.linspace(-w / 2, w / 2, _PANEL_GRID[0]),
+                             np.linspace(-h / 2, h / 2, _PANEL_GRID[1]))
+        self._panel_points = np.column_stack([np.zeros(gy.size), gy.ravel(), gz.ravel()])
+        self._jaw_size_m: float | None = None
+
+    # -- the generic rule -----------------------------------------------------------------------------
+    def visible_fraction(self, intrinsics: CameraIntrinsics, T_world_camera: ArrayLike,
+                         points_world: ArrayLike, margin_px: float = 0.0) -> float:
+        """Fraction of the points in front of the camera and inside the image (``margin_px`` in)."""
+        p = transform_points(inv_T(T_world_camera), points_world)
+        front = p[:, 2] > 1e-3
+        if not front.any():
+            return 0.0
+        q = p[front] @ intrinsics.K.T
+        uv = q[:, :2] / q[:, 2:3]
+        inside = ((uv[:, 0] >= -0.5 + margin_px) & (uv[:, 0] <= intrinsics.width - 0.5 - margin_px)
+                  & (uv[:, 1] >= -0.5 + margin_px) & (uv[:, 1] <= intrinsics.height - 0.5 - margin_px))
+        return float(inside.sum()) / len(p)
+
+    def observe(self, kind: DetectionKind, camera: str, intrinsics: CameraIntrinsics,
+                T_world_camera: ArrayLike, T_world_object: ArrayLike, visible_points_world: ArrayLike,
+                rng: np.random.Generator, t_s: float, *, params: ModelledObject,
+                into_face_world: ArrayLike | None = None, also_seen_by: ArrayLike | None = None,
+                extras: dict[str, float] | None = None) -> Detection | None:
+        """One modelled detection, or None when the object is not visible or the frame drops out.
+
+        ``into_face_world`` is the object's face normal pointing away from a viewer in front of it (the
+        incidence rule is skipped without it); ``also_seen_by`` is another camera pose (same intrinsics)
+        that must see the points too (the right camera of the stereo pair).
+        """
+        T_world_camera = np.asarray(T_world_camera, dtype=float)
+        T_camera_object = inv_T(T_world_camera) @ np.asarray(T_world_object, dtype=float)
+        d = float(np.linalg.norm(T_camera_object[:3, 3]))
+        if not (params.min_distance_m <= d <= params.max_distance_m) or T_camera_object[2, 3] <= 0:
+            return None
+        if into_face_world is not None:
+            ray = (T_world_object[:3, 3] - T_world_camera[:3, 3]) / d
+            n = np.asarray(into_face_world, dtype=float)
+            if float(ray @ n) / float(np.linalg.norm(n)) < math.cos(math.radians(params.max_incidence_deg)):
+                return None
+        margin = params.edge_margin_px
+        fraction = self.visible_fraction(intrinsics, T_world_camera, visible_points_world, margin)
+        if fraction < params.min_visible_fraction:
+            return None
+        if also_seen_by is not None:
+            other = self.visible_fraction(intrinsics, also_seen_by, visible_points_world, margin)
+            if other < params.min_visible_fraction:
+                return None
+            fraction = min(fraction, other)
+        if rng.random() < params.dropout_probability:
+            return None
+        scale = (d / params.reference_distance_m) ** params.distance_exponent
+        pos_std = np.asarray(params.position_std_m) * scale
+        rot_std = np.asarray(params.rotation_std_rad) * scale
+        dp = rng.normal(0.0, 1.0, 3) * pos_std
+        dr = rng.normal(0.0, 1.0, 3) * rot_std
+        dR, _ = cv2.Rodrigues(dr.reshape(3, 1))
+        T = make_T(dR @ T_camera_object[:3, :3], T_camera_object[:3, 3] + dp)
+        cov = np.diag(np.concatenate([pos_std, rot_std]) ** 2)
+        ex = {"modelled": 1.0, "visible_fraction": fraction}
+        ex.update(extras or {})
+        return Detection(kind=kind, t_s=float(t_s), camera=camera, T_camera_object=T, covariance=cov,
+                         quality=1.0, extras=ex)
+
+    # -- the four objects -----------------------------------------------------------------------------
+    def panel(self, T_world_body: ArrayLike, T_world_panel: ArrayLike, t_s: float,
+              rng: np.random.Generator) -> Detection | None:
+        """The panel frame P in the front camera (as :class:`perception.panel.PanelDetector`)."""
+        T_world_panel = np.asarray(T_world_panel, dtype=float)
+        T_world_camera = np.asarray(T_world_body, dtype=float) @ self.T_body_front
+        p = self.cfg.panel
+        det = self.observe(DetectionKind.PANEL, "front", self.front, T_world_camera, T_world_panel,
+                           transform_points(T_world_panel, self._panel_points), rng, t_s, params=p,
+                           into_face_world=T_world_panel[:3, 0])
+        if det is None:
+            return None
+        d = float(np.linalg.norm(det.T_camera_object[:3, 3]))
+        falloff = min(1.0, (p.reference_distance_m / d) ** 2)
+        inliers = round(p.nominal_inliers * det.extras["visible_fraction"] * falloff)
+        det.extras["inliers"] = float(inliers)
+        return det
+
+    def valve(self, T_world_left_camera: ArrayLike, T_world_panel: ArrayLike, valve_angle_rad: float,
+              t_s: float, rng: np.random.Generator) -> Detection | None:
+        """The valve handle's frame in the left stereo camera (as :class:`perception.valve.ValveDetector`):
+        the three painted ends must be seen by both cameras. ``valve_angle_rad`` is the true handle angle;
+        the reported one is measured with the rotation noise about the valve axis, then snapped."""
+        T_world_panel = np.asarray(T_world_panel, dtype=float)
+        T_world_valve = T_world_panel @ T_panel_valve(self.panel_cfg, valve_angle_rad)
+        marks = transform_points(T_world_valve, valve_mark_points(self.panel_cfg.valve))
+        T_left = np.asarray(T_world_left_camera, dtype=float)
+        det = self.observe(DetectionKind.VALVE, "stereo_left", self.stereo, T_left, T_world_valve, marks, rng,
+                           t_s, params=self.cfg.valve, into_face_world=T_world_panel[:3, 0],
+                           also_seen_by=T_left @ self.T_left_right)
+        if det is None:
+            return None
+        # The handle angle as measured: the noisy handle frame's rotation about the valve axis, in P.
+        R_panel_handle = (inv_T(T_world_panel) @ T_left)[:3, :3] @ det.T_camera_object[:3, :3]
+        raw = float(wrap_angle(math.atan2(R_panel_handle[2, 1], R_panel_handle[1, 1])))
+        det.extras["valve_angle_raw_rad"] = raw
+        det.extras["valve_angle_rad"] = snap_quarter_turn(raw)
+        return det
+
+    def connector(self, T_world_left_camera: ArrayLike, T_world_panel: ArrayLike, t_s: float,
+                  rng: np.random.Generator) -> Detection | None:
+        """The panel marker beside the connector, in the left stereo camera, kind CONNECTOR (as the image
+        mode's marker detector: the consumer derives the connector with ``connector_from_marker``)."""
+        T_world_marker = np.asarray(T_world_panel, dtype=float) @ T_panel_marker(self.panel_cfg)
+        m = self.panel_cfg.marker
+        return self.marker(DetectionKind.CONNECTOR, T_world_left_camera, T_world_marker, m.size_m, t_s, rng,
+                           self.cfg.connector, marker_id=m.id)
+
+    def jaw_marker(self, T_world_left_camera: ArrayLike, T_world_object: ArrayLike, t_s: float,
+                   rng: np.random.Generator, size_m: float | None = None) -> Detection | None:
+        """The jaw's marker (its frame ``T_world_object``) in the left stereo camera, kind JAW_MARKER; the
+        marker's side defaults to ``vehicles/config/arm.yaml`` ``marker.size_m``."""
+        if size_m is None:
+            if self._jaw_size_m is None:
+                self._jaw_size_m = _jaw_marker_size_m()
+            size_m = self._jaw_size_m
+        return self.marker(DetectionKind.JAW_MARKER, T_world_left_camera, T_world_object, size_m, t_s, rng,
+                           self.cfg.jaw_marker)
+
+    def marker(self, kind: DetectionKind, T_world_camera: ArrayLike, T_world_marker: ArrayLike, size_m: float,
+               t_s: float, rng: np.random.Generator, params: ModelledObject,
+               marker_id: int | None = None) -> Detection | None:
+        """A square marker (ArUco frame: z out of the printed face) seen by the left stereo camera."""
+        T_world_marker = np.asarray(T_world_marker, dtype=float)
+        corners = transform_points(T_world_marker, marker_corners_m(size_m))
+        extras = {} if marker_id is None else {"marker_id": float(marker_id)}
+        return self.observe(kind, "stereo_left", self.stereo, T_world_camera, T_world_marker, corners, rng,
+                            t_s, params=params, into_face_world=-T_world_marker[:3, 2], extras=extras)
