@@ -39,8 +39,9 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
+from controllers.config import load_gains
 from iauv.geometry import wrap_angle
-from vehicles.hal import DOF_NAMES, MotionRequest, RequestKind
+from vehicles.hal import DOF_NAMES, MotionRequest, Priority, RequestKind, axes_mask
 
 ANGULAR_DOFS = (3, 4, 5)
 
@@ -90,6 +91,23 @@ class MergedCommand:
 
     def idle(self) -> bool:
         return all(d is None for d in self.dofs)
+
+
+def make_request(kind: RequestKind, values: Sequence[float], axes: Sequence[str], requester: str,
+                 now_s: float, *, priority: int = Priority.NORMAL,
+                 expiry_s: float | None = None) -> MotionRequest:
+    """A request stamped ``now_s`` that drives only the named ``axes`` (of ``x y z roll pitch yaw``),
+    expiring after ``expiry_s`` (default: ``request_expiry_s`` of ``controllers/gains.yaml``, ~3 control
+    periods as in cola2).
+
+    >>> r = make_request(RequestKind.TWIST, (0.3, 0, 0, 0, 0, 0), ["x"], "approach", now_s=12.0)
+    >>> r.disable_axis, r.expiry_s
+    ((False, True, True, True, True, True), 0.3)
+    """
+    if expiry_s is None:
+        expiry_s = load_gains().request_expiry_s
+    return MotionRequest(kind, tuple(float(v) for v in values), axes_mask(*axes), requester,
+                         priority=priority, stamp_s=float(now_s), expiry_s=float(expiry_s))
 
 
 def _pose_difference(dof: int, a: float, b: float) -> float:

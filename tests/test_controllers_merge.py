@@ -188,3 +188,15 @@ def test_merging_does_not_depend_on_the_order_requests_arrived_in(requests, rnd)
     for da, db in zip(a.dofs, b.dofs, strict=True):
         if da is not None:
             assert (da.priority, da.twist, da.wrench) == (db.priority, db.twist, db.wrench)
+
+
+def test_make_request_stamps_now_and_takes_the_configured_expiry():
+    from controllers.config import load_gains
+    from controllers.merge import make_request
+
+    r = make_request(RequestKind.POSE, (1, 2, 3, 0, 0, 0.5), ["z", "yaw"], "approach", now_s=7.5,
+                     priority=Priority.SAFETY)
+    assert r.stamp_s == 7.5 and r.expiry_s == load_gains().request_expiry_s
+    assert r.disable_axis == (True, True, False, True, True, False)
+    assert r.priority == Priority.SAFETY
+    assert merge_requests([r], now_s=7.5 + r.expiry_s + 0.01).idle()
