@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array, inv_T, wrap_angle
-from vehicles.arm_kinematics import N_JOINTS, ArmKinematics
+from vehicles.arm_kinematics import N_JOINTS, ArmKinematics, UnreachableError
 
 
 def calibrate_T_base_camera(T_camera_marker: ArrayLike, q: ArrayLike, kin: ArmKinematics,
@@ -93,8 +93,9 @@ class VisualServoJointEstimator:
     hall readings at the image's time); ``joints(q_hall)`` gives ``hall + offsets`` (hall alone until the
     first detection). ``smoothing`` in (0, 1] blends a new offset with the previous one
     (``offset <- offset + smoothing * (new - offset)``); 1, the default, replaces it as the paper does.
-    A detection whose joints differ from the current estimate by more than ``max_jump_rad`` (if set) is
-    rejected as an outlier and ``update`` returns False.
+    A detection whose end-effector position is out of the arm's reach, or (if ``max_jump_rad`` is set)
+    whose joints differ from the current estimate by more than ``max_jump_rad``, is rejected as an outlier:
+    the offsets are kept and ``update`` returns False.
     """
 
     def __init__(self, kin: ArmKinematics, T_base_camera: ArrayLike, T_marker_ee: ArrayLike, *,
@@ -142,7 +143,11 @@ class VisualServoJointEstimator:
     def update(self, T_camera_marker: ArrayLike, q_hall: ArrayLike, t_s: float | None = None) -> bool:
         """Refresh the offsets from a marker detection paired with the hall readings at its time."""
         seed = self.joints(q_hall)
-        q_est = joints_from_marker(self.T_base_camera, T_camera_marker, self.T_marker_ee, self.kin, seed)
+        try:
+            q_est = joints_from_marker(self.T_base_camera, T_camera_marker, self.T_marker_ee, self.kin, seed)
+        except UnreachableError:
+            self.n_rejected += 1
+            return False
         if self.max_jump_rad is not None and self._has_offsets:
             jump = q_est - seed
             jump[3] = wrap_angle(float(jump[3]))

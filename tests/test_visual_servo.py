@@ -111,6 +111,15 @@ def test_an_outlier_detection_is_rejected_when_gating_is_on():
     assert est.n_rejected == 1
 
 
+def test_a_detection_out_of_the_arms_reach_is_rejected_and_the_offsets_kept():
+    est = VisualServoJointEstimator(KIN, T_BASE_CAMERA, T_MARKER_EE)
+    q = np.radians([0, 30, 45, 0])
+    est.update(marker_view(KIN.fk(q) @ CFG.T_ee_marker()), q - 0.01)
+    assert not est.update(marker_view(pose_to_T([2.0, 0.0, 0.0], [0.0, 0.0, 0.0])), q)
+    assert est.offsets == pytest.approx(0.01 * np.ones(4), abs=1e-9)
+    assert est.n_rejected == 1
+
+
 def test_smoothing_blends_successive_offsets():
     est = VisualServoJointEstimator(KIN, T_BASE_CAMERA, T_MARKER_EE, smoothing=0.5)
     q = np.radians([0, 30, 45, 0])

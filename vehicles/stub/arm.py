@@ -249,6 +249,10 @@ class StubArm:
         """True pose of the V-shaped tool point (tool frame, z along the forearm axis) in the arm base."""
         return self.kin.fk(self._q)
 
+    def T_base_tool(self) -> Array:
+        """Same as :meth:`T_base_ee`: the V-shaped tool point is the end-effector frame's origin."""
+        return self.T_base_ee()
+
     def T_base_jaw_marker(self) -> Array:
         """True pose of the jaw marker in the arm base frame."""
         return self.T_base_ee() @ self.cfg.T_ee_marker()
