@@ -26,8 +26,14 @@ What is simulated, per control step ``step(dt_s)``:
   behaviour the paper reports. The jaw rotation is direct-drive: its counts are linear in the angle.
   Counts are relative: at power-up they are off by an unknown zero (uniform in
   ``+-zero_offset_range_rad``, drawn from the generator) until :meth:`StubArm.set_zero` is called with
-  every joint against a mechanical limit; from then on the reading is the linear law above, plus a small
-  noise (on the piston length for joints 1-3, on the angle for joint 4).
+  every joint against a mechanical limit. Zeroing at a limit fixes the piston's absolute length (known
+  there from the geometry); from then on the reading is the linear law above, plus a small noise (on the
+  piston length for joints 1-3, on the angle for joint 4). So right after ``set_zero`` a reading is the
+  linear law's value for the limit, which differs from the limit angle by the transmission error there
+  (up to about 2 deg), not the limit angle itself.
+  A piston acting directly on a joint (``swing_ratio`` 1) over the ECA's 90-120 deg ranges would make a
+  linear law err by 5-10 deg at the ends; ``swing_ratio`` < 1 stands for a lever between the crank and the
+  joint, chosen so that the error is of the size the paper reports.
 - **Jaw.** Opening or closing takes ``jaw.actuation_time_s``.
 
 - **Kinematic model error.** The paper also blames "the uncertainty in the kinematics model": the
