@@ -4,10 +4,17 @@
 # setpoint) -> velocity loop (body axes, velocity error -> force / moment) -> thruster allocation.
 # Gains are this project's choice, tuned on the stub's dynamics (vehicles/stub/dynamics.py: 98 kg plus 49 kg
 # added mass in translation, 8 kg m^2 in yaw, the damping of vehicles/config/girona500.yaml, 0.2 s thruster
-# lag) at the 10 Hz control rate for well-damped steps (overshoot below 10 %); see
-# tests/test_controllers_cascade.py for the step responses they give. For comparison, the 2012 public
-# Girona 500 configuration (control_g500, PARAMETERS.md) used pose z kp 1.2 ki 0.2 kd 5 and yaw kp 2.0
-# ki 0.2 kd 2 on a different loop structure (normalised outputs), so its numbers do not carry over.
+# lag) at the 10 Hz control rate:
+# - the velocity loop's integrator already gives zero steady-state position error against a constant force
+#   (a current, the tank thruster's jet), so the pose loop is proportional only (a pose integrator on top
+#   added 5-20 % overshoot);
+# - step responses settle without overshoot in pose (x 2 m ~7 s, z 1 m ~6 s, yaw 1 rad ~4.5 s) and with
+#   ~2 % in velocity; a 30 N push moves the vehicle ~10 cm and it is back within 1 cm in ~10 s;
+# - kept moderate so that up to 0.3 s of extra delay in the navigation estimate (a 5 Hz DVL) still does not
+#   make the loops oscillate (higher velocity-loop gains rejected disturbances faster but limit-cycled then).
+# tests/test_controllers_cascade.py checks these step responses. For comparison, the 2012 public Girona 500
+# configuration (control_g500, PARAMETERS.md) used pose z kp 1.2 ki 0.2 kd 5 and yaw kp 2.0 ki 0.2 kd 2 on
+# a loop structure of its own, so its numbers do not carry over.
 
 control_period_s: 0.1          # 10 Hz; cola2's request expiry of ~3 periods is 0.3 s (PARAMETERS.md)
 max_update_interval_s: 0.5     # this project's choice: a longer gap between updates resets every loop

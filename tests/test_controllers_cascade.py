@@ -255,9 +255,11 @@ class Trace:
 
 
 def closed_loop(requests, duration_s, start_position=(0.0, 0.0, 5.0), start_yaw=0.0, disturbance=None,
-                current_ned_mps=(0.0, 0.0, 0.0)) -> Trace:
+                current_ned_mps=(0.0, 0.0, 0.0), delay_periods=0, noise=None) -> Trace:
     """Run the controller at 10 Hz on the stub's dynamics (50 Hz), renewing ``requests`` every period.
-    ``requests`` is a list of (kind, values, axes); ``disturbance`` an extra body wrench (6,)."""
+    ``requests`` is a list of (kind, values, axes); ``disturbance`` an extra body wrench (6,). The
+    controller sees the true state ``delay_periods`` control periods late, plus, if ``noise`` is
+    ``(rng, position_m, yaw_rad, velocity_mps, rate_radps)``, Gaussian noise of those standard deviations."""
     params = load_vehicle_params()
     ctl = CascadeController(load_gains(), params)
     bank = dynamics.ThrusterBank(params)
@@ -265,11 +267,20 @@ def closed_loop(requests, duration_s, start_position=(0.0, 0.0, 5.0), start_yaw=
     n_sub = round(CONTROL_DT_S / PHYSICS_DT_S)
     extra = np.zeros(6) if disturbance is None else np.asarray(disturbance, dtype=float)
     ts, etas, nus = [], [], []
+    seen = []
     t = 0.0
     for _ in range(round(duration_s / CONTROL_DT_S)):
         for kind, values, axes in requests:
             ctl.request(req(kind, values, axes, stamp_s=t))
-        sp = ctl.update(t, state.eta[:3], state.eta[3:], state.nu[:3], state.nu[3:])
+        meas = [state.eta[:3].copy(), state.eta[3:].copy(), state.nu[:3].copy(), state.nu[3:].copy()]
+        if noise is not None:
+            rng, s_pos, s_yaw, s_vel, s_rate = noise
+            meas[0] += rng.normal(0.0, s_pos, 3)
+            meas[1][2] += rng.normal(0.0, s_yaw)
+            meas[2] += rng.normal(0.0, s_vel, 3)
+            meas[3] += rng.normal(0.0, s_rate, 3)
+        seen.append(meas)
+        sp = ctl.update(t, *seen[max(0, len(seen) - 1 - delay_periods)])
         for _ in range(n_sub):
             tau = bank.step(sp, PHYSICS_DT_S) + extra
             state = dynamics.dynamics_step(state, tau, current_ned_mps, params, PHYSICS_DT_S)
@@ -355,6 +366,22 @@ def test_station_keeping_holds_a_centimetre_in_a_current():
     late = tr.t_s > 25.0
     assert np.abs(tr.eta[late][:, [X, Y, Z]] - np.array(goal[:3])).max() < 0.01
     assert np.abs(tr.eta[late, YAW]).max() < math.radians(0.5)
+
+
+def test_loops_stay_calm_with_navigation_latency_and_sensor_noise():
+    # 0.2 s of latency (a 5 Hz DVL) and noise like the stub's sensors: still no limit cycle, and the pose
+    # is held to about the noise level.
+    goal = (2.0, 1.0, 6.0, 0, 0, 1.0)
+    noise = (np.random.default_rng(7), 0.01, math.radians(0.5), 0.003, 0.002)
+    tr = closed_loop([(RequestKind.POSE, goal, HOLD)], duration_s=40.0, delay_periods=2, noise=noise,
+                     current_ned_mps=(0.1, 0.1, 0.0))
+    late = tr.t_s > 25.0
+    err = tr.eta[late][:, [X, Y, Z]] - np.array(goal[:3])
+    assert np.abs(err).max() < 0.02
+    assert np.abs(tr.eta[late, YAW] - goal[5]).max() < math.radians(1.0)
+    for c, start in ((X, 0.0), (Y, 0.0), (Z, 5.0), (YAW, 0.0)):
+        overshoot, _, _ = step_metrics(tr.t_s, tr.eta[:, c], start, goal[c])
+        assert overshoot < 0.10
 
 
 def test_paper_approach_law_drives_the_vehicle_to_the_approach_waypoint():
