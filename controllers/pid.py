@@ -25,6 +25,8 @@ import math
 
 
 class PID:
+    """One PID loop; gains in output units per unit of error (``ki`` per second, ``kd`` times seconds)."""
+
     def __init__(self, kp: float, ki: float = 0.0, kd: float = 0.0, *, output_limit: float = math.inf,
                  integral_limit: float | None = None) -> None:
         if output_limit <= 0:

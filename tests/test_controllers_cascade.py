@@ -82,6 +82,16 @@ def test_pid_uses_a_measured_rate_when_given_one():
     assert pid.update(error=1.0, measurement=0.0, dt_s=0.1, measurement_rate=0.5) == pytest.approx(0.0)
 
 
+def test_pid_integral_stops_growing_when_a_later_stage_cuts_its_output():
+    pid = PID(kp=1.0, ki=1.0)
+    pid.update(error=1.0, measurement=0.0, dt_s=0.1)
+    pid.limit_output(0.5)                    # only half of the 1.1 was applied downstream
+    assert pid.integral == 0.0
+    pid.update(error=0.2, measurement=0.0, dt_s=0.1)
+    pid.limit_output(0.22)                   # all of it applied: the integral keeps its step
+    assert pid.integral == pytest.approx(0.02)
+
+
 def test_pid_reset_forgets_the_integral():
     pid = PID(kp=0.0, ki=1.0)
     pid.update(error=1.0, measurement=0.0, dt_s=1.0)
