@@ -6,8 +6,9 @@ same rules that make the image detectors succeed or fail, and with their accurac
 
 - **Field of view.** A grid of points on the object (the panel's texture, the valve's three painted ends,
   a marker's four corners) is projected with the camera's intrinsics; at least ``min_visible_fraction`` of
-  them must be in front of the camera and inside the image, ``edge_margin_px`` from its border. The valve
-  must be seen by both stereo cameras.
+  them must be in front of the camera and inside the image, ``edge_margin_px`` from its border. Close
+  up, the panel also counts as visible when its texture covers ``min_image_coverage`` of the image. The
+  valve must be seen by both stereo cameras.
 - **Range and incidence.** The object's distance must be within ``[min_distance_m, max_distance_m]`` and
   the angle between the viewing ray and the object's face normal below ``max_incidence_deg``.
 - **Dropout.** A visible object is still missed with ``dropout_probability`` (one draw per call).
@@ -78,6 +79,10 @@ class ModelledPerception:
                              np.linspace(-h / 2, h / 2, _PANEL_GRID[1]))
         self._panel_points = np.column_stack([np.zeros(gy.size), gy.ravel(), gz.ravel()])
         self._jaw_size_m: float | None = None
+        u, v = np.meshgrid(np.linspace(0, self.front.width - 1, 16),
+                           np.linspace(0, self.front.height - 1, 12))
+        pix = np.column_stack([u.ravel(), v.ravel(), np.ones(u.size)])
+        self._front_rays = pix @ np.linalg.inv(self.front.K).T
 
     # -- the generic rule -----------------------------------------------------------------------------
     def visible_fraction(self, intrinsics: CameraIntrinsics, T_world_camera: ArrayLike,
@@ -93,8 +98,22 @@ class ModelledPerception:
                   & (uv[:, 1] >= -0.5 + margin_px) & (uv[:, 1] <= intrinsics.height - 0.5 - margin_px))
         return float(inside.sum()) / len(p)
 
+    def image_coverage(self, T_world_camera: ArrayLike, T_world_panel: ArrayLike) -> float:
+        """Fraction of the front image (a 16 x 12 grid of pixels) whose rays meet the panel's texture."""
+        T = inv_T(T_world_camera) @ np.asarray(T_world_panel, dtype=float)      # T_camera_panel
+        n, t = T[:3, 0], T[:3, 3]
+        rays = self._front_rays
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = float(n @ t) / (rays @ n)
+        hit = s > 0
+        X = rays[hit] * s[hit, None] - t
+        yz = X @ T[:3, 1:3]                                                       # P (y, z) of the hits
+        w, h = self.panel_cfg.texture.width_m, self.panel_cfg.texture.height_m
+        inside = (np.abs(yz[:, 0]) <= w / 2) & (np.abs(yz[:, 1]) <= h / 2)
+        return float(inside.sum()) / len(rays)
+
     def observe(self, kind: DetectionKind, camera: str, intrinsics: CameraIntrinsics,
-                T_world_camera: ArrayLike, T_world_object: ArrayLike, visible_points_world: ArrayLike,
+                T_world_camera: ArrayLike, T_world_object: ArrayLike, visible_points_world: ArrayLike | None,
                 rng: np.random.Generator, t_s: float, *, params: ModelledObject,
                 into_face_world: ArrayLike | None = None, also_seen_by: ArrayLike | None = None,
                 extras: dict[str, float] | None = None) -> Detection | None:
@@ -102,7 +121,8 @@ class ModelledPerception:
 
         ``into_face_world`` is the object's face normal pointing away from a viewer in front of it (the
         incidence rule is skipped without it); ``also_seen_by`` is another camera pose (same intrinsics)
-        that must see the points too (the right camera of the stereo pair).
+        that must see the points too (the right camera of the stereo pair). ``visible_points_world`` None
+        means the caller has checked visibility itself (its ``extras`` should then say how much is seen).
         """
         T_world_camera = np.asarray(T_world_camera, dtype=float)
         T_camera_object = inv_T(T_world_camera) @ np.asarray(T_world_object, dtype=float)
@@ -115,10 +135,12 @@ class ModelledPerception:
             if float(ray @ n) / float(np.linalg.norm(n)) < math.cos(math.radians(params.max_incidence_deg)):
                 return None
         margin = params.edge_margin_px
-        fraction = self.visible_fraction(intrinsics, T_world_camera, visible_points_world, margin)
-        if fraction < params.min_visible_fraction:
-            return None
-        if also_seen_by is not None:
+        fraction = 1.0
+        if visible_points_world is not None:
+            fraction = self.visible_fraction(intrinsics, T_world_camera, visible_points_world, margin)
+            if fraction < params.min_visible_fraction:
+                return None
+        if also_seen_by is not None and visible_points_world is not None:
             other = self.visible_fraction(intrinsics, also_seen_by, visible_points_world, margin)
             if other < params.min_visible_fraction:
                 return None
@@ -141,13 +163,21 @@ class ModelledPerception:
     # -- the four objects -----------------------------------------------------------------------------
     def panel(self, T_world_body: ArrayLike, T_world_panel: ArrayLike, t_s: float,
               rng: np.random.Generator) -> Detection | None:
-        """The panel frame P in the front camera (as :class:`perception.panel.PanelDetector`)."""
+        """The panel frame P in the front camera (as :class:`perception.panel.PanelDetector`). Visible when
+        at least ``min_visible_fraction`` of the texture is in the image, or, close up, when the texture
+        covers at least ``min_image_coverage`` of the image (the image detector needs enough texture in
+        view, not the whole panel)."""
         T_world_panel = np.asarray(T_world_panel, dtype=float)
         T_world_camera = np.asarray(T_world_body, dtype=float) @ self.T_body_front
         p = self.cfg.panel
-        det = self.observe(DetectionKind.PANEL, "front", self.front, T_world_camera, T_world_panel,
-                           transform_points(T_world_panel, self._panel_points), rng, t_s, params=p,
-                           into_face_world=T_world_panel[:3, 0])
+        points = transform_points(T_world_panel, self._panel_points)
+        fraction = self.visible_fraction(self.front, T_world_camera, points, p.edge_margin_px)
+        if fraction < p.min_visible_fraction and \
+                self.image_coverage(T_world_camera, T_world_panel) < p.min_image_coverage:
+            return None
+        det = self.observe(DetectionKind.PANEL, "front", self.front, T_world_camera, T_world_panel, None, rng,
+                           t_s, params=p, into_face_world=T_world_panel[:3, 0],
+                           extras={"visible_fraction": fraction})
         if det is None:
             return None
         d = float(np.linalg.norm(det.T_camera_object[:3, 3]))

@@ -64,6 +64,7 @@ modelled:                # the modelled perception mode (fast Monte Carlo, no im
     min_distance_m: 0.3    # as the image mode's plausibility range (cameras.yaml panel_detector)...
     max_distance_m: 4.5    # ...but capped where the image-mode detector stops finding the panel (~4.5 m)
     min_visible_fraction: 0.5   # of the texture in the image: the image mode copes with half of it hidden
+    min_image_coverage: 0.5     # ...or, close up, the texture fills half of the image
     max_incidence_deg: 70
     edge_margin_px: 0
     dropout_probability: 0.02   # this project's choice: an occasional missed frame

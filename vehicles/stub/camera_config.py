@@ -140,6 +140,7 @@ class ModelledObject(Strict):
 
 class ModelledPanel(ModelledObject):
     nominal_inliers: Positive          # modelled inlier count at the reference distance, whole panel seen
+    min_image_coverage: Fraction       # close up: enough texture in view even if most of it is outside
 
 
 class ModelledConfig(Strict):
