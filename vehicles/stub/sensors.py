@@ -126,7 +126,3 @@ class NavigationSensors:
 
     def read_gps(self) -> list[GpsReading]:
         return self._drain("gps")
-
-    def discard(self, name: str) -> None:
-        """Drop the buffered readings of one sensor (a dropout starting loses what was not yet read)."""
-        self._buffers[name].clear()

@@ -67,6 +67,7 @@ class StubWorld:
         tank = config.tank
         self.dt_s = float(dt_s if dt_s is not None else tank.physics.dt_s)
         self.t_s = 0.0
+        self._k = 0
         self._substeps = int(tank.physics.contact_substeps)
         self._margin = float(tank.physics.contact_margin_m)
         rng_start, rng_jet, rng_sensors = rng.spawn(3)
@@ -219,7 +220,8 @@ class StubWorld:
         self._state_cache = None
         self.seated = seated
         self.docked = all(seated)
-        self.t_s += dt
+        self._k += 1
+        self.t_s = self._k * dt       # an integer step count: no drift of the clock over long runs
         if self._pending or self._active:
             self._run_schedule()
         self.sensors.sample(self.t_s, eta, nu, depth_offset_m=self._depth_offset, dropped=self._dropped)
@@ -240,8 +242,6 @@ class StubWorld:
         self.fault_log.append((self.t_s, "injected", fault))
         if fault.kind == "thruster_failure":
             self.thrusters.fail(fault.params["thruster"])
-        if fault.kind == "sensor_dropout":
-            self.sensors.discard(fault.params["sensor"])
         self._apply_faults()
 
     def clear(self, fault: Fault) -> None:
