@@ -38,11 +38,14 @@ def test_the_tank_current_example_switches_the_tank_thruster_on():
 
 def test_uniform_start_poses_stay_inside_the_box_in_the_panel_frame():
     scenario = parse_scenario(
-        "name: box\nstart:\n  yaw_from: frame\n  x_m: {uniform: [-4.0, -3.0]}\n  y_m: {uniform: [-0.5, 0.5]}\n"
-        "  z_m: 0.25\n  yaw_rad: {uniform: [-0.1, 0.1]}\n")
+        "name: box\nstart:\n  yaw_from: frame\n  x_m: {uniform: [-4.0, -3.0]}\n"
+        "  y_m: {uniform: [-0.5, 0.5]}\n  z_m: 0.25\n  yaw_rad: {uniform: [-0.1, 0.1]}\n")
     rng = np.random.default_rng(0)
-    points = np.array([np.r_[in_panel(scenario.draw_start(rng))[0], in_panel(scenario.draw_start(rng))[1]]
-                       for _ in range(400)])
+    points = []
+    for _ in range(400):
+        p, yaw = in_panel(scenario.draw_start(rng))
+        points.append([p[0], p[1], p[2], yaw])
+    points = np.array(points)
     assert points[:, 0].min() >= -4.0 and points[:, 0].max() <= -3.0
     assert points[:, 1].min() >= -0.5 and points[:, 1].max() <= 0.5
     assert np.all(points[:, 2] == pytest.approx(0.25))
@@ -106,7 +109,8 @@ BAD_SCENARIOS = [
     ("name: x\nsensors:\n  dvl: {velocity_std_mps: -1.0}\n", 3, "greater than or equal to 0"),
     ("name: x\nsensors:\n  sonar: {rate_hz: 1.0}\n", 3, "unknown key 'sonar'"),
     ("name: x\nfaults:\n  - {kind: meteor, at_s: 3.0}\n", 3, "kind"),
-    ("name: x\nfaults:\n  - {kind: sensor_dropout, params: {sensor: dvl}}\n", 3, "exactly one of 'at_s' or 'when'"),
+    ("name: x\nfaults:\n  - {kind: sensor_dropout, params: {sensor: dvl}}\n", 3,
+     "exactly one of 'at_s' or 'when'"),
     ("name: x\nfaults:\n  - {kind: sensor_dropout, at_s: -2.0, params: {sensor: dvl}}\n", 3, "greater than"),
     ("name: x\nfaults:\n  - kind: sensor_dropout\n    at_s: 1.0\n    params: {sensor: sonar}\n", 5,
      "faults.0 (sensor_dropout) params"),
