@@ -79,11 +79,14 @@ class MotionRequest:
 @dataclass(frozen=True)
 class LandmarkEstimate:
     """The mapped panel: its pose in the world (P in NED) and the 6 x 6 covariance of
-    ``[lx, ly, lz, lphi, ltheta, lpsi]``."""
+    ``[lx, ly, lz, lphi, ltheta, lpsi]``. ``relative_position_covariance`` (3 x 3), where the filter gives
+    it, is the covariance of the panel's position relative to the vehicle's, ``l - p``: in SLAM the absolute
+    uncertainty never drops below the vehicle's own, but the relative one does, and docking needs it."""
 
     position_m: Array
     rpy_rad: Array
     covariance: Array
+    relative_position_covariance: Array | None = None
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,399 @@
+"""The docking behaviours (Palomeras et al., IROS 2014, sec. IV).
+
+The docking manoeuvre has four steps: i) detect and map the panel with the EKF-SLAM; ii) approach a
+waypoint 2 m in front of it (eqs. 5-6); iii) home to the docking waypoint, where the probes are nearly
+inside the funnels, with pose control on [x, y, z, yaw]; iv) push forward (X = 35 N on the wrench
+controller, w = 0 and yaw rate = 0 on the velocity controller) until the probes are seated. If the panel is
+not detected during homing, homing is aborted and the vehicle goes back to the approach waypoint: in a
+mission file that is a ``guard`` on ``detection.panel.age_s`` around ``home`` inside a ``retry`` (see
+``missions/dock.yaml``).
+
+===========================  ==========================================================================
+``map_panel``                holds station until the panel is mapped with a small enough covariance;
+                             FAILURE ``PANEL_NOT_FOUND`` after ``timeout_s``
+``go_to_approach_waypoint``  eqs. (5)-(6) to the waypoint ``standoff_m`` in front of the mapped panel;
+                             SUCCESS within ``tolerance_m``; FAILURE ``NOT_MAPPED``
+``face_panel``               holds the approach waypoint facing the panel until it is seen again
+``home``                     pose request [x, y, z, yaw] on the docking waypoint; SUCCESS when held
+                             within tolerance for ``settle_s``
+``push``                     X = ``force_n``, w = 0, r = 0; SUCCESS when seated for ``seated_hold_s``;
+                             FAILURE ``NOT_SEATED`` after ``timeout_s``
+``hold_docked``              keeps pushing (the panel has no latch); RUNNING while docked, FAILURE
+                             ``PUSHED_OUT`` when the probes leave the funnels for ``grace_s``
+``undock``                   stops pushing and backs away ``distance_m``; SUCCESS when clear
+``move_away``                pose request to a position relative to the panel, given or drawn from
+                             the run's Generator; SUCCESS within tolerance
+===========================  ==========================================================================
+
+Waypoints are computed from the filter's landmark estimate (the mapped panel), never from the simulator's
+truth. The run summary's homing error is measured against the true geometry where the vehicle offers it
+(the stub vehicle's ``truth()``), for analysis only.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from py_trees.common import Status
+from pydantic import BaseModel, ConfigDict, Field
+
+from behaviours.base import IauvBehaviour
+from controllers.approach import approach_command
+from controllers.config import ApproachParams, load_gains
+from executive.registry import register_behaviour
+from executive.report import Docking, HomingError
+from iauv.geometry import Array, wrap_angle
+from vehicles.hal import DetectionKind, MotionRequest, Priority, RequestKind, axes_mask
+from vehicles.layout import load_layout
+
+_LAYOUT = load_layout()
+_APPROACH = load_gains().approach
+#: Requests are renewed on every tick (10 Hz); they expire after three control periods (cola2).
+REQUEST_EXPIRY_S = 0.3
+
+
+class _Params(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def panel_waypoint(landmark_position_m: Array, landmark_yaw_rad: float, x_in_panel_m: float) -> Array:
+    """A point on the panel's axis, ``x_in_panel_m`` along P x (negative: in front of the panel)."""
+    c, s = math.cos(landmark_yaw_rad), math.sin(landmark_yaw_rad)
+    return np.asarray(landmark_position_m, dtype=float) + np.array([c * x_in_panel_m, s * x_in_panel_m, 0.0])
+
+
+class VehicleBehaviour(IauvBehaviour):
+    """Shared plumbing of the behaviours that move the vehicle: motion requests under the node's name,
+    renewed every tick and cancelled when the node ends."""
+
+    priority: int = Priority.NORMAL
+
+    def send(self, kind: RequestKind, values: dict[str, float]) -> None:
+        """Request ``values`` (DoF name -> value) on the named DoFs only; the others stay free."""
+        full = [0.0] * 6
+        for i, dof in enumerate(("x", "y", "z", "roll", "pitch", "yaw")):
+            if dof in values:
+                full[i] = float(values[dof])
+        self.vehicle.motion.request(MotionRequest(
+            kind=kind, values=tuple(full), disable_axis=axes_mask(*values),  # type: ignore[arg-type]
+            requester=self.name, priority=self.priority, stamp_s=self.now_s(), expiry_s=REQUEST_EXPIRY_S))
+
+    def terminate(self, new_status: Status) -> None:
+        if self.context.vehicle is not None:
+            self.vehicle.motion.cancel(self.name)
+
+    def landmark(self) -> tuple[Array, float] | None:
+        lm = self.vehicle.navigation.estimate().landmark
+        if lm is None:
+            return None
+        return np.asarray(lm.position_m, dtype=float), float(lm.rpy_rad[2])
+
+    # -- the run summary's docking entry --------------------------------------------------------------
+
+    def open_docking(self) -> Docking:
+        report = self.context.report
+        if report.dockings and report.dockings[-1].end_s is None:
+            docking = report.dockings[-1]
+        else:
+            docking = report.start_docking(self.now_s(), attempts=self.attempt())
+        docking.attempts = self.attempt()
+        return docking
+
+
+@register_behaviour("map_panel")
+class MapPanel(VehicleBehaviour):
+    """Step i: hold station with the front camera on until the EKF-SLAM has mapped the panel."""
+
+    class Params(_Params):
+        max_position_std_m: float = Field(default=0.05, gt=0,
+                                          description="Std of the panel position relative to the "
+                                                      "vehicle (each axis, m) to accept the map.")
+        timeout_s: float = Field(default=60.0, gt=0, description="Give up after this long (s).")
+
+    def initialise(self) -> None:
+        self.vehicle.perception.enable(DetectionKind.PANEL, True)
+        est = self.vehicle.navigation.estimate()
+        self._hold = {"x": est.position_m[0], "y": est.position_m[1], "z": est.position_m[2],
+                      "yaw": est.yaw_rad}
+        self._deadline_s = self.now_s() + self.params.timeout_s
+
+    def update(self) -> Status:
+        lm = self.vehicle.navigation.estimate().landmark
+        if lm is not None:
+            cov = lm.relative_position_covariance
+            std = np.sqrt(np.diag(lm.covariance if cov is None else cov)[:3])
+            if float(std.max()) <= self.params.max_position_std_m:
+                self.feedback_message = f"mapped (std {std.max() * 100:.1f} cm)"
+                return Status.SUCCESS
+        if self.now_s() >= self._deadline_s:
+            return self.fail("PANEL_NOT_FOUND",
+                             f"the panel was not mapped within {self.params.timeout_s:g} s")
+        self.send(RequestKind.POSE, self._hold)
+        self.feedback_message = "looking for the panel"
+        return Status.RUNNING
+
+
+@register_behaviour("go_to_approach_waypoint")
+class GoToApproachWaypoint(VehicleBehaviour):
+    """Step ii: the approach laws of eqs. (5)-(6) towards the waypoint in front of the mapped panel.
+
+    The heading to the waypoint (eq. 5) and the waypoint's depth go to the pose controller; the surge of
+    eq. (6), gated by the heading error, to the velocity controller.
+    """
+
+    class Params(_Params):
+        standoff_m: float = Field(default=-_LAYOUT.approach_waypoint_x_m, gt=0,
+                                  description="Distance of the waypoint in front of the panel (m).")
+        tolerance_m: float = Field(default=_APPROACH.waypoint_tolerance_m, gt=0,
+                                   description="Euclidean distance at which the waypoint is reached (m).")
+        angle_error_rad: float = Field(default=_APPROACH.angle_error_rad, gt=0,
+                                       description="Heading error above which surge is zero (rad), eq. (6).")
+        approach_factor: float = Field(default=_APPROACH.approach_factor, gt=0,
+                                       description="Distance over which surge ramps down (m), eq. (6).")
+        max_surge_mps: float = Field(default=_APPROACH.max_surge_mps, gt=0,
+                                     description="Surge far from the waypoint (m/s), eq. (6).")
+
+    def initialise(self) -> None:
+        self.vehicle.perception.enable(DetectionKind.PANEL, True)
+        self.open_docking()
+        p = self.params
+        self._laws = ApproachParams(angle_error_rad=p.angle_error_rad, approach_factor=p.approach_factor,
+                                    max_surge_mps=p.max_surge_mps, waypoint_tolerance_m=p.tolerance_m)
+
+    def update(self) -> Status:
+        lm = self.landmark()
+        if lm is None:
+            return self.fail("NOT_MAPPED", "the panel is not mapped: run map_panel first")
+        waypoint = panel_waypoint(lm[0], lm[1], -self.params.standoff_m)
+        est = self.vehicle.navigation.estimate()
+        distance_m = float(np.linalg.norm(waypoint - est.position_m))
+        if distance_m < self.params.tolerance_m:
+            self.feedback_message = f"reached ({distance_m:.2f} m)"
+            return Status.SUCCESS
+        cmd = approach_command(est.position_m, est.yaw_rad, waypoint, self._laws)
+        self.send(RequestKind.POSE, {"z": cmd.depth_m, "yaw": cmd.desired_yaw_rad})
+        self.send(RequestKind.TWIST, {"x": cmd.surge_mps})
+        self.feedback_message = f"{distance_m:.2f} m to go, surge {cmd.surge_mps:.2f} m/s"
+        return Status.RUNNING
+
+
+@register_behaviour("face_panel")
+class FacePanel(VehicleBehaviour):
+    """Between approach and homing: hold the approach waypoint and turn to the panel's heading until the
+    front camera sees the panel again (the approach heads for the waypoint, not the panel, so the panel can
+    leave the field of view on the way). FAILURE ``PANEL_LOST`` if it is not seen within ``timeout_s``."""
+
+    class Params(_Params):
+        standoff_m: float = Field(default=-_LAYOUT.approach_waypoint_x_m, gt=0,
+                                  description="Distance of the held waypoint in front of the panel (m).")
+        yaw_tolerance_rad: float = Field(default=0.05, gt=0, description="Heading tolerance (rad).")
+        fresh_s: float = Field(default=0.5, gt=0, description="A detection at most this old counts (s).")
+        timeout_s: float = Field(default=30.0, gt=0, description="Give up after this long (s).")
+
+    def initialise(self) -> None:
+        self.vehicle.perception.enable(DetectionKind.PANEL, True)
+        self._start_s = self.now_s()
+
+    def update(self) -> Status:
+        lm = self.landmark()
+        if lm is None:
+            return self.fail("NOT_MAPPED", "the panel is not mapped: run map_panel first")
+        position, yaw = lm
+        hold = panel_waypoint(position, yaw, -self.params.standoff_m)
+        self.send(RequestKind.POSE, {"x": hold[0], "y": hold[1], "z": hold[2], "yaw": yaw})
+        est = self.vehicle.navigation.estimate()
+        yaw_error = abs(wrap_angle(yaw - est.yaw_rad))
+        det = self.vehicle.perception.latest(DetectionKind.PANEL)
+        seen = det is not None and self.now_s() - det.t_s <= self.params.fresh_s
+        if seen and yaw_error <= self.params.yaw_tolerance_rad:
+            return Status.SUCCESS
+        if self.now_s() - self._start_s > self.params.timeout_s:
+            return self.fail("PANEL_LOST", "the panel is not in view after turning towards it")
+        self.feedback_message = f"turning, {math.degrees(yaw_error):.1f} deg to go"
+        return Status.RUNNING
+
+
+@register_behaviour("home")
+class Home(VehicleBehaviour):
+    """Step iii: pose control on [x, y, z, yaw] to the docking waypoint (probes nearly in the funnels)."""
+
+    class Params(_Params):
+        standoff_m: float = Field(default=-_LAYOUT.docking_waypoint_x_m, gt=0,
+                                  description="Body origin's distance in front of the panel face (m).")
+        tolerance_m: float = Field(default=0.04, gt=0, description="Position tolerance, each axis (m).")
+        yaw_tolerance_rad: float = Field(default=0.02, gt=0, description="Yaw tolerance (rad).")
+        settle_s: float = Field(default=2.0, ge=0, description="Time to hold within tolerance (s).")
+
+    def initialise(self) -> None:
+        self.vehicle.perception.enable(DetectionKind.PANEL, True)
+        self._since_s: float | None = None
+        self.open_docking()
+
+    def update(self) -> Status:
+        lm = self.landmark()
+        if lm is None:
+            return self.fail("NOT_MAPPED", "the panel is not mapped: run map_panel first")
+        position, yaw = lm
+        target = panel_waypoint(position, yaw, -self.params.standoff_m)
+        self.send(RequestKind.POSE, {"x": target[0], "y": target[1], "z": target[2], "yaw": yaw})
+        est = self.vehicle.navigation.estimate()
+        error = np.abs(target - est.position_m)
+        yaw_error = abs(wrap_angle(yaw - est.yaw_rad))
+        inside = bool(error.max() <= self.params.tolerance_m and yaw_error <= self.params.yaw_tolerance_rad)
+        now = self.now_s()
+        if not inside:
+            self._since_s = None
+        elif self._since_s is None:
+            self._since_s = now
+        self.feedback_message = f"error {error.max() * 100:.1f} cm, {math.degrees(yaw_error):.1f} deg"
+        if self._since_s is not None and now - self._since_s >= self.params.settle_s:
+            self.record_homing_error()
+            return Status.SUCCESS
+        return Status.RUNNING
+
+    def record_homing_error(self) -> None:
+        """The homing error against the true geometry, for the run summary (simulated vehicles only)."""
+        truth_fn = getattr(self.vehicle, "truth", None)
+        if not callable(truth_fn):
+            return
+        truth: dict[str, Any] = truth_fn()
+        p = truth["vehicle"]["in_panel"]["position_m"]
+        docking = self.open_docking()
+        docking.homing_error = HomingError(x_m=float(p[0] + self.params.standoff_m), y_m=float(p[1]),
+                                           z_m=float(p[2]),
+                                           yaw_rad=float(truth["vehicle"]["in_panel"]["yaw_rad"]))
+
+
+@register_behaviour("push")
+class Push(VehicleBehaviour):
+    """Step iv: push forward (X = ``force_n`` on the wrench controller) with w = 0 and yaw rate = 0 on the
+    velocity controller until all probes are seated."""
+
+    class Params(_Params):
+        force_n: float = Field(default=35.0, gt=0, description="Forward force (N); the paper uses 35 N.")
+        seated_hold_s: float = Field(default=1.0, ge=0, description="Time seated before success (s).")
+        timeout_s: float = Field(default=20.0, gt=0, description="Give up if not seated by then (s).")
+
+    def initialise(self) -> None:
+        self._start_s = self.now_s()
+        self._seated_since_s: float | None = None
+        self.open_docking()
+
+    def update(self) -> Status:
+        self.send(RequestKind.WRENCH, {"x": self.params.force_n})
+        self.send(RequestKind.TWIST, {"z": 0.0, "yaw": 0.0})
+        now = self.now_s()
+        if self.vehicle.docked():
+            if self._seated_since_s is None:
+                self._seated_since_s = now
+            if now - self._seated_since_s >= self.params.seated_hold_s:
+                docking = self.open_docking()
+                self.context.report.finish_docking(docking, t_s=now, status="SUCCESS",
+                                                   attempts=self.attempt())
+                return Status.SUCCESS
+            self.feedback_message = "seated"
+        else:
+            self._seated_since_s = None
+            self.feedback_message = "pushing"
+        if now - self._start_s >= self.params.timeout_s:
+            return self.fail("NOT_SEATED", f"probes not seated after {self.params.timeout_s:g} s of push")
+        return Status.RUNNING
+
+
+@register_behaviour("hold_docked")
+class HoldDocked(Push):
+    """Keep pushing while docked (the panel has no latch); FAILURE ``PUSHED_OUT`` if the probes leave the
+    funnels for longer than ``grace_s``. Run it in a parallel beside the manipulation."""
+
+    class Params(_Params):
+        force_n: float = Field(default=35.0, gt=0, description="Forward force (N).")
+        grace_s: float = Field(default=1.0, ge=0, description="Time unseated before failing (s).")
+
+    def initialise(self) -> None:
+        self._unseated_since_s: float | None = None
+
+    def update(self) -> Status:
+        self.send(RequestKind.WRENCH, {"x": self.params.force_n})
+        self.send(RequestKind.TWIST, {"z": 0.0, "yaw": 0.0})
+        now = self.now_s()
+        if self.vehicle.docked():
+            self._unseated_since_s = None
+            self.feedback_message = "docked"
+            return Status.RUNNING
+        if self._unseated_since_s is None:
+            self._unseated_since_s = now
+        if now - self._unseated_since_s > self.params.grace_s:
+            return self.fail("PUSHED_OUT", "the vehicle left the dock")
+        return Status.RUNNING
+
+
+@register_behaviour("undock")
+class Undock(VehicleBehaviour):
+    """Stop pushing and back away from the panel along its axis, holding depth and the panel's heading."""
+
+    class Params(_Params):
+        distance_m: float = Field(default=1.0, gt=0, description="How far to back away (m).")
+        speed_mps: float = Field(default=0.2, gt=0, description="Reverse speed (m/s).")
+        timeout_s: float = Field(default=30.0, gt=0, description="Give up after this long (s).")
+
+    def initialise(self) -> None:
+        est = self.vehicle.navigation.estimate()
+        self._start = np.asarray(est.position_m, dtype=float)
+        self._start_s = self.now_s()
+        lm = self.landmark()
+        self._yaw = lm[1] if lm is not None else est.yaw_rad
+
+    def update(self) -> Status:
+        est = self.vehicle.navigation.estimate()
+        moved_m = float(np.linalg.norm((est.position_m - self._start)[:2]))
+        if moved_m >= self.params.distance_m and not self.vehicle.docked():
+            return Status.SUCCESS
+        if self.now_s() - self._start_s > self.params.timeout_s:
+            return self.fail("UNDOCK_TIMEOUT", f"backed away only {moved_m:.2f} m")
+        self.send(RequestKind.TWIST, {"x": -self.params.speed_mps})
+        self.send(RequestKind.POSE, {"z": self._start[2], "yaw": self._yaw})
+        self.feedback_message = f"backed {moved_m:.2f} m"
+        return Status.RUNNING
+
+
+@register_behaviour("move_away")
+class MoveAway(VehicleBehaviour):
+    """Go to a position relative to the mapped panel: ``x_m``/``y_m``/``z_m`` in the panel frame, or, with
+    ``random: true``, a point drawn from the run's Generator in the given ranges."""
+
+    class Params(_Params):
+        x_m: float = Field(default=-3.0, description="Target along the panel axis (m, negative: in front).")
+        y_m: float = Field(default=0.0, description="Target to the right of the axis (m).")
+        z_m: float = Field(default=0.0, description="Target below the panel centre (m).")
+        random: bool = Field(default=False, description="Draw the target instead, in the ranges below.")
+        x_range_m: list[float] = Field(default=[-4.0, -3.0], min_length=2, max_length=2,
+                                       description="Range of the drawn x (m).")
+        y_range_m: list[float] = Field(default=[-1.0, 1.0], min_length=2, max_length=2,
+                                       description="Range of the drawn y (m).")
+        tolerance_m: float = Field(default=0.3, gt=0, description="Position tolerance (m).")
+
+    def initialise(self) -> None:
+        p = self.params
+        if p.random:
+            rng = self.context.rng
+            self._target_in_panel = np.array([rng.uniform(*p.x_range_m), rng.uniform(*p.y_range_m), p.z_m])
+        else:
+            self._target_in_panel = np.array([p.x_m, p.y_m, p.z_m])
+
+    def update(self) -> Status:
+        lm = self.landmark()
+        if lm is None:
+            return self.fail("NOT_MAPPED", "the panel is not mapped")
+        position, yaw = lm
+        c, s = math.cos(yaw), math.sin(yaw)
+        x, y, z = self._target_in_panel
+        target = position + np.array([c * x - s * y, s * x + c * y, z])
+        est = self.vehicle.navigation.estimate()
+        distance_m = float(np.linalg.norm(target - est.position_m))
+        if distance_m < self.params.tolerance_m:
+            return Status.SUCCESS
+        self.send(RequestKind.POSE, {"x": target[0], "y": target[1], "z": target[2], "yaw": yaw})
+        self.feedback_message = f"{distance_m:.2f} m to go"
+        return Status.RUNNING

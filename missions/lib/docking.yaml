@@ -1,0 +1,38 @@
+# The docking procedure as a reusable subtree: the same `dock` serves the first docking and the redocking
+# of the full intervention (missions/triton.yaml).
+description: Docking subtrees (Palomeras et al., IROS 2014, sec. IV).
+subtrees:
+  dock:
+    description: Map the panel, then approach, home (guarded by the panel detection) and push; retried.
+    parameters:
+      attempts: {type: int, default: 3, description: docking attempts}
+      panel_lost_s: {type: float, default: 2.0, description: homing aborts when the panel is unseen this long (s)}
+      push_force_n: {type: float, default: 35.0, description: forward force of the push (N)}
+      homing_timeout_s: {type: float, default: 90.0, description: an attempt's homing gives up after this (s)}
+    tree:
+      name: Dock
+      sequence:
+        - phase: Mapping
+          map_panel: {timeout_s: 60}
+        - name: Docking attempts
+          retry:
+            attempts: $attempts
+            attempt_key: dock.attempt
+            child:
+              sequence:
+                - phase: Approach
+                  timeout:
+                    timeout_s: 120
+                    child: {go_to_approach_waypoint: {}}
+                - face_panel: {}
+                - phase: Homing
+                  guard:
+                    condition: {key: detection.panel.age_s, op: "<", value: $panel_lost_s}
+                    reason: PANEL_LOST
+                    message: panel not detected during homing
+                    child:
+                      timeout:
+                        timeout_s: $homing_timeout_s
+                        child: {home: {}}
+                - phase: Push
+                  push: {force_n: $push_force_n, timeout_s: 20}
