@@ -32,7 +32,8 @@ different sizes, no left-right pairing that passes the stereo checks, a triangle
 model by more than ``max_model_error_m``, a mark whose area differs from the area a whole mark at its
 triangulated position would have by more than ``mark_area_tolerance``, or whose left and right areas
 disagree by more than ``max_stereo_area_mismatch`` (a mark partly hidden, whose centroid is shifted), or
-an angle far from any quarter turn.
+an angle far from any quarter turn. A sliver of a mark hidden passes these checks and shifts the estimate
+by up to 2-3 mm; tighter tolerances would also reject good frames in murky water or dim light.
 
 Simplifications: marks are assumed to be the only paint-coloured things in view; the histogram is built
 from a synthetic patch of the configured colour, not from a sample image of the real paint, so it does not
@@ -82,8 +83,8 @@ class ValveDetectorParams(Strict):
     min_mark_area_px: Annotated[int, Field(ge=1)] = 20
     max_mark_area_px: Annotated[int, Field(ge=1)] = 6000
     max_mark_area_ratio: Annotated[float, Field(ge=1.0)] = 2.5  # largest / smallest mark in one image
-    mark_area_tolerance: Annotated[float, Field(gt=0, lt=1)] = 0.2  # measured vs expected area, relative
-    max_stereo_area_mismatch: Annotated[float, Field(gt=0, lt=1)] = 0.05  # same mark, left vs right
+    mark_area_tolerance: Annotated[float, Field(gt=0, lt=1)] = 0.3  # measured vs expected area, relative
+    max_stereo_area_mismatch: Annotated[float, Field(gt=0, lt=1)] = 0.10  # same mark, left vs right
     max_row_error_px: Positive = 3.0                            # epipolar tolerance (rectified pair)
     min_depth_m: Positive = 0.2                                 # working range of the docked pair
     max_depth_m: Positive = 2.0

@@ -54,7 +54,7 @@ def test_docked_panel_marker_and_connector_poses_are_within_a_few_millimetres():
     rng = np.random.default_rng(21)
     det = detector()
     marker_mm, connector_mm, rotation_deg = [], [], []
-    for k in range(16):
+    for k in range(30):
         T_world_body = docked_body(rng)
         left, _ = CAMERA.render(T_world_body, StereoScene(T_WORLD_PANEL), rng)
         detection = det.detect(left, float(k), PANEL.marker.id, PANEL.marker.size_m, DetectionKind.CONNECTOR)
