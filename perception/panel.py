@@ -148,15 +148,15 @@ class PanelDetector:
     def _template_subset(self, roi_hint: RoiHint | None) -> tuple[Array, np.ndarray]:
         """Template points and descriptors to match against. With a region hint, only the template scales
         whose size can match the panel's expected size in the image (the hint's size) through the two ORB
-        pyramids, with a factor-2 margin; without one, all of them."""
+        pyramids, with a margin of ``template_scale_margin``; without one, all of them."""
         if roi_hint is None:
             return self._all_points, self._all_descriptors
         c = self.config
         x0, y0, x1, y1 = (float(v) for v in roi_hint)
         width_px = max(x1 - x0, (y1 - y0) * self.texture_size_m[0] / self.texture_size_m[1], 1.0)
         tex_w = self._template_shape[1]
-        lo = c.scale_factor ** -(c.n_levels - 1) / 2.0
-        hi = c.scale_factor ** (c.template_levels - 1) * 2.0
+        lo = c.scale_factor ** -(c.n_levels - 1) / c.template_scale_margin
+        hi = c.scale_factor ** (c.template_levels - 1) * c.template_scale_margin
         key = tuple(i for i, (s, _, _) in enumerate(self._template) if lo <= tex_w * s / width_px <= hi)
         if not key:
             return self._all_points, self._all_descriptors

@@ -37,6 +37,8 @@ panel_detector:          # ORB panel detection (paper sec. III); values are this
   template_features: 1800          # over all template scales (matching cost grows with it)
   template_scales: [1.0, 0.5, 0.25]  # template sizes: close up, mid range, far (panel ~100 px wide)
   template_levels: 4               # ORB pyramid levels at each template scale
+  template_scale_margin: 1.3       # with a region hint, match only template scales whose size can meet the
+                                   #   panel's expected size through both pyramids, within this factor
   ratio: 0.8             # Lowe's ratio test (Lowe 2004 recommends 0.8)
   ransac_threshold_px: 3.0
   ransac_iterations: 2000

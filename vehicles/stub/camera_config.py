@@ -104,6 +104,7 @@ class PanelDetectorConfig(Strict):
     template_features: Annotated[int, Field(ge=100)]
     template_scales: Annotated[list[Annotated[float, Field(gt=0, le=1)]], Field(min_length=1)]
     template_levels: Annotated[int, Field(ge=1, le=16)]
+    template_scale_margin: Annotated[float, Field(ge=1)]
     ratio: Annotated[float, Field(gt=0, lt=1)]
     ransac_threshold_px: Positive
     ransac_iterations: Annotated[int, Field(ge=10)]
