@@ -160,22 +160,20 @@ def hand_built(spec: NodeSpec, ctx: MissionContext) -> Behaviour:
     return node
 
 
-def _setup() -> tuple[object, object, object]:
+def _setup():
+    """The mission and a factory of identical vehicles (one per tree, so both trees see the same states)."""
     dock = ROOT / "missions" / "dock.yaml"
-    vehicle = None
-    mission_path = TEST_MISSION
     if dock.is_file():
         try:
             from vehicles.stub.vehicle import make_stub_vehicle
         except ModuleNotFoundError:
             make_stub_vehicle = None
         if make_stub_vehicle is not None:
-            mission_path = dock
-            vehicle = make_stub_vehicle(0)
-    return load_mission(mission_path), vehicle or _Vehicle(), mission_path
+            return load_mission(dock), lambda: make_stub_vehicle(0)
+    return load_mission(TEST_MISSION), _Vehicle
 
 
-def _time_per_tick(root: Behaviour, vehicle, ticks: int) -> float:
+def _time_ticks(root: Behaviour, vehicle, ticks: int) -> float:
     total = 0.0
     for _ in range(ticks):
         start = time.perf_counter()
@@ -184,23 +182,24 @@ def _time_per_tick(root: Behaviour, vehicle, ticks: int) -> float:
         if root.status != Status.RUNNING:
             root.stop(Status.INVALID)  # start the mission again
         vehicle.advance(DT_S)
-    return total / ticks
+    return total
 
 
 def tick_overhead_ratio() -> float:
-    mission, vehicle, _ = _setup()
-    rng = np.random.default_rng(0)
-    ctx_a = MissionContext(vehicle=vehicle, rng=rng, report=RunReport())
-    ctx_b = MissionContext(vehicle=vehicle, rng=rng, report=RunReport())
-    from_file = build_tree(mission, ctx_a).root
-    by_hand = hand_built(mission.tree, ctx_b)
+    mission, make_vehicle = _setup()
+    trees = []
+    for build in ("file", "hand"):
+        vehicle = make_vehicle()
+        ctx = MissionContext(vehicle=vehicle, rng=np.random.default_rng(0), report=RunReport())
+        root = build_tree(mission, ctx).root if build == "file" else hand_built(mission.tree, ctx)
+        trees.append((root, vehicle, ctx))
     ratios = []
-    for _ in range(5):  # interleaved repetitions; the median resists scheduling noise
-        a = _time_per_tick(from_file, vehicle, TICKS // 5)
-        b = _time_per_tick(by_hand, vehicle, TICKS // 5)
+    blocks = 15
+    for _ in range(blocks):  # interleaved blocks over the same stretch of mission; the median resists noise
+        a, b = (_time_ticks(root, vehicle, TICKS // blocks) for root, vehicle, _ in trees)
         ratios.append(a / b)
-    ctx_a.release_blackboard()
-    ctx_b.release_blackboard()
+    for _, _, ctx in trees:
+        ctx.release_blackboard()
     return float(np.median(ratios))
 
 

@@ -91,7 +91,7 @@ def get(name: str) -> type[IauvBehaviour] | None:
 def describe(name: str) -> dict:
     """Name, summary and parameters (type, default, description) of one behaviour, as JSON-able data."""
     cls = behaviours()[name]
-    doc = (cls.__doc__ or "").strip().splitlines()
+    doc = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
     params = {}
     for field_name, info in cls.Params.model_fields.items():
         entry = {
@@ -104,7 +104,7 @@ def describe(name: str) -> dict:
             entry["default"] = default if isinstance(default, (int, float, str, bool, list, type(None))) \
                 else repr(default)
         params[field_name] = entry
-    return {"name": name, "summary": doc[0] if doc else "", "module": cls.__module__, "parameters": params}
+    return {"name": name, "summary": doc, "module": cls.__module__, "parameters": params}
 
 
 def _type_name(annotation: object) -> str:

@@ -316,7 +316,7 @@ class MissionRunner:
                 self.progress(f"{stamp} {event}")
             self._phase_lines += 1
         tracker.events.clear()
-        if periodic:
+        if periodic and self.root.status == Status.RUNNING:
             phase = tracker.current() or "-"
             self.progress(f"{stamp} phase {phase} | {active_branch(self.root)}")
             next_s += self.config.progress_interval_s * max(1, int((now_s - next_s)
