@@ -37,6 +37,11 @@ landmark_initial_rpy_std_floor_rad: 0.0087
 # decimetres off once the panel is mapped.
 gate_probability: 0.999
 
+# DVL, depth and GPS readings are applied without the gate after this many rejections in a row of the same
+# sensor (never panel detections). Source: this project's choice: 3 readings (0.6 s of DVL at 5 Hz) tell
+# a spike from a real change such as the vehicle hitting the panel, which must not lock the filter out.
+relock_after_rejections: 3
+
 # Covariance hygiene of the fast update path: P is symmetrised after every update and a Cholesky check
 # runs every this many updates; if it fails, eigenvalues are floored at min_eigenvalue. Source: this
 # project's choice (a 12-state filter in double precision almost never needs the repair).

@@ -51,7 +51,11 @@ What this filter adds to the paper, all of it standard EKF practice:
   state is dropped (``dropped_stale``): there is no re-filtering of the past.
 - **Outliers.** Every update is gated on its Mahalanobis distance ``d^2 = y^T S^-1 y`` against the
   chi-square quantile of ``gate_probability`` (``rejected_outliers``). The landmark's first detection
-  cannot be gated (there is nothing to compare it with).
+  cannot be gated (there is nothing to compare it with). DVL, depth and GPS readings are applied anyway
+  after ``relock_after_rejections`` rejections in a row (``forced_updates``), so a real jump (a collision
+  with the panel) cannot lock the filter out; landmark detections never are: a wrong detection must not
+  corrupt the map, and a panel that really moved shows as ``landmark_rejections_in_a_row`` growing, for
+  the caller to :meth:`~EkfSlam.forget_landmark` and re-map.
 - **Angles** are wrapped in residuals and in the state.
 
 Two implementations of the same equations are selectable with ``structured``:
@@ -86,7 +90,7 @@ from collections.abc import Callable
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike
-from scipy.linalg.lapack import dpotrf, dtrtrs
+from scipy.linalg.lapack import dpotrf, dtrtri
 from scipy.stats import chi2
 
 from estimators.config import EkfConfig
@@ -223,6 +227,8 @@ class EkfSlam(ExtendedKalmanFilter):
         self._mapped = False
         self.dropped_stale = 0
         self.rejected_outliers = 0
+        self.forced_updates = 0
+        self._rejections_in_a_row = {1: 0, 2: 0, 3: 0, 6: 0}
         self.covariance_repairs = 0
         self.last_mahalanobis_sq = float("nan")
         self._steps_since_check = 0
@@ -460,21 +466,51 @@ class EkfSlam(ExtendedKalmanFilter):
 
     def _wrap_landmark_angles(self) -> None:
         a = self.x[LRPY, 0].tolist()
-        if max(abs(v) for v in a) > math.pi:
+        if max(a) >= math.pi or min(a) < -math.pi:
             self.x[LRPY, 0] = [wrap_angle(v) for v in a]
 
     def _gate_accepts(self, y: Array, S: Array) -> bool:
-        d2 = float((y.T @ np.linalg.solve(S, y))[0, 0])
+        return self._passes_gate(y.shape[0], float((y.T @ np.linalg.solve(S, y))[0, 0]))
+
+    def _passes_gate(self, m: int, d2: float) -> bool:
+        """The Mahalanobis gate. ``m`` (the measurement size) tells the sensors apart: 1 depth, 2 GPS,
+        3 DVL, 6 landmark. A DVL, depth or GPS reading is applied anyway after ``relock_after_rejections``
+        rejections in a row of that sensor: those updates are linear in x, so a large innovation is handled
+        exactly, and a real change (a collision, a gust) must not lock the filter out for good. Landmark
+        detections are never forced (see :meth:`forget_landmark`)."""
         self.last_mahalanobis_sq = d2
-        if d2 <= self._gate[y.shape[0]]:
+        if d2 <= self._gate[m]:
+            self._rejections_in_a_row[m] = 0
             return True
+        if m != 6 and math.isfinite(d2) \
+                and self._rejections_in_a_row[m] >= self.config.relock_after_rejections:
+            self._rejections_in_a_row[m] = 0
+            self.forced_updates += 1
+            return True
+        self._rejections_in_a_row[m] += 1
         self.rejected_outliers += 1
         return False
+
+    @property
+    def landmark_rejections_in_a_row(self) -> int:
+        """Panel detections rejected by the gate since the last one accepted: a persistently high count
+        means the map disagrees with what the camera sees (a moved panel, a biased detector)."""
+        return self._rejections_in_a_row[6]
+
+    def forget_landmark(self) -> None:
+        """Unmap the panel: its next detection maps it afresh (the executive's remedy when the map and the
+        detections keep disagreeing)."""
+        self._mapped = False
+        self.P[6:12, :] = 0.0
+        self.P[:, 6:12] = 0.0
+        self.P[6:12, 6:12] = np.eye(6)
+        self.x[6:12] = 0.0
+        self._rejections_in_a_row[6] = 0
 
     def _apply(self, y: Array, PHt: Array, S: Array) -> bool:
         """Structured update given y, P H^T and S = H P H^T + R, through the Cholesky factor S = L L^T:
 
-            [M^T, w] = L^-1 [H P, y]       (M = P H^T L^-T, w = L^-1 y)
+            [M^T, w] = L^-1 [H P, y]       (M = P H^T L^-T, w = L^-1 y; L^-1 of the m x m factor)
             d^2 = w^T w = y^T S^-1 y       (gate)
             x  += M w      = K y           (K = P H^T S^-1)
             P  -= M M^T    = K S K^T = K H P
@@ -484,12 +520,10 @@ class EkfSlam(ExtendedKalmanFilter):
         L, info = dpotrf(S, lower=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"innovation covariance is not positive definite (info {info})")
-        X, info = dtrtrs(L, np.concatenate((PHt.T, y), axis=1), lower=1)
+        Linv, info = dtrtri(L, lower=1)     # small and unblocked; a threaded triangular solve stalls
+        X = Linv @ np.concatenate((PHt.T, y), axis=1)
         w = X[:, DIM_X:]
-        d2 = float(np.vdot(w, w))
-        self.last_mahalanobis_sq = d2
-        if not d2 <= self._gate[y.shape[0]]:
-            self.rejected_outliers += 1
+        if not self._passes_gate(y.shape[0], float(np.vdot(w, w))):
             return False
         Mt = X[:, :DIM_X]
         self.x += Mt.T @ w
