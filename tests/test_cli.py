@@ -166,3 +166,42 @@ def test_python_dash_m_executive_is_the_command_line():
         check=False,
     )
     assert done.returncode == 2 and done.stderr == "missing.yaml: no such file\n"
+
+
+def test_default_mission_prefers_triton_then_dock(tmp_path, monkeypatch):
+    monkeypatch.setattr(cli, "bundled_missions_dir", lambda: tmp_path)
+    assert cli.default_mission() == tmp_path / "dock.yaml"
+    (tmp_path / "triton.yaml").write_text("mission: t\ntree: {succeed: }\n")
+    assert cli.default_mission() == tmp_path / "triton.yaml"
+
+
+def test_run_on_the_stub_vehicle_stops_at_the_timeout_and_leaves_the_vehicle_safe(capsys):
+    pytest.importorskip("vehicles.stub.vehicle")
+    code = cli.main(
+        [
+            "run",
+            str(cli.bundled_missions_dir() / "dock.yaml"),
+            "--seed",
+            "2",
+            "--timeout-s",
+            "3",
+            "--json",
+            "-",
+            "--quiet",
+        ]
+    )
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 1
+    assert summary["failures"][-1]["reason"] == "MISSION_TIMEOUT"
+    assert summary["phases"][-1]["status"] == "HALTED"  # the phase running at the timeout
+    assert summary["world"]["docked"] is False
+    assert summary["sim_time_s"] == pytest.approx(3.0)
+
+
+def test_run_with_a_malformed_scenario_exits_2_with_one_line(tmp_path, capsys):
+    pytest.importorskip("vehicles.stub.vehicle")
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("no_such_key: 1\n")
+    assert cli.main(["run", BASIC, "--scenario", str(scenario), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(str(scenario)) and err.count("\n") == 1

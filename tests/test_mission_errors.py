@@ -326,3 +326,62 @@ def test_generated_broken_yaml_text_raises_only_located_mission_errors(text):
     except MissionError as exc:
         assert exc.file == "m.yaml" and exc.line is not None
         assert "\n" not in str(exc)
+
+
+def _node_strategy():
+    kinds = st.sampled_from(WORDS[:20])
+    fields = st.sampled_from(
+        [
+            "child",
+            "children",
+            "body",
+            "cleanup",
+            "attempts",
+            "timeout_s",
+            "times",
+            "success",
+            "condition",
+            "reason",
+            "subtree",
+            "args",
+            "attempt_key",
+            "duration_s",
+            "key",
+            "op",
+            "value",
+            "message",
+        ]
+    )
+    leaf = st.builds(lambda k: {k: None}, st.sampled_from(["succeed", "idle", "fail", "wait"]))
+
+    def extend(inner):
+        kids = st.lists(inner, max_size=3)
+        cond = st.dictionaries(
+            st.sampled_from(["key", "op", "value", "all", "any", "not"]), st.one_of(scalars, kids), max_size=3
+        )
+        body = st.dictionaries(fields, st.one_of(inner, kids, scalars, cond), max_size=4)
+        return st.one_of(
+            st.builds(lambda k, b: {k: b}, kinds, st.one_of(body, kids, scalars)),
+            st.builds(lambda k, b, n: {k: b, "name": n}, kinds, body, scalars),
+            st.builds(
+                lambda k, b, r: {k: b, "on_failure": r}, kinds, body, st.one_of(scalars, st.lists(scalars))
+            ),
+        )
+
+    return st.recursive(leaf, extend, max_leaves=12)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(tree=_node_strategy(), subtree=_node_strategy())
+def test_generated_near_valid_trees_raise_only_located_mission_errors(tree, subtree):
+    doc = {
+        "mission": "m",
+        "parameters": {"p": {"type": "float", "default": 1.0}},
+        "subtrees": {"s": {"parameters": {"a": {"type": "int", "default": 1}}, "tree": subtree}},
+        "tree": tree,
+    }
+    try:
+        parse_mission(yaml.safe_dump(doc, sort_keys=False), "m.yaml")
+    except MissionError as exc:
+        assert exc.file == "m.yaml" and exc.line is not None and exc.column is not None
+        assert "\n" not in str(exc)

@@ -124,7 +124,7 @@ def test_recovery_mission_takes_the_branch_for_the_recorded_reason():
 
 
 def mission_files() -> list[Path]:
-    bundled = sorted(bundled_missions_dir().glob("*.yaml"))
+    bundled = sorted(bundled_missions_dir().rglob("*.yaml"))
     tests = sorted(p for p in DATA.rglob("*.yaml"))
     return bundled + tests
 

@@ -305,3 +305,22 @@ def test_a_runner_runs_only_once():
     runner, _, _ = run("mission: m\ntree: {succeed: }\n")
     with pytest.raises(RuntimeError):
         runner.run()
+
+
+def test_wall_clock_mode_paces_ticks_and_still_advances_a_simulated_vehicle():
+    _, result, vehicle = run("mission: m\ntree: {wait: {duration_s: 0.05}}\n", tick_rate_hz=200, clock="wall")
+    assert result.status == "SUCCESS"
+    assert result.summary["ticks"] == 11
+    assert vehicle.advanced_s == pytest.approx(0.05)
+
+
+def test_substitutions_replace_a_behaviour_by_a_test_double_without_editing_the_mission():
+    from behaviours.common import Fail
+
+    mission = parse_mission(
+        "mission: m\ntree: {sequence: [{succeed: }, {wait: {duration_s: 100}}]}\n", "m.yaml"
+    )
+    double = {"wait": lambda name, params, ctx: Fail(name, Fail.Params(reason="DOUBLE"), ctx)}
+    result = MissionRunner(mission, FakeVehicle(), np.random.default_rng(0), substitutions=double).run()
+    assert result.summary["failures"][0]["reason"] == "DOUBLE"
+    assert result.summary["ticks"] == 1
