@@ -51,6 +51,9 @@ class MarkerDetectorParams(Strict):
     edge_refinement: bool = True                  # refit the corners from the border's four edges
     edge_profile_half_px: Annotated[int, Field(ge=2, le=10)] = 4
     edge_samples_per_side: Annotated[int, Field(ge=4, le=100)] = 24
+    corner_noise_px: Positive = 0.15   # std of a refined corner, for the covariance: chosen so that the
+                                       # normalised pose errors on the stub's renders average just below
+                                       # their expected value (tests/test_marker_detector.py)
 
 
 def aruco_dictionary(name_or_dictionary: str | Any) -> Any:
@@ -181,6 +184,31 @@ class MarkerDetector:
         rms = float(np.sqrt(np.mean(np.sum((reprojected - img) ** 2, axis=1))))
         return T, rms
 
+    def covariance(self, T_camera_marker: Array, size_m: float) -> Array | None:
+        """Covariance (6 x 6) on ``[x, y, z, rx, ry, rz]`` (position in the camera frame and a small
+        rotation vector about the camera axes, ``R = exp([r]x) R_hat``, as :mod:`perception.panel`):
+        ``sigma^2 (J^T J)^-1``, J the Jacobian of the four corners' projections with respect to the pose
+        (central differences), sigma = ``corner_noise_px``. Four corners leave two degrees of freedom for
+        a residual-based sigma, too few to trust, so sigma is the configured one."""
+        obj = marker_corners_m(size_m)
+        R0, t0 = T_camera_marker[:3, :3], T_camera_marker[:3, 3]
+        J = np.empty((8, 6))
+        for k in range(6):
+            step = 1e-5
+            cols = []
+            for sign in (1.0, -1.0):
+                d = np.zeros(6)
+                d[k] = sign * step
+                dR, _ = cv2.Rodrigues(d[3:].reshape(3, 1))
+                cols.append(project(self.K, obj @ (dR @ R0).T + t0 + d[:3]).ravel())
+            J[:, k] = (cols[0] - cols[1]) / (2.0 * step)
+        try:
+            cov = self.params.corner_noise_px ** 2 * np.linalg.inv(J.T @ J)
+        except np.linalg.LinAlgError:
+            return None
+        cov = 0.5 * (cov + cov.T)
+        return cov if np.all(np.isfinite(cov)) else None
+
     def detect(self, image: np.ndarray, t_s: float, marker_id: int, size_m: float,
                kind: DetectionKind) -> Detection | None:
         """The pose of marker ``marker_id`` (``T_camera_object`` = ``T_camera_marker``), or None.
@@ -203,6 +231,7 @@ class MarkerDetector:
             return None
         T, rms = solved
         return Detection(kind=kind, t_s=float(t_s), camera=self.camera, T_camera_object=T,
+                         covariance=self.covariance(T, size_m),
                          quality=float(max(0.0, 1.0 - rms / self.params.max_reprojection_error_px)),
                          extras={"reprojection_error_px": rms, "marker_id": float(marker_id)})
 

@@ -26,6 +26,8 @@ the valve centre (the middle of the bar), x along the valve axis into the panel,
 panel frame P when the handle is at angle 0 (at angle ``a`` it is P rotated by ``a`` about x). Its
 ``extras`` hold ``valve_angle_rad`` (snapped to 0, pi/2, pi or 3 pi/2), ``valve_angle_raw_rad`` (the
 measurement, in [-pi, pi)) and ``model_error_m`` (worst difference between a measured and a model side).
+Its ``covariance`` is on ``[x, y, z, rx, ry, rz]`` (position, and a small rotation vector about the camera
+axes, as :mod:`perception.panel`), propagated from an assumed noise on the marks' centres.
 
 Rejections (``detect`` returns None, never a guess): not exactly three marks in either image, marks of very
 different sizes, no left-right pairing that passes the stereo checks, a triangle inconsistent with the
@@ -90,6 +92,9 @@ class ValveDetectorParams(Strict):
     max_depth_m: Positive = 2.0
     max_model_error_m: Positive = 0.006                         # side lengths vs the handle model
     max_snap_error_rad: Positive = 0.35                         # about 20 deg off a quarter turn
+    centroid_noise_px: Positive = 0.15  # std of a mark's centre, for the covariance: chosen so that the
+                                        # normalised pose errors on the stub's renders average just below
+                                        # their expected value (tests/test_valve_detector.py)
 
 
 @dataclass(frozen=True)
@@ -258,6 +263,37 @@ class ValveDetector:
         mismatch = np.abs((area_left / area_right) / (expected_left / expected_right) - 1.0)
         return bool(whole and np.all(mismatch <= p.max_stereo_area_mismatch))
 
+    def _pose_from_pixels(self, uv: Array, order: list[int]) -> Array:
+        """T_camera_valve from paired mark centres (rows 0-2 left, 3-5 right) in a known labelling."""
+        X = triangulate(self.K, self.baseline_m, uv[:3], uv[3:], max_row_error_px=np.inf,
+                        min_disparity_px=1e-6)
+        R, t = rigid_transform(X[order], self.model_points)
+        return inv_T(make_T(R, t))
+
+    def _covariance(self, uv: Array, order: list[int], T_camera_valve: Array, step_px: float = 0.05
+                    ) -> Array | None:
+        """Covariance (6 x 6) on ``[x, y, z, rx, ry, rz]`` (position in the camera frame and a small
+        rotation vector about the camera axes, ``R = exp([r]x) R_hat``, as :mod:`perception.panel`):
+        ``sigma^2 J J^T``, J the Jacobian of the pose with respect to the 12 mark coordinates (central
+        differences), sigma = ``centroid_noise_px``."""
+        J = np.empty((6, uv.size))
+        R0 = T_camera_valve[:3, :3]
+        for k in range(uv.size):
+            cols = []
+            for sign in (1.0, -1.0):
+                d = np.zeros(uv.size)
+                d[k] = sign * step_px
+                try:
+                    T = self._pose_from_pixels(uv + d.reshape(uv.shape), order)
+                except (DegeneratePointsError, ValueError):
+                    return None
+                rvec, _ = cv2.Rodrigues(T[:3, :3] @ R0.T)
+                cols.append(np.concatenate([T[:3, 3], rvec.ravel()]))
+            J[:, k] = (cols[0] - cols[1]) / (2.0 * step_px)
+        cov = self.params.centroid_noise_px ** 2 * (J @ J.T)
+        cov = 0.5 * (cov + cov.T)
+        return cov if np.all(np.isfinite(cov)) else None
+
     @staticmethod
     def _label_order(X: Array) -> list[int]:
         """Order the three points as the model's (0, 90, 180 deg): the 90-degree stem end is opposite the
@@ -294,15 +330,18 @@ class ValveDetector:
         except DegeneratePointsError:
             return None
         T_camera_valve = inv_T(make_T(R, t))  # (R, t) maps camera to valve coordinates
-        if not self._areas_as_expected(X, marks_left, [marks_right[j] for j in perm], T_camera_valve[:3, 0]):
+        marks_right = [marks_right[j] for j in perm]            # now paired with marks_left, row by row
+        if not self._areas_as_expected(X, marks_left, marks_right, T_camera_valve[:3, 0]):
             return None
         R_panel_valve = self.R_panel_camera @ T_camera_valve[:3, :3]
         raw = float(wrap_angle(math.atan2(R_panel_valve[2, 1], R_panel_valve[1, 1])))  # roll about P x
         snapped = snap_quarter_turn(raw)
         if abs(float(wrap_angle(raw - snapped))) > p.max_snap_error_rad:
             return None
+        uv = np.array([m.uv for m in marks_left] + [m.uv for m in marks_right])   # (6, 2)
         return Detection(
             kind=DetectionKind.VALVE, t_s=float(t_s), camera=self.camera, T_camera_object=T_camera_valve,
+            covariance=self._covariance(uv, order, T_camera_valve),
             quality=float(max(0.0, 1.0 - model_error_m / p.max_model_error_m)),
             extras={"valve_angle_rad": snapped, "valve_angle_raw_rad": raw, "model_error_m": model_error_m},
         )

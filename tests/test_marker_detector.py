@@ -160,3 +160,22 @@ def test_connector_from_the_valve_detection_and_valve_from_the_marker_are_within
     T_camera_connector = connector_from_marker(marker.T_camera_object, T_marker_connector(PANEL))
     valve_guess = valve_from_connector(T_camera_connector, PANEL, angle)
     assert np.linalg.norm(valve_guess[:3, 3] - (T_c_panel @ T_panel_valve(PANEL, angle))[:3, 3]) < 0.005
+
+
+def test_marker_covariance_is_consistent_with_the_errors():
+    """Normalised position errors e^T P^-1 e average near (not above) their expected value 3; depth along
+    the optical axis is the least certain direction."""
+    rng = np.random.default_rng(31)
+    det = detector()
+    nees = []
+    for _ in range(24):
+        T_world_body = docked_body(rng)
+        left, _ = CAMERA.render(T_world_body, StereoScene(T_WORLD_PANEL), rng)
+        detection = det.detect(left, 0.0, PANEL.marker.id, PANEL.marker.size_m, DetectionKind.CONNECTOR)
+        assert detection is not None and detection.covariance is not None
+        P = detection.covariance
+        assert np.argmax(np.diag(P)[:3]) == 2
+        e = detection.T_camera_object[:3, 3] - (T_camera_world(T_world_body) @ T_WORLD_PANEL
+                                                @ T_panel_marker(PANEL))[:3, 3]
+        nees.append(float(e @ np.linalg.solve(P[:3, :3], e)))
+    assert 0.5 < float(np.mean(nees)) < 4.5, nees

@@ -245,3 +245,22 @@ def test_pose_and_angle_from_exact_marks_match_the_truth(quarter, raw_offset_deg
     # The panel is only nearly parallel to the camera's nominal docked orientation: the raw angle is off
     # by about the vehicle's roll.
     assert abs(wrap_angle(detection.extras["valve_angle_raw_rad"] - angle)) < math.radians(3.5)
+
+
+def test_valve_covariance_is_consistent_with_the_errors():
+    """Normalised position errors e^T P^-1 e over seeded docked frames average near (not above) their
+    expected value 3: the covariance neither hides the errors nor is uselessly large."""
+    rng = np.random.default_rng(31)
+    det = detector()
+    nees = []
+    for k in range(24):
+        angle = QUARTER_TURNS[k % 4]
+        T_world_body = docked_body(rng)
+        left, right = CAMERA.render(T_world_body, StereoScene(T_WORLD_PANEL, valve_angle_rad=angle), rng)
+        detection = det.detect(left, right, t_s=0.0)
+        assert detection is not None and detection.covariance is not None
+        P = detection.covariance
+        assert P.shape == (6, 6) and np.all(np.linalg.eigvalsh(P) > 0.0)
+        e = detection.T_camera_object[:3, 3] - true_T_camera_valve(T_world_body, angle)[:3, 3]
+        nees.append(float(e @ np.linalg.solve(P[:3, :3], e)))
+    assert 0.5 < float(np.mean(nees)) < 4.5, nees
