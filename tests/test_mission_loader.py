@@ -163,3 +163,85 @@ def test_json_schema_lists_every_registered_behaviour_with_its_parameters():
     assert set(registry.behaviours()) <= kinds
     wait = next(v for v in schema["$defs"]["node"]["oneOf"] if v["required"] == ["wait"])
     assert "duration_s" in wait["properties"]["wait"]["properties"]
+
+
+@pytest.fixture
+def fresh_registry(monkeypatch):
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry.behaviours()))
+    return registry
+
+
+def test_register_behaviour_makes_a_class_usable_in_missions(fresh_registry):
+    from py_trees.common import Status
+    from pydantic import BaseModel, ConfigDict, Field
+
+    from behaviours.base import IauvBehaviour
+
+    @fresh_registry.register_behaviour("count_up")
+    class CountUp(IauvBehaviour):
+        """Succeed after n ticks."""
+
+        class Params(BaseModel):
+            model_config = ConfigDict(extra="forbid")
+            n: int = Field(ge=1, description="ticks to count")
+
+        def initialise(self):
+            self.count = 0
+
+        def update(self):
+            self.count += 1
+            return Status.SUCCESS if self.count >= self.params.n else Status.RUNNING
+
+    mission = parse_mission("mission: m\ntree: {count_up: {n: 3}}\n", "m.yaml")
+    assert MissionRunner(mission, FakeVehicle(), np.random.default_rng(0)).run().summary["ticks"] == 3
+    assert fresh_registry.describe("count_up")["parameters"]["n"]["description"] == "ticks to count"
+    with pytest.raises(MissionError, match=r"m\.yaml:2:22: count_up: 'n' must be >= 1"):
+        parse_mission("mission: m\ntree: {count_up: {n: 0}}\n", "m.yaml")
+
+
+@pytest.mark.parametrize(
+    ("name", "make", "error"),
+    [
+        ("sequence", "good", "keyword of the mission language"),
+        ("Bad-Name", "good", "lower_snake_case"),
+        ("plain", "not_a_behaviour", "does not derive from IauvBehaviour"),
+        ("no_params", "no_params", "needs a pydantic 'Params' model"),
+        ("wait", "good", "already taken"),
+    ],
+)
+def test_register_behaviour_rejects_bad_registrations(fresh_registry, name, make, error):
+    from behaviours.base import IauvBehaviour
+
+    classes = {
+        "good": type("Good", (IauvBehaviour,), {}),
+        "not_a_behaviour": type("Plain", (), {}),
+        "no_params": type("NoParams", (IauvBehaviour,), {"Params": dict}),
+    }
+    with pytest.raises((TypeError, ValueError), match=error):
+        fresh_registry.register_behaviour(name)(classes[make])
+
+
+def test_builtin_module_not_written_yet_is_skipped_but_a_broken_one_raises(
+    fresh_registry, monkeypatch, tmp_path
+):
+    monkeypatch.setattr(registry, "_loaded", False)
+    monkeypatch.setattr(registry, "BUILTIN_MODULES", ("behaviours.common", "behaviours.not_written_yet"))
+    assert "wait" in registry.behaviours()
+    (tmp_path / "iauv_test_broken_behaviours.py").write_text("import iauv_test_missing_dependency\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(registry, "_loaded", False)
+    monkeypatch.setattr(registry, "BUILTIN_MODULES", ("iauv_test_broken_behaviours",))
+    with pytest.raises(ModuleNotFoundError, match="iauv_test_missing_dependency"):
+        registry.behaviours()
+
+
+def test_a_behaviour_ticked_without_a_vehicle_is_a_clear_error():
+    from behaviours.base import MissionContext
+    from behaviours.common import StopVehicle
+    from executive.report import RunReport
+
+    node = StopVehicle(
+        "stop", StopVehicle.Params(), MissionContext(None, np.random.default_rng(0), RunReport())
+    )
+    with pytest.raises(RuntimeError, match="without a vehicle"):
+        node.tick_once()
