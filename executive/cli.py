@@ -26,7 +26,7 @@ import numpy as np
 
 from executive import registry
 from executive.display import FORMATS, render
-from executive.loader import load_mission
+from executive.loader import check_file, load_mission
 from executive.model import mission_json_schema
 from iauv.errors import CommandLineError, InputError
 
@@ -121,13 +121,12 @@ def _check(paths: Sequence[str]) -> int:
     bad = 0
     for path in paths:
         try:
-            mission = load_mission(path)
+            description = check_file(path)
         except InputError as exc:
             print(str(exc), file=sys.stderr)
             bad += 1
             continue
-        nodes = sum(1 for _ in mission.tree.walk())
-        print(f"{path}: ok (mission '{mission.name}', {nodes} nodes)")
+        print(f"{path}: {description}")
     return 2 if bad else 0
 
 

@@ -82,12 +82,38 @@ def parse_mission(
     return _Loader(Path(file), overrides).load(doc)
 
 
+def load_library(path: str | Path) -> list[str]:
+    """Check a library file (``subtrees:`` only): its structure, its includes, and every subtree whose
+    parameters all have defaults, expanded with them. Returns the names of the subtrees it defines."""
+    doc = load_yaml(path, error=MissionError)
+    loader = _Loader(Path(path), None)
+    library = loader._validate(LibraryFile, doc, doc.data, (), "library file")
+    loader.files.append(doc.file)
+    loader._add_subtrees(library, doc)
+    loader._includes(library, doc, stack=[Path(path).resolve()])
+    for name, definition in library.subtrees.items():
+        if not any(decl.required for decl in definition.parameters.values()):
+            call = {"call": {"subtree": name}}
+            loader._node(doc, call, ("subtrees", name), _Scope({}, f"library '{doc.file}'"), (), None)
+    return list(library.subtrees)
+
+
+def check_file(path: str | Path) -> str:
+    """Check a mission file, or a library file (one without ``mission:``); return a one-line description."""
+    doc = load_yaml(path, error=MissionError)
+    if "mission" not in doc.data and "tree" not in doc.data and "subtrees" in doc.data:
+        names = load_library(path)
+        return f"ok (library, subtrees: {', '.join(names) or 'none'})"
+    mission = load_mission(path)
+    return f"ok (mission '{mission.name}', {sum(1 for _ in mission.tree.walk())} nodes)"
+
+
 def check_missions(paths: Sequence[str | Path]) -> list[MissionError]:
-    """Load each mission; return the errors (one per invalid file)."""
+    """Check each mission or library file; return the errors (one per invalid file)."""
     errors = []
     for path in paths:
         try:
-            load_mission(path)
+            check_file(path)
         except MissionError as exc:
             errors.append(exc)
     return errors

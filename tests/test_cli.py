@@ -205,3 +205,17 @@ def test_run_with_a_malformed_scenario_exits_2_with_one_line(tmp_path, capsys):
     assert cli.main(["run", BASIC, "--scenario", str(scenario), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(str(scenario)) and err.count("\n") == 1
+
+
+def test_check_accepts_library_files_and_checks_their_subtrees(tmp_path, capsys):
+    good = tmp_path / "lib.yaml"
+    good.write_text("subtrees:\n  s:\n    tree: {succeed: }\n")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(
+        "subtrees:\n  s:\n    parameters: {t: {type: float, default: 1}}\n    tree:\n"
+        "      retry: {attempts: 0, child: {wait: {duration_s: $t}}}\n"
+    )
+    assert cli.main(["check", str(good)]) == 0
+    assert capsys.readouterr().out.endswith("lib.yaml: ok (library, subtrees: s)\n")
+    assert cli.main(["check", str(bad)]) == 2
+    assert capsys.readouterr().err.endswith("bad.yaml:5:25: retry: 'attempts' must be >= 1\n")
