@@ -115,6 +115,9 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
     except InputError as exc:
         print(str(exc), file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # the runner has already stopped the vehicle on its way out
+        print("iauv: interrupted", file=sys.stderr)
+        return 130
 
 
 def _check(paths: Sequence[str]) -> int:
