@@ -172,3 +172,10 @@ def test_the_contact_moment_about_the_centre_of_mass_turns_a_yawed_vehicle_back(
     state.eta[5] -= 0.02
     tau, _ = model.wrench(T, state)
     assert tau[5] > 0.0
+
+
+def test_a_vehicle_behind_the_panel_feels_no_contact():
+    model, T = model_and_panel()
+    for x_p in (0.6, 1.5):                          # every contact point well past the face
+        tau, seated = model.wrench(T, state_in_panel(T, x_p, 0.0))
+        assert np.all(tau == 0.0) and not any(seated)

@@ -33,13 +33,14 @@ thruster:                          # the current-making thruster beside the pane
 
 contact:                           # penalty (spring-damper) contact between vehicle and panel; this project's choice:
   stiffness_n_per_m: 15000.0       # a 35 N push compresses a seat by about 0.8 mm (12 N a probe) ...
-  damping_ns_per_m: 1000.0         # seat and face: near critical for the 147 kg vehicle on 3 seats, and within what a
+  damping_ns_per_m: 1000.0         # seat and face: about 0.6 of critical for the 147 kg vehicle on 3 seats, within what a
                                    # 10 ms step resolves for the 8 kg m^2 yaw inertia (seats 0.55 m off the axis)
   wall_damping_ns_per_m: 50.0      # funnel walls: light; a lateral push at a probe tip moves only ~9 kg (yaw lever)
   friction_coefficient: 0.3        # seat and face friction (wet steel on plastic, roughly); the cone walls are frictionless
   friction_damping_ns_per_m: 100.0 # viscous approximation of that friction below its Coulomb cap
   seat_tolerance_m: 0.005          # a probe is seated with its tip within 5 mm of the seat ...
   radial_tolerance_m: 0.003        # ... and radially inside the throat (up to 3 mm of wall penetration)
+  panel_thickness_m: 0.3           # a point further past the face (or the seat) is behind the panel: no contact there
   hull_points_m:                   # bow points that can touch the panel face (body frame): 5 cm clear of it when docked
     - [0.65, -0.30, 0.0]
     - [0.65, 0.30, 0.0]

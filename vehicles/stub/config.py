@@ -128,6 +128,7 @@ class ContactConfig(Strict):
     friction_damping_ns_per_m: NonNegative
     seat_tolerance_m: Positive
     radial_tolerance_m: NonNegative
+    panel_thickness_m: Positive
     hull_points_m: Annotated[list[Vec3], Field(min_length=0)]
     face_y_m: Vec2
     face_z_m: Vec2

@@ -10,7 +10,8 @@ further in. The vehicle carries three probes (``vehicles/config/layout.yaml`` ``
 wall to the throat, absorbing lateral errors up to about the mouth radius.
 
 Contacts, each a spring-damper acting only while penetrating and only pushing (``f = k d + c d_dot``,
-clamped at zero; the seat and face use ``damping_ns_per_m``, near critical for the vehicle's mass, the
+clamped at zero; the seat and face use ``damping_ns_per_m``, a good fraction of critical damping for the
+vehicle's mass, the
 funnel walls the lighter ``wall_damping_ns_per_m``, since a lateral push at a probe tip moves a much
 smaller effective mass through the yaw inertia):
 
@@ -19,7 +20,9 @@ smaller effective mass through the yaw inertia):
   along it (towards the axis and out of the funnel). Past the seat the wall is the throat's cylinder.
 - **seat**: the probe tip against the bottom of the funnel, ``x = mouth_x_m + depth_m``.
 - **face**: a probe tip outside every funnel mouth, or a hull point, against the plane ``x = mouth_x_m``
-  within the face's extent (``contact.face_y_m``, ``contact.face_z_m``).
+  within the face's extent (``contact.face_y_m``, ``contact.face_z_m``). A point more than
+  ``panel_thickness_m`` past the face (past the seat, for a probe in a funnel) is behind the panel and
+  feels nothing: the panel's back and sides are not modelled.
 - **friction** on the seat and on probe tips against the face: viscous
   (``friction_damping_ns_per_m``), capped at Coulomb's ``friction_coefficient`` times the normal force. The
   cone walls are frictionless, so they guide the probes in.
@@ -85,32 +88,21 @@ class ContactModel:
         self.face_z = (float(cc.face_z_m[0]), float(cc.face_z_m[1]))
         self.seat_tol = float(cc.seat_tolerance_m)
         self.radial_tol = float(cc.radial_tolerance_m)
-        self._front = max(p[0] for p in self.probes + self.hull)   # furthest-forward contact point
         self.reach_m = max(math.hypot(p[0], p[1]) for p in self.probes + self.hull)
-
-    def _friction(self, normal_n: float, vy: float, vz: float) -> tuple[float, float]:
-        """Tangential friction on a seat or face contact: viscous, capped by Coulomb's ``mu N``."""
-        speed = math.sqrt(vy * vy + vz * vz)
-        if speed < 1e-12:
-            return 0.0, 0.0
-        f = self.c_t * speed
-        cap = self.mu * normal_n
-        if f > cap:
-            f = cap
-        return -f * vy / speed, -f * vz / speed
+        # Beyond this depth past the face a point is behind the panel: nothing there touches it.
+        self.thickness = float(cc.panel_thickness_m)
+        self.back_x = self.seat_x + self.thickness
+        self.hull_reach_m = max((math.hypot(p[0], p[1]) for p in self.hull), default=-math.inf)
+        self._unseated = (False,) * len(self.probes)
 
     # -----------------------------------------------------------------------------------------------------
 
-    def nearest_face_gap_m(self, T_world_panel: ArrayLike, eta: ArrayLike) -> float:
-        """A lower bound on the distance (along P x) between any contact point and the panel face; used to
-        decide when the world must sub-step. Negative or small means contact is possible."""
-        T = np.asarray(T_world_panel)
-        ppsi = math.atan2(T[1, 0], T[0, 0])
-        c, s = math.cos(ppsi), math.sin(ppsi)
-        dxw = float(eta[0]) - T[0, 3]
-        dyw = float(eta[1]) - T[1, 3]
-        qx = c * dxw + s * dyw
-        return self.mouth_x - (qx + self.reach_m)
+    def may_touch(self, panel: tuple[float, float, float, float], eta: list[float], margin_m: float) -> bool:
+        """Whether any contact point may be within ``margin_m`` of touching the panel (the world sub-steps
+        then). ``panel = (x, y, z, yaw)`` of P in the world."""
+        px0, py0, _, ppsi = panel
+        qx = math.cos(ppsi) * (eta[0] - px0) + math.sin(ppsi) * (eta[1] - py0)
+        return qx + self.reach_m > self.mouth_x - margin_m and qx - self.reach_m < self.back_x
 
     def wrench(self, T_world_panel: ArrayLike, state: RigidBodyState) -> tuple[Array, tuple[bool, ...]]:
         """Body wrench ``[X, Y, Z, K, M, N]`` of the contact forces on the vehicle (about its centre of
@@ -130,24 +122,28 @@ class ContactModel:
         dyw = eta[1] - py0
         # Vehicle origin in P and relative heading.
         qx = cp * dxw + sp * dyw
-        n_probes = len(self.probes)
-        if qx + self.reach_m < self.mouth_x:      # nothing can reach the face: the common, cheap case
-            return [0.0] * 6, (False,) * n_probes
+        mouth_x = self.mouth_x
+        if qx + self.reach_m < mouth_x:      # nothing can reach the face: the common, cheap case
+            return [0.0] * 6, self._unseated
         qy = -sp * dxw + cp * dyw
         qz = eta[2] - pz0
         d = eta[5] - ppsi
         cd, sd = math.cos(d), math.sin(d)
         u, v, w, r = nu[0], nu[1], nu[2], nu[5]
-        k, c = self.k, self.c
-        mouth_x, r_mouth = self.mouth_x, self.r_mouth
+        k, c, c_wall = self.k, self.c, self.c_wall
+        mu, c_t = self.mu, self.c_t
+        r_mouth, r_throat, r_probe = self.r_mouth, self.r_throat, self.r_probe
+        depth, slope, wall_norm = self.depth, self.slope, self.wall_norm
+        thickness = self.thickness
+        fy_lo, fy_hi = self.face_y
+        fz_lo, fz_hi = self.face_z
         centres = self.centres
         X = Y = Z = K = M = N = 0.0
         seated = []
 
         for i, (bx, by, bz) in enumerate(self.probes):
-            x = qx + cd * bx - sd * by
-            a = x - mouth_x
-            if a <= 0.0:
+            a = qx + cd * bx - sd * by - mouth_x      # how far the tip is past the face
+            if a <= 0.0 or a > depth + thickness:
                 seated.append(False)
                 continue
             y = qy + sd * bx + cd * by
@@ -173,13 +169,14 @@ class ContactModel:
                         j_best, rho2_best, ey_best, ez_best = j, rho2, ey, ez
             rho = math.sqrt(rho2_best)
             fx = fy_ = fz_ = 0.0
-            if rho >= self.r_mouth:
-                # Outside every mouth: the face stops the tip.
-                if self.face_y[0] <= y <= self.face_y[1] and self.face_z[0] <= z <= self.face_z[1]:
+            normal = 0.0          # normal force of a seat or face contact, for friction
+            if rho >= r_mouth:
+                # Outside every mouth: the face stops the tip (unless it is already behind the panel).
+                if fy_lo <= y <= fy_hi and fz_lo <= z <= fz_hi and a <= thickness:
                     f = k * a + c * vx
                     if f > 0.0:
                         fx = -f
-                        fy_, fz_ = self._friction(f, vy, vz)
+                        normal = f
                 seated.append(False)
             else:
                 if rho > 1e-9:
@@ -187,37 +184,40 @@ class ContactModel:
                     v_rad = vy * ny + vz * nz
                 else:
                     ny = nz = v_rad = 0.0
-                if a < self.depth:
+                if a < depth:
                     # Cone wall: g = rho + r_p - R(a), R(a) = R_mouth - slope a; normal (slope, 1)/norm.
-                    g = rho + self.r_probe - (self.r_mouth - self.slope * a)
+                    g = rho + r_probe - r_mouth + slope * a
                     if g > 0.0:
-                        pen = g / self.wall_norm
-                        pen_rate = (self.slope * vx + v_rad) / self.wall_norm
-                        f = k * pen + self.c_wall * pen_rate
+                        f = (k * g + c_wall * (slope * vx + v_rad)) / wall_norm
                         if f > 0.0:
-                            fx -= f * self.slope / self.wall_norm
-                            fr = f / self.wall_norm
-                            fy_ -= fr * ny
-                            fz_ -= fr * nz
+                            fx = -f * slope / wall_norm
+                            fr = f / wall_norm
+                            fy_ = -fr * ny
+                            fz_ = -fr * nz
                 else:
                     # Throat cylinder and seat.
-                    g = rho + self.r_probe - self.r_throat
+                    g = rho + r_probe - r_throat
                     if g > 0.0:
-                        f = k * g + self.c_wall * v_rad
+                        f = k * g + c_wall * v_rad
                         if f > 0.0:
-                            fy_ -= f * ny
-                            fz_ -= f * nz
-                    f = k * (a - self.depth) + c * vx
+                            fy_ = -f * ny
+                            fz_ = -f * nz
+                    f = k * (a - depth) + c * vx
                     if f > 0.0:
-                        fx -= f
-                        ty, tz = self._friction(f, vy, vz)
-                        fy_ += ty
-                        fz_ += tz
-                seated.append(
-                    j_best == i
-                    and a >= self.depth - self.seat_tol
-                    and rho + self.r_probe <= self.r_throat + self.radial_tol
-                )
+                        fx = -f
+                        normal = f
+                seated.append(j_best == i and a >= depth - self.seat_tol
+                              and rho + r_probe <= r_throat + self.radial_tol)
+            if normal > 0.0:
+                # Friction on the seat or face: viscous, capped by Coulomb's mu N.
+                speed = math.sqrt(vy * vy + vz * vz)
+                if speed > 1e-12:
+                    ft = c_t * speed
+                    cap = mu * normal
+                    if ft > cap:
+                        ft = cap
+                    fy_ -= ft * vy / speed
+                    fz_ -= ft * vz / speed
             if fx != 0.0 or fy_ != 0.0 or fz_ != 0.0:
                 # To the body frame and the moment about the centre of mass.
                 fbx = cd * fx + sd * fy_
@@ -230,26 +230,26 @@ class ContactModel:
                 M += bz * fbx - bx * fbz
                 N += bx * fby - by * fbx
 
-        for bx, by, bz in self.hull:
-            x = qx + cd * bx - sd * by
-            a = x - self.mouth_x
-            if a <= 0.0:
-                continue
-            y = qy + sd * bx + cd * by
-            z = qz + bz
-            if not (self.face_y[0] <= y <= self.face_y[1] and self.face_z[0] <= z <= self.face_z[1]):
-                continue
-            vx = cd * (u - r * by) - sd * (v + r * bx)
-            f = k * a + c * vx
-            if f <= 0.0:
-                continue
-            fbx = -cd * f
-            fby = sd * f
-            X += fbx
-            Y += fby
-            K += -bz * fby
-            M += bz * fbx
-            N += bx * fby - by * fbx
+        if qx + self.hull_reach_m >= mouth_x:
+            for bx, by, bz in self.hull:
+                a = qx + cd * bx - sd * by - mouth_x
+                if a <= 0.0 or a > thickness:
+                    continue
+                y = qy + sd * bx + cd * by
+                z = qz + bz
+                if not (fy_lo <= y <= fy_hi and fz_lo <= z <= fz_hi):
+                    continue
+                vx = cd * (u - r * by) - sd * (v + r * bx)
+                f = k * a + c * vx
+                if f <= 0.0:
+                    continue
+                fbx = -cd * f
+                fby = sd * f
+                X += fbx
+                Y += fby
+                K += -bz * fby
+                M += bz * fbx
+                N += bx * fby - by * fbx
         return [X, Y, Z, K, M, N], tuple(seated)
 
 

@@ -196,7 +196,7 @@ class StubWorld:
             tau[2] += gd
         # Contact and dynamics, sub-stepped near the panel.
         contact = self.contact
-        near = contact.mouth_x - self._panel_front_x(eta) < self._margin
+        near = contact.may_touch(self._panel, eta, self._margin)
         n = self._substeps if near else 1
         h = dt / n
         cur = self.current_ned_mps
@@ -225,12 +225,6 @@ class StubWorld:
         if self._pending or self._active:
             self._run_schedule()
         self.sensors.sample(self.t_s, eta, nu, depth_offset_m=self._depth_offset, dropped=self._dropped)
-
-    def _panel_front_x(self, eta: list[float]) -> float:
-        """Upper bound of the P-frame x of the vehicle's contact points."""
-        px, py, _, ppsi = self._panel
-        c, s = math.cos(ppsi), math.sin(ppsi)
-        return c * (eta[0] - px) + s * (eta[1] - py) + self.contact.reach_m
 
     # -----------------------------------------------------------------------------------------------------
     # Faults
