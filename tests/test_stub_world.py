@@ -155,6 +155,16 @@ def test_a_current_gust_pushes_the_vehicle_while_it_lasts():
     assert w.state.nu[1] < 0.5 * v_east                # damped out once the gust is over
 
 
+def test_teleport_moves_the_vehicle_at_rest_and_refuses_places_outside_the_tank():
+    w = world(start=RigidBodyState.at([0.0, 0.0, 2.0]))
+    run(w, 2.0, [0.5, 0.5, 0.0, 0.0, 0.0])
+    w.teleport(RigidBodyState.at([1.0, -1.0, 3.0], 0.5))
+    assert w.state.eta == pytest.approx([1.0, -1.0, 3.0, 0.0, 0.0, 0.5])
+    assert np.all(w.state.nu == 0.0)
+    with pytest.raises(ValueError, match="outside the tank"):
+        w.teleport(RigidBodyState.at([0.0, 0.0, 9.0]))
+
+
 def test_a_start_outside_the_tank_is_a_scenario_error_at_the_start_key():
     with pytest.raises(ScenarioError) as info:
         world("name: out\nstart:\n  frame: world\n  x_m: 30.0\n  y_m: 0.0\n  z_m: 2.0\n")
@@ -164,11 +174,12 @@ def test_a_start_outside_the_tank_is_a_scenario_error_at_the_start_key():
 def test_the_walls_keep_a_runaway_vehicle_in_the_tank():
     w = world(start=RigidBodyState.at([0.0, 0.0, 2.0], math.pi))    # heading south at full surge
     run(w, 30.0, [1.0, 1.0, -1.0, -1.0, 0.0])                      # and up, towards the surface
-    lo = np.array(CONFIG.tank.origin_ned_m)
+    south_wall_x = CONFIG.tank.origin_ned_m[0]
+    hull = CONFIG.tank.walls.hull_radius_m
     x, _, z = w.state.eta[:3]
-    assert lo[0] < x < lo[0] + 0.75       # pressed on the south wall, inside it
-    assert -0.2 < z < 0.5                 # held at the surface
-    assert not w.walls.inside(w.state.eta[:3]) or x < lo[0] + 0.8
+    assert south_wall_x < x < south_wall_x + hull     # pressed on the south wall, not through it
+    assert -0.2 < z < 0.5                             # held at the surface
+    assert abs(w.state.nu[0]) < 0.05                  # stopped there
 
 
 def homing_offset(jet, controlled, seed=0, seconds=40.0):

@@ -101,13 +101,12 @@ class StubWorld:
             line, column = scenario.start_mark or (None, None)
             raise ScenarioError(
                 f"start pose {np.round(s.eta[:3], 2).tolist()} is outside the tank "
-                f"(hull {tank.walls.hull_radius_m} m clear of walls, floor and surface)",
+                f"(the centre of mass {tank.walls.hull_radius_m} m clear of walls and floor, in the water)",
                 file=scenario.file, line=line, column=column)
-        self._eta: list[float] = s.eta.tolist()
-        self._eta[3] = self._eta[4] = 0.0
-        self._nu: list[float] = s.nu.tolist()
-        self._nu[3] = self._nu[4] = 0.0
+        self._eta: list[float] = []
+        self._nu: list[float] = []
         self._state_cache: RigidBodyState | None = None
+        self.teleport(s)
 
         self._external = [0.0] * 6
         self._contact = [0.0] * 6
@@ -160,6 +159,17 @@ class StubWorld:
         """Whether a fault of ``kind`` whose params match ``match`` is active:
         ``world.fault_active("camera_blackout", camera="front")``."""
         return any(a.fault.matches(kind, **match) for a in self._active)
+
+    def teleport(self, state: RigidBodyState) -> None:
+        """Put the vehicle at ``state`` (roll and pitch are zeroed), as the paper's operators moved it by
+        hand between two dockings. The thrusters, faults and clock are left as they are."""
+        if not self.walls.inside(state.eta[:3]):
+            raise ValueError(f"position {np.round(state.eta[:3], 2).tolist()} is outside the tank")
+        self._eta = [float(v) for v in state.eta]
+        self._eta[3] = self._eta[4] = 0.0
+        self._nu = [float(v) for v in state.nu]
+        self._nu[3] = self._nu[4] = 0.0
+        self._state_cache = None
 
     # -----------------------------------------------------------------------------------------------------
     # Stepping
