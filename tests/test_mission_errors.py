@@ -385,3 +385,21 @@ def test_generated_near_valid_trees_raise_only_located_mission_errors(tree, subt
     except MissionError as exc:
         assert exc.file == "m.yaml" and exc.line is not None and exc.column is not None
         assert "\n" not in str(exc)
+
+
+@pytest.mark.parametrize("case", ["outside", "cycle"])
+def test_iauv_check_exits_2_on_bad_includes(case, tmp_path, capsys):
+    if case == "outside":
+        write(tmp_path / "lib.yaml", "subtrees:\n  s:\n    tree: {succeed: }\n")
+        mission = write(
+            tmp_path / "m" / "mission.yaml", "mission: m\ninclude: [../lib.yaml]\ntree: {succeed: }\n"
+        )
+        expected = ("mission.yaml:2:11: include '../lib.yaml' leaves the mission's folder "
+                    "(includes must stay under the top mission file's directory)")
+    else:
+        write(tmp_path / "a.yaml", "include: [m.yaml]\n")
+        mission = write(tmp_path / "m.yaml", "mission: m\ninclude: [a.yaml]\ntree: {succeed: }\n")
+        expected = "a.yaml:1:11: include cycle: m.yaml -> a.yaml -> m.yaml"
+    assert main(["check", str(mission)]) == 2
+    err = capsys.readouterr().err
+    assert err.rstrip("\n").endswith(expected) and err.count("\n") == 1
