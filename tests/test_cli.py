@@ -219,3 +219,17 @@ def test_check_accepts_library_files_and_checks_their_subtrees(tmp_path, capsys)
     assert capsys.readouterr().out.endswith("lib.yaml: ok (library, subtrees: s)\n")
     assert cli.main(["check", str(bad)]) == 2
     assert capsys.readouterr().err.endswith("bad.yaml:5:25: retry: 'attempts' must be >= 1\n")
+
+
+def test_run_hands_the_seed_scenario_and_perception_mode_to_the_vehicle_factory(tmp_path, capsys):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("{}\n")
+    calls = []
+    assert (
+        cli.main(
+            ["run", BASIC, "--seed", "11", "--scenario", str(scenario), "--quiet"],
+            vehicle_factory=fake_factory(calls),
+        )
+        == 0
+    )
+    assert calls == [(11, str(scenario), "model")]

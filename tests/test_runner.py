@@ -324,3 +324,16 @@ def test_substitutions_replace_a_behaviour_by_a_test_double_without_editing_the_
     result = MissionRunner(mission, FakeVehicle(), np.random.default_rng(0), substitutions=double).run()
     assert result.summary["failures"][0]["reason"] == "DOUBLE"
     assert result.summary["ticks"] == 1
+
+
+def test_after_a_watchdog_abort_pending_cleanups_are_dropped_and_the_vehicle_stopped_at_once():
+    text = (
+        "mission: m\ntree:\n  try:\n    body: {idle: }\n    cleanup:\n      sequence:\n"
+        "        - wait: {duration_s: 5}\n        - set_blackboard: {key: backed_off, value: true}\n"
+    )
+    vehicle = FakeVehicle()
+    vehicle.scheduled.append((1.0, "depth_m", 30.0))
+    runner, result, vehicle = run(text, vehicle)
+    assert result.summary["failures"][-1]["reason"] == "DEPTH_LIMIT"
+    assert runner.root.children[1].status.name == "INVALID"  # the cleanup did not run to its end
+    assert vehicle.clock.t_s == pytest.approx(1.0) and vehicle.safe_stops == 1
