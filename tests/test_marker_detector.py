@@ -2,6 +2,7 @@
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -179,3 +180,21 @@ def test_marker_covariance_is_consistent_with_the_errors():
                                                 @ T_panel_marker(PANEL))[:3, 3]
         nees.append(float(e @ np.linalg.solve(P[:3, :3], e)))
     assert 0.5 < float(np.mean(nees)) < 4.5, nees
+
+
+def test_a_pulled_out_hot_stab_shows_more_of_itself_than_a_plugged_one():
+    """The hot stab is drawn only where it is in front of the panel face: pulling it out along its axis
+    uncovers the part that was inside the receptacle."""
+    T_world_body = docked_body()
+    T_plugged = T_WORLD_PANEL @ T_panel_connector(PANEL)
+    pulled = T_plugged @ make_T(np.eye(3), [-PANEL.connector.unplug_distance_m, 0.0, 0.0])
+
+    def yellow_px(connector_T_world):
+        left, _ = CAMERA.render(T_world_body, StereoScene(T_WORLD_PANEL, connector_T_world=connector_T_world),
+                                np.random.default_rng(28))
+        hsv = cv2.cvtColor(left, cv2.COLOR_BGR2HSV)
+        return int(np.count_nonzero((hsv[..., 0] > 20) & (hsv[..., 0] < 40) & (hsv[..., 1] > 100)))
+
+    plugged_px, default_px, pulled_px = yellow_px(T_plugged), yellow_px(None), yellow_px(pulled)
+    assert plugged_px == default_px > 200
+    assert pulled_px > 1.3 * plugged_px

@@ -45,3 +45,23 @@ def test_repeatability_of_identical_estimates_is_zero_and_of_a_spread_is_its_dis
     assert repeatability_mm(np.zeros((5, 3))) == (0.0, 0.0)
     mean_mm, std_mm = repeatability_mm([[0.001, 0.0, 0.0], [-0.001, 0.0, 0.0]])
     assert mean_mm == pytest.approx(1.0) and std_mm == pytest.approx(0.0)
+
+
+def test_still_scene_frames_differ_only_by_fresh_sensor_noise_and_a_seed_reproduces_them():
+    from vehicles.layout import T_world_panel, docking_pose_in_panel, load_layout, load_panel
+    from vehicles.stub.stereo_camera import StereoCamera, StereoScene
+
+    panel, layout, cameras = load_panel(), load_layout(), load_camera_config()
+    camera = StereoCamera(cameras, panel, layout)
+    T_wp = T_world_panel(panel)
+    T_world_body = T_wp @ docking_pose_in_panel(layout.docked_x_m)
+    scene = StereoScene(T_wp)
+    rng = np.random.default_rng(1)
+    first, second = camera.render(T_world_body, scene, rng), camera.render(T_world_body, scene, rng)
+    again = camera.render(T_world_body, scene, np.random.default_rng(1))
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a, b)
+    diff = first[0].astype(float) - second[0].astype(float)
+    noise_std = cameras.underwater.noise_std
+    assert 0.5 * noise_std * np.sqrt(2) < diff.std() < 1.5 * noise_std * np.sqrt(2)
+    assert abs(diff.mean()) < 0.2

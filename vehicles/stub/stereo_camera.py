@@ -213,7 +213,7 @@ class StereoCamera:
         plugged = scene.connector_T_world is None
         T_world_conn = (T_world_panel @ T_panel_conn if plugged
                         else np.asarray(scene.connector_T_world, dtype=float))
-        self._hot_stab(image, distance, T_camera_world, T_camera_panel, T_world_panel, T_world_conn)
+        self._hot_stab(image, distance, T_camera_panel, T_world_panel, T_world_conn)
 
         # 3. The panel's marker.
         self._marker(image, T_camera_panel @ T_panel_marker(self.panel), self.panel.marker.dictionary,
@@ -303,9 +303,9 @@ class StereoCamera:
         render.draw_disk(image, uv[1], r_px[1], colour)
         return True
 
-    def _hot_stab(self, image: np.ndarray, distance: Array, T_camera_world: Array, T_camera_panel: Array,
-                  T_world_panel: Array, T_world_conn: Array) -> None:
-        """The hot stab's cylinder, clipped to the part in front of the panel face."""
+    def _hot_stab(self, image: np.ndarray, distance: Array, T_camera_panel: Array, T_world_panel: Array,
+                  T_world_conn: Array) -> None:
+        """The hot stab's cylinder, clipped to the part in front of the plane of the panel's face."""
         axis = T_world_conn[:3, 0]
         tip = T_world_conn[:3, 3] + HOT_STAB_INSERT_M * axis
         back = T_world_conn[:3, 3] - HOT_STAB_HANDLE_M * axis
@@ -318,7 +318,10 @@ class StereoCamera:
             cut = ends_panel[0] + s * (ends_panel[1] - ends_panel[0])
             ends_panel = np.vstack([ends_panel[0], cut]) if x1 > x0 else np.vstack([cut, ends_panel[1]])
         c = transform_points(T_camera_panel, ends_panel)
-        self._capsule(image, c[0], c[1], HOT_STAB_RADIUS_M, HOT_STAB_BGR)
+        mask = np.zeros(distance.shape, np.uint8)
+        if self._capsule(mask, c[0], c[1], HOT_STAB_RADIUS_M, 255):
+            self._capsule(image, c[0], c[1], HOT_STAB_RADIUS_M, HOT_STAB_BGR)
+            distance[mask > 127] = float(np.linalg.norm(c.mean(axis=0)))
 
     def _marker(self, image: np.ndarray, T_camera_marker: Array, dictionary: str, marker_id: int,
                 size_m: float) -> np.ndarray | None:
