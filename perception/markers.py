@@ -73,19 +73,24 @@ def marker_corners_m(size_m: float) -> Array:
 
 
 def refine_corners_by_edges(gray: np.ndarray, corners_px: ArrayLike, *, profile_half_px: int = 4,
-                            samples_per_side: int = 24) -> Array | None:
+                            samples_per_side: int = 24, min_valid_fraction: float = 0.6) -> Array | None:
     """Corners re-estimated as the intersections of lines fitted to the marker's four outer edges.
 
     Like ARToolkit, which fits lines to the square's sides: along each side (its middle 70 %), the image is
     sampled across the edge, the edge point is where the profile crosses the level halfway between the
-    black border and the white quiet zone, and a line is fitted to these points by total least squares.
-    This is free of the inward bias that a corner-point refinement (``cornerSubPix``) shows at the
-    blurred, L-shaped outer corners of a marker. Returns None if an edge cannot be fitted.
+    black border and the white quiet zone, and a line is fitted to these points by total least squares
+    (refitted once without the points more than half a pixel off). This is free of the inward bias that a
+    corner-point refinement (``cornerSubPix``) shows at the blurred, L-shaped outer corners of a marker.
+
+    A sample counts only if its profile crosses the level once and its outer end is brighter than its
+    inner end by at least 60 % of the marker's median contrast: where something dark (the arm) hides the
+    quiet zone there is no edge to find. Returns None if a side keeps fewer than ``min_valid_fraction``
+    of its samples (the corners would be guesses) or the lines do not make a plausible square.
     """
     C = np.asarray(corners_px, dtype=float).reshape(4, 2)
     img = gray.astype(np.float32)
-    offsets = np.arange(-profile_half_px, profile_half_px + 0.25, 0.5)
-    lines = []
+    offsets = np.arange(-profile_half_px, profile_half_px + 0.25, 0.5)     # negative: outside the marker
+    sides = []
     for i in range(4):
         a, b = C[i], C[(i + 1) % 4]
         d = b - a
@@ -93,27 +98,42 @@ def refine_corners_by_edges(gray: np.ndarray, corners_px: ArrayLike, *, profile_
         if length < 4.0:
             return None
         d /= length
-        n = np.array([-d[1], d[0]])
+        n = np.array([-d[1], d[0]])       # into the marker: ArUco's corners run clockwise in the image
         s = np.linspace(0.15, 0.85, samples_per_side)
         base = a + s[:, None] * (b - a)                                      # (S, 2)
         pts = base[:, None, :] + offsets[None, :, None] * n                 # (S, P, 2)
         prof = cv2.remap(img, pts[..., 0].astype(np.float32), pts[..., 1].astype(np.float32),
                          cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)  # (S, P)
-        # The edge is where the profile crosses the level halfway between its two ends (dark inside,
-        # bright quiet zone outside), linearly interpolated: unbiased for a symmetric blur.
+        sides.append((base, n, prof))
+    contrast = [prof[:, :2].mean(axis=1) - prof[:, -2:].mean(axis=1) for _, _, prof in sides]
+    reference = float(np.median(np.concatenate(contrast)))
+    if reference <= 10.0:
+        return None
+    lines = []
+    for (base, n, prof), c in zip(sides, contrast, strict=True):
+        # The edge is where the profile crosses the level halfway between its two ends, linearly
+        # interpolated: unbiased for a symmetric blur.
         level = 0.5 * (prof[:, :2].mean(axis=1) + prof[:, -2:].mean(axis=1))
         above = prof > level[:, None]
         crossings = above[:, 1:] != above[:, :-1]
-        ok = (crossings.sum(axis=1) == 1) & (np.abs(prof[:, 0] - prof[:, -1]) > 10.0)
-        if ok.sum() < 3:
+        ok = (crossings.sum(axis=1) == 1) & (c > 0.6 * reference)
+        if ok.sum() < max(3, min_valid_fraction * len(ok)):
             return None
         rows = np.flatnonzero(ok)
         k = np.argmax(crossings[rows], axis=1)
         p0, p1 = prof[rows, k], prof[rows, k + 1]
         t = offsets[k] + (level[rows] - p0) / (p1 - p0) * (offsets[1] - offsets[0])
         edge = base[rows] + t[:, None] * n
-        centre = edge.mean(axis=0)
-        _, _, Vt = np.linalg.svd(edge - centre)
+        for _ in range(2):
+            centre = edge.mean(axis=0)
+            _, _, Vt = np.linalg.svd(edge - centre)
+            residual = np.abs((edge - centre) @ np.array([-Vt[0, 1], Vt[0, 0]]))
+            keep = residual <= 0.5
+            if keep.all():
+                break
+            if keep.sum() < max(3, min_valid_fraction * len(ok)):
+                return None
+            edge = edge[keep]
         lines.append((centre, Vt[0]))
     out = np.zeros((4, 2))
     for i in range(4):                  # corner i is where side i-1 (into it) meets side i (out of it)

@@ -198,3 +198,25 @@ def test_a_pulled_out_hot_stab_shows_more_of_itself_than_a_plugged_one():
     plugged_px, default_px, pulled_px = yellow_px(T_plugged), yellow_px(None), yellow_px(pulled)
     assert plugged_px == default_px > 200
     assert pulled_px > 1.3 * plugged_px
+
+
+def test_arm_sweeping_across_the_panel_marker_never_gives_a_wrong_pose():
+    """Sweep an arm segment across the marker, 2.5 mm at a time: whenever the detector answers, the pose
+    is right (an edge whose quiet zone is hidden is not fitted); with the arm across it, None."""
+    T_world_body = docked_body()
+    cam = CAMERA.T_world_camera(T_world_body)[:3, 3]
+    marker = (T_WORLD_PANEL @ T_panel_marker(PANEL))[:3, 3]
+    truth = T_camera_world(T_world_body) @ T_WORLD_PANEL @ T_panel_marker(PANEL)
+    det = detector()
+    answered = []
+    for lateral_m in np.linspace(-0.1, 0.1, 81):
+        centre = cam + 0.7 * (marker - cam) + lateral_m * T_WORLD_PANEL[:3, 1]
+        segment = (centre - 0.03 * T_WORLD_PANEL[:3, 2], centre + 0.3 * T_WORLD_PANEL[:3, 2], 0.03)
+        left, _ = CAMERA.render(T_world_body, StereoScene(T_WORLD_PANEL, arm_segments=[segment]),
+                                np.random.default_rng(29))
+        detection = det.detect(left, 0.0, PANEL.marker.id, PANEL.marker.size_m, DetectionKind.CONNECTOR)
+        if detection is not None:
+            answered.append(float(lateral_m))
+            assert np.linalg.norm(detection.T_camera_object[:3, 3] - truth[:3, 3]) < 0.002, lateral_m
+    assert min(answered) == pytest.approx(-0.1) and max(answered) == pytest.approx(0.1)
+    assert not any(abs(x) < 0.04 for x in answered)
