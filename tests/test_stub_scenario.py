@@ -202,3 +202,41 @@ def test_a_malformed_configuration_file_raises_a_located_config_error(tmp_path, 
     assert message.startswith(f"{path}:")
     assert message.split(":")[1].isdigit()
     assert words in message and "\n" not in message
+
+
+# -------------------------------------------------------------------------------------------------------
+# Fuzzing: whatever the file holds, the parser answers with a scenario or a located ScenarioError
+
+
+_KEYS = ["name", "seed", "start", "frame", "x_m", "uniform", "mean", "std", "currents", "constant_ned_mps",
+         "tank_thruster", "enabled", "sensors", "dvl", "rate_hz", "panel", "position_m", "yaw_rad", "faults",
+         "kind", "at_s", "when", "node_started", "duration_s", "params", "sensor", "thruster", "bogus"]
+
+
+def _documents():
+    from hypothesis import strategies as st
+
+    scalars = st.one_of(st.none(), st.booleans(), st.integers(-5, 30), st.floats(-10, 10, allow_nan=False),
+                        st.sampled_from(["dvl", "front", "sensor_dropout", "panel", "x", ""]))
+    values = st.recursive(scalars, lambda inner: st.one_of(
+        st.lists(inner, max_size=4), st.dictionaries(st.sampled_from(_KEYS), inner, max_size=4)),
+        max_leaves=12)
+    docs = st.dictionaries(st.sampled_from(_KEYS), values, max_size=6)
+    return st.one_of(docs, docs.map(lambda d: {**d, "name": "fuzz"}))   # half of them get past 'name'
+
+
+def test_arbitrary_documents_give_a_scenario_or_a_located_scenario_error():
+    pytest.importorskip("hypothesis")
+    import yaml
+    from hypothesis import given, settings
+
+    @settings(max_examples=300, deadline=None)
+    @given(_documents())
+    def check(doc):
+        text = yaml.safe_dump(doc)
+        try:
+            parse_scenario(text, "fuzz.yaml")
+        except ScenarioError as exc:
+            assert str(exc).startswith("fuzz.yaml:") and "\n" not in str(exc)
+
+    check()
