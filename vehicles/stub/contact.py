@@ -35,7 +35,9 @@ Simplifications: the probes are treated as parallel to P x whatever the vehicle'
 of a docking make the tilt of a 2 cm probe negligible); only the probe's front disk and the listed hull
 points can touch the panel, not the rest of the frame; friction only as described; the panel is rigid.
 Contact forces are computed from the state at the start of each (sub)step, so ``tank.yaml`` keeps the
-stiffness within what the integrator's step resolves and the world sub-steps near the panel.
+stiffness within what the integrator's step resolves and the world sub-steps near the panel. The springs are
+soft (about 1 mm under the 35 N push) and the damper cannot pull, so a push released as a step in force
+lets the seats throw the vehicle back at a few mm/s; released through the thrusters' lag it does not.
 
 >>> from vehicles.layout import load_layout, load_panel, T_world_panel
 >>> from vehicles.stub.dynamics import RigidBodyState
