@@ -63,7 +63,7 @@ from estimators.rigid_transform import DegeneratePointsError, rigid_transform
 from iauv.geometry import Array, inv_T, make_T, rot_x, wrap_angle
 from perception.stereo import disparity_range_px, stereo_pairs_ok, triangulate
 from vehicles.hal import Detection, DetectionKind
-from vehicles.layout import PanelConfig, Positive, Strict, Valve
+from vehicles.layout import PanelConfig, Positive, Strict, T_body_stereo, Valve, load_layout
 
 # The three painted ends, as angles about the valve axis from the handle's 0 direction (P y at angle 0).
 MARK_ANGLES_RAD = (0.0, math.pi / 2, math.pi)
@@ -134,8 +134,6 @@ def snap_quarter_turn(angle_rad: float) -> float:
 
 def _default_R_panel_camera() -> Array:
     """R_panel_camera of the left stereo camera when docked: the body's axes are then parallel to P's."""
-    from vehicles.layout import T_body_stereo, load_layout
-
     return T_body_stereo(load_layout(), "left")[:3, :3].copy()
 
 
@@ -243,7 +241,7 @@ class ValveDetector:
                 best = (X, error, perm)
         return best
 
-    def _expected_areas_px(self, X: Array, axis: Array) -> Array:
+    def expected_mark_areas_px(self, X: Array, axis: Array) -> Array:
         """Image areas of whole discs of ``mark_radius_m`` at ``X`` (camera frame) with normal ``axis``:
         ``f^2 pi r^2 |n . X| / z^3``."""
         f2 = float(self.K[0, 0] * self.K[1, 1])
@@ -254,8 +252,8 @@ class ValveDetector:
         (the occluder is close to the cameras): check each mark's area against the model's, and the ratio of
         its left and right areas against the model's ratio."""
         p = self.params
-        expected_left = self._expected_areas_px(X, axis)
-        expected_right = self._expected_areas_px(X - np.array([self.baseline_m, 0.0, 0.0]), axis)
+        expected_left = self.expected_mark_areas_px(X, axis)
+        expected_right = self.expected_mark_areas_px(X - np.array([self.baseline_m, 0.0, 0.0]), axis)
         area_left = np.array([m.area_px for m in left], dtype=float)
         area_right = np.array([m.area_px for m in right], dtype=float)
         whole = np.all(np.abs(area_left / expected_left - 1.0) <= p.mark_area_tolerance) and \

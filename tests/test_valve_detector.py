@@ -233,7 +233,7 @@ def test_pose_and_angle_from_exact_marks_match_the_truth(quarter, raw_offset_deg
     axis = truth[:3, 0]
     right_X = X - [CAMERA.baseline_m, 0.0, 0.0]
     def marks(points):
-        areas = det._expected_areas_px(points, axis)
+        areas = det.expected_mark_areas_px(points, axis)
         return [Mark((float(u), float(v)), int(round(a))) for (u, v), a in
                 zip(project(CAMERA.K, points), areas, strict=True)]
 
