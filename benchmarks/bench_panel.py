@@ -7,7 +7,8 @@
 - ``front_render_fps``: frames per second of :meth:`vehicles.stub.front_camera.FrontCamera.render` for the
   same views.
 
-OpenCV is held to one thread while measuring.
+OpenCV is held to one thread while measuring, and rates are per second of this process's CPU time, so
+that other work on the machine does not count against them.
 """
 
 from __future__ import annotations
@@ -41,12 +42,13 @@ def _views(rng: np.random.Generator) -> tuple[FrontCamera, np.ndarray, list[np.n
 
 
 def _rate(fn, items) -> float:
-    n, start = 0, time.perf_counter()
+    """Calls per second of process CPU time (one thread: the rate on one core, whatever else runs)."""
+    n, start = 0, time.process_time()
     while True:
         for item in items:
             fn(item)
         n += len(items)
-        elapsed = time.perf_counter() - start
+        elapsed = time.process_time() - start
         if elapsed >= _MIN_SECONDS:
             return n / elapsed
 

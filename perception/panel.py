@@ -12,10 +12,18 @@ the position/orientation of the panel can be accurately estimated." The pipeline
 4. RANSAC homography from panel-face metres to pixels; plausibility checks on it (enough inliers, the
    projected texture outline is a convex, non-degenerate quadrilateral of reasonable size).
 5. Pose of P in the camera from the inlier correspondences: ``cv2.solvePnP`` with IPPE (planar), refined
-   by Levenberg-Marquardt; checks that the panel is in front of the camera, facing it, within the range
-   and with a small reprojection error.
-6. Covariance from the reprojection residual: ``sigma^2 (J^T J)^-1`` with J the Jacobian of the
-   projections with respect to the pose, times a configurable inflation for unmodelled errors.
+   by Levenberg-Marquardt.
+6. Dense refinement (this project's addition; the paper stops at the features): ECC alignment of a
+   template mip level onto the image from that pose's homography, then IPPE on a grid of texture points
+   through the refined homography. ORB keypoints sit on pyramid grids (at the template's 1/8 scale a
+   keypoint is only good to ~1 cm on the panel), so the feature pose is tilted by up to a few degrees;
+   the refinement brings that to a few tenths. It is dropped, keeping the feature pose, when ECC fails,
+   correlates poorly (an occluded panel) or moves the outline more than a few pixels.
+7. Checks that the panel is in front of the camera, facing it, within the range and with a small
+   reprojection error of the features.
+8. Covariance from the features' reprojection residual: ``sigma^2 (J^T J)^-1`` with J the Jacobian of the
+   projections with respect to the pose, times a configurable inflation for unmodelled errors (and a
+   configured factor when refined).
 
 The detected pose is ``T_camera_object`` = the pose of P in the camera optical frame (x right, y down,
 z forward). P has its origin at the texture's centre, x into the panel, y right, z down; the texture
@@ -44,7 +52,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array, make_T
-from perception.texture import load_panel_texture, texture_px_to_panel
+from perception.texture import load_panel_texture, texture_px_to_panel, texture_to_panel_homography
 from vehicles.hal import Detection, DetectionKind
 from vehicles.layout import PanelConfig, load_panel
 from vehicles.stub.camera_config import CameraIntrinsics, PanelDetectorConfig, load_camera_config
@@ -105,6 +113,12 @@ class PanelDetector:
         self._all_points = np.vstack([p for _, p, _ in self._template])
         self._all_descriptors = np.vstack([d for _, _, d in self._template])
         self._subsets: dict[tuple[int, ...], tuple[Array, np.ndarray]] = {}
+        self._ecc_pyramid = [gray.astype(np.float32)]
+        while min(self._ecc_pyramid[-1].shape) > 48:
+            self._ecc_pyramid.append(cv2.pyrDown(self._ecc_pyramid[-1]))
+        gy, gz = np.meshgrid(np.linspace(-0.45, 0.45, 7) * self.texture_size_m[0],
+                             np.linspace(-0.45, 0.45, 5) * self.texture_size_m[1])
+        self._ecc_grid_m = np.column_stack([gy.ravel(), gz.ravel()])
         w, h = self.texture_size_m
         self._outline_m = np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]])
 
@@ -178,7 +192,7 @@ class PanelDetector:
         cannot produce a wrong pose more easily than a full search).
         """
         c = self.config
-        gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        gray = full_gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         ih, iw = gray.shape
         ox, oy = 0, 0
         if roi_hint is not None:
@@ -211,7 +225,7 @@ class PanelDetector:
         n_inliers = int(inl.sum())
         if n_inliers < c.min_inliers or not self._plausible_homography(H):
             return None
-        return self._pose(yz[inl], uv[inl], t_s, n_inliers, len(q_idx))
+        return self._pose(yz[inl], uv[inl], t_s, n_inliers, len(q_idx), full_gray)
 
     def _plausible_homography(self, H: Array) -> bool:
         c = self.config
@@ -233,7 +247,8 @@ class PanelDetector:
         sv = np.linalg.svd(H / np.linalg.norm(H), compute_uv=False)
         return bool(sv[-1] / sv[0] > 1e-7)
 
-    def _pose(self, yz: Array, uv: Array, t_s: float, n_inliers: int, n_matches: int) -> Detection | None:
+    def _pose(self, yz: Array, uv: Array, t_s: float, n_inliers: int, n_matches: int,
+              gray: np.ndarray) -> Detection | None:
         c = self.config
         K, dist = self.intrinsics.K, self.intrinsics.dist
         obj = np.column_stack([np.zeros(len(yz)), yz])               # panel-face points in P (x = 0)
@@ -243,11 +258,17 @@ class PanelDetector:
         rvec, tvec = cv2.solvePnPRefineLM(obj, uv, K, dist, rvec, tvec)
         R, _ = cv2.Rodrigues(rvec)
         t = tvec.ravel()
-        distance = float(np.linalg.norm(t))
-        if t[2] <= 0 or not (c.min_distance_m <= distance <= c.max_distance_m):
+        R_final, t_final, extras = R, t, {}
+        if c.ecc_refinement:
+            refined = self._refine_ecc(gray, R, t)
+            if refined is not None:
+                R_final, t_final, correlation = refined
+                extras = {"ecc_correlation": correlation}
+        distance = float(np.linalg.norm(t_final))
+        if t_final[2] <= 0 or not (c.min_distance_m <= distance <= c.max_distance_m):
             return None
         # Facing: P's x axis (into the panel) points away from the camera, within the incidence limit.
-        if float(R[:, 0] @ (t / distance)) < math.cos(math.radians(c.max_incidence_deg)):
+        if float(R_final[:, 0] @ (t_final / distance)) < math.cos(math.radians(c.max_incidence_deg)):
             return None
         proj, _ = cv2.projectPoints(obj, rvec, tvec, K, dist)
         res = (proj.reshape(-1, 2) - uv).ravel()
@@ -257,11 +278,75 @@ class PanelDetector:
         cov = self._covariance(obj, R, t, res)
         if cov is None:
             return None
+        if extras:                                     # refined by ECC: more accurate than the feature fit
+            cov = cov * c.ecc_covariance_factor
         quality = float(min(1.0, n_inliers / c.full_quality_inliers))
+        extras.update({"inliers": float(n_inliers), "matches": float(n_matches), "reprojection_rms_px": rms})
         return Detection(kind=DetectionKind.PANEL, t_s=float(t_s), camera=self.camera,
-                         T_camera_object=make_T(R, t), covariance=cov, quality=quality,
-                         extras={"inliers": float(n_inliers), "matches": float(n_matches),
-                                 "reprojection_rms_px": rms})
+                         T_camera_object=make_T(R_final, t_final), covariance=cov, quality=quality,
+                         extras=extras)
+
+    def _refine_ecc(self, gray: np.ndarray, R: Array, t: Array) -> tuple[Array, Array, float] | None:
+        """Dense refinement of the feature-based pose: ECC image alignment (Evangelidis and Psarakis,
+        "Parametric image alignment using enhanced correlation coefficient maximization", PAMI 2008) of a
+        template mip level, at most ``ecc_max_template_px`` wide, onto the image, starting from the pose's
+        homography; then planar PnP on a grid of texture points mapped through the refined homography.
+        None (keep the feature pose) when ECC fails, correlates poorly (e.g. an occluded panel) or moves
+        the texture's corners more than ``ecc_max_corner_shift_px``."""
+        c = self.config
+        K = self.intrinsics.K
+        H_img_m = K @ np.column_stack([R[:, 1], R[:, 2], t])             # panel face (y, z) -> pixels
+        outline = np.column_stack([self._outline_m, np.ones(4)]) @ H_img_m.T
+        if np.any(outline[:, 2] <= 0):
+            return None
+        quad = outline[:, :2] / outline[:, 2:3]
+        width_px = max(float(np.linalg.norm(quad[1] - quad[0])), float(np.linalg.norm(quad[2] - quad[3])),
+                       1.0)
+        tex_w = self._template_shape[1]
+        level = max(math.floor(math.log2(max(tex_w / width_px, 1.0))),
+                    math.ceil(math.log2(max(tex_w / c.ecc_max_template_px, 1.0))))
+        level = min(level, len(self._ecc_pyramid) - 1)
+        template = self._ecc_pyramid[level]
+        # Level pixels -> full-size texture pixels (pyrDown keeps pixel i of a level at pixel 2 i of the
+        # level below) -> panel face (y, z).
+        A = texture_to_panel_homography(self._template_shape, self.texture_size_m) @ \
+            np.diag([2.0 ** level, 2.0 ** level, 1.0])
+        # Align on the image region around the panel only (ECC differentiates its whole input image).
+        h, w = gray.shape
+        m = 2.0 * c.ecc_max_corner_shift_px + 4.0
+        x0, y0 = int(max(0, math.floor(quad[:, 0].min() - m))), int(max(0, math.floor(quad[:, 1].min() - m)))
+        x1, y1 = int(min(w, math.ceil(quad[:, 0].max() + m))), int(min(h, math.ceil(quad[:, 1].max() + m)))
+        if x1 - x0 < 16 or y1 - y0 < 16:
+            return None
+        crop = gray[y0:y1, x0:x1].astype(np.float32)
+        offset = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
+        H0 = offset @ H_img_m @ A
+        H0 = (H0 / H0[2, 2]).astype(np.float32)
+        criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, c.ecc_iterations, 1e-3)
+        try:
+            correlation, H1 = cv2.findTransformECC(template, crop, H0.copy(), cv2.MOTION_HOMOGRAPHY, criteria,
+                                                   None, c.ecc_gauss_filter_px)
+        except cv2.error:
+            return None
+        if not np.isfinite(correlation) or correlation < c.ecc_min_correlation:
+            return None
+        H1m = np.linalg.inv(offset) @ H1.astype(float) @ np.linalg.inv(A)   # refined (y, z) -> pixels
+        q = np.column_stack([self._outline_m, np.ones(4)]) @ H1m.T
+        if np.any(q[:, 2] <= 0):
+            return None
+        if np.abs(q[:, :2] / q[:, 2:3] - quad).max() > c.ecc_max_corner_shift_px:
+            return None
+        grid = np.column_stack([self._ecc_grid_m, np.ones(len(self._ecc_grid_m))]) @ H1m.T
+        uv = grid[:, :2] / grid[:, 2:3]
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] <= w - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= h - 1)
+        if inside.sum() < 6:
+            return None
+        obj = np.column_stack([np.zeros(int(inside.sum())), self._ecc_grid_m[inside]])
+        ok, rvec, tvec = cv2.solvePnP(obj, uv[inside], K, self.intrinsics.dist, flags=cv2.SOLVEPNP_IPPE)
+        if not ok:
+            return None
+        R1, _ = cv2.Rodrigues(rvec)
+        return R1, tvec.ravel(), float(correlation)
 
     def _covariance(self, obj: Array, R: Array, t: Array, res: Array) -> Array | None:
         """sigma^2 (J^T J)^-1 on [x, y, z, rx, ry, rz], J by central differences."""

@@ -71,7 +71,8 @@ def test_panel_mostly_out_of_the_image_is_not_seen_but_half_of_it_is(perception)
     assert perception.panel(vehicle(x, y_m=1.05), T_WP, 0.0, rng) is None         # a sliver in view
 
 
-@pytest.mark.parametrize("distance_m, seen", [(0.2, False), (0.5, True), (4.0, True), (5.0, False)])
+@pytest.mark.parametrize("distance_m, seen", [(0.2, False), (0.5, True), (4.0, True), (6.0, True),
+                                              (7.0, False)])
 def test_panel_range_limits(perception, distance_m, seen):
     det = perception.panel(vehicle(camera_distance(distance_m)), T_WP, 0.0, np.random.default_rng(3))
     assert (det is not None) is seen
@@ -88,7 +89,7 @@ def test_modelled_and_image_modes_agree_on_clear_cases(perception):
     detector = PanelDetector.from_config()
     rng = np.random.default_rng(5)
     cases = [vehicle(-2.0), vehicle(-3.0, y_m=0.4, yaw_rad=-0.1), vehicle(-1.2, y_m=-0.2),
-             vehicle(-2.0, yaw_rad=1.0), vehicle(-2.0, yaw_rad=math.pi), vehicle(-7.0)]
+             vehicle(-2.0, yaw_rad=1.0), vehicle(-2.0, yaw_rad=math.pi), vehicle(-9.0)]
     for T_world_body in cases:
         image_mode = detector.detect(camera.render(T_world_body, T_WP, rng), 0.0)
         modelled = perception.panel(T_world_body, T_WP, 0.0, rng)

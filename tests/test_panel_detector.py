@@ -53,30 +53,29 @@ def envelope_pose(rng: np.random.Generator, camera: FrontCamera) -> tuple[np.nda
 
 
 @pytest.fixture(scope="module")
-def envelope(camera, detector):
-    """24 seeded random poses: (distance, truth, detection without hint, detection with the ROI hint)."""
+def frames(camera, detector):
+    """24 renders at seeded random poses of the envelope: (distance, truth, image, ROI hint)."""
     rng = np.random.default_rng(20140914)
     out = []
     for _ in range(24):
         T_world_body, distance = envelope_pose(rng, camera)
         image = camera.render(T_world_body, T_WP, rng)
         truth = camera.T_camera_panel(T_world_body, T_WP)
-        roi = panel_roi(detector.intrinsics, truth, detector.texture_size_m)
-        out.append((distance, truth, detector.detect(image, 1.0), detector.detect(image, 1.0, roi)))
+        out.append((distance, truth, image, panel_roi(detector.intrinsics, truth, detector.texture_size_m)))
     return out
 
 
-# -- accuracy ----------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def envelope(frames, detector):
+    """(distance, truth, detection without hint, detection with the ROI hint) per frame."""
+    return [(d, truth, detector.detect(image, 1.0), detector.detect(image, 1.0, roi))
+            for d, truth, image, roi in frames]
 
-@pytest.mark.parametrize("use_hint", [False, True], ids=["full_image", "roi_hint"])
-def test_panel_pose_accuracy_in_the_working_envelope(envelope, use_hint):
-    """Bounds: within 2.5 m, position error 95th percentile < 1 cm and rotation < 1.5 deg; over 1-4 m,
-    median position error < 1 cm, 95th percentile < 3 cm, rotation 95th percentile < 6 deg; at most one
-    miss in 24 (the far end of the envelope)."""
-    index = 3 if use_hint else 2
+
+def accuracy(results) -> dict:
+    """Percentiles of the pose errors of (distance, truth, detection) triples; misses must be far."""
     near_pos, near_rot, all_pos, all_rot, misses = [], [], [], [], 0
-    for distance, truth, *dets in envelope:
-        det = dets[index - 2]
+    for distance, truth, det in results:
         if det is None:
             misses += 1
             assert distance > 3.0, f"missed the panel at {distance:.2f} m"
@@ -87,16 +86,40 @@ def test_panel_pose_accuracy_in_the_working_envelope(envelope, use_hint):
         if distance < 2.5:
             near_pos.append(e)
             near_rot.append(a)
-    pos_p50, pos_p95 = np.percentile(all_pos, [50, 95])
-    print(f"\npanel pose error 1-4 m ({'roi' if use_hint else 'full'}): position p50 {pos_p50 * 1e3:.1f} mm, "
-          f"p95 {pos_p95 * 1e3:.1f} mm; rotation p95 {np.percentile(all_rot, 95):.2f} deg; "
-          f"< 2.5 m: position p95 {np.percentile(near_pos, 95) * 1e3:.1f} mm; misses {misses}")
-    assert misses <= 1
     assert len(near_pos) >= 6
-    assert np.percentile(near_pos, 95) < 0.010
-    assert np.percentile(near_rot, 95) < 1.5
-    assert pos_p50 < 0.010 and pos_p95 < 0.030
-    assert np.percentile(all_rot, 95) < 6.0
+    out = {"misses": misses, "near_pos_p95": np.percentile(near_pos, 95),
+           "near_rot_p95": np.percentile(near_rot, 95), "pos_p50": np.percentile(all_pos, 50),
+           "pos_p95": np.percentile(all_pos, 95),
+           "rot_p95": np.percentile(all_rot, 95)}
+    print("\npanel pose error 1-4 m: " + ", ".join(
+        f"{k} {v * 1e3:.1f} mm" if "pos" in k else f"{k} {v:.2f}" for k, v in out.items()))
+    return out
+
+
+# -- accuracy ----------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("use_hint", [False, True], ids=["full_image", "roi_hint"])
+def test_panel_pose_accuracy_in_the_working_envelope(envelope, use_hint):
+    """Bounds (the detector as the vehicle uses it, with the ECC refinement): within 2.5 m, position error
+    95th percentile < 5 mm and rotation < 1 deg; over 1-4 m, median position error < 5 mm, 95th percentile
+    < 15 mm, rotation 95th percentile < 2 deg; at most one miss in 24, beyond 3 m."""
+    acc = accuracy([(d, truth, dets[1] if use_hint else dets[0]) for d, truth, *dets in envelope])
+    assert acc["misses"] <= 1
+    assert acc["near_pos_p95"] < 0.005 and acc["near_rot_p95"] < 1.0
+    assert acc["pos_p50"] < 0.005 and acc["pos_p95"] < 0.015
+    assert acc["rot_p95"] < 2.0
+
+
+def test_dense_refinement_is_used_and_without_it_the_feature_pose_is_coarser_but_bounded(frames, envelope):
+    """The ECC step refines most frames; the feature-only pose (its fallback) keeps about a centimetre at
+    2 m: within 2.5 m, 95th percentile < 1 cm and < 3 deg; over 1-4 m, 95th percentile < 3 cm, < 6 deg."""
+    assert sum("ecc_correlation" in det.extras for _, _, det, _ in envelope if det is not None) >= 20
+    features_only = PanelDetector.from_config()
+    features_only.config = CFG.panel_detector.model_copy(update={"ecc_refinement": False})
+    acc = accuracy([(d, truth, features_only.detect(image, 1.0, roi)) for d, truth, image, roi in frames])
+    assert acc["misses"] <= 1
+    assert acc["near_pos_p95"] < 0.010 and acc["near_rot_p95"] < 3.0
+    assert acc["pos_p95"] < 0.030 and acc["rot_p95"] < 6.0
 
 
 def test_detection_carries_kind_camera_inliers_and_a_covariance_that_covers_the_error(envelope):

@@ -29,13 +29,13 @@ underwater:              # how a rendered image is made to look underwater (this
 
 panel_detector:          # ORB panel detection (paper sec. III); values are this project's choices, tuned
                          # on rendered images at 1-4 m so that accuracy holds and a frame takes < 16 ms
-  n_features: 400        # ORB keypoints per image (the paper gives no number; fewer is faster)
+  n_features: 300        # ORB keypoints per image (the paper gives no number; fewer is faster)
   scale_factor: 1.2      # ORB pyramid ratio (OpenCV's default)
   n_levels: 6            # ORB pyramid levels on the image
   patch_size_px: 31      # ORB descriptor patch (and border) size, OpenCV's default
   fast_threshold: 12     # lower than OpenCV's 20: the underwater look lowers contrast
-  template_features: 1800          # over all template scales (matching cost grows with it)
-  template_scales: [1.0, 0.5, 0.25]  # template sizes: close up, mid range, far (panel ~100 px wide)
+  template_features: 2400          # over all template scales (matching cost grows with it)
+  template_scales: [1.0, 0.5, 0.25, 0.125]  # template sizes: close up ... far (panel ~60 px wide at 8 m)
   template_levels: 4               # ORB pyramid levels at each template scale
   template_scale_margin: 1.3       # with a region hint, match only template scales whose size can meet the
                                    #   panel's expected size through both pyramids, within this factor
@@ -53,18 +53,29 @@ panel_detector:          # ORB panel detection (paper sec. III); values are this
   roi_margin_px: 40      # a region hint is grown by this before searching
   pixel_noise_floor_px: 0.5        # lower bound on the residual std used in the covariance
   covariance_inflation: 4.0        # residual-based covariances are optimistic (correlated matches, blur)
+  ecc_refinement: true             # dense ECC alignment after the feature fit: sub-pixel, several times more
+                                   #   accurate in rotation than the ORB keypoints (quantised by the pyramids)
+  ecc_max_template_px: 150         # template mip level at most this wide (100 px here): fast, accurate
+  ecc_iterations: 10
+  ecc_gauss_filter_px: 1           # no extra smoothing: the images are already blurred
+  ecc_min_correlation: 0.85        # below: keep the feature pose (occluded or badly lit panel)
+  ecc_max_corner_shift_px: 4.0     # refinement may move the texture's corners at most this far
+  ecc_covariance_factor: 0.25      # a refined pose's covariance is the feature fit's times this: measured
+                                   #   on rendered images at 1-7 m, refined errors are ~1/3 of the feature
+                                   #   fit's inflated std; this still leaves the std ~1.4 x the rms error
 
 modelled:                # the modelled perception mode (fast Monte Carlo, no images): same visibility rules
                          # as the image mode, Gaussian pose noise in the camera frame. Noise std at distance d
                          # = std * (d / reference_distance_m) ** distance_exponent.
-  panel:                 # stds: this project's measurements of the image-mode detector (tests/test_panel_
-                         # detector.py): ~1 mm median position error at 2 m, ~1 cm at 4 m, growing ~ d^2
-    position_std_m: [0.0008, 0.0008, 0.002]   # camera x, y, z (z along the optical axis: depth is worst)
-    rotation_std_rad: [0.006, 0.006, 0.003]   # about camera x, y (tilts: the planar pose's weak axes), z
+  panel:                 # stds: this project's measurements of the image-mode detector on rendered images
+                         # (rms error per axis: 0.2 mm across, 1.2 mm in depth, 0.2 deg of tilt at 2 m;
+                         # 5 mm and 0.6 deg at 4 m; 7 mm and 1-3 deg at 5-6 m)
+    position_std_m: [0.0003, 0.0003, 0.0012]  # camera x, y, z (z along the optical axis: depth is worst)
+    rotation_std_rad: [0.004, 0.004, 0.0005]  # about camera x, y (tilts: the planar pose's weak axes), z
     reference_distance_m: 2.0
     distance_exponent: 2.0
     min_distance_m: 0.3    # as the image mode's plausibility range (cameras.yaml panel_detector)...
-    max_distance_m: 4.5    # ...but capped where the image-mode detector stops finding the panel (~4.5 m)
+    max_distance_m: 6.5    # ...but capped where the image-mode detector stops finding the panel (6-7 m)
     min_visible_fraction: 0.5   # of the texture in the image: the image mode copes with half of it hidden
     min_image_coverage: 0.5     # ...or, close up, the texture fills half of the image
     max_incidence_deg: 70

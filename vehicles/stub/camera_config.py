@@ -119,6 +119,13 @@ class PanelDetectorConfig(Strict):
     roi_margin_px: NonNegative
     pixel_noise_floor_px: NonNegative
     covariance_inflation: Annotated[float, Field(ge=1)]
+    ecc_refinement: bool
+    ecc_max_template_px: Annotated[int, Field(ge=32)]
+    ecc_iterations: Annotated[int, Field(ge=1)]
+    ecc_gauss_filter_px: Annotated[int, Field(ge=1)]
+    ecc_min_correlation: Annotated[float, Field(gt=0, lt=1)]
+    ecc_max_corner_shift_px: Positive
+    ecc_covariance_factor: Annotated[float, Field(gt=0, le=1)]
 
 
 class ModelledObject(Strict):

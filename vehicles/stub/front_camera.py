@@ -157,8 +157,10 @@ class FrontCamera:
         texels_per_px = depth / (K[0, 0] * texel_m)
         level = int(np.clip(math.floor(math.log2(max(texels_per_px, 1e-9))), 0, len(self._pyramid) - 1))
         tex = self._pyramid[level]
-        H_img_tex = plane_homography(K, T_camera_panel) @ texture_to_panel_homography(tex.shape,
-                                                                                      self.texture_size_m)
+        # pyrDown keeps pixel i of a level at pixel 2 i of the level below.
+        A = texture_to_panel_homography(self._pyramid[0].shape, self.texture_size_m) @ \
+            np.diag([2.0 ** level, 2.0 ** level, 1.0])
+        H_img_tex = plane_homography(K, T_camera_panel) @ A
         warp_texture(image, tex, H_img_tex, poly)
 
     def render(self, T_world_body: ArrayLike, T_world_panel: ArrayLike,
