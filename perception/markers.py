@@ -3,8 +3,11 @@
 
 The paper uses ARToolkit markers [20]; this project uses ArUco markers (``cv2.aruco``), which play the same
 role: one camera, four corners, a metric pose. :class:`MarkerDetector` finds the requested marker id with
-``cv2.aruco.ArucoDetector`` (sub-pixel corner refinement) and solves its pose with ``cv2.solvePnP`` and the
-IPPE-square solver, which is exact for the four coplanar corners of a square.
+``cv2.aruco.ArucoDetector`` (sub-pixel corner refinement), refits the corners from lines fitted to the
+marker's four outer edges (:func:`refine_corners_by_edges`, as ARToolkit fits the square's sides) and
+solves its pose with ``cv2.solvePnP`` and the IPPE-square solver, which is exact for the four coplanar
+corners of a square. The detection's covariance is on ``[x, y, z, rx, ry, rz]`` (position, and a small
+rotation vector about the camera axes, as :mod:`perception.panel`).
 
 Marker frame (OpenCV's ArUco convention): origin at the marker's centre, x to the right of the printed
 image, y up the image, z out of the printed face towards the viewer. The panel's marker faces the vehicle
