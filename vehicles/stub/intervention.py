@@ -1,0 +1,433 @@
+"""The stub's intervention world: the arm, its visual-servo joint estimate, the quarter-turn valve and the
+hot-stab connector on the panel's lower faces, and the stereo detections of them (paper secs. V-VII).
+
+:class:`Intervention` is built by :class:`vehicles.stub.vehicle.StubVehicle`, which calls, every physics
+step, ``command_arm(qdot or None)`` then ``step(dt_s)``, and at the stereo camera's rate ``detect(t_s,
+enabled_kinds, blackout)``. Behaviours reach it only through the vehicle's arm (``arm_state``,
+``set_jaw``, ``set_zero``) and its detections; ``truth()`` is for summaries and tests.
+
+What it simulates:
+
+- **The arm** (:class:`vehicles.stub.arm.StubArm`: drivers' speed shaping, relative hall encoders through
+  the piston transmission, a true kinematics that differs slightly from the nominal model).
+- **Visual servoing** (sec. VI): a :class:`estimators.visual_servo.VisualServoJointEstimator` whose
+  camera-to-base transform ``^bM_c`` comes from the layout (``inv(T_body_arm_base) T_body_stereo``; the
+  stub's mounts are exact, so this is the calibration of eq. 12 without its error). Every jaw-marker
+  detection refreshes the joint offsets (eqs. 13-14); ``arm_state().joint_positions_rad`` is the hall
+  readings plus the offsets.
+- **The valve**: it turns with the jaw rotation while the V-shaped tool point is within
+  ``valve.engage_tolerance_m`` of the valve's centre and the vehicle is docked, between its stops at the
+  initial angle and the initial angle plus ``turn_angle_rad``. A stuck valve (``valve.stuck`` or an active
+  ``valve_stuck`` fault), or one at a stop, stalls the jaw rotation.
+- **The hot stab**: plugged in its receptacle at start (``connector.plugged``). Closing the jaw with the
+  tool point within ``grasp_tolerance_m`` of the handle's grasp point grasps it; while grasped and in the
+  receptacle it slides along the receptacle's axis only, and it is free once pulled out by
+  ``unplug_distance_m``. A free stab moves with the tool, and so with the vehicle. Brought back with its
+  axis within ``receptacle_mouth_radius_m`` of the receptacle's (the funnel's capture radius) it enters the
+  funnel, is guided onto the axis and is plugged once pushed to within ``seat_tolerance_m`` of the seat;
+  brought back farther off the axis it hits the panel face and the arm stalls. Opening the jaw releases
+  it: a plugged or half-inserted stab stays, a free one falls (it is lost).
+- **Stereo detections**: in ``images`` mode both images are rendered (:class:`StereoCamera`, with the
+  arm's capsules as occluders, the jaw marker, the valve's angle and the stab) and the valve and marker
+  detectors run on them; in ``model`` mode :class:`perception.modelled.ModelledPerception` gives them from
+  the true poses. The panel's marker is reported as the ``connector`` detection (the connector follows
+  from its static transform).
+
+Objects live in the panel frame P, which moves with ``vehicle.world.T_world_panel``; the tool's pose in P
+uses the vehicle's true pose. ``receptacle_offset_m`` (P frame, default zero) displaces the true
+receptacle from where the panel's marker and its measured static transform put it: a calibration error of
+that transform, used to test plugging failures.
+
+Simplifications: contacts are kinematic (no forces, no compliance): the valve's handle is engaged by
+distance alone, whatever the V notch's orientation; a grasped stab in its receptacle follows only the
+tool's motion along the axis; a stuck valve or a stab against the face stops the arm at once. There is no
+collision between the arm and the panel or the vehicle. The camera calibration is exact.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+from pydantic import Field
+
+from estimators.visual_servo import VisualServoJointEstimator
+from iauv.errors import ConfigError
+from iauv.geometry import Array, inv_T, pose_to_T
+from iauv.yamlsrc import load_model
+from perception.markers import T_panel_connector
+from vehicles.arm_kinematics import N_JOINTS, ArmKinematics, load_arm_config
+from vehicles.hal import ArmState, Detection, DetectionKind
+from vehicles.layout import CONFIG_DIR, Positive, Strict, T_body_arm_base, T_body_stereo
+from vehicles.stub.arm import StubArm
+
+if TYPE_CHECKING:
+    from vehicles.stub.vehicle import StubVehicle
+
+VALVE_STUCK = "valve_stuck"
+FACE_HALF_SIZE_M = 0.3     # the lower panels' extent around the receptacle (stereo_camera.py draws ~0.3 m)
+
+
+class InterventionWorldConfig(Strict):
+    grasp_offset_m: Positive
+    grasp_tolerance_m: Positive
+    seat_tolerance_m: Positive
+    servo_max_jump_rad: Positive
+    drop_depth_m: Positive
+
+
+class ManipulationConfig(Strict):
+    ready_q_rad: list[float] = Field(min_length=N_JOINTS, max_length=N_JOINTS)
+    pre_manipulation_m: Positive
+    plug_clearance_m: Positive
+    pull_margin_m: float = Field(ge=0)
+    insert_overshoot_m: float = Field(ge=0)
+    retreat_m: Positive
+    joint_tolerance_rad: Positive
+    joint_gain_per_s: Positive
+    init_speed_radps: Positive
+    init_jaw_speed_radps: Positive
+    move_timeout_s: Positive
+    servo_max_age_s: Positive
+    fresh_s: Positive
+
+
+class InterventionConfig(Strict):
+    world: InterventionWorldConfig
+    manipulation: ManipulationConfig
+
+
+@lru_cache(maxsize=4)
+def _load(path: str) -> InterventionConfig:
+    return load_model(InterventionConfig, path, error=ConfigError)
+
+
+def load_intervention_config(path: str | Path | None = None) -> InterventionConfig:
+    """``vehicles/config/intervention.yaml`` (or another file of the same form)."""
+    return _load(str(path or CONFIG_DIR / "intervention.yaml"))
+
+
+class _Arm(StubArm):
+    """The stub arm, with the one thing contacts need: undoing a step the world does not allow."""
+
+    def hold_joints(self, q_rad: ArrayLike, dt_s: float) -> None:
+        """Put the joints back at ``q_rad`` (a stalled motion); the applied velocity becomes the change."""
+        q = np.asarray(q_rad, dtype=float).reshape(N_JOINTS)
+        if dt_s > 0.0:
+            self._qdot = self._qdot + (q - self._q) / dt_s
+        self._q = q.copy()
+
+
+# Connector states.
+PLUGGED, IN_FUNNEL, FREE, DROPPED = "plugged", "in_funnel", "free", "dropped"
+
+
+class Intervention:
+    """The arm and the intervention objects of one stub vehicle (see the module docstring)."""
+
+    def __init__(self, vehicle: StubVehicle, rng: np.random.Generator,
+                 config: InterventionConfig | None = None) -> None:
+        self._v = vehicle
+        self.cfg = config or load_intervention_config()
+        rng_arm, self._rng_stereo = rng.spawn(2)
+        self.arm_cfg = load_arm_config()
+        self.arm = _Arm(self.arm_cfg, rng_arm)
+        self.kin = ArmKinematics(self.arm_cfg)          # the nominal model, as the vehicle's software has
+        self.panel = vehicle.config.panel
+        self.layout = vehicle.config.layout
+        self.T_body_base = T_body_arm_base(self.layout)
+        self.T_body_left = T_body_stereo(self.layout, "left")
+        self.T_base_camera = inv_T(self.T_body_base) @ self.T_body_left     # ^bM_c from the layout
+        self.estimator = VisualServoJointEstimator(self.kin, self.T_base_camera, self.arm_cfg.T_marker_ee(),
+                                                   max_jump_rad=self.cfg.world.servo_max_jump_rad)
+        # The valve.
+        v = self.panel.valve
+        self.valve_angle_rad = float(v.initial_angle_rad)
+        self._valve_stops = (min(v.initial_angle_rad, v.initial_angle_rad + v.turn_angle_rad),
+                             max(v.initial_angle_rad, v.initial_angle_rad + v.turn_angle_rad))
+        self._valve_centre_P = np.asarray(v.position_m, dtype=float)
+        self._stuck_faults: list[Any] = []
+        # The hot stab: its pose in P while not held (the seat when plugged), in the tool frame while held.
+        self.receptacle_offset_m = np.zeros(3)
+        self._T_P_seat_nominal = T_panel_connector(self.panel)
+        self.connector_state = PLUGGED if self.panel.connector.plugged else FREE
+        self.connector_held = False
+        self._T_P_conn = self._T_P_seat_nominal.copy()
+        self._T_tool_conn: Array | None = None
+        self._T_world_dropped: Array | None = None
+        self._was_closed = self.arm.jaw_closed
+        # Readings.
+        self._reading = self.arm.read_encoders()
+        self.servo_updates = 0
+        self._stereo_camera: Any = None
+        self._valve_detector: Any = None
+        self._marker_detector: Any = None
+
+    # ------------------------------------------------------------------------------------------------------
+    # Geometry
+
+    @property
+    def T_P_seat(self) -> Array:
+        """The true receptacle seat in P (the nominal one plus ``receptacle_offset_m``)."""
+        T = self._T_P_seat_nominal.copy()
+        T[:3, 3] += self.receptacle_offset_m
+        return T
+
+    def _T_P_body(self) -> Array:
+        eta = self._v.world.state.eta
+        return inv_T(self._v.world.T_world_panel) @ pose_to_T(eta[:3], eta[3:])
+
+    def _T_P_tool(self, T_P_body: Array | None = None) -> Array:
+        T_P_body = self._T_P_body() if T_P_body is None else T_P_body
+        return T_P_body @ self.T_body_base @ self.arm.T_base_tool()
+
+    def T_P_connector(self) -> Array:
+        """The hot stab's true pose in P (origin at the receptacle's mouth when plugged, x along its axis)."""
+        if self.connector_state == DROPPED and self._T_world_dropped is not None:
+            return inv_T(self._v.world.T_world_panel) @ self._T_world_dropped
+        if self.connector_held and self.connector_state == FREE and self._T_tool_conn is not None:
+            return self._T_P_tool() @ self._T_tool_conn
+        return self._T_P_conn
+
+    @property
+    def valve_stuck(self) -> bool:
+        return bool(self.panel.valve.stuck or self._stuck_faults or self._v.world.fault_active(VALVE_STUCK))
+
+    # ------------------------------------------------------------------------------------------------------
+    # Called by the vehicle every physics step
+
+    def command_arm(self, qdot_radps: ArrayLike | None) -> None:
+        """The active joint-velocity request, or None (no request: the arm stands still)."""
+        self.arm.set_joint_velocities(np.zeros(N_JOINTS) if qdot_radps is None else qdot_radps)
+
+    def step(self, dt_s: float) -> None:
+        q_prev = self.arm.q_true_rad
+        self.arm.step(dt_s)
+        docked = bool(self._v.world.docked)
+        T_P_body = self._T_P_body()
+        T_P_tool = self._T_P_tool(T_P_body)
+        self._valve(q_prev, T_P_tool, docked, dt_s)
+        self._connector(q_prev, T_P_body, docked, dt_s)
+        self._reading = self.arm.read_encoders()
+
+    def _valve(self, q_prev: Array, T_P_tool: Array, docked: bool, dt_s: float) -> None:
+        dq4 = float(self.arm.q_true_rad[3] - q_prev[3])
+        if dq4 == 0.0 or not docked:
+            return
+        reach_m = float(np.linalg.norm(T_P_tool[:3, 3] - self._valve_centre_P))
+        if reach_m > self.panel.valve.engage_tolerance_m:
+            return
+        lo, hi = self._valve_stops
+        applied = 0.0 if self.valve_stuck else float(np.clip(self.valve_angle_rad + dq4, lo, hi)
+                                                      - self.valve_angle_rad)
+        self.valve_angle_rad += applied
+        if applied != dq4:                       # the handle stops the jaw rotation
+            q = self.arm.q_true_rad
+            q[3] = q_prev[3] + applied
+            self.arm.hold_joints(q, dt_s)
+
+    def _connector(self, q_prev: Array, T_P_body: Array, docked: bool, dt_s: float) -> None:
+        w = self.cfg.world
+        closed = self.arm.jaw_closed
+        T_P_tool = self._T_P_tool(T_P_body)
+        if closed and not self._was_closed and not self.connector_held and docked \
+                and self.connector_state != DROPPED:
+            T_P_conn = self.T_P_connector()
+            grasp = T_P_conn[:3, 3] - w.grasp_offset_m * T_P_conn[:3, 0]
+            if float(np.linalg.norm(T_P_tool[:3, 3] - grasp)) <= w.grasp_tolerance_m:
+                self.connector_held = True
+                self._T_tool_conn = inv_T(T_P_tool) @ T_P_conn
+        if not closed and self.connector_held:                       # released
+            self.connector_held = False
+            if self.connector_state == FREE:
+                T_world_conn = self._v.world.T_world_panel @ T_P_tool @ self._T_tool_conn
+                T_world_conn[2, 3] += w.drop_depth_m
+                self._T_world_dropped = T_world_conn
+                self.connector_state = DROPPED
+            self._T_tool_conn = None
+        self._was_closed = closed
+        if not self.connector_held or self._T_tool_conn is None:
+            return
+
+        seat = self.T_P_seat
+        axis = seat[:3, 0]
+        wanted = T_P_tool @ self._T_tool_conn                         # where the grasp would take the stab
+        d = wanted[:3, 3] - seat[:3, 3]
+        axial = float(d @ axis)
+        lateral = float(np.linalg.norm(d - axial * axis))
+        depth = self.panel.connector.unplug_distance_m
+        if self.connector_state in (PLUGGED, IN_FUNNEL):
+            if axial < -depth:                                        # pulled out of the receptacle
+                self.connector_state = FREE
+                return
+            self._T_P_conn = seat.copy()
+            self._T_P_conn[:3, 3] += min(0.0, axial) * axis
+            if axial >= -w.seat_tolerance_m:
+                self.connector_state = PLUGGED
+            elif self.connector_state == PLUGGED:
+                self.connector_state = IN_FUNNEL
+            # The grasp slides along the stab: the stab stays on the receptacle's axis.
+            self._T_tool_conn = inv_T(T_P_tool) @ self._T_P_conn
+            return
+        # FREE, held: does it reach the receptacle?
+        if axial > -depth:
+            if lateral <= self.panel.connector.receptacle_mouth_radius_m and docked:
+                self.connector_state = IN_FUNNEL          # captured by the funnel, guided onto the axis
+                self._T_P_conn = seat.copy()
+                self._T_P_conn[:3, 3] += min(0.0, axial) * axis
+                self._T_tool_conn = inv_T(T_P_tool) @ self._T_P_conn
+            elif lateral < FACE_HALF_SIZE_M:
+                # The stab's tip against the panel face beside the mouth: the arm cannot go on.
+                self.arm.hold_joints(q_prev, dt_s)
+
+    # ------------------------------------------------------------------------------------------------------
+    # The arm as the vehicle's software sees it
+
+    def arm_state(self) -> ArmState:
+        r = self._reading
+        hall = np.asarray(r.hall_counts_rad, dtype=float)
+        joints = self.estimator.joints(hall) if self.arm.initialised else hall.copy()
+        return ArmState(t_s=float(self._v.world.t_s), joint_positions_rad=joints,
+                        hall_positions_rad=hall.copy(), initialised=self.arm.initialised,
+                        jaw_closed=self.arm.jaw_closed, at_limits=tuple(r.at_limits))
+
+    def set_jaw(self, closed: bool) -> None:
+        self.arm.set_jaw(bool(closed))
+
+    def set_zero(self) -> None:
+        """Initialise the encoders (raises :class:`vehicles.stub.arm.ArmNotAtLimitsError` if a joint is not
+        against a limit); the visual-servo offsets are forgotten."""
+        self.arm.set_zero()
+        self.estimator.reset()
+        self._reading = self.arm.read_encoders()
+
+    # ------------------------------------------------------------------------------------------------------
+    # Stereo detections
+
+    def _T_world_left(self) -> Array:
+        eta = self._v.world.state.eta
+        return pose_to_T(eta[:3], eta[3:]) @ self.T_body_left
+
+    def _T_world_jaw_marker(self) -> Array:
+        eta = self._v.world.state.eta
+        return pose_to_T(eta[:3], eta[3:]) @ self.T_body_base @ self.arm.T_base_jaw_marker()
+
+    def detect(self, t_s: float, enabled_kinds: set[DetectionKind], blackout: bool) -> list[Detection]:
+        """Detections of the enabled stereo kinds in the current frame (none in a blackout). A jaw-marker
+        detection also refreshes the visual-servo offsets, unless the jaw-marker detector is dropped out."""
+        if blackout:
+            return []
+        kinds = [k for k in (DetectionKind.VALVE, DetectionKind.CONNECTOR, DetectionKind.JAW_MARKER)
+                 if k in enabled_kinds]
+        if not kinds:
+            return []
+        if self._v.options.perception == "images":
+            found = self._detect_images(t_s, kinds)
+        else:
+            found = self._detect_modelled(t_s, kinds)
+        out = [d for d in found if d is not None]
+        for det in out:
+            if det.kind == DetectionKind.JAW_MARKER and self.arm.initialised \
+                    and not self._v.world.fault_active("detection_dropout", detector="jaw_marker"):
+                if self.estimator.update(det.T_camera_object, self._reading.hall_counts_rad, t_s):
+                    self.servo_updates += 1
+        return out
+
+    def _detect_modelled(self, t_s: float, kinds: list[DetectionKind]) -> list[Detection | None]:
+        model = self._v._modelled
+        rng = self._rng_stereo
+        T_left = self._T_world_left()
+        T_world_panel = self._v.world.T_world_panel
+        out: list[Detection | None] = []
+        for kind in kinds:
+            if kind == DetectionKind.VALVE:
+                out.append(model.valve(T_left, T_world_panel, self.valve_angle_rad, t_s, rng))
+            elif kind == DetectionKind.CONNECTOR:
+                out.append(model.connector(T_left, T_world_panel, t_s, rng))
+            else:
+                out.append(model.jaw_marker(T_left, self._T_world_jaw_marker(), t_s, rng))
+        return out
+
+    def _detect_images(self, t_s: float, kinds: list[DetectionKind]) -> list[Detection | None]:
+        if self._stereo_camera is None:
+            from perception.markers import MarkerDetector
+            from perception.valve import ValveDetector
+            from vehicles.stub.stereo_camera import StereoCamera
+
+            cams = self._v.cameras
+            self._stereo_camera = StereoCamera(cams, self.panel, self.layout)
+            self._valve_detector = ValveDetector(self.panel.valve, cams.stereo.intrinsics(),
+                                                 self.layout.stereo_camera.baseline_m)
+            self._marker_detector = MarkerDetector(self.panel.marker.dictionary, cams.stereo.intrinsics())
+        from vehicles.stub.stereo_camera import StereoScene
+
+        eta = self._v.world.state.eta
+        T_world_body = pose_to_T(eta[:3], eta[3:])
+        T_world_panel = self._v.world.T_world_panel
+        T_world_base = T_world_body @ self.T_body_base
+        plugged = self.connector_state == PLUGGED and not np.any(self.receptacle_offset_m)
+        scene = StereoScene(
+            T_world_panel=T_world_panel, valve_angle_rad=self.valve_angle_rad,
+            connector_T_world=None if plugged else T_world_panel @ self.T_P_connector(),
+            T_world_jaw_marker=T_world_base @ self.arm.T_base_jaw_marker(),
+            arm_segments=[(T_world_base[:3, :3] @ p0 + T_world_base[:3, 3], T_world_base[:3, :3] @ p1
+                           + T_world_base[:3, 3], r) for p0, p1, r in self.arm.segments_base()])
+        left, right = self._stereo_camera.render(T_world_body, scene, self._rng_stereo)
+        out: list[Detection | None] = []
+        for kind in kinds:
+            if kind == DetectionKind.VALVE:
+                out.append(self._valve_detector.detect(left, right, t_s))
+            elif kind == DetectionKind.CONNECTOR:
+                m = self.panel.marker
+                out.append(self._marker_detector.detect(left, t_s, m.id, m.size_m, DetectionKind.CONNECTOR))
+            else:
+                m = self.arm_cfg.marker
+                out.append(self._marker_detector.detect(left, t_s, m.id, m.size_m, DetectionKind.JAW_MARKER))
+        return out
+
+    # ------------------------------------------------------------------------------------------------------
+    # Faults and truth
+
+    def handles(self, fault: Any) -> bool:
+        return getattr(fault, "kind", None) == VALVE_STUCK
+
+    def inject(self, fault: Any) -> None:
+        if not any(f is fault for f in self._stuck_faults):
+            self._stuck_faults.append(fault)
+
+    def clear(self, fault: Any) -> None:
+        self._stuck_faults = [f for f in self._stuck_faults if f is not fault]
+
+    def truth(self) -> dict[str, Any]:
+        v = self.panel.valve
+        T_P_conn = self.T_P_connector()
+        T_world_conn = self._v.world.T_world_panel @ T_P_conn
+        seat = self.T_P_seat
+        T_P_tool = self._T_P_tool()
+        q_est = self.arm_state().joint_positions_rad
+        turned = abs(self.valve_angle_rad - v.initial_angle_rad) >= abs(v.turn_angle_rad) - math.radians(2.0)
+        return {
+            "valve": {"angle_rad": self.valve_angle_rad, "turned": bool(turned), "stuck": self.valve_stuck},
+            "connector": {
+                "plugged": self.connector_state == PLUGGED, "held": self.connector_held,
+                "state": self.connector_state,
+                "position_m": T_world_conn[:3, 3].tolist(),
+                "in_panel_m": T_P_conn[:3, 3].tolist(),
+                "offset_from_seat_m": (T_P_conn[:3, 3] - seat[:3, 3]).tolist(),
+            },
+            "arm": {
+                "q_true_rad": self.arm.q_true_rad.tolist(),
+                "q_estimated_rad": np.asarray(q_est).tolist(),
+                "initialised": self.arm.initialised,
+                "jaw_closed": self.arm.jaw_closed,
+                "tool_position_m": self.arm.T_base_tool()[:3, 3].tolist(),
+                "tool_in_panel_m": T_P_tool[:3, 3].tolist(),
+                "tool_estimated_m": self.kin.fk(q_est)[:3, 3].tolist(),
+                "servo_updates": self.servo_updates,
+            },
+        }
+
