@@ -29,10 +29,10 @@ printed image, z out of the face), ``perception.markers.T_panel_marker``.
 
 Simplifications: no lens distortion, no shadows or shading except the lamp model of
 :func:`~vehicles.stub.render.underwater`; the only per-pixel distance is the panel face's (the valve and
-the markers on it share it; the hot stab, each arm segment and the jaw marker take one distance each); the painter's order is fixed, so the jaw
-marker is never hidden by the arm that carries it (it is mounted on the jaw's camera-facing side) and the
-arm never passes behind the panel; the upper structure and the funnels are out of this camera's view and
-not drawn.
+the markers on it share it; the hot stab, each arm segment and the jaw marker take one distance each);
+the painter's order is fixed, so the jaw marker is never hidden by the arm that carries it (it is mounted
+on the jaw's camera-facing side) and the arm never passes behind the panel; the upper structure and the
+funnels are out of this camera's view and not drawn.
 """
 
 from __future__ import annotations
