@@ -3,7 +3,9 @@
 One cycle is what the stub vehicle does at a DVL reading with the panel in view: predict to the reading's
 time with the AHRS attitude (eq. 2), apply the DVL velocity, then a panel detection (eqs. 3-4). The
 vehicle moves and the detections are generated from the true geometry with noise, so the landmark updates
-pass the gate. The best of a few repetitions is reported (the others include interference).
+pass the gate. Time is this process's CPU time (``time.process_time``; BLAS is pinned to one thread by
+``benchmarks/run.py``), so other load on the machine does not count; the best of a few repetitions is
+reported.
 """
 
 from __future__ import annotations
@@ -22,7 +24,10 @@ REPEATS = 5
 DT_S = 0.2            # DVL period (5 Hz, PARAMETERS.md)
 
 
-def _scenario(rng: np.random.Generator, n: int) -> tuple[list[DvlReading], list[np.ndarray], list[np.ndarray]]:
+Readings = tuple[list[DvlReading], list[np.ndarray], list[np.ndarray]]
+
+
+def _scenario(rng: np.random.Generator, n: int) -> Readings:
     """Pre-generated readings so the timed loop measures the filter only."""
     T_world_panel = pose_to_T([6.0, 0.0, 3.0], [0.0, 0.0, 0.0])
     position = np.array([0.0, 0.0, 3.0])
@@ -47,12 +52,12 @@ def cycles_per_s(structured: bool = True, cycles: int = CYCLES, repeats: int = R
     for _ in range(repeats):
         ekf = EkfSlam(config, [0.0, 0.0, 3.0], 0.1, 0.0, structured=structured)
         ekf.update_landmark(0.0, zs[0], None, rpys[0])
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for reading, rpy, z in zip(dvl, rpys, zs, strict=True):
             ekf.predict_to(reading.t_s, rpy)
             ekf.update_dvl(reading, rpy)
             ekf.update_landmark(reading.t_s, z, None, rpy)
-        elapsed = time.perf_counter() - t0
+        elapsed = time.process_time() - t0
         if ekf.rejected_outliers > cycles // 20:
             raise RuntimeError(f"benchmark scenario is inconsistent: {ekf.rejected_outliers} rejections")
         best = max(best, cycles / elapsed)

@@ -151,8 +151,9 @@ def world_to_rpy_rates(rpy_rad: ArrayLike) -> Array:
     return np.array([[cy / cp, sy / cp, 0.0], [-sy, cy, 0.0], [cy * tp, sy * tp, 1.0]])
 
 
-def _R_and_W(rpy_rad: ArrayLike) -> tuple[Array, Array]:
-    """rpy_to_R and rpy_rates_to_world sharing their trigonometry (this runs on every prediction)."""
+def _R_and_W(rpy_rad: ArrayLike) -> tuple[Array, Array, tuple[float, ...]]:
+    """rpy_to_R, rpy_rates_to_world and (cos, sin) of roll, pitch, yaw, sharing their trigonometry (this
+    runs on every prediction)."""
     roll, pitch, yaw = rpy_rad if isinstance(rpy_rad, list) else np.asarray(rpy_rad, dtype=float).tolist()
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
@@ -165,7 +166,7 @@ def _R_and_W(rpy_rad: ArrayLike) -> tuple[Array, Array]:
         sy * cp, cy, 0.0,
         -sp, 0.0, 1.0,
     ]).reshape(2, 3, 3)
-    return RW[0], RW[1]
+    return RW[0], RW[1], (cr, sr, cp, sp, cy, sy)
 
 
 def _wrap(a: Array) -> Array:
@@ -234,16 +235,18 @@ class EkfSlam(ExtendedKalmanFilter):
         self._steps_since_check = 0
         self._last_rpy: ArrayLike = np.zeros(3)   # attitude for depth/GPS predictions (no AHRS input)
         self._rw_key: list[float] | None = None    # cache of (Rot, W) for the last attitude seen
-        self._rw: tuple[Array, Array] = (_I3, _I3)
+        self._rw: tuple[Array, Array, tuple[float, ...]] = (_I3, _I3, ())
         self._F = np.eye(DIM_X)
         # Work buffers of the structured path.
         self._G = np.zeros((6, 6))                 # [d f_pv / d n, d f_pv / d rpy], see _predict_structured
+        self._G_diag_vel = self._G.reshape(-1)[18:33:7]   # view of the diagonal of G[3:6, 0:3]
         self._sigma_na2 = np.concatenate([self._sigma_n2, self._sigma_a2])
         self._H_lm = np.zeros((6, DIM_X))          # eq. (4)
         self._H_lm[3:6, LRPY] = _I3
 
-    def _rot(self, rpy_rad: ArrayLike) -> tuple[Array, Array]:
-        """(Rot, W) of an attitude, cached: one AHRS reading usually serves a prediction and an update."""
+    def _rot(self, rpy_rad: ArrayLike) -> tuple[Array, Array, tuple[float, ...]]:
+        """(Rot, W, trig) of an attitude, cached: one AHRS reading usually serves a prediction and an
+        update."""
         key = rpy_rad.tolist() if isinstance(rpy_rad, np.ndarray) else [float(v) for v in rpy_rad]
         if key != self._rw_key:
             self._rw = _R_and_W(key)
@@ -255,7 +258,7 @@ class EkfSlam(ExtendedKalmanFilter):
 
     def transition(self, dt_s: float, rpy_rad: ArrayLike) -> tuple[Array, Array]:
         """Dense F and Q of eq. (2) for a period ``dt_s`` with the AHRS attitude ``rpy_rad``."""
-        Rot, W = self._rot(rpy_rad)
+        Rot, W, _ = self._rot(rpy_rad)
         t = float(dt_s)
         F = np.eye(DIM_X)
         F[POS, VEL] = Rot * t
@@ -287,15 +290,24 @@ class EkfSlam(ExtendedKalmanFilter):
         Q is nonzero only on the vehicle block: Q[0:6, 0:6] = G diag(Sigma_n, Sigma_a) G^T with
         G = [[Rot t^2/2, Ja], [I t, 0]] and Ja = d p_k / d rpy = -[Rot v t]x W (zero if the AHRS is exact).
         """
-        Rot, W = self._rot(rpy_rad)
+        Rot, _, (_, _, cp, sp, cy, sy) = self._rot(rpy_rad)
         F, G = self._F, self._G
         A = Rot * t
         F[POS, VEL] = A                              # F = [[I, Rot t, 0], [0, I, 0], [0, 0, I]]
         Av = A @ self.x[VEL]                         # Rot v t
-        G[0:3, 0:3] = A * (t / 2.0)                  # Rot t^2/2
-        G[3:6, 0:3] = _I3 * t                        # I t
+        self._G_diag_vel[:] = t                      # G[3:6, 0:3] = I t
         if self._ahrs_noise:
-            G[0:3, 3:6] = skew(Av) @ W               # -Ja; the sign cancels in G Sigma G^T
+            # G[0:3] = [Rot t^2/2, -Ja] with -Ja = [a]x W, a = Rot v t, W = [[cy cp, -sy, 0],
+            # [sy cp, cy, 0], [-sp, 0, 1]], written out (the sign of Ja cancels in G Sigma G^T).
+            a0, a1, a2 = Av[:, 0].tolist()
+            w00, w10 = cy * cp, sy * cp
+            h = t / 2.0
+            r = A.ravel().tolist()
+            G[0:3] = ((r[0] * h, r[1] * h, r[2] * h, -a2 * w10 - a1 * sp, -a2 * cy, a1),
+                      (r[3] * h, r[4] * h, r[5] * h, a2 * w00 + a0 * sp, -a2 * sy, -a0),
+                      (r[6] * h, r[7] * h, r[8] * h, -a1 * w00 + a0 * w10, a1 * sy + a0 * cy, 0.0))
+        else:
+            G[0:3, 0:3] = A * (t / 2.0)              # Rot t^2/2
         P = F @ self.P @ F.T
         P[0:6, 0:6] += (G * self._sigma_na2) @ G.T   # + Q
         self.P = P
@@ -362,22 +374,38 @@ class EkfSlam(ExtendedKalmanFilter):
     def landmark_noise(self, z: ArrayLike, rpy_rad: ArrayLike, R: ArrayLike | None = None,
                        h_p: ArrayLike | None = None) -> Array:
         """R of a landmark measurement: the detection noise plus the AHRS noise mapped through the
-        measurement's dependence on the attitude (rows: position in body, orientation in world).
+        measurement's dependence on the attitude (rows: position in body, orientation in world),
+        ``R + Ja Sigma_a Ja^T`` with ``Ja = [-d(Rot^T a)/d rpy; d z_a/d rpy]`` and ``a = l_p - p``:
 
-        ``Ja = [-d(Rot^T a)/d rpy; d z_a/d rpy]`` with ``a = l_p - p``; as ``Rot^T [a]x = [Rot^T a]x Rot^T``
-        the first block is ``-[h_p]x Rot^T W``, ``h_p = Rot^T a`` the predicted position (passed as ``h_p``
-        by a caller that has it).
+        - ``d(Rot^T a)/d rpy = Rot^T [a]x W = [h_p]x E`` with ``h_p = Rot^T a`` the predicted position
+          (passed as ``h_p`` by a caller that has it) and ``E = Rot^T W`` the body-frame Euler-rate matrix
+          ``[[1, 0, -sp], [0, cr, sr cp], [0, -sr, cr cp]]``;
+        - ``d z_a/d rpy = W(z_a)^-1 W(rpy)`` (``z_a = rpy(Rot R_body_panel)``).
+
+        Written out in scalars: this runs on every detection.
         """
         R = self.R_landmark if R is None else np.asarray(R, dtype=float)
         if not self._ahrs_noise:
             return R
-        Rot, W = self._rot(rpy_rad)
+        Rot, _, (cr, sr, cp, sp, cy, sy) = self._rot(rpy_rad)
         if h_p is None:
             h_p = Rot.T @ (self.x[LPOS, 0] - self.x[POS, 0])
-        z = np.asarray(z, dtype=float).reshape(6)
-        Ja = np.empty((6, 3))
-        Ja[0:3] = skew([-v for v in np.asarray(h_p).tolist()]) @ (Rot.T @ W)   # -[h_p]x Rot^T W
-        Ja[3:6] = world_to_rpy_rates(z[3:6]) @ W        # d z_a / d rpy, z_a = rpy(Rot R_bp)
+        h0, h1, h2 = np.asarray(h_p, dtype=float).reshape(3).tolist()
+        _, za_pitch, za_yaw = np.asarray(z, dtype=float).reshape(6)[3:6].tolist()
+        # -[h]x E, rows of -[h]x = (0, h2, -h1), (-h2, 0, h0), (h1, -h0, 0).
+        e11, e12, e21, e22 = cr, sr * cp, -sr, cr * cp   # E = [[1, 0, -sp], [0, e11, e12], [0, e21, e22]]
+        # W(z_a)^-1 W(rpy), with W(rpy) = [[cy cp, -sy, 0], [sy cp, cy, 0], [-sp, 0, 1]].
+        cl, tl = math.cos(za_pitch), math.tan(za_pitch)
+        ca, sa = math.cos(za_yaw), math.sin(za_yaw)
+        u0, u1 = ca * cy * cp + sa * sy * cp, -ca * sy + sa * cy     # (ca, sa, 0) . columns of W
+        Ja = np.array([
+            0.0, h2 * e11 - h1 * e21, h2 * e12 - h1 * e22,
+            -h2, h0 * e21, h2 * sp + h0 * e22,
+            h1, -h0 * e11, -h1 * sp - h0 * e12,
+            u0 / cl, u1 / cl, 0.0,
+            -sa * cy * cp + ca * sy * cp, sa * sy + ca * cy, 0.0,
+            tl * u0 - sp, tl * u1, 1.0,
+        ]).reshape(6, 3)
         return R + (Ja * self._sigma_a2) @ Ja.T
 
     def update_landmark(self, t_s: float, z: ArrayLike, R: ArrayLike | None, rpy_rad: ArrayLike) -> bool:
@@ -404,19 +432,21 @@ class EkfSlam(ExtendedKalmanFilter):
             R_eff = self.landmark_noise(z, rpy_rad, R)
             y = _landmark_residual(z, self.landmark_prediction(rpy_rad))
             return self._update(z, y, self.landmark_jacobian(rpy_rad), R_eff)
-        Rot, _ = self._rot(rpy_rad)
+        Rot, _, _ = self._rot(rpy_rad)
         H = self._H_lm                                      # eq. (4)
         H[0:3, LPOS] = Rot.T
         H[0:3, POS] = -Rot.T
         y = z - H @ self.x                                  # h(x) = H x: eq. (4) is linear given Rot
         R_eff = self.landmark_noise(z, rpy_rad, R, h_p=z[0:3, 0] - y[0:3, 0])
-        y[3:6] = _wrap(y[3:6])
+        angles = y[3:6, 0].tolist()                         # wrap the angle residuals (rarely needed)
+        if max(angles) >= math.pi or min(angles) < -math.pi:
+            y[3:6, 0] = [wrap_angle(v) for v in angles]
         PHt = self.P @ H.T
         return self._apply(y, PHt, H @ PHt + R_eff)
 
     def _initialise_landmark(self, z: Array, R: Array, rpy_rad: ArrayLike) -> None:
         """Map the panel: l_p = p + Rot z_p, l_a = z_a, with the covariance of that function."""
-        Rot, W = self._rot(rpy_rad)
+        Rot, W, _ = self._rot(rpy_rad)
         x, P = self.x, self.P
         z_p = z[0:3]
         x[LPOS] = x[POS] + Rot @ z_p
@@ -510,24 +540,24 @@ class EkfSlam(ExtendedKalmanFilter):
     def _apply(self, y: Array, PHt: Array, S: Array) -> bool:
         """Structured update given y, P H^T and S = H P H^T + R, through the Cholesky factor S = L L^T:
 
-            [M^T, w] = L^-1 [H P, y]       (M = P H^T L^-T, w = L^-1 y; L^-1 of the m x m factor)
+            X = L^-1 [H P, y] = [M^T, w]   (M = P H^T L^-T, w = L^-1 y; L^-1 of the m x m factor)
+            X^T X = [[M M^T, M w], [., w^T w]]
             d^2 = w^T w = y^T S^-1 y       (gate)
             x  += M w      = K y           (K = P H^T S^-1)
             P  -= M M^T    = K S K^T = K H P
 
-        M M^T is computed as an exactly symmetric product, so the update adds no asymmetry to P.
+        X^T X is one exactly symmetric product, so the update adds no asymmetry to P.
         """
         L, info = dpotrf(S, lower=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"innovation covariance is not positive definite (info {info})")
-        Linv, info = dtrtri(L, lower=1)     # small and unblocked; a threaded triangular solve stalls
+        Linv, _ = dtrtri(L, lower=1)        # small and unblocked; a threaded triangular solve stalls
         X = Linv @ np.concatenate((PHt.T, y), axis=1)
-        w = X[:, DIM_X:]
-        if not self._passes_gate(y.shape[0], float(np.vdot(w, w))):
+        XtX = X.T @ X
+        if not self._passes_gate(y.shape[0], float(XtX[DIM_X, DIM_X])):
             return False
-        Mt = X[:, :DIM_X]
-        self.x += Mt.T @ w
-        self.P -= Mt.T @ Mt
+        self.x += XtX[:DIM_X, DIM_X:]
+        self.P -= XtX[:DIM_X, :DIM_X]
         self.y, self.S = y, S
         if y.shape[0] == 6:
             self._wrap_landmark_angles()

@@ -417,6 +417,11 @@ def test_prediction_adds_the_ahrs_noise_through_the_rotation():
     expected = G @ np.diag(np.square(CONFIG.acceleration_noise_std_mps2)) @ G.T
     expected[0:3, 0:3] += Ja @ np.diag(np.square(CONFIG.ahrs_std_rad)) @ Ja.T
     np.testing.assert_allclose(Q, expected, atol=1e-12)
+    # The structured prediction applies the same F and Q, AHRS term included.
+    F, _ = ekf.transition(t, rpy)
+    P0 = ekf.P.copy()
+    ekf.predict_to(t, rpy)
+    np.testing.assert_allclose(ekf.P, F @ P0 @ F.T + Q, rtol=0, atol=1e-15)
 
 
 def _h(x: np.ndarray, rpy: np.ndarray) -> np.ndarray:
