@@ -33,6 +33,7 @@ truth. The run summary's homing error is measured against the true geometry wher
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -217,18 +218,25 @@ class FacePanel(VehicleBehaviour):
 
 @register_behaviour("home")
 class Home(VehicleBehaviour):
-    """Step iii: pose control on [x, y, z, yaw] to the docking waypoint (probes nearly in the funnels)."""
+    """Step iii: pose control on [x, y, z, yaw] to the docking waypoint (probes nearly in the funnels).
+
+    Homing is done when the error, averaged over the last ``settle_s``, is within tolerance on every axis
+    and no sample of the window strays beyond twice the tolerance. Averaging matters for yaw: the heading
+    comes straight from the AHRS (0.5 deg noise), so an instantaneous test would wait for a lucky reading.
+    """
 
     class Params(_Params):
         standoff_m: float = Field(default=-_LAYOUT.docking_waypoint_x_m, gt=0,
                                   description="Body origin's distance in front of the panel face (m).")
-        tolerance_m: float = Field(default=0.04, gt=0, description="Position tolerance, each axis (m).")
-        yaw_tolerance_rad: float = Field(default=0.02, gt=0, description="Yaw tolerance (rad).")
-        settle_s: float = Field(default=2.0, ge=0, description="Time to hold within tolerance (s).")
+        tolerance_m: float = Field(default=0.01, gt=0,
+                                   description="Tolerance on the window's mean error, each axis (m).")
+        yaw_tolerance_rad: float = Field(default=0.005, gt=0,
+                                         description="Yaw tolerance on the window's mean error (rad).")
+        settle_s: float = Field(default=2.0, gt=0, description="Length of the averaging window (s).")
 
     def initialise(self) -> None:
         self.vehicle.perception.enable(DetectionKind.PANEL, True)
-        self._since_s: float | None = None
+        self._window: deque[tuple[float, Array]] = deque()
         self.open_docking()
 
     def update(self) -> Status:
@@ -239,16 +247,18 @@ class Home(VehicleBehaviour):
         target = panel_waypoint(position, yaw, -self.params.standoff_m)
         self.send(RequestKind.POSE, {"x": target[0], "y": target[1], "z": target[2], "yaw": yaw})
         est = self.vehicle.navigation.estimate()
-        error = np.abs(target - est.position_m)
-        yaw_error = abs(wrap_angle(yaw - est.yaw_rad))
-        inside = bool(error.max() <= self.params.tolerance_m and yaw_error <= self.params.yaw_tolerance_rad)
         now = self.now_s()
-        if not inside:
-            self._since_s = None
-        elif self._since_s is None:
-            self._since_s = now
-        self.feedback_message = f"error {error.max() * 100:.1f} cm, {math.degrees(yaw_error):.1f} deg"
-        if self._since_s is not None and now - self._since_s >= self.params.settle_s:
+        error = np.append(target - est.position_m, wrap_angle(yaw - est.yaw_rad))
+        self._window.append((now, error))
+        while now - self._window[0][0] > self.params.settle_s:
+            self._window.popleft()
+        self.feedback_message = (f"error {np.abs(error[:3]).max() * 100:.1f} cm, "
+                                 f"{math.degrees(abs(error[3])):.1f} deg")
+        if now - self._window[0][0] < self.params.settle_s - 1e-6:
+            return Status.RUNNING
+        errors = np.array([e for _, e in self._window])
+        tol = np.array([self.params.tolerance_m] * 3 + [self.params.yaw_tolerance_rad])
+        if np.all(np.abs(errors.mean(axis=0)) <= tol) and np.all(np.abs(errors[:, :3]) <= 2.0 * tol[:3]):
             self.record_homing_error()
             return Status.SUCCESS
         return Status.RUNNING
