@@ -62,13 +62,16 @@ Two implementations of the same equations are selectable with ``structured``:
 
 - ``structured=False`` runs filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter` ``predict()`` and
   ``update()`` with the dense F, Q and H above (Joseph-form covariance update). It is the reference.
-- ``structured=True`` (default) applies the same equations exploiting their structure: F touches only the
-  p rows and columns, DVL/depth/GPS select columns of P instead of multiplying by H, and the landmark's
-  ``P H^T`` is two 12 x 3 products. The covariance update is the optimal-gain form ``P - K (P H^T)^T``
-  (algebraically the Joseph form when K is the Kalman gain), followed by symmetrisation; every
-  ``pd_check_interval`` updates a Cholesky test runs and, if P has lost positive definiteness, its
-  eigenvalues are floored at ``min_eigenvalue`` (``covariance_repairs``). The tests check both paths
-  agree.
+- ``structured=True`` (default) computes the same thing with few small products and no filterpy call:
+  the prediction is one product ``M D M^T = F P F^T + G Sigma G^T`` (``M = [F | G]``,
+  ``D = diag(P, Sigma)``); DVL, depth and GPS take column blocks of P instead of multiplying by H; every
+  update goes through the Cholesky factor of S (``X = L^-1 [H P, y]``, then ``X^T X`` holds
+  ``K S K^T``, ``K y`` and ``d^2`` at once), the optimal-gain form of the covariance update (equal to the
+  Joseph form for the Kalman gain) computed as an exactly symmetric product; the AHRS Jacobians are
+  written out in scalars. Predictions leave roundoff-level asymmetry, so every ``pd_check_interval``
+  steps P is symmetrised and tested by Cholesky; if it has lost positive definiteness its eigenvalues
+  are floored at ``min_eigenvalue`` (``covariance_repairs``). The tests check both paths agree step by
+  step, gate decisions included.
 
 Example::
 
@@ -236,11 +239,15 @@ class EkfSlam(ExtendedKalmanFilter):
         self._last_rpy: ArrayLike = np.zeros(3)   # attitude for depth/GPS predictions (no AHRS input)
         self._rw_key: list[float] | None = None    # cache of (Rot, W) for the last attitude seen
         self._rw: tuple[Array, Array, tuple[float, ...]] = (_I3, _I3, ())
-        self._F = np.eye(DIM_X)
+        # Prediction as one product: P <- M D M^T with M = [F | G] (12 x 18), D = diag(P, Sigma_n, Sigma_a).
+        self._M = np.zeros((DIM_X, DIM_X + 6))
+        self._M[:, :DIM_X] = np.eye(DIM_X)
+        self._D = np.zeros((DIM_X + 6, DIM_X + 6))
         # Work buffers of the structured path.
-        self._G = np.zeros((6, 6))                 # [d f_pv / d n, d f_pv / d rpy], see _predict_structured
-        self._G_diag_vel = self._G.reshape(-1)[18:33:7]   # view of the diagonal of G[3:6, 0:3]
         self._sigma_na2 = np.concatenate([self._sigma_n2, self._sigma_a2])
+        self._D[DIM_X:, DIM_X:] = np.diag(self._sigma_na2)
+        self._R_dvl_std = -1.0                     # cache of the DVL R for the last std seen
+        self._R_dvl = _I3
         self._H_lm = np.zeros((6, DIM_X))          # eq. (4)
         self._H_lm[3:6, LRPY] = _I3
 
@@ -285,17 +292,18 @@ class EkfSlam(ExtendedKalmanFilter):
         self.t_s = float(t_s)
 
     def _predict_structured(self, t: float, rpy_rad: ArrayLike) -> None:
-        """x = F x, P = F P F^T + Q with F and Q of eq. (2), in a few small products.
+        """x = F x, P = F P F^T + Q with F and Q of eq. (2), as one product.
 
         Q is nonzero only on the vehicle block: Q[0:6, 0:6] = G diag(Sigma_n, Sigma_a) G^T with
-        G = [[Rot t^2/2, Ja], [I t, 0]] and Ja = d p_k / d rpy = -[Rot v t]x W (zero if the AHRS is exact).
+        G = [[Rot t^2/2, Ja], [I t, 0]] and Ja = d p_k / d rpy = -[Rot v t]x W (zero if the AHRS is exact),
+        so F P F^T + Q = M D M^T with M = [F | G] and D = diag(P, Sigma_n, Sigma_a).
         """
         Rot, _, (_, _, cp, sp, cy, sy) = self._rot(rpy_rad)
-        F, G = self._F, self._G
+        M, D = self._M, self._D
         A = Rot * t
-        F[POS, VEL] = A                              # F = [[I, Rot t, 0], [0, I, 0], [0, 0, I]]
+        M[POS, VEL] = A                              # F = [[I, Rot t, 0], [0, I, 0], [0, 0, I]]
         Av = A @ self.x[VEL]                         # Rot v t
-        self._G_diag_vel[:] = t                      # G[3:6, 0:3] = I t
+        M[3, 12] = M[4, 13] = M[5, 14] = t           # G[3:6, 0:3] = I t
         if self._ahrs_noise:
             # G[0:3] = [Rot t^2/2, -Ja] with -Ja = [a]x W, a = Rot v t, W = [[cy cp, -sy, 0],
             # [sy cp, cy, 0], [-sp, 0, 1]], written out (the sign of Ja cancels in G Sigma G^T).
@@ -303,14 +311,13 @@ class EkfSlam(ExtendedKalmanFilter):
             w00, w10 = cy * cp, sy * cp
             h = t / 2.0
             r = A.ravel().tolist()
-            G[0:3] = ((r[0] * h, r[1] * h, r[2] * h, -a2 * w10 - a1 * sp, -a2 * cy, a1),
-                      (r[3] * h, r[4] * h, r[5] * h, a2 * w00 + a0 * sp, -a2 * sy, -a0),
-                      (r[6] * h, r[7] * h, r[8] * h, -a1 * w00 + a0 * w10, a1 * sy + a0 * cy, 0.0))
+            M[0:3, DIM_X:] = ((r[0] * h, r[1] * h, r[2] * h, -a2 * w10 - a1 * sp, -a2 * cy, a1),
+                              (r[3] * h, r[4] * h, r[5] * h, a2 * w00 + a0 * sp, -a2 * sy, -a0),
+                              (r[6] * h, r[7] * h, r[8] * h, -a1 * w00 + a0 * w10, a1 * sy + a0 * cy, 0.0))
         else:
-            G[0:3, 0:3] = A * (t / 2.0)              # Rot t^2/2
-        P = F @ self.P @ F.T
-        P[0:6, 0:6] += (G * self._sigma_na2) @ G.T   # + Q
-        self.P = P
+            M[0:3, DIM_X:DIM_X + 3] = A * (t / 2.0)   # Rot t^2/2
+        D[:DIM_X, :DIM_X] = self.P
+        self.P = M @ D @ M.T                         # F P F^T + G Sigma G^T
         self.x[POS] += Av                            # x = F x: p + Rot v t
         self._count_step()
 
@@ -329,8 +336,10 @@ class EkfSlam(ExtendedKalmanFilter):
         if not self._admit(reading.t_s):
             return False
         self.predict_to(reading.t_s, rpy_rad)
-        R = _I3 * (reading.std_mps * reading.std_mps)
-        return self._update(z, z - self.x[VEL], H_DVL, R, cols=VEL)
+        if reading.std_mps != self._R_dvl_std:
+            self._R_dvl_std = reading.std_mps
+            self._R_dvl = _I3 * (reading.std_mps * reading.std_mps)
+        return self._update(z, z - self.x[VEL], H_DVL, self._R_dvl, cols=VEL)
 
     def update_depth(self, reading: DepthReading) -> bool:
         """Pressure depth [z]: H = [0 0 1 0 ...]. Predicted with the last attitude given (no AHRS here)."""
@@ -390,8 +399,8 @@ class EkfSlam(ExtendedKalmanFilter):
         Rot, _, (cr, sr, cp, sp, cy, sy) = self._rot(rpy_rad)
         if h_p is None:
             h_p = Rot.T @ (self.x[LPOS, 0] - self.x[POS, 0])
-        h0, h1, h2 = np.asarray(h_p, dtype=float).reshape(3).tolist()
-        _, za_pitch, za_yaw = np.asarray(z, dtype=float).reshape(6)[3:6].tolist()
+        h0, h1, h2 = h_p if isinstance(h_p, list) else np.asarray(h_p, dtype=float).reshape(3).tolist()
+        _, _, _, _, za_pitch, za_yaw = np.asarray(z, dtype=float).ravel().tolist()
         # -[h]x E, rows of -[h]x = (0, h2, -h1), (-h2, 0, h0), (h1, -h0, 0).
         e11, e12, e21, e22 = cr, sr * cp, -sr, cr * cp   # E = [[1, 0, -sp], [0, e11, e12], [0, e21, e22]]
         # W(z_a)^-1 W(rpy), with W(rpy) = [[cy cp, -sy, 0], [sy cp, cy, 0], [-sp, 0, 1]].
@@ -436,8 +445,9 @@ class EkfSlam(ExtendedKalmanFilter):
         H = self._H_lm                                      # eq. (4)
         H[0:3, LPOS] = Rot.T
         H[0:3, POS] = -Rot.T
-        y = z - H @ self.x                                  # h(x) = H x: eq. (4) is linear given Rot
-        R_eff = self.landmark_noise(z, rpy_rad, R, h_p=z[0:3, 0] - y[0:3, 0])
+        hx = H @ self.x                                     # h(x) = H x: eq. (4) is linear given Rot
+        y = z - hx
+        R_eff = self.landmark_noise(z, rpy_rad, R, h_p=hx[0:3, 0].tolist())
         angles = y[3:6, 0].tolist()                         # wrap the angle residuals (rarely needed)
         if max(angles) >= math.pi or min(angles) < -math.pi:
             y[3:6, 0] = [wrap_angle(v) for v in angles]
