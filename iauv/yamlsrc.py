@@ -59,9 +59,16 @@ def _mark(node: yaml.Node) -> tuple[int, int]:
     return node.start_mark.line + 1, node.start_mark.column + 1
 
 
+_PLAIN_TAGS = {yaml.MappingNode: "tag:yaml.org,2002:map", yaml.SequenceNode: "tag:yaml.org,2002:seq"}
+
+
 def _convert(node: yaml.Node, loader: yaml.SafeLoader, path: Path_, doc: SourcedYaml,
              error: type[InputError]) -> Any:
     doc.marks[path] = _mark(node)
+    plain = _PLAIN_TAGS.get(type(node))
+    if plain is not None and node.tag != plain:   # e.g. '!!python/object:os.system {}': never a plain dict
+        line, col = _mark(node)
+        raise error(f"invalid YAML: tag '{node.tag}' is not allowed", file=doc.file, line=line, column=col)
     if isinstance(node, yaml.MappingNode):
         loader.flatten_mapping(node)  # resolves YAML merge keys (<<)
         out: dict[Any, Any] = {}

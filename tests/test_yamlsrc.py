@@ -28,6 +28,8 @@ def load(text):
         ("a: [1\n", "f.yaml:2:1: invalid YAML"),
         ("a: 1\na: 2\n", "f.yaml:2:1: duplicate key 'a'"),
         ("a: !!python/object:os.system ls\n", "f.yaml:1:4: invalid YAML"),
+        ("a: !!python/object:os.system {}\n", "f.yaml:1:4: invalid YAML: tag"),
+        ("a: !custom [1, 2]\n", "f.yaml:1:4: invalid YAML: tag"),
     ],
 )
 def test_bad_yaml_gives_one_located_line(text, expected):
