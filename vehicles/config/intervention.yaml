@@ -36,5 +36,12 @@ manipulation:
                                 #   jaw rotation at its 0.6 rad/s maximum, arm.yaml)
   init_jaw_speed_radps: 0.6
   move_timeout_s: 60.0          # a waypoint not reached by then fails (WAYPOINT_NOT_REACHED)
+  grasp_offset_m: 0.05          # where the tool takes the hot stab's handle, in front of the receptacle's mouth
+                                #   (as designed: the middle of the handle; world.grasp_offset_m is the truth)
   servo_max_age_s: 5.0          # a jaw-marker detection older than this does not count as servoing
   fresh_s: 1.0                  # detect_objects: a detection at most this old is fresh
+  stall_tolerance_m: 0.004      # a waypoint the controller can improve on no further (every joint's next
+                                #   minimum-speed step would overshoot) counts as reached within this: at
+                                #   10 Hz requests a joint's smallest step moves the tool 3-6 mm
+  settle_ticks: 3               # a waypoint counts as reached after this many ticks within tolerance (the
+                                #   visual servo's next correction, at the 3 Hz stereo rate, gets a look)

@@ -53,12 +53,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from pydantic import Field
 
 from estimators.visual_servo import VisualServoJointEstimator
 from iauv.errors import ConfigError
 from iauv.geometry import Array, inv_T, pose_to_T
-from iauv.yamlsrc import load_model
+from iauv.yamlsrc import load_yaml, validate
 from perception.markers import T_panel_connector
 from vehicles.arm_kinematics import N_JOINTS, ArmKinematics, load_arm_config
 from vehicles.hal import ArmState, Detection, DetectionKind
@@ -73,6 +72,8 @@ FACE_HALF_SIZE_M = 0.3     # the lower panels' extent around the receptacle (ste
 
 
 class InterventionWorldConfig(Strict):
+    """The ``world`` section of ``vehicles/config/intervention.yaml``: the stub's contact model."""
+
     grasp_offset_m: Positive
     grasp_tolerance_m: Positive
     seat_tolerance_m: Positive
@@ -80,34 +81,17 @@ class InterventionWorldConfig(Strict):
     drop_depth_m: Positive
 
 
-class ManipulationConfig(Strict):
-    ready_q_rad: list[float] = Field(min_length=N_JOINTS, max_length=N_JOINTS)
-    pre_manipulation_m: Positive
-    plug_clearance_m: Positive
-    pull_margin_m: float = Field(ge=0)
-    insert_overshoot_m: float = Field(ge=0)
-    retreat_m: Positive
-    joint_tolerance_rad: Positive
-    joint_gain_per_s: Positive
-    init_speed_radps: Positive
-    init_jaw_speed_radps: Positive
-    move_timeout_s: Positive
-    servo_max_age_s: Positive
-    fresh_s: Positive
-
-
-class InterventionConfig(Strict):
-    world: InterventionWorldConfig
-    manipulation: ManipulationConfig
-
-
 @lru_cache(maxsize=4)
-def _load(path: str) -> InterventionConfig:
-    return load_model(InterventionConfig, path, error=ConfigError)
+def _load(path: str) -> InterventionWorldConfig:
+    doc = load_yaml(path, error=ConfigError)
+    if not isinstance(doc.data, dict) or "world" not in doc.data:
+        raise doc.error(ConfigError, "missing section 'world'")
+    return validate(InterventionWorldConfig, doc, error=ConfigError, data=doc.data["world"],
+                    prefix=("world",))
 
 
-def load_intervention_config(path: str | Path | None = None) -> InterventionConfig:
-    """``vehicles/config/intervention.yaml`` (or another file of the same form)."""
+def load_intervention_world_config(path: str | Path | None = None) -> InterventionWorldConfig:
+    """The ``world`` section of ``vehicles/config/intervention.yaml`` (or of another file of that form)."""
     return _load(str(path or CONFIG_DIR / "intervention.yaml"))
 
 
@@ -130,9 +114,9 @@ class Intervention:
     """The arm and the intervention objects of one stub vehicle (see the module docstring)."""
 
     def __init__(self, vehicle: StubVehicle, rng: np.random.Generator,
-                 config: InterventionConfig | None = None) -> None:
+                 config: InterventionWorldConfig | None = None) -> None:
         self._v = vehicle
-        self.cfg = config or load_intervention_config()
+        self.cfg = config or load_intervention_world_config()
         rng_arm, self._rng_stereo = rng.spawn(2)
         self.arm_cfg = load_arm_config()
         self.arm = _Arm(self.arm_cfg, rng_arm)
@@ -143,7 +127,7 @@ class Intervention:
         self.T_body_left = T_body_stereo(self.layout, "left")
         self.T_base_camera = inv_T(self.T_body_base) @ self.T_body_left     # ^bM_c from the layout
         self.estimator = VisualServoJointEstimator(self.kin, self.T_base_camera, self.arm_cfg.T_marker_ee(),
-                                                   max_jump_rad=self.cfg.world.servo_max_jump_rad)
+                                                   max_jump_rad=self.cfg.servo_max_jump_rad)
         # The valve.
         v = self.panel.valve
         self.valve_angle_rad = float(v.initial_angle_rad)
@@ -231,7 +215,7 @@ class Intervention:
             self.arm.hold_joints(q, dt_s)
 
     def _connector(self, q_prev: Array, T_P_body: Array, docked: bool, dt_s: float) -> None:
-        w = self.cfg.world
+        w = self.cfg
         closed = self.arm.jaw_closed
         T_P_tool = self._T_P_tool(T_P_body)
         if closed and not self._was_closed and not self.connector_held and docked \
