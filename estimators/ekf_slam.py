@@ -192,6 +192,29 @@ def landmark_observation(T_body_panel: ArrayLike, rpy_vehicle_rad: ArrayLike) ->
     return z
 
 
+def landmark_observation_noise(T_body_camera: ArrayLike, T_camera_panel: ArrayLike,
+                               covariance: ArrayLike, rpy_vehicle_rad: ArrayLike) -> Array:
+    """R (6 x 6) for :meth:`EkfSlam.update_landmark` from a detection's own covariance.
+
+    ``covariance`` is on ``[x y z roll pitch yaw]`` of ``T_camera_panel`` (as in
+    :class:`vehicles.hal.Detection`); the result is on the measurement of :func:`landmark_observation`,
+    ``R = J covariance J^T`` with ``J = diag(R_body_camera, W(z_a)^-1 Rot R_body_camera W(rpy_camera_panel))``
+    (first order). The AHRS part is not in it; the filter adds that.
+    """
+    T_bc = np.asarray(T_body_camera, dtype=float)
+    T_cp = np.asarray(T_camera_panel, dtype=float)
+    C = np.asarray(covariance, dtype=float)
+    if T_bc.shape != (4, 4) or T_cp.shape != (4, 4) or C.shape != (6, 6):
+        raise ValueError("expected two 4 x 4 transforms and a 6 x 6 covariance")
+    R_bc = T_bc[:3, :3]
+    Rot = rpy_to_R(rpy_vehicle_rad)
+    z_a = R_to_rpy(Rot @ R_bc @ T_cp[:3, :3])
+    J = np.zeros((6, 6))
+    J[0:3, 0:3] = R_bc
+    J[3:6, 3:6] = world_to_rpy_rates(z_a) @ Rot @ R_bc @ rpy_rates_to_world(R_to_rpy(T_cp[:3, :3]))
+    return J @ C @ J.T
+
+
 def _column(z: ArrayLike, m: int, what: str) -> Array:
     """z as an (m, 1) column. filterpy's update() needs a column: a flat z broadcasts silently against
     the (m, 1) prediction into an (m, m) residual and a wrongly shaped state, so the shape is fixed here."""
@@ -206,7 +229,11 @@ class EkfSlam(ExtendedKalmanFilter):
 
     ``x`` is the (12, 1) state column of eq. (1) and ``P`` its 12 x 12 covariance; ``t_s`` the time they
     refer to. Each ``update_*`` predicts to the measurement's time first and returns True if the
-    measurement was applied (False if stale or rejected by the gate).
+    measurement was applied (False if stale or rejected by the gate). After an update ``y`` and ``S`` hold
+    its residual and innovation covariance; filterpy's ``K`` is kept by the reference path only.
+
+    Counters: ``dropped_stale``, ``rejected_outliers``, ``forced_updates``, ``covariance_repairs``;
+    ``last_mahalanobis_sq`` is the d^2 of the last gated measurement.
     """
 
     def __init__(self, config: EkfConfig, initial_position_m: ArrayLike, initial_position_std_m: ArrayLike,

@@ -19,6 +19,7 @@ from estimators.config import EKF_CONFIG_PATH, EkfConfig, load_ekf_config
 from estimators.ekf_slam import (
     EkfSlam,
     landmark_observation,
+    landmark_observation_noise,
     rpy_rates_to_world,
     world_to_rpy_rates,
 )
@@ -521,6 +522,24 @@ def test_landmark_observation_is_the_panel_in_the_body_frame_and_its_world_orien
     np.testing.assert_allclose(z[3:6], [0.0, 0.0, -2.9], atol=1e-12)
     with pytest.raises(ValueError):
         landmark_observation(np.eye(3), [0.0, 0.0, 0.0])
+
+
+def test_detection_covariance_is_carried_into_the_landmark_measurement_noise():
+    layout_T_body_camera = pose_to_T([0.45, 0.0, -0.15], [0.0, 0.0, 0.0]) @ np.array(
+        [[0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    rpy = np.array([0.02, -0.03, 0.8])
+    pose_cp = np.array([0.1, -0.05, 3.0, 1.4, 0.1, 1.5])      # panel 3 m ahead, in the optical frame
+    C = np.diag([0.01, 0.01, 0.03, 0.02, 0.02, 0.01]) ** 2
+    C[0, 4] = C[4, 0] = 0.5 * 0.01 * 0.02                     # correlated, as a PnP covariance is
+
+    def z_of(pose):
+        return landmark_observation(layout_T_body_camera @ pose_to_T(pose[:3], pose[3:]), rpy)
+
+    J = _numeric_jacobian(z_of, pose_cp)
+    R = landmark_observation_noise(layout_T_body_camera, pose_to_T(pose_cp[:3], pose_cp[3:]), C, rpy)
+    np.testing.assert_allclose(R, J @ C @ J.T, atol=1e-12)
+    with pytest.raises(ValueError):
+        landmark_observation_noise(np.eye(4), np.eye(4), np.eye(3), rpy)
 
 
 def test_landmark_yaw_residual_is_wrapped_across_pi():
