@@ -20,7 +20,8 @@ the position/orientation of the panel can be accurately estimated." The pipeline
    the refinement brings that to a few tenths. It is dropped, keeping the feature pose, when ECC fails,
    correlates poorly (an occluded panel) or moves the outline more than a few pixels.
 7. Checks that the panel is in front of the camera, facing it, within the range and with a small
-   reprojection error of the features.
+   reprojection error of the features; an unrefined pose whose tilt is poorly determined (features on a
+   small part of a mostly hidden panel) is dropped.
 8. Covariance from the features' reprojection residual: ``sigma^2 (J^T J)^-1`` with J the Jacobian of the
    projections with respect to the pose, times a configurable inflation for unmodelled errors (and a
    configured factor when refined).
@@ -116,8 +117,8 @@ class PanelDetector:
         self._ecc_pyramid = [gray.astype(np.float32)]
         while min(self._ecc_pyramid[-1].shape) > 48:
             self._ecc_pyramid.append(cv2.pyrDown(self._ecc_pyramid[-1]))
-        gy, gz = np.meshgrid(np.linspace(-0.45, 0.45, 7) * self.texture_size_m[0],
-                             np.linspace(-0.45, 0.45, 5) * self.texture_size_m[1])
+        gy, gz = np.meshgrid(np.linspace(-0.45, 0.45, 10) * self.texture_size_m[0],
+                             np.linspace(-0.45, 0.45, 8) * self.texture_size_m[1])
         self._ecc_grid_m = np.column_stack([gy.ravel(), gz.ravel()])
         w, h = self.texture_size_m
         self._outline_m = np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]])
@@ -260,7 +261,7 @@ class PanelDetector:
         t = tvec.ravel()
         R_final, t_final, extras = R, t, {}
         if c.ecc_refinement:
-            refined = self._refine_ecc(gray, R, t)
+            refined = self._refine_ecc(gray, R, t, uv)
             if refined is not None:
                 R_final, t_final, correlation = refined
                 extras = {"ecc_correlation": correlation}
@@ -280,19 +281,32 @@ class PanelDetector:
             return None
         if extras:                                     # refined by ECC: more accurate than the feature fit
             cov = cov * c.ecc_covariance_factor
+        elif math.degrees(math.sqrt(max(cov[3, 3], cov[4, 4]))) > c.max_unrefined_tilt_std_deg:
+            return None                                # few features on a small part of the panel: the
+            #                                            tilt is too weakly determined to be trusted
         quality = float(min(1.0, n_inliers / c.full_quality_inliers))
         extras.update({"inliers": float(n_inliers), "matches": float(n_matches), "reprojection_rms_px": rms})
         return Detection(kind=DetectionKind.PANEL, t_s=float(t_s), camera=self.camera,
                          T_camera_object=make_T(R_final, t_final), covariance=cov, quality=quality,
                          extras=extras)
 
-    def _refine_ecc(self, gray: np.ndarray, R: Array, t: Array) -> tuple[Array, Array, float] | None:
+    @staticmethod
+    def _hull_mask(shape: tuple[int, ...], hull: np.ndarray) -> np.ndarray:
+        mask = np.zeros(shape[:2], np.uint8)
+        cv2.fillConvexPoly(mask, hull, 255)
+        return mask
+
+    def _refine_ecc(self, gray: np.ndarray, R: Array, t: Array,
+                    inliers_uv: Array) -> tuple[Array, Array, float] | None:
         """Dense refinement of the feature-based pose: ECC image alignment (Evangelidis and Psarakis,
         "Parametric image alignment using enhanced correlation coefficient maximization", PAMI 2008) of a
         template mip level, at most ``ecc_max_template_px`` wide, onto the image, starting from the pose's
         homography; then planar PnP on a grid of texture points mapped through the refined homography.
-        None (keep the feature pose) when ECC fails, correlates poorly (e.g. an occluded panel) or moves
-        the texture's corners more than ``ecc_max_corner_shift_px``."""
+        The whole texture is aligned first; when that correlates poorly (something hides part of it),
+        only the region where the texture was matched takes part, disks around the inlier features within
+        their convex hull, so that an occluder, which has no features, does not pull the alignment, and
+        only grid points in that region are used. None (keep the feature pose) when ECC fails, correlates
+        poorly or moves the matched region's corners more than ``ecc_max_corner_shift_px``."""
         c = self.config
         K = self.intrinsics.K
         H_img_m = K @ np.column_stack([R[:, 1], R[:, 2], t])             # panel face (y, z) -> pixels
@@ -320,29 +334,59 @@ class PanelDetector:
             return None
         crop = gray[y0:y1, x0:x1].astype(np.float32)
         offset = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
+        # First the whole texture (its edges and dark frame constrain the alignment best); if that
+        # correlates poorly (something hides part of it), disks around the inlier features, within their
+        # convex hull (an occluder has no features).
+        pts = np.round(inliers_uv - [x0, y0]).astype(np.int32)
+        hull = cv2.convexHull(pts)
+        hull_mask = self._hull_mask(crop.shape, hull)
         H0 = offset @ H_img_m @ A
         H0 = (H0 / H0[2, 2]).astype(np.float32)
+        refined = self._ecc_pose(template, crop, H0, None, c.ecc_whole_min_correlation, hull, offset, A,
+                                 H_img_m)
+        if refined is None:
+            radius = int(np.clip(c.ecc_mask_radius_fraction * math.sqrt(max(cv2.contourArea(hull), 1.0)),
+                                 6, 40))
+            disks = np.zeros(crop.shape, np.uint8)
+            for u, v in pts:
+                cv2.circle(disks, (int(u), int(v)), radius, 255, -1)
+            refined = self._ecc_pose(template, crop, H0, disks & hull_mask, c.ecc_min_correlation, hull,
+                                     offset, A, H_img_m)
+        return refined
+
+    def _ecc_pose(self, template: np.ndarray, crop: np.ndarray, H0: np.ndarray, mask: np.ndarray | None,
+                  min_correlation: float, hull: np.ndarray, offset: Array, A: Array,
+                  H_img_m: Array) -> tuple[Array, Array, float] | None:
+        """One ECC alignment over ``mask`` (crop pixels; None: the whole texture) and the pose from it."""
+        c = self.config
         criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, c.ecc_iterations, 1e-3)
         try:
             correlation, H1 = cv2.findTransformECC(template, crop, H0.copy(), cv2.MOTION_HOMOGRAPHY, criteria,
-                                                   None, c.ecc_gauss_filter_px)
+                                                   mask, c.ecc_gauss_filter_px)
         except cv2.error:
             return None
-        if not np.isfinite(correlation) or correlation < c.ecc_min_correlation:
+        if not np.isfinite(correlation) or correlation < min_correlation:
             return None
         H1m = np.linalg.inv(offset) @ H1.astype(float) @ np.linalg.inv(A)   # refined (y, z) -> pixels
-        q = np.column_stack([self._outline_m, np.ones(4)]) @ H1m.T
-        if np.any(q[:, 2] <= 0):
+        # How far the refinement moves the matched region (the hull's corners), in pixels.
+        x0, y0 = -offset[0, 2], -offset[1, 2]
+        hull_px = np.column_stack([hull.reshape(-1, 2) + [x0, y0], np.ones(len(hull))]).astype(float)
+        moved = hull_px @ (H1m @ np.linalg.inv(H_img_m)).T
+        if np.any(moved[:, 2] <= 0):
             return None
-        if np.abs(q[:, :2] / q[:, 2:3] - quad).max() > c.ecc_max_corner_shift_px:
+        if np.abs(moved[:, :2] / moved[:, 2:3] - hull_px[:, :2]).max() > c.ecc_max_corner_shift_px:
             return None
         grid = np.column_stack([self._ecc_grid_m, np.ones(len(self._ecc_grid_m))]) @ H1m.T
         uv = grid[:, :2] / grid[:, 2:3]
-        inside = (uv[:, 0] >= 0) & (uv[:, 0] <= w - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= h - 1)
-        if inside.sum() < 6:
+        iu, iv = np.round(uv[:, 0] - x0).astype(int), np.round(uv[:, 1] - y0).astype(int)
+        inside = (iu >= 0) & (iu < crop.shape[1]) & (iv >= 0) & (iv < crop.shape[0])
+        if mask is not None:
+            inside[inside] = mask[iv[inside], iu[inside]] > 0
+        if inside.sum() < c.ecc_min_grid_points:
             return None
         obj = np.column_stack([np.zeros(int(inside.sum())), self._ecc_grid_m[inside]])
-        ok, rvec, tvec = cv2.solvePnP(obj, uv[inside], K, self.intrinsics.dist, flags=cv2.SOLVEPNP_IPPE)
+        ok, rvec, tvec = cv2.solvePnP(obj, uv[inside], self.intrinsics.K, self.intrinsics.dist,
+                                      flags=cv2.SOLVEPNP_IPPE)
         if not ok:
             return None
         R1, _ = cv2.Rodrigues(rvec)

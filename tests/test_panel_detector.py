@@ -222,6 +222,30 @@ def test_half_occluded_panel_is_still_found_from_the_visible_half(camera, detect
     assert e < 0.02
 
 
+def test_random_occluders_never_give_a_wrong_position(camera, detector):
+    """Random opaque pentagons over 30-60 % of the panel's width, 12 seeded views in the envelope: each
+    detection is within 2 cm and 6 deg of the truth (mostly hidden panels have weakly determined tilts:
+    their covariance says so), or there is none."""
+    rng = np.random.default_rng(77)
+    found = 0
+    for _ in range(12):
+        T_world_body, _ = envelope_pose(rng, camera)
+        truth = camera.T_camera_panel(T_world_body, T_WP)
+        clean, distance = camera.render_clean(truth)
+        x0, y0, x1, y1 = panel_roi(detector.intrinsics, truth, detector.texture_size_m)
+        centre = rng.uniform([x0, y0], [x1, y1])
+        radius = rng.uniform(0.3, 0.6) * (x1 - x0)
+        angles = np.sort(rng.uniform(0, 2 * np.pi, 5))
+        draw_polygon(clean, centre + radius * np.column_stack([np.cos(angles), np.sin(angles)]),
+                     tuple(int(v) for v in rng.integers(0, 256, 3)))
+        det = detector.detect(underwater(clean, distance, rng, CFG.underwater), 0.0)
+        if det is not None:
+            found += 1
+            e, a = pose_errors(det, truth)
+            assert e < 0.02 and a < 6.0
+    assert found >= 8
+
+
 # -- the template ------------------------------------------------------------------------------------------
 
 def test_regenerating_the_texture_reproduces_the_shipped_png():

@@ -58,8 +58,14 @@ panel_detector:          # ORB panel detection (paper sec. III); values are this
   ecc_max_template_px: 150         # template mip level at most this wide (100 px here): fast, accurate
   ecc_iterations: 10
   ecc_gauss_filter_px: 1           # no extra smoothing: the images are already blurred
-  ecc_min_correlation: 0.85        # below: keep the feature pose (occluded or badly lit panel)
-  ecc_max_corner_shift_px: 4.0     # refinement may move the texture's corners at most this far
+  ecc_whole_min_correlation: 0.85  # aligning the whole texture: below this, something hides part of it,
+                                   #   so align on disks around the matched features instead
+  ecc_min_correlation: 0.85        # on the disks: below this, keep the feature pose
+  ecc_max_corner_shift_px: 4.0     # refinement may move the matched region's corners at most this far
+  ecc_mask_radius_fraction: 0.12   # ECC uses disks of this x sqrt(area of the features' hull) around them
+  ecc_min_grid_points: 6           # texture grid points (10 x 8) in the matched region needed for the pose
+  max_unrefined_tilt_std_deg: 4.0  # without the refinement, drop a pose whose tilt std exceeds this (a
+                                   #   mostly hidden panel); refined poses at 6-7 m have up to ~5 deg
   ecc_covariance_factor: 0.25      # a refined pose's covariance is the feature fit's times this: measured
                                    #   on rendered images at 1-7 m, refined errors are ~1/3 of the feature
                                    #   fit's inflated std; this still leaves the std ~1.4 x the rms error

@@ -124,7 +124,11 @@ class PanelDetectorConfig(Strict):
     ecc_iterations: Annotated[int, Field(ge=1)]
     ecc_gauss_filter_px: Annotated[int, Field(ge=1)]
     ecc_min_correlation: Annotated[float, Field(gt=0, lt=1)]
+    ecc_whole_min_correlation: Annotated[float, Field(gt=0, lt=1)]
     ecc_max_corner_shift_px: Positive
+    ecc_mask_radius_fraction: Annotated[float, Field(gt=0, le=1)]
+    ecc_min_grid_points: Annotated[int, Field(ge=4)]
+    max_unrefined_tilt_std_deg: Positive
     ecc_covariance_factor: Annotated[float, Field(gt=0, le=1)]
 
 
