@@ -1,0 +1,1038 @@
+"""Record a run, tick by tick, at the hardware-interface boundary, into an MCAP log.
+
+::
+
+    run = RecordedRun(mission, make_stub_vehicle(seed, scenario), np.random.default_rng([seed, 1]),
+                      seed=seed, log_path="dock.mcap", scenario_path=scenario)
+    result = run.run(handle_signals=True)       # SIGINT / SIGTERM end the run cleanly
+    trace = run.trace                           # or Trace.from_log("dock.mcap")
+
+What is recorded. The behaviours' view of the vehicle is wrapped in a recording proxy
+(:class:`RecordingVehicle`): every read the tree makes (``clock.now_s``, ``navigation.estimate``,
+``perception.latest``, ``arm.state``, ``motion.active_requests``, ``docked``, ``events``) and every
+request it sends (``motion.request``/``cancel``, ``perception.enable``, the arm's requests, ``safe_stop``,
+``surface``) is captured. The log is a sequence of *segments*: a segment holds what happened between two
+``advance`` calls of the simulated clock, i.e. one tick of the tree, or one cleanup step after the tree
+ended, or the end of the run. Each segment is written as three JSON messages, in this order:
+
+- ``/iauv/inputs``: ``{"segment", "reads": {key: [[n_outputs, value], ...]}}``. A read is stored when its
+  value differs from the previous read of the same key in the segment; ``n_outputs`` is the number of
+  requests the tree had sent in the segment when that value was first seen (a request such as
+  ``arm.set_zero`` may change what the next read returns). ``events`` stores every call.
+- ``/iauv/truth``: the simulator's true state (``vehicle.truth()``) after the tick, for analysis only.
+- ``/iauv/tick``: the tree's side: ``{"segment", "kind": "tick"|"cleanup"|"end", "tick", "t_s", "phase",
+  "status": [[node_index, STATUS], ...] (changes since the previous segment), "failures": [...] (new),
+  "blackboard": {key: value} (changed keys), "outputs": [[method, args], ...], "faults": [...] (injected
+  this segment)}``. The ``end`` segment also carries the run's ``result`` (status and summary).
+
+Before the first segment: an MCAP metadata record ``iauv`` (mission file texts, seed, scenario text,
+options, the run generator's state, the runner's configuration) and one ``/iauv/tree`` message (the nodes
+in pre-order, with their parent, class, phase and source location). The writer flushes a chunk after every
+segment, so a run killed with SIGKILL leaves a log readable up to its last complete tick
+(:func:`read_log` stops quietly at a truncated record); a clean end writes the MCAP summary and footer.
+
+Simplifications: node statuses are sampled once per segment (after the tick), so a node that starts and
+finishes within one tick shows one transition (INVALID -> SUCCESS); the blackboard is compared per
+segment. Reads the tree makes of attributes other than those listed above are forwarded unrecorded.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import json
+import signal
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import py_trees
+from py_trees.behaviour import Behaviour
+
+from vehicles.hal import (
+    ArmState,
+    Detection,
+    DetectionKind,
+    Event,
+    LandmarkEstimate,
+    MotionRequest,
+    NavigationEstimate,
+    RequestKind,
+    VehicleEvent,
+)
+
+LOG_FORMAT_VERSION = 1
+TOPIC_TREE = "/iauv/tree"
+TOPIC_INPUTS = "/iauv/inputs"
+TOPIC_TRUTH = "/iauv/truth"
+TOPIC_TICK = "/iauv/tick"
+TOPICS = (TOPIC_TREE, TOPIC_INPUTS, TOPIC_TRUTH, TOPIC_TICK)
+
+
+class RunInterrupted(Exception):  # noqa: N818 - it is a request, not an error
+    """Raised from the recorder's observer to end a run at a tick boundary (SIGINT, SIGTERM)."""
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Plain-data encodings of the hardware-interface types (exact: floats round-trip through JSON)
+
+
+def _plain(value: Any) -> Any:
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return str(value)
+
+
+def _json_default(value: Any) -> Any:
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, (set, frozenset, tuple)):
+        return list(value)
+    if isinstance(value, Mapping):
+        return dict(value)
+    return str(value)
+
+
+_ENCODER = json.JSONEncoder(separators=(",", ":"), default=_json_default)
+_dumps = _ENCODER.encode
+
+
+def _arr(value: Any) -> Any:
+    return None if value is None else np.asarray(value).tolist()
+
+
+def encode_navigation(est: NavigationEstimate) -> dict[str, Any]:
+    lm = est.landmark
+    landmark = None
+    if lm is not None:
+        landmark = {"position_m": _arr(lm.position_m), "rpy_rad": _arr(lm.rpy_rad),
+                    "covariance": _arr(lm.covariance),
+                    "relative_position_covariance": _arr(lm.relative_position_covariance)}
+    return {"t_s": float(est.t_s), "position_m": _arr(est.position_m), "rpy_rad": _arr(est.rpy_rad),
+            "velocity_mps": _arr(est.velocity_mps),
+            "angular_velocity_radps": _arr(est.angular_velocity_radps),
+            "position_covariance": _arr(est.position_covariance),
+            "velocity_covariance": _arr(est.velocity_covariance), "landmark": landmark}
+
+
+def _np(value: Any) -> Any:
+    return None if value is None else np.asarray(value)
+
+
+def decode_navigation(d: Mapping[str, Any]) -> NavigationEstimate:
+    lm = d["landmark"]
+    landmark = None
+    if lm is not None:
+        landmark = LandmarkEstimate(position_m=_np(lm["position_m"]), rpy_rad=_np(lm["rpy_rad"]),
+                                    covariance=_np(lm["covariance"]),
+                                    relative_position_covariance=_np(lm["relative_position_covariance"]))
+    return NavigationEstimate(t_s=d["t_s"], position_m=_np(d["position_m"]), rpy_rad=_np(d["rpy_rad"]),
+                              velocity_mps=_np(d["velocity_mps"]),
+                              angular_velocity_radps=_np(d["angular_velocity_radps"]),
+                              position_covariance=_np(d["position_covariance"]),
+                              velocity_covariance=_np(d["velocity_covariance"]), landmark=landmark)
+
+
+def encode_detection(det: Detection | None) -> dict[str, Any] | None:
+    if det is None:
+        return None
+    return {"kind": det.kind.value, "t_s": float(det.t_s), "camera": det.camera,
+            "T_camera_object": _arr(det.T_camera_object), "covariance": _arr(det.covariance),
+            "quality": _plain(det.quality), "extras": _plain(det.extras)}
+
+
+def decode_detection(d: Mapping[str, Any] | None) -> Detection | None:
+    if d is None:
+        return None
+    return Detection(kind=DetectionKind(d["kind"]), t_s=d["t_s"], camera=d["camera"],
+                     T_camera_object=_np(d["T_camera_object"]), covariance=_np(d["covariance"]),
+                     quality=d["quality"], extras=dict(d["extras"]))
+
+
+def encode_arm(state: ArmState) -> dict[str, Any]:
+    return {"t_s": float(state.t_s), "joint_positions_rad": _arr(state.joint_positions_rad),
+            "hall_positions_rad": _arr(state.hall_positions_rad), "initialised": bool(state.initialised),
+            "jaw_closed": bool(state.jaw_closed), "at_limits": [bool(b) for b in state.at_limits]}
+
+
+def decode_arm(d: Mapping[str, Any]) -> ArmState:
+    return ArmState(t_s=d["t_s"], joint_positions_rad=_np(d["joint_positions_rad"]),
+                    hall_positions_rad=_np(d["hall_positions_rad"]), initialised=d["initialised"],
+                    jaw_closed=d["jaw_closed"], at_limits=tuple(d["at_limits"]))
+
+
+def encode_event(event: Event) -> dict[str, Any]:
+    return {"kind": event.kind.value, "t_s": float(event.t_s), "detail": event.detail}
+
+
+def decode_event(d: Mapping[str, Any]) -> Event:
+    return Event(kind=VehicleEvent(d["kind"]), t_s=d["t_s"], detail=d["detail"])
+
+
+def encode_request(req: MotionRequest) -> dict[str, Any]:
+    return {"kind": req.kind.value, "values": [float(v) for v in req.values],
+            "disable_axis": [bool(b) for b in req.disable_axis], "requester": req.requester,
+            "priority": int(req.priority), "stamp_s": float(req.stamp_s), "expiry_s": float(req.expiry_s)}
+
+
+def decode_request(d: Mapping[str, Any]) -> MotionRequest:
+    return MotionRequest(kind=RequestKind(d["kind"]), values=tuple(d["values"]),  # type: ignore[arg-type]
+                         disable_axis=tuple(d["disable_axis"]),  # type: ignore[arg-type]
+                         requester=d["requester"], priority=d["priority"], stamp_s=d["stamp_s"],
+                         expiry_s=d["expiry_s"])
+
+
+def encode_error(exc: BaseException) -> dict[str, Any]:
+    return {"__error__": type(exc).__name__, "message": str(exc)}
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The recording proxy
+
+
+_UNSEEN = object()
+
+
+@dataclass
+class Segment:
+    """What the tree read and sent between two ``advance`` calls."""
+
+    index: int
+    reads: dict[str, list[list[Any]]] = field(default_factory=dict)
+    outputs: list[list[Any]] = field(default_factory=list)
+    faults: list[dict[str, Any]] = field(default_factory=list)
+    last_obj: dict[str, Any] = field(default_factory=dict)
+    now: Any = _UNSEEN
+
+
+class _ClockProxy:
+    def __init__(self, rec: RecordingVehicle) -> None:
+        self._rec = rec
+        self._inner = rec.inner.clock
+
+    def now_s(self) -> float:
+        t = self._inner.now_s()
+        seg = self._rec.segment
+        if t != seg.now:
+            seg.now = t
+            self._rec.note("now", t, float(t))
+        return t
+
+
+class _NavigationProxy:
+    def __init__(self, rec: RecordingVehicle) -> None:
+        self._rec = rec
+        self._inner = rec.inner.navigation
+
+    def estimate(self) -> NavigationEstimate:
+        rec = self._rec
+        try:
+            est = self._inner.estimate()
+        except Exception as exc:
+            rec.note_error("nav", exc)
+            raise
+        if rec.segment.last_obj.get("nav", _UNSEEN) is not est:
+            rec.note("nav", est, encode_navigation(est))
+        return est
+
+
+class _PerceptionProxy:
+    def __init__(self, rec: RecordingVehicle) -> None:
+        self._rec = rec
+        self._inner = rec.inner.perception
+
+    def latest(self, kind: DetectionKind) -> Detection | None:
+        rec = self._rec
+        key = "det/" + kind.value
+        try:
+            det = self._inner.latest(kind)
+        except Exception as exc:
+            rec.note_error(key, exc)
+            raise
+        if rec.segment.last_obj.get(key, _UNSEEN) is not det:
+            rec.note(key, det, encode_detection(det))
+        return det
+
+    def enable(self, kind: DetectionKind, enabled: bool) -> None:
+        self._rec.output("perception.enable", [kind.value, bool(enabled)])
+        self._inner.enable(kind, enabled)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._inner, name)
+
+
+class _MotionProxy:
+    def __init__(self, rec: RecordingVehicle) -> None:
+        self._rec = rec
+        self._inner = rec.inner.motion
+
+    def request(self, request: MotionRequest) -> None:
+        self._rec.output("motion.request", encode_request(request))
+        self._inner.request(request)
+
+    def cancel(self, requester: str) -> None:
+        self._rec.output("motion.cancel", requester)
+        self._inner.cancel(requester)
+
+    def active_requests(self) -> list[MotionRequest]:
+        rec = self._rec
+        try:
+            active = self._inner.active_requests()
+        except Exception as exc:
+            rec.note_error("active_requests", exc)
+            raise
+        rec.note("active_requests", active, [encode_request(r) for r in active])
+        return active
+
+
+class _ArmProxy:
+    def __init__(self, rec: RecordingVehicle) -> None:
+        self._rec = rec
+        self._inner = rec.inner.arm
+
+    def state(self) -> ArmState:
+        rec = self._rec
+        try:
+            state = self._inner.state()
+        except Exception as exc:
+            rec.note_error("arm", exc)
+            raise
+        if rec.segment.last_obj.get("arm", _UNSEEN) is not state:
+            rec.note("arm", state, encode_arm(state))
+        return state
+
+    def request_joint_velocities(self, qdot_radps: Any, requester: str) -> None:
+        self._rec.output("arm.request_joint_velocities", [_arr(qdot_radps), requester])
+        self._inner.request_joint_velocities(qdot_radps, requester)
+
+    def set_jaw(self, closed: bool) -> None:
+        self._rec.output("arm.set_jaw", bool(closed))
+        self._inner.set_jaw(closed)
+
+    def set_zero(self) -> None:
+        self._rec.output("arm.set_zero", None)
+        self._inner.set_zero()
+
+
+class RecordingVehicle:
+    """Wraps a vehicle's behaviour side and records what the tree reads and sends, per segment.
+
+    Everything else (``advance``, ``truth``, ``inject``...) is forwarded to the wrapped vehicle; ``advance``
+    also closes the current segment (through ``on_advance``, set by the :class:`Recorder`).
+    """
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.segment = Segment(0)
+        self.on_advance: Callable[[], None] | None = None
+        self.clock = _ClockProxy(self)
+        self.navigation = _NavigationProxy(self)
+        self.perception = _PerceptionProxy(self)
+        self.motion = _MotionProxy(self)
+        self.arm = _ArmProxy(self)
+
+    # -- recording ----------------------------------------------------------------------------------
+    def note(self, key: str, obj: Any, value: Any) -> None:
+        seg = self.segment
+        seg.last_obj[key] = obj
+        entries = seg.reads.get(key)
+        if entries is None:
+            seg.reads[key] = [[len(seg.outputs), value]]
+        elif entries[-1][1] != value:
+            entries.append([len(seg.outputs), value])
+
+    def note_error(self, key: str, exc: BaseException) -> None:
+        self.note(key, None, encode_error(exc))
+
+    def output(self, method: str, args: Any) -> None:
+        self.segment.outputs.append([method, args])
+
+    def new_segment(self) -> None:
+        self.segment = Segment(self.segment.index + 1)
+
+    @property
+    def segment_empty(self) -> bool:
+        seg = self.segment
+        return not (seg.reads or seg.outputs or seg.faults)
+
+    # -- the vehicle ----------------------------------------------------------------------------------
+    def events(self) -> list[Event]:
+        events = list(self.inner.events())
+        seg = self.segment
+        seg.reads.setdefault("events", []).append([len(seg.outputs), [encode_event(e) for e in events]])
+        return events
+
+    def docked(self) -> bool:
+        docked = bool(self.inner.docked())
+        self.note("docked", docked, docked)
+        return docked
+
+    def advance(self, dt_s: float) -> None:
+        if self.on_advance is not None:
+            self.on_advance()
+        self.inner.advance(dt_s)
+
+    def safe_stop(self) -> None:
+        self.output("safe_stop", None)
+        fn = getattr(self.inner, "safe_stop", None)
+        if callable(fn):
+            fn()
+
+    def surface(self) -> None:
+        self.output("surface", None)
+        fn = getattr(self.inner, "surface", None)
+        if callable(fn):
+            fn()
+
+    def inject(self, fault: Any) -> None:
+        describe = getattr(fault, "describe", None)
+        self.segment.faults.append(describe() if callable(describe) else {"fault": str(fault)})
+        self.inner.inject(fault)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Sinks
+
+
+class McapSink:
+    """Writes JSON messages to an MCAP file (``json`` message encoding, one chunk per segment)."""
+
+    def __init__(self, path: str | Path) -> None:
+        from mcap.writer import CompressionType, Writer
+
+        self.path = Path(path)
+        self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
+        # Unchunked: every message goes straight to the file, and the file is flushed after every segment,
+        # so a killed run loses at most the segment in progress (chunks would hold messages back).
+        self._writer = Writer(self._file, compression=CompressionType.NONE, use_chunking=False)
+        self._writer.start(profile="", library="iauv")
+        schema = json.dumps({"type": "object"}).encode()
+        self._channels: dict[str, int] = {}
+        for topic in TOPICS:
+            schema_id = self._writer.register_schema(name=topic.strip("/").replace("/", "."),
+                                                     encoding="jsonschema", data=schema)
+            self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json",
+                                                                  schema_id=schema_id)
+        self._sequence = 0
+        self.closed = False
+
+    def metadata(self, name: str, data: Mapping[str, str]) -> None:
+        self._writer.add_metadata(name, dict(data))
+        self._writer.flush()
+
+    def write(self, topic: str, t_s: float, message: Mapping[str, Any]) -> None:
+        stamp = max(0, int(round(t_s * 1e9)))
+        self._sequence += 1
+        self._writer.add_message(self._channels[topic], log_time=stamp, publish_time=stamp,
+                                 data=_dumps(message).encode(), sequence=self._sequence)
+
+    def flush(self) -> None:
+        self._file.flush()
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._writer.finish()
+        finally:
+            self._file.close()
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The recorder
+
+
+def node_paths(nodes: Sequence[Behaviour]) -> list[str]:
+    """Slash-separated names from the root; a repeated sibling name gets ``#2``, ``#3``..."""
+    index = {id(n): i for i, n in enumerate(nodes)}
+    paths: list[str] = []
+    seen: dict[str, int] = {}
+    for node in nodes:
+        parent = node.parent
+        if parent is None or id(parent) not in index:
+            base = node.name
+        else:
+            base = f"{paths[index[id(parent)]]}/{node.name}"
+        count = seen.get(base, 0) + 1
+        seen[base] = count
+        paths.append(base if count == 1 else f"{base}#{count}")
+    return paths
+
+
+def preorder(root: Behaviour) -> list[Behaviour]:
+    out = [root]
+    for child in root.children:
+        out.extend(preorder(child))
+    return out
+
+
+def describe_tree(runner: Any) -> list[dict[str, Any]]:
+    """The tree as plain data: one entry per node in pre-order."""
+    nodes = preorder(runner.root)
+    paths = node_paths(nodes)
+    index = {id(n): i for i, n in enumerate(nodes)}
+    phases = {id(node): name for node, name in runner.tree.phases}
+    sources = runner.tree.sources
+    out = []
+    for i, node in enumerate(nodes):
+        spec = sources.get(id(node))
+        source = None
+        if spec is not None:
+            parts = [getattr(spec, a, None) for a in ("file", "line", "column")]
+            source = ":".join(str(p) for p in parts if p is not None) or None
+        out.append({"index": i, "name": node.name, "path": paths[i],
+                    "parent": index.get(id(node.parent)) if node.parent is not None else None,
+                    "class": type(node).__name__, "phase": phases.get(id(node)), "source": source})
+    return out
+
+
+def _mission_texts(mission: Any) -> dict[str, str]:
+    """The mission file and its includes, keyed by their path relative to the mission's folder."""
+    top = Path(mission.file).resolve().parent
+    texts = {}
+    for name in [mission.file, *[f for f in mission.files if f != mission.file]]:
+        path = Path(name).resolve()
+        try:
+            rel = path.relative_to(top).as_posix()
+        except ValueError:
+            rel = path.name
+        texts[rel] = path.read_text(encoding="utf-8")
+    return texts
+
+
+class Recorder:
+    """The runner observer that turns segments into log messages (and keeps them when ``keep``)."""
+
+    def __init__(self, runner: Any, vehicle: RecordingVehicle, *, sink: McapSink | None = None,
+                 metadata: Mapping[str, Any] | None = None, keep: bool = True,
+                 on_segment: Callable[[], None] | None = None, truth_period_s: float = 0.5) -> None:
+        self.runner = runner
+        self.truth_period_s = float(truth_period_s)
+        self._next_truth_s = -float("inf")
+        self.on_segment = on_segment
+        self.vehicle = vehicle
+        self.sink = sink
+        self.keep = keep
+        self.nodes = preorder(runner.root)
+        self.tree = describe_tree(runner)
+        self.metadata = dict(metadata or {})
+        self.segments: list[dict[str, Any]] = []   # (inputs, truth, tick) messages when keep
+        self.stop_requested: str | None = None
+        self._last_status = [py_trees.common.Status.INVALID] * len(self.nodes)
+        self._failures = 0
+        self._blackboard: dict[str, str] = {}
+        self._prefix = runner.context.namespace + "/"
+        self._last_t_s = 0.0
+        self._truth_fn = getattr(vehicle.inner, "truth", None)
+        self.closed = False
+        self._header_written = False
+        vehicle.on_advance = self._on_advance
+
+    def write_header(self) -> None:
+        """Write the metadata and the tree (done before the first segment at the latest)."""
+        if self._header_written:
+            return
+        self._header_written = True
+        if self.sink is not None:
+            self.sink.metadata("iauv", {k: v if isinstance(v, str) else json.dumps(v)
+                                        for k, v in self.metadata.items()})
+            self.sink.write(TOPIC_TREE, 0.0, {"nodes": self.tree})
+            self.sink.flush()
+
+    # -- observer -----------------------------------------------------------------------------------
+    def __call__(self, info: Any) -> None:
+        self._flush("tick", tick=info.tick, t_s=info.t_s, phase=info.phase)
+        if self.stop_requested is not None:
+            raise RunInterrupted(self.stop_requested)
+
+    def _on_advance(self) -> None:
+        # After the tree has stopped, the runner steps the vehicle while it finishes cleanups: each step
+        # is a segment of its own. (Between a tick's flush and its advance nothing is read or sent.)
+        if not self.vehicle.segment_empty:
+            self._flush("cleanup", tick=None, t_s=self._now(), phase=None)
+
+    def _now(self) -> float:
+        try:
+            return float(self.vehicle.inner.clock.now_s())
+        except Exception:  # a clock that cannot be read any more: keep the last stamp
+            return self._last_t_s
+
+    def _tree_side(self) -> dict[str, Any]:
+        changes = []
+        last = self._last_status
+        for i, node in enumerate(self.nodes):
+            status = node.status
+            if status is not last[i]:
+                last[i] = status
+                changes.append([i, status.name])
+        failures = self.runner.report.failures
+        new = [{"node": f.node, "reason": f.reason, "message": f.message, "t_s": f.t_s}
+               for f in failures[self._failures:]]
+        self._failures = len(failures)
+        bb = {}
+        storage = py_trees.blackboard.Blackboard.storage
+        prefix = self._prefix
+        for key, value in storage.items():
+            if key.startswith(prefix):
+                text = json.dumps(_plain(value), sort_keys=True)
+                name = key[len(prefix):]
+                if self._blackboard.get(name) != text:
+                    self._blackboard[name] = text
+                    bb[name] = _plain(value)
+        return {"status": changes, "failures": new, "blackboard": bb}
+
+    def _flush(self, kind: str, *, tick: int | None, t_s: float, phase: str | None,
+               extra: Mapping[str, Any] | None = None) -> None:
+        self.write_header()
+        seg = self.vehicle.segment
+        self._last_t_s = t_s
+        inputs = {"segment": seg.index, "reads": seg.reads}
+        truth = None
+        if callable(self._truth_fn) and (kind == "end" or t_s >= self._next_truth_s - 1e-9):
+            self._next_truth_s = t_s + self.truth_period_s
+            try:
+                truth = self._truth_fn()
+            except Exception as exc:  # the truth is for analysis; never let it break a run
+                truth = encode_error(exc)
+        msg = {"segment": seg.index, "kind": kind, "tick": tick, "t_s": t_s, "phase": phase,
+               **self._tree_side(), "outputs": seg.outputs, "faults": seg.faults}
+        if extra:
+            msg.update(extra)
+        if self.sink is not None:
+            self.sink.write(TOPIC_INPUTS, t_s, inputs)
+            if truth is not None:
+                self.sink.write(TOPIC_TRUTH, t_s, {"segment": seg.index, "truth": truth})
+            self.sink.write(TOPIC_TICK, t_s, msg)
+            self.sink.flush()
+        if self.keep:
+            self.segments.append({"inputs": inputs, "truth": truth, "tick": msg})
+        self.vehicle.new_segment()
+        if self.on_segment is not None:
+            self.on_segment()
+
+    def close(self, result: Any = None, *, status: str | None = None) -> None:
+        """Write the end segment (the runner's final halts, cleanups and safe stop) and close the log."""
+        if self.closed:
+            return
+        self.closed = True
+        self.vehicle.on_advance = None
+        try:
+            summary = getattr(result, "summary", None)
+            final = status or getattr(result, "status", None)
+            active = []
+            with contextlib.suppress(Exception):
+                active = [encode_request(r) for r in self.vehicle.inner.motion.active_requests()]
+            self._flush("end", tick=None, t_s=self._now(), phase=None,
+                        extra={"result": {"status": final, "summary": _plain(summary)},
+                               "active_requests_after": active})
+        finally:
+            if self.sink is not None:
+                self.sink.close()
+
+    @property
+    def trace(self) -> Trace:
+        return Trace(self.tree, [s["tick"] for s in self.segments], [s["truth"] for s in self.segments],
+                     metadata=self.metadata)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# A recorded run
+
+
+def generator_state(rng: np.random.Generator) -> dict[str, Any]:
+    return copy.deepcopy(rng.bit_generator.state)
+
+
+def generator_from_state(state: Mapping[str, Any]) -> np.random.Generator:
+    bit_generator = getattr(np.random, state["bit_generator"])()
+    bit_generator.state = dict(state)
+    return np.random.Generator(bit_generator)
+
+
+@contextlib.contextmanager
+def stop_on_signals(recorder: Recorder) -> Iterator[None]:
+    """While inside, SIGINT and SIGTERM ask the run to stop at the next tick boundary (the runner then halts
+    the tree, makes the vehicle safe and the recorder closes the log)."""
+    def handler(signum: int, frame: Any) -> None:
+        recorder.stop_requested = signal.Signals(signum).name
+
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[sig] = signal.signal(sig, handler)
+        except ValueError:   # not the main thread: signals stay as they are
+            pass
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+@dataclass
+class InterruptedResult:
+    """What :meth:`RecordedRun.run` returns when a signal stopped the run."""
+
+    status: str
+    summary: dict[str, Any]
+    report: Any = None
+
+    @property
+    def succeeded(self) -> bool:
+        return False
+
+
+def interrupted_result(runner: Any, vehicle: Any, signame: str) -> InterruptedResult:
+    """Record the failure ``INTERRUPTED`` of a run a signal stopped, and summarise it like the runner."""
+    now_s = float(runner.context.now_s())
+    runner.report.add_failure(node="runner", reason="INTERRUPTED", message=f"stopped by {signame}", t_s=now_s)
+    truth = getattr(vehicle, "truth", None)
+    report = runner.report.as_dict()
+    summary = _plain({"mission": runner.mission.name, "status": "INTERRUPTED", "seed": runner.seed,
+                      "sim_time_s": now_s, "ticks": runner.ticks, "phases": report["phases"],
+                      "dockings": report["dockings"], "failures": report["failures"],
+                      "world": truth() if callable(truth) else {}})
+    return InterruptedResult(status="INTERRUPTED", summary=summary, report=runner.report)
+
+
+class RecordedRun:
+    """A :class:`executive.runner.MissionRunner` on a recording proxy of ``vehicle``, with the faults of
+    ``faults`` fired by an :class:`executive.faults.FaultInjector`, recorded to ``log_path`` (MCAP) and kept
+    in memory (``trace``) when ``keep``.
+
+    The run generator's state is captured before the tree is built, so a replay restores it exactly.
+    """
+
+    def __init__(self, mission: Any, vehicle: Any, rng: np.random.Generator, *, seed: int | None = None,
+                 log_path: str | Path | None = None, scenario_path: str | Path | None = None,
+                 faults: Sequence[Any] = (), keep: bool = True, options: Mapping[str, Any] | None = None,
+                 **runner_kwargs: Any) -> None:
+        from executive.faults import FaultInjector
+        from executive.runner import MissionRunner
+
+        state = generator_state(rng)
+        self.vehicle = RecordingVehicle(vehicle)
+        self.runner = MissionRunner(mission, self.vehicle, rng, seed=seed, **runner_kwargs)
+        scenario = getattr(vehicle, "scenario", None)
+        scenario_faults = tuple(getattr(scenario, "triggered_faults", ()) or ())
+        self.injector = FaultInjector(self.vehicle, [*scenario_faults, *faults], runner=self.runner)
+        self.runner.add_observer(self.injector)
+        scenario_text = None
+        if scenario_path is not None:
+            scenario_text = Path(scenario_path).read_text(encoding="utf-8")
+        metadata = {
+            "format_version": str(LOG_FORMAT_VERSION),
+            "mission_name": mission.name,
+            "mission_file": Path(mission.file).name,
+            "mission_texts": _mission_texts(mission),
+            "mission_parameters": _plain(mission.parameters),
+            "seed": seed,
+            "scenario_file": None if scenario_path is None else str(scenario_path),
+            "scenario_text": scenario_text,
+            "scenario_name": getattr(scenario, "name", None),
+            "options": _plain(dict(options or {})),
+            "rng_state": _plain(state),
+            "runner": {"tick_rate_hz": self.runner.tick_rate_hz, "timeout_s": self.runner.timeout_s,
+                       "on_failure": self.runner.on_failure, "config": self.runner.config.model_dump()},
+            "faults": [],
+        }
+        sink = McapSink(log_path) if log_path is not None else None
+        self.recorder = Recorder(self.runner, self.vehicle, sink=sink, metadata=metadata, keep=keep)
+        self.runner.add_observer(self.recorder)
+        self.result: Any = None
+
+    def inject(self, kind: str, params: Mapping[str, Any] | None = None, **when: Any) -> Any:
+        """Schedule a fault (see :meth:`executive.faults.FaultInjector.inject`) before :meth:`run`."""
+        return self.injector.inject(kind, params, **when)
+
+    def run(self, *, handle_signals: bool = False) -> Any:
+        self.recorder.metadata["faults"] = [f.describe() for f in self.injector.pending]
+        self.recorder.write_header()
+        ctx = stop_on_signals(self.recorder) if handle_signals else contextlib.nullcontext()
+        result: Any = None
+        try:
+            with ctx:
+                try:
+                    result = self.runner.run()
+                except RunInterrupted as exc:
+                    result = interrupted_result(self.runner, self.vehicle.inner, str(exc))
+        finally:
+            self.recorder.close(result, status=None if result is not None else "ERROR")
+        self.result = result
+        return result
+
+    @property
+    def trace(self) -> Trace:
+        return self.recorder.trace
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Reading a log
+
+
+@dataclass
+class RecordedLog:
+    """A log as read back: metadata, the tree, and per segment the inputs, truth and tick messages.
+    ``complete`` is False when the log ends without its ``end`` segment (a killed run)."""
+
+    metadata: dict[str, Any]
+    tree: list[dict[str, Any]]
+    inputs: list[dict[str, Any]]
+    truths: list[Any]
+    ticks: list[dict[str, Any]]
+    complete: bool
+    path: str | None = None
+
+    @property
+    def end(self) -> dict[str, Any] | None:
+        return self.ticks[-1] if self.complete else None
+
+    @property
+    def trace(self) -> Trace:
+        return Trace(self.tree, self.ticks, self.truths, metadata=self.metadata)
+
+
+def _decode_metadata(data: Mapping[str, str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, text in data.items():
+        try:
+            out[key] = json.loads(text)
+        except ValueError:
+            out[key] = text
+    return out
+
+
+def read_log(path: str | Path) -> RecordedLog:
+    """Read a log written by :class:`Recorder`; a truncated log is read up to its last complete segment."""
+    from mcap.records import Channel, Message, Metadata
+    from mcap.stream_reader import StreamReader
+
+    from iauv.errors import InputError
+
+    path = Path(path)
+    metadata: dict[str, Any] = {}
+    tree: list[dict[str, Any]] = []
+    channels: dict[int, str] = {}
+    pending_inputs: dict[str, Any] | None = None
+    pending_truth: Any = None
+    inputs, truths, ticks = [], [], []
+    try:
+        stream = open(path, "rb")  # noqa: SIM115
+    except OSError as exc:
+        raise InputError(f"cannot read log: {exc.strerror}", file=str(path)) from None
+    with stream:
+        reader = StreamReader(stream, record_size_limit=1 << 28)
+        try:
+            for record in reader.records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                elif isinstance(record, Metadata) and record.name == "iauv":
+                    metadata = _decode_metadata(record.metadata)
+                elif isinstance(record, Message):
+                    topic = channels.get(record.channel_id)
+                    if topic is None:
+                        continue
+                    data = json.loads(record.data)
+                    if topic == TOPIC_TREE:
+                        tree = data["nodes"]
+                    elif topic == TOPIC_INPUTS:
+                        pending_inputs, pending_truth = data, None
+                    elif topic == TOPIC_TRUTH:
+                        pending_truth = data.get("truth")
+                    elif topic == TOPIC_TICK and pending_inputs is not None:
+                        inputs.append(pending_inputs)
+                        truths.append(pending_truth)
+                        ticks.append(data)
+                        pending_inputs, pending_truth = None, None
+        except Exception as exc:  # noqa: BLE001 - a truncated file ends in a partial record
+            if not ticks and not tree:
+                raise InputError(f"not a readable iauv log ({type(exc).__name__})", file=str(path)) from None
+    if not tree:
+        raise InputError("not an iauv log: no /iauv/tree message", file=str(path))
+    complete = bool(ticks) and ticks[-1].get("kind") == "end"
+    return RecordedLog(metadata=metadata, tree=tree, inputs=inputs, truths=truths, ticks=ticks,
+                       complete=complete, path=str(path))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Traces: what tests and tools ask of a run
+
+
+OUTCOMES = ("SUCCESS", "FAILURE", "HALTED")
+
+
+class Trace:
+    """The tree side of a run, per node: statuses, outcomes, starts, failures, the world.
+
+    Nodes are named by their name (when unique), their phase name, or their path
+    (``"Docking mission/Docking attempts/sequence/guard"``).
+    """
+
+    def __init__(self, tree: Sequence[Mapping[str, Any]], ticks: Sequence[Mapping[str, Any]],
+                 truths: Sequence[Any] = (), *, metadata: Mapping[str, Any] | None = None) -> None:
+        self.tree = list(tree)
+        self.ticks = list(ticks)
+        self.truths = list(truths)
+        self.metadata = dict(metadata or {})
+        self.paths = [n["path"] for n in self.tree]
+        self._history: list[list[tuple[int, str]]] = [[] for _ in self.tree]   # (segment, status)
+        for seg, msg in enumerate(self.ticks):
+            for index, status in msg.get("status", ()):
+                if 0 <= index < len(self._history):
+                    self._history[index].append((seg, status))
+
+    # -- nodes ----------------------------------------------------------------------------------------
+    def index(self, node: str) -> int:
+        if node in self.paths:
+            return self.paths.index(node)
+        by_phase = [i for i, n in enumerate(self.tree) if n.get("phase") == node]
+        by_name = [i for i, n in enumerate(self.tree) if n["name"] == node]
+        matches = by_phase or by_name
+        if len(matches) == 1:
+            return matches[0]
+        if not matches:
+            raise KeyError(f"no node '{node}' in the tree; nodes: {', '.join(self.paths)}")
+        raise KeyError(f"'{node}' names {len(matches)} nodes; use a path: "
+                       f"{', '.join(self.paths[i] for i in matches)}")
+
+    def transitions(self, node: str) -> list[str]:
+        """Every status the node took, in order (``RUNNING``, ``SUCCESS``, ``FAILURE``, ``INVALID``)."""
+        return [s for _, s in self._history[self.index(node)]]
+
+    def statuses(self, node: str) -> list[str]:
+        """The node's status sequence with resets dropped and halts named: ``["RUNNING", "HALTED",
+        "RUNNING", "SUCCESS"]``."""
+        out = []
+        previous = "INVALID"
+        for status in self.transitions(node):
+            if status == "INVALID":
+                if previous == "RUNNING":
+                    out.append("HALTED")
+            else:
+                out.append(status)
+            previous = status
+        return out
+
+    def outcomes(self, node: str) -> list[str]:
+        """How each run of the node ended: SUCCESS, FAILURE or HALTED."""
+        return [s for s in self.statuses(node) if s in OUTCOMES]
+
+    def reached(self, node: str) -> bool:
+        return bool(self.statuses(node))
+
+    def starts(self, node: str) -> int:
+        """How many times the node started (entered RUNNING, or finished in the tick it started)."""
+        count = 0
+        previous = "INVALID"
+        for status in self.transitions(node):
+            if status == "RUNNING" and previous != "RUNNING":
+                count += 1
+            elif status in ("SUCCESS", "FAILURE") and previous in ("INVALID", "SUCCESS", "FAILURE"):
+                count += 1
+            previous = status
+        return count
+
+    attempts = starts
+
+    def first_time_s(self, node: str, status: str = "RUNNING") -> float | None:
+        for seg, s in self._history[self.index(node)]:
+            if s == status:
+                return self.ticks[seg].get("t_s")
+        return None
+
+    # -- run ------------------------------------------------------------------------------------------
+    @property
+    def failures(self) -> list[dict[str, Any]]:
+        return [f for msg in self.ticks for f in msg.get("failures", ())]
+
+    @property
+    def failure_reasons(self) -> list[str]:
+        return [f["reason"] for f in self.failures]
+
+    @property
+    def last_failure(self) -> dict[str, Any] | None:
+        failures = self.failures
+        return failures[-1] if failures else None
+
+    @property
+    def end(self) -> Mapping[str, Any] | None:
+        return self.ticks[-1] if self.ticks and self.ticks[-1].get("kind") == "end" else None
+
+    @property
+    def status(self) -> str | None:
+        """SUCCESS, FAILURE, INTERRUPTED, or None for a log that ends before the run did."""
+        end = self.end
+        return None if end is None else end.get("result", {}).get("status")
+
+    @property
+    def world(self) -> Any:
+        """The simulator's true state at the end (or at the last recorded segment)."""
+        for truth in reversed(self.truths):
+            if truth is not None:
+                return truth
+        return None
+
+    @property
+    def faults(self) -> list[tuple[float, dict[str, Any]]]:
+        return [(msg.get("t_s"), f) for msg in self.ticks for f in msg.get("faults", ())]
+
+    def outputs(self, method: str | None = None) -> list[tuple[float, str, Any]]:
+        return [(msg.get("t_s"), m, args) for msg in self.ticks for m, args in msg.get("outputs", ())
+                if method is None or m == method]
+
+    @property
+    def safe_at_end(self) -> bool:
+        """The run ended with ``safe_stop`` and no motion request left active on the vehicle."""
+        end = self.end
+        if end is None:
+            return False
+        stopped = any(m == "safe_stop" for m, _ in end.get("outputs", ()))
+        return stopped and not end.get("active_requests_after")
+
+    def coverage(self) -> dict[str, set[str]]:
+        """Per node path: the outcomes seen ({} entry: the node ran but never ended)."""
+        out: dict[str, set[str]] = {}
+        for i, path in enumerate(self.paths):
+            statuses = self.statuses(path) if self._history[i] else []
+            if statuses:
+                out[path] = {s for s in statuses if s in OUTCOMES}
+        return out
+
+    # -- assertions with readable messages ----------------------------------------------------------
+    def assert_reached(self, node: str) -> None:
+        if not self.reached(node):
+            ran = [p for p in self.paths if self.reached(p)]
+            raise AssertionError(f"node '{node}' never ran; nodes that ran: {', '.join(ran) or 'none'}")
+
+    def assert_not_reached(self, node: str) -> None:
+        if self.reached(node):
+            raise AssertionError(f"node '{node}' ran: {self.statuses(node)}")
+
+    def assert_statuses(self, node: str, expected: Sequence[str]) -> None:
+        got = self.statuses(node)
+        if got != list(expected):
+            raise AssertionError(f"node '{node}': statuses {got}, expected {list(expected)}")
+
+    def assert_failure(self, reason: str, *, last: bool = False) -> None:
+        reasons = self.failure_reasons
+        ok = (reasons[-1] == reason) if last and reasons else (reason in reasons and not last)
+        if not ok:
+            what = "last failure reason" if last else "failure reason"
+            raise AssertionError(f"expected {what} {reason}; failures: {reasons or 'none'}")
+
+    def assert_attempts(self, node: str, count: int) -> None:
+        got = self.starts(node)
+        if got != count:
+            raise AssertionError(f"node '{node}' started {got} times, expected {count}")

@@ -1,0 +1,584 @@
+"""Deterministic replay of a recorded run, its verification, and its timeline.
+
+::
+
+    iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
+
+A replay rebuilds the mission's tree (from the mission texts stored in the log, or from ``--mission``) and
+ticks it with the same runner settings and the same generator state against a :class:`ReplayVehicle`:
+no simulator, only the recorded inputs served segment by segment (see :mod:`executive.recorder`), while
+the tree's requests are captured. ``--verify`` checks that every segment's node status changes, failures
+(node, reason, message, time) and vehicle requests are identical to the recording and prints the first
+divergence (tick, node, expected, got); it exits 1 if there is one. With an edited ``--mission`` the
+replay also lists the nodes whose status sequences differ. ``--timeline`` prints the recorded run as
+phases, node transitions, faults and failures, without re-executing anything (it reads a log cut short
+by a killed run up to its last complete tick).
+
+Simplifications, stated plainly: the replay serves what the vehicle *reported*, so a replay with an edited
+mission shows how the edited tree would have decided on the same inputs, not how the vehicle would have
+responded to different requests. A read the recording never made is served the latest value recorded
+for that key before (a detection, the navigation estimate), or, if there is none, ``None`` for detections
+and an error otherwise. Faults are not re-fired (their effects are in the recorded inputs).
+
+Exit status: 0 identical (or no check asked), 1 a divergence with ``--verify``, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from executive.recorder import (
+    OUTCOMES,
+    RecordedLog,
+    Recorder,
+    RecordingVehicle,
+    RunInterrupted,
+    Trace,
+    decode_arm,
+    decode_detection,
+    decode_event,
+    decode_navigation,
+    decode_request,
+    generator_from_state,
+    interrupted_result,
+    read_log,
+)
+from iauv.errors import CommandLineError, InputError
+from vehicles.hal import ArmState, Detection, DetectionKind, Event, MotionRequest, NavigationEstimate
+
+
+class ReplayExhausted(Exception):  # noqa: N818 - the end of the recorded inputs, not an error
+    """The replay asked for a segment past the end of the log."""
+
+
+class MissingInput(LookupError):
+    """The replayed tree read something the recording never read."""
+
+
+_NOTHING = object()
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The replay vehicle
+
+
+class _Clock:
+    def __init__(self, v: ReplayVehicle) -> None:
+        self._v = v
+
+    def now_s(self) -> float:
+        return self._v.serve("now", float)
+
+
+class _Navigation:
+    def __init__(self, v: ReplayVehicle) -> None:
+        self._v = v
+
+    def estimate(self) -> NavigationEstimate:
+        return self._v.serve("nav", decode_navigation)
+
+
+class _Perception:
+    def __init__(self, v: ReplayVehicle) -> None:
+        self._v = v
+        self._enabled: set[DetectionKind] = set()
+
+    def latest(self, kind: DetectionKind) -> Detection | None:
+        return self._v.serve("det/" + kind.value, decode_detection, default=None)
+
+    def enable(self, kind: DetectionKind, enabled: bool) -> None:
+        self._v.capture()
+        (self._enabled.add if enabled else self._enabled.discard)(kind)
+
+    def enabled(self, kind: DetectionKind) -> bool:
+        return kind in self._enabled
+
+
+class _Motion:
+    def __init__(self, v: ReplayVehicle) -> None:
+        self._v = v
+
+    def request(self, request: MotionRequest) -> None:
+        self._v.capture()
+
+    def cancel(self, requester: str) -> None:
+        self._v.capture()
+
+    def active_requests(self) -> list[MotionRequest]:
+        return self._v.serve("active_requests", lambda raw: [decode_request(r) for r in raw])
+
+
+class _Arm:
+    def __init__(self, v: ReplayVehicle) -> None:
+        self._v = v
+
+    def state(self) -> ArmState:
+        return self._v.serve("arm", decode_arm)
+
+    def request_joint_velocities(self, qdot_radps: Any, requester: str) -> None:
+        self._v.capture()
+
+    def set_jaw(self, closed: bool) -> None:
+        self._v.capture()
+
+    def set_zero(self) -> None:
+        self._v.capture()
+
+
+_ERRORS: dict[str, type[Exception]] = {"RuntimeError": RuntimeError, "ValueError": ValueError,
+                                       "KeyError": KeyError, "AttributeError": AttributeError}
+
+
+class ReplayVehicle:
+    """Serves a log's recorded inputs, one segment per ``advance``; counts the requests it receives (a
+    :class:`RecordingVehicle` around it records them). Raises :class:`ReplayExhausted` when advanced past
+    the last recorded segment."""
+
+    def __init__(self, inputs: Sequence[Mapping[str, Any]]) -> None:
+        if not inputs:
+            raise ValueError("a replay needs at least one recorded segment")
+        self.inputs = list(inputs)
+        self.index = 0
+        self.outputs = 0
+        self.event_calls = 0
+        self.exhausted = False
+        self._latest: dict[str, Any] = {}
+        self._cache: dict[tuple[str, int], Any] = {}
+        self.clock = _Clock(self)
+        self.navigation = _Navigation(self)
+        self.perception = _Perception(self)
+        self.motion = _Motion(self)
+        self.arm = _Arm(self)
+
+    @property
+    def _reads(self) -> Mapping[str, list[list[Any]]]:
+        return self.inputs[min(self.index, len(self.inputs) - 1)]["reads"]
+
+    def serve(self, key: str, decode: Callable[[Any], Any], default: Any = _NOTHING) -> Any:
+        entries = self._reads.get(key)
+        if entries:
+            chosen = 0
+            for i in range(1, len(entries)):
+                if entries[i][0] <= self.outputs:
+                    chosen = i
+                else:
+                    break
+            cache_key, raw = (key, chosen), entries[chosen][1]
+        elif key in self._latest:
+            cache_key, raw = (key, -1), self._latest[key]
+        elif default is not _NOTHING:
+            return default
+        else:
+            raise MissingInput(f"the recording never read '{key}' before segment {self.index}")
+        if isinstance(raw, dict) and "__error__" in raw:
+            raise _ERRORS.get(raw["__error__"], RuntimeError)(raw["message"])
+        value = self._cache.get(cache_key, _NOTHING)
+        if value is _NOTHING:
+            value = decode(raw)
+            self._cache[cache_key] = value
+        return value
+
+    def capture(self) -> None:
+        self.outputs += 1
+
+    # -- the vehicle --------------------------------------------------------------------------------
+    def events(self) -> list[Event]:
+        calls = self._reads.get("events") or []
+        i = self.event_calls
+        self.event_calls += 1
+        return [decode_event(e) for e in calls[i][1]] if i < len(calls) else []
+
+    def docked(self) -> bool:
+        return bool(self.serve("docked", bool))
+
+    def next_segment(self) -> None:
+        """Serve the next recorded segment (the replay's recorder calls this after each segment)."""
+        for key, entries in self._reads.items():
+            if key != "events" and entries:
+                self._latest[key] = entries[-1][1]
+        self.index += 1
+        self.outputs = 0
+        self.event_calls = 0
+        self._cache.clear()
+
+    def advance(self, dt_s: float) -> None:
+        if self.index >= len(self.inputs):
+            self.exhausted = True
+            raise ReplayExhausted(f"the log ends after segment {len(self.inputs) - 1}")
+
+    def safe_stop(self) -> None:
+        self.capture()
+
+    def surface(self) -> None:
+        self.capture()
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Replaying
+
+
+@dataclass
+class Divergence:
+    segment: int
+    tick: int | None
+    t_s: float | None
+    what: str            # "status", "failure", "output", "segment"
+    node: str
+    expected: Any
+    got: Any
+
+    def __str__(self) -> str:
+        when = f"tick {self.tick}" if self.tick is not None else f"segment {self.segment}"
+        t = f" (t = {self.t_s:.2f} s)" if isinstance(self.t_s, (int, float)) else ""
+        return (f"first divergence at {when}{t}: {self.what} of '{self.node}': expected "
+                f"{_short(self.expected)}, got {_short(self.got)}")
+
+
+@dataclass
+class NodeDifference:
+    node: str
+    expected: list[str] | None   # None: not in the recorded tree
+    got: list[str] | None        # None: not in the replayed tree
+
+
+@dataclass
+class ReplayResult:
+    log: RecordedLog
+    trace: Trace                       # the replayed run
+    status: str | None                 # the replayed run's status (None: it reached the end of the log)
+    divergence: Divergence | None
+    differences: list[NodeDifference] = field(default_factory=list)
+    compared_segments: int = 0
+
+    @property
+    def identical(self) -> bool:
+        return self.divergence is None
+
+
+def _short(value: Any, limit: int = 240) -> str:
+    text = json.dumps(value, sort_keys=True) if not isinstance(value, str) else value
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def load_recorded_mission(log: RecordedLog, folder: str | Path) -> Any:
+    """Write the mission texts stored in ``log`` under ``folder`` and load the mission from there."""
+    from executive.loader import load_mission
+
+    texts = log.metadata.get("mission_texts") or {}
+    name = log.metadata.get("mission_file")
+    if not texts or name not in texts:
+        raise InputError("the log holds no mission text; give --mission", file=log.path)
+    root = Path(folder)
+    for rel, text in texts.items():
+        target = root / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(text, encoding="utf-8")
+    params = log.metadata.get("mission_parameters") or None
+    return load_mission(root / name, overrides=params)
+
+
+def replay(log: RecordedLog | str | Path, mission: Any = None) -> ReplayResult:
+    """Re-execute the tree against ``log``'s inputs and compare with the recording.
+
+    ``mission``: a loaded mission, a mission file, or None for the mission stored in the log.
+    """
+    from executive.loader import load_mission
+    from executive.runner import MissionRunner, RunnerConfig
+
+    if not isinstance(log, RecordedLog):
+        log = read_log(log)
+    if not log.inputs:
+        raise InputError("the log holds no complete tick", file=log.path)
+    edited = mission is not None
+    with tempfile.TemporaryDirectory(prefix="iauv-replay-") as folder:
+        if mission is None:
+            mission = load_recorded_mission(log, folder)
+        elif isinstance(mission, (str, Path)):
+            mission = load_mission(mission)
+        meta = log.metadata
+        runner_meta = meta.get("runner") or {}
+        rng = generator_from_state(meta["rng_state"])
+        served = ReplayVehicle(log.inputs)
+        vehicle = RecordingVehicle(served)
+        config = RunnerConfig.model_validate(runner_meta["config"]) if "config" in runner_meta else None
+        runner = MissionRunner(mission, vehicle, rng, seed=meta.get("seed"),
+                               tick_rate_hz=runner_meta.get("tick_rate_hz"),
+                               timeout_s=runner_meta.get("timeout_s"),
+                               on_failure=runner_meta.get("on_failure"), config=config)
+        recorder = Recorder(runner, vehicle, sink=None, metadata=meta, keep=True,
+                            on_segment=served.next_segment)
+        stop_tick, signame = _interruption(log)
+        if stop_tick is not None:
+            def stopper(info: Any) -> None:
+                if info.tick >= stop_tick:
+                    recorder.stop_requested = signame
+            runner.add_observer(stopper)
+        runner.add_observer(recorder)
+        status: str | None = None
+        result: Any = None
+        try:
+            result = runner.run()
+            status = result.status
+        except RunInterrupted as exc:
+            result = interrupted_result(runner, vehicle.inner, str(exc))
+            status = result.status
+        except ReplayExhausted:
+            status = None
+        recorder.close(result, status=status)
+    trace = recorder.trace
+    limit = len(log.ticks) if log.complete else len(log.ticks)
+    divergence = compare(log.tree, log.ticks, trace.tree, trace.ticks, complete=log.complete)
+    differences = node_differences(log.trace, trace, limit=None if log.complete else limit) if edited else []
+    return ReplayResult(log=log, trace=trace, status=status, divergence=divergence, differences=differences,
+                        compared_segments=min(limit, len(trace.ticks)))
+
+
+def _interruption(log: RecordedLog) -> tuple[int | None, str]:
+    """The last tick of a run a signal stopped, and the signal's name."""
+    end = log.end
+    if end is None or (end.get("result") or {}).get("status") != "INTERRUPTED":
+        return None, ""
+    ticks = [m["tick"] for m in log.ticks if m.get("kind") == "tick"]
+    signame = "SIGINT"
+    for failure in end.get("failures", ()):
+        if failure.get("reason") == "INTERRUPTED":
+            signame = failure["message"].rsplit(" ", 1)[-1]
+    return (ticks[-1] if ticks else 0), signame
+
+
+def _status_map(tree: Sequence[Mapping[str, Any]], msg: Mapping[str, Any]) -> dict[str, str]:
+    return {tree[i]["path"]: s for i, s in msg.get("status", ()) if 0 <= i < len(tree)}
+
+
+def _output_node(output: Sequence[Any]) -> str:
+    method, args = output[0], output[1]
+    if method == "motion.request" and isinstance(args, Mapping):
+        return str(args.get("requester"))
+    if method == "motion.cancel":
+        return str(args)
+    if method == "arm.request_joint_velocities" and isinstance(args, list) and len(args) == 2:
+        return str(args[1])
+    return "vehicle"
+
+
+def compare(tree_a: Sequence[Mapping[str, Any]], ticks_a: Sequence[Mapping[str, Any]],
+            tree_b: Sequence[Mapping[str, Any]], ticks_b: Sequence[Mapping[str, Any]], *,
+            complete: bool = True) -> Divergence | None:
+    """The first difference between a recording (a) and a replay (b): per segment, the node status changes
+    (by node path), then the failures, then the vehicle requests. With ``complete`` False (a log cut
+    short), the replay may go on past the recording."""
+    for seg in range(min(len(ticks_a), len(ticks_b))):
+        a, b = ticks_a[seg], ticks_b[seg]
+        tick, t_s = a.get("tick"), a.get("t_s")
+
+        def diverge(what: str, node: str, expected: Any, got: Any, seg: int = seg, tick: Any = tick,
+                    t_s: Any = t_s) -> Divergence:
+            return Divergence(seg, tick, t_s, what, node, expected, got)
+
+        if a.get("kind") != b.get("kind"):
+            return diverge("segment", "run", a.get("kind"), b.get("kind"))
+        sa, sb = _status_map(tree_a, a), _status_map(tree_b, b)
+        if sa != sb:
+            order = [n["path"] for n in tree_a] + [n["path"] for n in tree_b]
+            for path in dict.fromkeys(order):
+                if sa.get(path) != sb.get(path):
+                    return diverge("status", path, sa.get(path, "no change"), sb.get(path, "no change"))
+        fa, fb = list(a.get("failures", ())), list(b.get("failures", ()))
+        for i in range(max(len(fa), len(fb))):
+            x, y = (fa[i] if i < len(fa) else None), (fb[i] if i < len(fb) else None)
+            if x != y:
+                return diverge("failure", (x or y or {}).get("node", "?"), x, y)
+        oa, ob = list(a.get("outputs", ())), list(b.get("outputs", ()))
+        for i in range(max(len(oa), len(ob))):
+            x, y = (oa[i] if i < len(oa) else None), (ob[i] if i < len(ob) else None)
+            if x != y:
+                return diverge("output", _output_node(x or y), x, y)
+    if len(ticks_a) != len(ticks_b) and (complete or len(ticks_b) < len(ticks_a)):
+        seg = min(len(ticks_a), len(ticks_b))
+        longer = ticks_a if len(ticks_a) > len(ticks_b) else ticks_b
+        msg = longer[seg]
+        expected = ticks_a[seg].get("kind") if seg < len(ticks_a) else "the end of the run"
+        got = ticks_b[seg].get("kind") if seg < len(ticks_b) else "the end of the run"
+        return Divergence(seg, msg.get("tick"), msg.get("t_s"), "segment", "run", expected, got)
+    return None
+
+
+def node_differences(recorded: Trace, replayed: Trace, limit: int | None = None) -> list[NodeDifference]:
+    """The nodes whose status sequences differ between two runs (by path), and nodes only one tree has."""
+    if limit is not None:
+        replayed = Trace(replayed.tree, replayed.ticks[:limit], replayed.truths[:limit])
+    out = []
+    for path in dict.fromkeys([*recorded.paths, *replayed.paths]):
+        a = recorded.statuses(path) if path in recorded.paths else None
+        b = replayed.statuses(path) if path in replayed.paths else None
+        if a != b:
+            out.append(NodeDifference(path, a, b))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The timeline
+
+
+def timeline(log: RecordedLog | Trace) -> list[str]:
+    """The run as lines ``"   12.3 s  ..."``: phases, node transitions (resets left out), faults, failures,
+    and how the run ended (or that the log stops before the end)."""
+    trace = log.trace if isinstance(log, RecordedLog) else log
+    lines: list[str] = []
+    meta = trace.metadata
+    head = f"mission {meta.get('mission_name', '?')}"
+    if meta.get("seed") is not None:
+        head += f", seed {meta['seed']}"
+    if meta.get("scenario_name"):
+        head += f", scenario {meta['scenario_name']}"
+    lines.append(head)
+    tree = trace.tree
+    last = ["INVALID"] * len(tree)
+    active_faults: list[Any] = []
+    last_tick, last_t = None, 0.0
+    for seg, msg in enumerate(trace.ticks):
+        t_s = msg.get("t_s") or 0.0
+        stamp = f"{t_s:9.1f} s  "
+        if msg.get("tick") is not None:
+            last_tick, last_t = msg["tick"], t_s
+        for fault in msg.get("faults", ()):
+            lines.append(f"{stamp}fault injected: {_fault_text(fault)}")
+        truth = trace.truths[seg] if seg < len(trace.truths) else None
+        if isinstance(truth, Mapping) and isinstance(truth.get("active_faults"), list):
+            now = truth["active_faults"]
+            for fault in now:
+                if fault not in active_faults and not msg.get("faults"):
+                    lines.append(f"{stamp}fault active: {_fault_text(fault)}")
+            for fault in active_faults:
+                if fault not in now:
+                    lines.append(f"{stamp}fault ended: {_fault_text(fault)}")
+            active_faults = list(now)
+        for index, status in msg.get("status", ()):
+            if not 0 <= index < len(tree):
+                continue
+            node = tree[index]
+            before, last[index] = last[index], status
+            if status == "INVALID":
+                if before != "RUNNING":
+                    continue
+                status = "HALTED"
+            if node.get("phase"):
+                word = "started" if status == "RUNNING" else status
+                lines.append(f"{stamp}== phase {node['phase']} {word}")
+            lines.append(f"{stamp}   {node['path']}: {status}")
+        for failure in msg.get("failures", ()):
+            lines.append(f"{stamp}!! {failure['reason']} at {failure['node']}: {failure['message']}")
+    end = trace.end
+    if end is None:
+        where = f"tick {last_tick} (t = {last_t:.1f} s)" if last_tick is not None else "its start"
+        lines.append(f"log ends at {where}: the run did not finish (the recording was cut short)")
+    else:
+        status = (end.get("result") or {}).get("status")
+        last_failure = trace.last_failure
+        tail = ""
+        if status != "SUCCESS" and last_failure:
+            tail = f" ({last_failure['reason']}: {last_failure['message']})"
+        lines.append(f"{(end.get('t_s') or 0.0):9.1f} s  run ended: {status}{tail}")
+    return lines
+
+
+def _fault_text(fault: Any) -> str:
+    if not isinstance(fault, Mapping):
+        return str(fault)
+    params = ", ".join(f"{k}={v}" for k, v in (fault.get("params") or {}).items())
+    return f"{fault.get('kind')}({params})" + (f" for {fault['duration_s']:g} s" if fault.get("duration_s")
+                                              else "")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The command line
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("log", help="an MCAP log written by 'iauv run --log'")
+    parser.add_argument("--verify", action="store_true",
+                        help="check that the replay is identical to the recording (exit 1 if not)")
+    parser.add_argument("--timeline", action="store_true", help="print the recorded run as a timeline")
+    parser.add_argument("--mission", metavar="FILE", help="replay this (edited) mission instead of the "
+                                                          "recorded one and report the nodes that differ")
+    parser.add_argument("--json", action="store_true", help="print the comparison as JSON")
+
+
+def run_command(args: argparse.Namespace, out: Callable[[str], None] = print) -> int:
+    path = Path(args.log)
+    if not path.is_file():
+        raise CommandLineError(f"replay: no such log '{args.log}'")
+    if args.mission is not None and not Path(args.mission).is_file():
+        raise CommandLineError(f"--mission: no such file '{args.mission}'")
+    log = read_log(path)
+    if args.timeline:
+        for line in timeline(log):
+            out(line)
+        if not (args.verify or args.mission):
+            return 0
+    result = replay(log, args.mission)
+    if args.json:
+        out(json.dumps(_as_json(result), indent=2))
+    else:
+        for line in describe(result):
+            out(line)
+    return 1 if args.verify and not result.identical else 0
+
+
+def describe(result: ReplayResult) -> list[str]:
+    log = result.log
+    kept = "complete" if log.complete else "cut short"
+    lines = [f"replayed {result.compared_segments} of {len(log.ticks)} recorded segments ({kept} log); "
+             f"replay status {result.status or 'not finished (end of log)'}"]
+    if result.divergence is None:
+        lines.append("verify: identical")
+    else:
+        lines.append(f"verify: {result.divergence}")
+    for diff in result.differences:
+        expected = "absent" if diff.expected is None else " ".join(diff.expected) or "never ran"
+        got = "absent" if diff.got is None else " ".join(diff.got) or "never ran"
+        lines.append(f"differs: {diff.node}: recorded {expected}; replayed {got}")
+    return lines
+
+
+def _as_json(result: ReplayResult) -> dict[str, Any]:
+    div = result.divergence
+    return {
+        "identical": result.identical,
+        "status": result.status,
+        "complete_log": result.log.complete,
+        "compared_segments": result.compared_segments,
+        "divergence": None if div is None else {
+            "segment": div.segment, "tick": div.tick, "t_s": div.t_s, "what": div.what, "node": div.node,
+            "expected": div.expected, "got": div.got},
+        "differences": [{"node": d.node, "recorded": d.expected, "replayed": d.got}
+                        for d in result.differences],
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m executive.replay LOG ...`` (the same as ``iauv replay``)."""
+    from executive.cli import _Parser
+
+    parser = _Parser(prog="iauv replay", description="Replay a recorded run without the simulator.")
+    add_arguments(parser)
+    try:
+        return run_command(parser.parse_args(argv))
+    except InputError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+
+
+__all__ = ["OUTCOMES", "Divergence", "MissingInput", "NodeDifference", "ReplayExhausted", "ReplayResult",
+           "ReplayVehicle", "compare", "describe", "load_recorded_mission", "main", "node_differences",
+           "replay", "run_command", "timeline"]
+
+if __name__ == "__main__":
+    sys.exit(main())
