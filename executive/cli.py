@@ -81,8 +81,8 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--perception",
         choices=("images", "model"),
-        default="model",
-        help="render camera images and run the detectors, or use the detection error model",
+        default="images",
+        help="render camera images and run the detectors (default), or use the detection error model",
     )
     run.add_argument("--json", metavar="PATH|-", help="write the JSON summary to PATH, or to stdout with -")
     run.add_argument("--timeout-s", type=_positive_s, default=None, help="mission timeout (s, default 3600)")

@@ -232,4 +232,4 @@ def test_run_hands_the_seed_scenario_and_perception_mode_to_the_vehicle_factory(
         )
         == 0
     )
-    assert calls == [(11, str(scenario), "model")]
+    assert calls == [(11, str(scenario), "images")]   # image perception is the default

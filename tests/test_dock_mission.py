@@ -29,7 +29,8 @@ def run(tmp_path, *args):
 @pytest.mark.parametrize("scenario", [None, TANK_CURRENT])
 def test_dock_mission_docks_from_random_starts_with_homing_errors_below_paper_sigmas(tmp_path, seed,
                                                                                      scenario):
-    args = [DOCK, "--seed", str(seed)] + (["--scenario", scenario] if scenario else [])
+    args = [DOCK, "--seed", str(seed), "--perception", "model"]
+    args += ["--scenario", scenario] if scenario else []
     code, summary = run(tmp_path, *args)
     assert code == 0 and summary["status"] == "SUCCESS"
     assert summary["world"]["docked"] is True
@@ -53,7 +54,8 @@ def test_front_camera_blackout_during_homing_aborts_returns_to_approach_and_dock
 
 
 def test_a_panel_that_never_appears_ends_in_failure_with_the_reason_and_a_safe_vehicle(tmp_path):
-    code, summary = run(tmp_path, DOCK, "--seed", "2", "--scenario", f"{SCENARIOS}/panel_never_seen.yaml")
+    code, summary = run(tmp_path, DOCK, "--seed", "2", "--perception", "model", "--scenario",
+                        f"{SCENARIOS}/panel_never_seen.yaml")
     assert code == 1 and summary["status"] == "FAILURE"
     assert summary["failures"][-1]["reason"] == "PANEL_NOT_FOUND"
     assert summary["world"]["docked"] is False
@@ -61,7 +63,16 @@ def test_a_panel_that_never_appears_ends_in_failure_with_the_reason_and_a_safe_v
 
 
 def test_a_mission_timeout_stops_the_vehicle(tmp_path):
-    code, summary = run(tmp_path, DOCK, "--seed", "3", "--timeout-s", "8")
+    code, summary = run(tmp_path, DOCK, "--seed", "3", "--perception", "model", "--timeout-s", "8")
     assert code == 1 and summary["status"] == "FAILURE"
     assert summary["sim_time_s"] == pytest.approx(8.0, abs=0.2)
     assert summary["failures"][-1]["reason"] == "MISSION_TIMEOUT"
+
+
+def test_dock_mission_docks_with_image_perception_the_default(tmp_path):
+    """The real pipeline: rendered front-camera images, ORB detection, the filter, the controllers."""
+    code, summary = run(tmp_path, DOCK, "--seed", "4", "--scenario", TANK_CURRENT)
+    assert code == 0 and summary["world"]["docked"] is True
+    (docking,) = summary["dockings"]
+    for axis, sigma in PAPER_SIGMA.items():
+        assert abs(docking["homing_error"][axis]) < sigma, axis
