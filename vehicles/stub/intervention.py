@@ -96,7 +96,20 @@ def load_intervention_world_config(path: str | Path | None = None) -> Interventi
 
 
 class _Arm(StubArm):
-    """The stub arm, with the one thing contacts need: undoing a step the world does not allow."""
+    """The stub arm, with what contacts need (undoing a step the world does not allow) and a cheap step
+    while it stands still."""
+
+    def step(self, dt_s: float) -> bool:
+        """As :meth:`StubArm.step`; returns False (and only advances the clock) when nothing moves: no
+        command (or an expired one) and the jaw at its target."""
+        stale = self._t - self._cmd_t > self.cfg.command_timeout_s + 1e-12
+        if (stale or not self._cmd.any()) and self._jaw == self._jaw_target and dt_s > 0.0:
+            self._t += dt_s
+            if self._qdot.any():
+                self._qdot = np.zeros(N_JOINTS)
+            return False
+        super().step(dt_s)
+        return True
 
     def hold_joints(self, q_rad: ArrayLike, dt_s: float) -> None:
         """Put the joints back at ``q_rad`` (a stalled motion); the applied velocity becomes the change."""
@@ -145,7 +158,7 @@ class Intervention:
         self._T_world_dropped: Array | None = None
         self._was_closed = self.arm.jaw_closed
         # Readings.
-        self._reading = self.arm.read_encoders()
+        self._reading: Any = self.arm.read_encoders()
         self.servo_updates = 0
         self._stereo_camera: Any = None
         self._valve_detector: Any = None
@@ -190,13 +203,14 @@ class Intervention:
 
     def step(self, dt_s: float) -> None:
         q_prev = self.arm.q_true_rad
-        self.arm.step(dt_s)
+        if not self.arm.step(dt_s) and not self.connector_held:
+            return                       # nothing moved: the encoders read as before, no contact changes
         docked = bool(self._v.world.docked)
         T_P_body = self._T_P_body()
         T_P_tool = self._T_P_tool(T_P_body)
         self._valve(q_prev, T_P_tool, docked, dt_s)
-        self._connector(q_prev, T_P_body, docked, dt_s)
-        self._reading = self.arm.read_encoders()
+        self._connector(q_prev, T_P_body, T_P_tool, docked, dt_s)
+        self._reading = None             # read on demand
 
     def _valve(self, q_prev: Array, T_P_tool: Array, docked: bool, dt_s: float) -> None:
         dq4 = float(self.arm.q_true_rad[3] - q_prev[3])
@@ -214,10 +228,9 @@ class Intervention:
             q[3] = q_prev[3] + applied
             self.arm.hold_joints(q, dt_s)
 
-    def _connector(self, q_prev: Array, T_P_body: Array, docked: bool, dt_s: float) -> None:
+    def _connector(self, q_prev: Array, T_P_body: Array, T_P_tool: Array, docked: bool, dt_s: float) -> None:
         w = self.cfg
         closed = self.arm.jaw_closed
-        T_P_tool = self._T_P_tool(T_P_body)
         if closed and not self._was_closed and not self.connector_held and docked \
                 and self.connector_state != DROPPED:
             T_P_conn = self.T_P_connector()
@@ -227,7 +240,7 @@ class Intervention:
                 self._T_tool_conn = inv_T(T_P_tool) @ T_P_conn
         if not closed and self.connector_held:                       # released
             self.connector_held = False
-            if self.connector_state == FREE:
+            if self.connector_state == FREE and self._T_tool_conn is not None:
                 T_world_conn = self._v.world.T_world_panel @ T_P_tool @ self._T_tool_conn
                 T_world_conn[2, 3] += w.drop_depth_m
                 self._T_world_dropped = T_world_conn
@@ -267,12 +280,19 @@ class Intervention:
             elif lateral < FACE_HALF_SIZE_M:
                 # The stab's tip against the panel face beside the mouth: the arm cannot go on.
                 self.arm.hold_joints(q_prev, dt_s)
+        if self.connector_state == FREE:
+            self._T_P_conn = T_P_tool @ self._T_tool_conn
 
     # ------------------------------------------------------------------------------------------------------
     # The arm as the vehicle's software sees it
 
+    def _encoders(self) -> Any:
+        if self._reading is None:
+            self._reading = self.arm.read_encoders()
+        return self._reading
+
     def arm_state(self) -> ArmState:
-        r = self._reading
+        r = self._encoders()
         hall = np.asarray(r.hall_counts_rad, dtype=float)
         joints = self.estimator.joints(hall) if self.arm.initialised else hall.copy()
         return ArmState(t_s=float(self._v.world.t_s), joint_positions_rad=joints,
@@ -317,7 +337,7 @@ class Intervention:
         for det in out:
             if det.kind == DetectionKind.JAW_MARKER and self.arm.initialised \
                     and not self._v.world.fault_active("detection_dropout", detector="jaw_marker"):
-                if self.estimator.update(det.T_camera_object, self._reading.hall_counts_rad, t_s):
+                if self.estimator.update(det.T_camera_object, self._encoders().hall_counts_rad, t_s):
                     self.servo_updates += 1
         return out
 
