@@ -327,8 +327,7 @@ class EkfSlam(ExtendedKalmanFilter):
         """
         Rot, _, (_, _, cp, sp, cy, sy) = self._rot(rpy_rad)
         M, D = self._M, self._D
-        A = Rot * t
-        M[POS, VEL] = A                              # F = [[I, Rot t, 0], [0, I, 0], [0, 0, I]]
+        A = np.multiply(Rot, t, out=M[POS, VEL])     # F = [[I, Rot t, 0], [0, I, 0], [0, 0, I]]
         Av = A @ self.x[VEL]                         # Rot v t
         M[3, 12] = M[4, 13] = M[5, 14] = t           # G[3:6, 0:3] = I t
         if self._ahrs_noise:
@@ -471,7 +470,7 @@ class EkfSlam(ExtendedKalmanFilter):
         Rot, _, _ = self._rot(rpy_rad)
         H = self._H_lm                                      # eq. (4)
         H[0:3, LPOS] = Rot.T
-        H[0:3, POS] = -Rot.T
+        np.negative(Rot.T, out=H[0:3, POS])
         hx = H @ self.x                                     # h(x) = H x: eq. (4) is linear given Rot
         y = z - hx
         R_eff = self.landmark_noise(z, rpy_rad, R, h_p=hx[0:3, 0].tolist())
