@@ -1036,3 +1036,69 @@ class Trace:
         got = self.starts(node)
         if got != count:
             raise AssertionError(f"node '{node}' started {got} times, expected {count}")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The command line: ``iauv run ... --log PATH`` (and ``python -m executive.recorder``)
+
+
+def run_logged(args: Any, vehicle_factory: Callable[..., Any] | None = None,
+               progress: Callable[[str], None] | None = None) -> tuple[int, Any]:
+    """Run like ``iauv run`` with ``args`` (mission, scenario, seed, perception, timeout_s, log), recording
+    to ``args.log`` (or not, when it is None) and firing the scenario's node-triggered faults; SIGINT and
+    SIGTERM stop the run cleanly. Returns (exit status, result): 0 success, 1 failure, 130 interrupted."""
+    from executive.cli import _stub_factory, default_mission
+    from executive.loader import load_mission
+    from iauv.errors import CommandLineError
+
+    mission = load_mission(Path(args.mission) if args.mission else default_mission())
+    if args.scenario is not None and not Path(args.scenario).is_file():
+        raise CommandLineError(f"--scenario: no such file '{args.scenario}'")
+    log = getattr(args, "log", None)
+    if log is not None and not Path(log).parent.is_dir():
+        raise CommandLineError(f"--log: no such directory '{Path(log).parent}'")
+    factory = vehicle_factory or _stub_factory()
+    vehicle = factory(args.seed, args.scenario, perception=args.perception)
+    rng = np.random.default_rng([args.seed, 1])
+    run = RecordedRun(mission, vehicle, rng, seed=args.seed, log_path=log, scenario_path=args.scenario,
+                      keep=False, options={"perception": args.perception}, timeout_s=args.timeout_s,
+                      progress=progress)
+    result = run.run(handle_signals=True)
+    code = 0 if result.succeeded else (130 if result.status == "INTERRUPTED" else 1)
+    return code, result
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m executive.recorder MISSION --log PATH [--scenario FILE] [--seed N] [--perception M]
+    [--timeout-s S] [--json PATH|-] [--quiet]``: the same as ``iauv run ... --log PATH``."""
+    import sys
+
+    from executive.cli import _Parser, _positive_s, _seed
+    from iauv.errors import InputError
+
+    parser = _Parser(prog="iauv-record", description="Run a mission on the stub vehicle and record it.")
+    parser.add_argument("mission", nargs="?")
+    parser.add_argument("--log", required=True, metavar="PATH", help="the MCAP log to write")
+    parser.add_argument("--scenario")
+    parser.add_argument("--seed", type=_seed, default=0)
+    parser.add_argument("--perception", choices=("images", "model"), default="model")
+    parser.add_argument("--timeout-s", type=_positive_s, default=None)
+    parser.add_argument("--json", metavar="PATH|-")
+    parser.add_argument("--quiet", action="store_true")
+    try:
+        args = parser.parse_args(argv)
+        progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+        code, result = run_logged(args, progress=progress)
+    except InputError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    text = json.dumps(result.summary, indent=2)
+    if args.json == "-":
+        print(text)
+    elif args.json is not None:
+        Path(args.json).write_text(text + "\n", encoding="utf-8")
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
