@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -34,9 +34,8 @@ def test_noise_free_points_give_the_exact_rotation_and_translation(q, t, seed, n
     R_true = _rotation(q)
     t_true = 5.0 * np.asarray(t)
     A = np.random.default_rng(seed).normal(0.0, 0.1, (n, 3))
-    # Hypothesis may draw a nearly collinear cloud; those are refused, tested below.
-    if np.linalg.svd(A - A.mean(axis=0), compute_uv=False)[1] < 1e-3:
-        return
+    # A nearly collinear cloud is refused (tested below), not solved.
+    assume(np.linalg.svd(A - A.mean(axis=0), compute_uv=False)[1] > 1e-3)
     B = A @ R_true.T + t_true                     # eq. (7): B = R A + t
     R, t_est = rigid_transform(A, B)
     np.testing.assert_allclose(R, R_true, atol=1e-9)
