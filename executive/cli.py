@@ -95,6 +95,10 @@ def make_parser() -> argparse.ArgumentParser:
     behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
     behaviours.add_argument("--json", action="store_true", help="as JSON")
     sub.add_parser("schema", help="print the JSON Schema of mission files")
+    from executive import campaign, plots  # campaign and plot sub-commands live in their own modules
+
+    campaign.add_arguments(sub.add_parser("campaign", help="run a Monte Carlo campaign of seeded runs"))
+    plots.add_arguments(sub.add_parser("plot", help="draw the figures of a recorded run"))
     return parser
 
 
@@ -110,6 +114,10 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
             return 0
         if args.command == "behaviours":
             return _behaviours(args.json)
+        if args.command in ("campaign", "plot"):
+            from executive import campaign, plots
+
+            return (campaign if args.command == "campaign" else plots).main(args)
         print(json.dumps(mission_json_schema(), indent=2))
         return 0
     except InputError as exc:

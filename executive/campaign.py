@@ -1,0 +1,629 @@
+"""Monte Carlo campaigns: many seeded runs of one mission, their statistics beside the paper's.
+
+::
+
+    iauv campaign MISSION --runs N [--workers K] [--scenario FILE ...] [--seed S]
+                  [--perception images|model] [--timeout-s S] --out DIR [--scheduler ADDRESS] [--fresh]
+
+Trial ``i`` (0-based) runs with seed ``S + i`` exactly as ``iauv run MISSION --seed S+i --scenario FILE``
+would (the same vehicle factory and the same run generator ``default_rng([seed, 1])``), in a pool of
+``K`` local processes (``spawn`` start method) or, with ``--scheduler``, on a Dask distributed cluster.
+Given several ``--scenario`` files, trial ``i`` uses file ``i mod len(files)``: two files (still water and
+the tank current) give the paper's "half of the dockings with the current".
+
+``DIR`` receives:
+
+- ``campaign.json``: what the campaign is (mission, scenarios, perception, first seed, timeout): the key
+  that decides whether an existing ``DIR`` is resumed.
+- ``runs.csv``: one row a run (:data:`COLUMNS`), appended and flushed as each run completes, in completion
+  order; when the campaign ends it is rewritten sorted by seed, so the same first seed and the same number
+  of runs give the same file whatever the worker count. The wall-clock columns (:data:`WALL_COLUMNS`) are
+  the last ones and are the only ones that differ between two such campaigns.
+- ``summary.json``: :func:`campaign_statistics` of the rows of ``runs.csv`` (exactly: the rows are read
+  back from the file, floats written with ``repr``, before the statistics are computed).
+- the campaign plots (:func:`executive.plots.campaign_figures`) when matplotlib is installed.
+
+Resuming: when ``DIR`` already holds a ``campaign.json`` for the same mission file, scenario files,
+perception, first seed and timeout, the campaign resumes by default: runs already in ``runs.csv`` are not
+run again (a row cut short by a killed process is dropped and its seed re-run), and ``--runs`` may be larger
+than before to extend the campaign. A ``DIR`` holding a different campaign is an error (exit 2) unless
+``--fresh`` is given, which starts over. Ctrl-C stops the campaign: the finished rows stay in ``runs.csv``.
+
+Statistics (:func:`campaign_statistics`): success rate with its 95 % Wilson score interval; homing error
+mean and sample standard deviation (``ddof=1``) in x, y, z (m, in the docking waypoint's frame) and yaw, over
+the runs with a homing error; mean and 5/50/95th percentiles of the docking time (first docking, start of
+the docking to seated, successful dockings only) and of the mission (simulated) time; failure reasons
+counted. Percentiles are numpy's default linear interpolation.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from iauv.errors import CommandLineError
+
+# The paper's tank results (Palomeras et al., IROS 2014, sec. VIII; PARAMETERS.md).
+PAPER = {
+    "dockings": 12,
+    "successes": 11,
+    "with_current": 6,
+    "success_rate": 11 / 12,
+    "sigma_x_m": 0.0207,
+    "sigma_y_m": 0.0376,
+    "sigma_z_m": 0.019,
+    "sigma_yaw_deg": 0.76,
+    "mean_docking_time_s": 115.0,
+}
+
+WALL_COLUMNS = ("wall_time_s",)
+COLUMNS = (
+    "seed", "scenario", "status", "sim_time_s", "dockings", "docking_attempts", "docking_time_s",
+    "homing_x_m", "homing_y_m", "homing_z_m", "homing_yaw_rad", "failure_reasons", *WALL_COLUMNS,
+)
+_FLOAT_COLUMNS = ("sim_time_s", "docking_time_s", "homing_x_m", "homing_y_m", "homing_z_m", "homing_yaw_rad",
+                  "wall_time_s")
+_INT_COLUMNS = ("seed", "dockings", "docking_attempts")
+Z_95 = 1.959963984540054   # the 97.5th percentile of the standard normal
+
+
+# ---------------------------------------------------------------------------------------------------------
+# What a campaign is
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """Everything that decides the runs of a campaign, except how many there are."""
+
+    mission: str
+    scenarios: tuple[str, ...] = ()
+    perception: str = "model"
+    first_seed: int = 0
+    timeout_s: float | None = None
+
+    def scenario_for(self, index: int) -> str | None:
+        return self.scenarios[index % len(self.scenarios)] if self.scenarios else None
+
+    def key(self) -> dict[str, Any]:
+        return {"mission": str(Path(self.mission).resolve()),
+                "scenarios": [str(Path(s).resolve()) for s in self.scenarios],
+                "perception": self.perception, "first_seed": self.first_seed, "timeout_s": self.timeout_s}
+
+
+@dataclass
+class CampaignResult:
+    out_dir: Path
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any]
+    ran: int                      # runs performed by this call (the others were already in runs.csv)
+    interrupted: bool = False
+    figures: list[Path] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# One trial (runs in a worker process)
+
+
+@lru_cache(maxsize=8)
+def _mission(path: str) -> Any:
+    from executive.loader import load_mission
+
+    return load_mission(path)
+
+
+@lru_cache(maxsize=8)
+def _scenario(path: str) -> Any:
+    from vehicles.stub.scenario import load_scenario
+
+    return load_scenario(path)
+
+
+def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "model",
+              timeout_s: float | None = None) -> dict[str, Any]:
+    """One run, as ``iauv run`` does it; returns its ``runs.csv`` row. An exception inside the run is a row
+    with status ``ERROR`` and the exception's type as failure reason, so one broken run does not end a
+    campaign."""
+    from executive.runner import MissionRunner
+    from vehicles.stub.vehicle import make_stub_vehicle
+
+    wall_start = time.perf_counter()
+    scenario_name = ""
+    try:
+        loaded = _scenario(scenario) if scenario is not None else None
+        scenario_name = getattr(loaded, "name", "") or ""
+        vehicle = make_stub_vehicle(seed, loaded, perception=perception)
+        rng = np.random.default_rng([seed, 1])
+        result = MissionRunner(_mission(mission), vehicle, rng, seed=seed, timeout_s=timeout_s).run()
+        row = row_from_summary(result.summary)
+    except Exception as exc:  # noqa: BLE001 - recorded in the row, the campaign goes on
+        row = {c: None for c in COLUMNS}
+        row.update(seed=seed, status="ERROR", dockings=0, docking_attempts=0,
+                   failure_reasons=f"EXCEPTION_{type(exc).__name__}")
+    row["seed"] = int(seed)
+    row["scenario"] = scenario_name
+    row["wall_time_s"] = time.perf_counter() - wall_start
+    return row
+
+
+def row_from_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``runs.csv`` row of a run's JSON summary (``executive/report.py``). Docking numbers are those of
+    the first docking entry; ``docking_attempts`` counts the attempts of all of them."""
+    dockings = list(summary.get("dockings") or [])
+    first = dockings[0] if dockings else None
+    docking_time = None
+    homing: Mapping[str, Any] = {}
+    if first is not None:
+        if first.get("status") == "SUCCESS" and first.get("end_s") is not None:
+            docking_time = float(first["end_s"]) - float(first["start_s"])
+        homing = first.get("homing_error") or {}
+    reasons = [str(f["reason"]) for f in summary.get("failures") or []]
+    return {
+        "seed": summary.get("seed"),
+        "scenario": "",
+        "status": summary.get("status"),
+        "sim_time_s": summary.get("sim_time_s"),
+        "dockings": len(dockings),
+        "docking_attempts": sum(int(d.get("attempts", 0)) for d in dockings),
+        "docking_time_s": docking_time,
+        "homing_x_m": homing.get("x_m"),
+        "homing_y_m": homing.get("y_m"),
+        "homing_z_m": homing.get("z_m"),
+        "homing_yaw_rad": homing.get("yaw_rad"),
+        "failure_reasons": ";".join(reasons),
+        "wall_time_s": summary.get("wall_time_s"),
+    }
+
+
+# ---------------------------------------------------------------------------------------------------------
+# runs.csv
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ""
+    return str(value)
+
+
+def format_row(row: Mapping[str, Any]) -> str:
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="\n").writerow([_cell(row.get(c)) for c in COLUMNS])
+    return buffer.getvalue()
+
+
+def _parse(name: str, text: str) -> Any:
+    if name in _FLOAT_COLUMNS:
+        return float(text) if text != "" else None
+    if name in _INT_COLUMNS:
+        return int(text)
+    return text
+
+
+def read_rows(path: str | Path) -> list[dict[str, Any]]:
+    """The complete rows of a ``runs.csv``; a last line cut short (a killed campaign) is left out."""
+    text = Path(path).read_text(encoding="utf-8")
+    lines = text.splitlines(keepends=True)
+    if not lines:
+        return []
+    header = next(csv.reader([lines[0]]))
+    if tuple(header) != COLUMNS:
+        raise CommandLineError(f"{path}: not a runs.csv of this version (columns {','.join(header)})")
+    rows = []
+    for number, line in enumerate(lines[1:], start=2):
+        if not line.endswith("\n"):
+            break   # the row being written when the campaign was killed
+        cells = next(csv.reader([line]))
+        if len(cells) != len(COLUMNS):
+            raise CommandLineError(f"{path}:{number}: expected {len(COLUMNS)} cells, got {len(cells)}")
+        try:
+            rows.append({c: _parse(c, v) for c, v in zip(COLUMNS, cells, strict=True)})
+        except ValueError as exc:
+            raise CommandLineError(f"{path}:{number}: {exc}") from None
+    return rows
+
+
+def write_rows(path: str | Path, rows: Iterable[Mapping[str, Any]]) -> None:
+    """Write a complete ``runs.csv`` (header and rows) atomically."""
+    path = Path(path)
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", encoding="utf-8", newline="") as fh:
+        fh.write(",".join(COLUMNS) + "\n")
+        for row in rows:
+            fh.write(format_row(row))
+    os.replace(tmp, path)
+
+
+def deterministic_rows(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The rows without the wall-clock columns: what the same seeds must reproduce exactly."""
+    return [{c: r[c] for c in COLUMNS if c not in WALL_COLUMNS} for r in rows]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Statistics
+
+
+def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (Wilson 1927); (0, 1) for n = 0."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _distribution(values: Sequence[float]) -> dict[str, float | int | None]:
+    if not values:
+        return {"n": 0, "mean": None, "std": None, "p5": None, "p50": None, "p95": None,
+                "min": None, "max": None}
+    a = np.asarray(values, dtype=float)
+    p5, p50, p95 = np.percentile(a, [5, 50, 95])
+    std = float(a.std(ddof=1)) if a.size > 1 else None
+    return {"n": int(a.size), "mean": float(a.mean()), "std": std, "p5": float(p5), "p50": float(p50),
+            "p95": float(p95), "min": float(a.min()), "max": float(a.max())}
+
+
+def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The campaign's statistics from its ``runs.csv`` rows (see the module docstring)."""
+    n = len(rows)
+    successes = sum(1 for r in rows if r["status"] == "SUCCESS")
+    low, high = wilson_interval(successes, n)
+    homed = [r for r in rows if r["homing_x_m"] is not None]
+    homing: dict[str, Any] = {"n": len(homed)}
+    for axis in ("x", "y", "z"):
+        values = np.array([r[f"homing_{axis}_m"] for r in homed], dtype=float)
+        homing[f"mean_{axis}_m"] = float(values.mean()) if values.size else None
+        homing[f"sigma_{axis}_m"] = float(values.std(ddof=1)) if values.size > 1 else None
+    yaw = np.array([r["homing_yaw_rad"] for r in homed], dtype=float)
+    homing["mean_yaw_deg"] = float(np.degrees(yaw.mean())) if yaw.size else None
+    homing["sigma_yaw_deg"] = float(np.degrees(yaw.std(ddof=1))) if yaw.size > 1 else None
+    docking_times = [r["docking_time_s"] for r in rows if r["docking_time_s"] is not None]
+    mission_times = [r["sim_time_s"] for r in rows if r["sim_time_s"] is not None]
+    failed = [r for r in rows if r["status"] != "SUCCESS"]
+    every: Counter[str] = Counter()
+    for r in rows:
+        every.update(set(filter(None, r["failure_reasons"].split(";"))))
+    final = Counter((r["failure_reasons"].split(";")[-1] or "NONE") for r in failed)
+    by_scenario: dict[str, dict[str, Any]] = {}
+    for name in sorted({r["scenario"] for r in rows}):
+        subset = [r for r in rows if r["scenario"] == name]
+        ok = sum(1 for r in subset if r["status"] == "SUCCESS")
+        by_scenario[name] = {"runs": len(subset), "successes": ok, "success_rate": ok / len(subset)}
+    return {
+        "runs": n,
+        "successes": successes,
+        "success_rate": successes / n if n else None,
+        "success_rate_ci95": [low, high],
+        "by_scenario": by_scenario,
+        "homing": homing,
+        "docking_attempts_mean": float(np.mean([r["docking_attempts"] for r in rows])) if n else None,
+        "docking_time_s": _distribution(docking_times),
+        "mission_time_s": _distribution(mission_times),
+        "failure_reasons": dict(sorted(every.items())),
+        "final_failure_reasons": dict(sorted(final.items())),
+    }
+
+
+def statistics_from_csv(path: str | Path) -> dict[str, Any]:
+    return campaign_statistics(read_rows(path))
+
+
+def summary_table(stats: Mapping[str, Any]) -> str:
+    """The campaign's numbers beside the paper's, as a text table."""
+    h = stats["homing"]
+    d = stats["docking_time_s"]
+
+    def cm(v: float | None) -> str:
+        return "-" if v is None else f"{100 * v:.2f} cm"
+
+    def num(v: float | None, fmt: str) -> str:
+        return "-" if v is None else format(v, fmt)
+
+    low, high = stats["success_rate_ci95"]
+    rate = stats["success_rate"]
+    lines = [
+        ("quantity", "this campaign", "paper (sec. VIII)"),
+        ("dockings / runs", f"{stats['successes']} of {stats['runs']}", "11 of 12"),
+        ("success rate (95 % CI)",
+         "-" if rate is None else f"{100 * rate:.1f} % ({100 * low:.1f}-{100 * high:.1f} %)", "91.7 %"),
+        ("homing sigma x", cm(h["sigma_x_m"]), "2.07 cm"),
+        ("homing sigma y", cm(h["sigma_y_m"]), "3.76 cm"),
+        ("homing sigma z", cm(h["sigma_z_m"]), "1.9 cm"),
+        ("homing sigma yaw", num(h["sigma_yaw_deg"], ".2f") + (" deg" if h["sigma_yaw_deg"] else ""),
+         "0.76 deg"),
+        ("mean docking time", num(d["mean"], ".1f") + (" s" if d["mean"] is not None else ""), "115 s"),
+        ("docking time p5 / p50 / p95",
+         "-" if d["n"] == 0 else f"{d['p5']:.1f} / {d['p50']:.1f} / {d['p95']:.1f} s", "-"),
+        ("mission time mean", num(stats["mission_time_s"]["mean"], ".1f") + " s", "-"),
+    ]
+    reasons = stats["final_failure_reasons"]
+    if reasons:
+        lines.append(("failures (final reason)", ", ".join(f"{k} x{v}" for k, v in reasons.items()), "1"))
+    widths = [max(len(row[i]) for row in lines) for i in range(3)]
+    out = [" | ".join(cell.ljust(widths[i]) for i, cell in enumerate(row)).rstrip() for row in lines]
+    out.insert(1, "-+-".join("-" * w for w in widths))
+    return "\n".join(out)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Running
+
+
+class _Progress:
+    """One status line on stderr: runs done, success so far, time left."""
+
+    def __init__(self, total: int, done: int, successes: int, stream: Any, enabled: bool) -> None:
+        self.total, self.done, self.successes = total, done, successes
+        self.start_done = done
+        self.stream = stream
+        self.enabled = enabled
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+        self.last_line = 0.0
+
+    def update(self, row: Mapping[str, Any]) -> None:
+        self.done += 1
+        self.successes += row["status"] == "SUCCESS"
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        new = self.done - self.start_done
+        left = (now - self.t0) / new * (self.total - self.done) if new else float("nan")
+        rate = 100.0 * self.successes / self.done
+        text = (f"campaign: {self.done}/{self.total} runs, {self.successes} succeeded ({rate:.1f} %), "
+                f"{_clock(left)} left")
+        if self.tty:
+            self.stream.write("\r" + text.ljust(78))
+            if self.done == self.total:
+                self.stream.write("\n")
+        elif now - self.last_line >= 5.0 or self.done == self.total:
+            self.stream.write(text + "\n")
+            self.last_line = now
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled and self.tty and self.done != self.total:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--:--"
+    s = int(round(seconds))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+
+
+def _local_results(jobs: Sequence[tuple], workers: int) -> Iterator[dict[str, Any]]:
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    if workers == 1:   # in this process: no pool to start
+        for job in jobs:
+            yield run_trial(*job)
+        return
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        queue = list(jobs)
+        running = set()
+        while queue or running:
+            while queue and len(running) < 2 * workers:   # a bounded queue: Ctrl-C cancels little work
+                running.add(pool.submit(run_trial, *queue.pop(0)))
+            done, running = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def connect_scheduler(address: str) -> Any:
+    """A ``distributed.Client`` on ``address``; a one-line :class:`CommandLineError` when dask is missing or
+    no scheduler answers there."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise CommandLineError("--scheduler needs dask distributed: "
+                               "pip install 'dask[distributed]'") from None
+    try:
+        return Client(address, timeout="10s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        raise CommandLineError(f"--scheduler: cannot connect to '{address}': {text}") from None
+
+
+def _dask_results(jobs: Sequence[tuple], client: Any) -> Iterator[dict[str, Any]]:
+    from distributed import as_completed
+
+    futures = [client.submit(run_trial, *job, pure=False) for job in jobs]
+    try:
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.cancel([f for f in futures if not f.done()])
+
+
+def _prepare_dir(out_dir: Path, spec: CampaignSpec, fresh: bool) -> list[dict[str, Any]]:
+    """Make ``out_dir`` ready; returns the rows already finished there (resumed campaign)."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CommandLineError(f"--out: '{out_dir}' exists and is not a directory")
+    if not out_dir.parent.is_dir():
+        raise CommandLineError(f"--out: no such directory '{out_dir.parent}'")
+    out_dir.mkdir(exist_ok=True)
+    spec_path, runs_path = out_dir / "campaign.json", out_dir / "runs.csv"
+    rows: list[dict[str, Any]] = []
+    if spec_path.is_file() and not fresh:
+        try:
+            previous = json.loads(spec_path.read_text(encoding="utf-8"))
+        except ValueError:
+            raise CommandLineError(f"{spec_path}: not a campaign description; "
+                                   "use --fresh to start over") from None
+        if previous != spec.key():
+            changed = sorted(k for k in spec.key() if previous.get(k) != spec.key()[k])
+            raise CommandLineError(f"--out: '{out_dir}' holds a different campaign ({', '.join(changed)} "
+                                   "differ); use another --out or --fresh to start over")
+        if runs_path.is_file():
+            rows = read_rows(runs_path)
+    elif runs_path.is_file() and not fresh:
+        raise CommandLineError(f"--out: '{out_dir}' has a runs.csv but no campaign.json; use --fresh")
+    spec_path.write_text(json.dumps(spec.key(), indent=2) + "\n", encoding="utf-8")
+    write_rows(runs_path, rows)   # drops a cut-short last row
+    return rows
+
+
+def run_campaign(spec: CampaignSpec, runs: int, out_dir: str | Path, *, workers: int = 1,
+                 scheduler: str | None = None, client: Any = None, fresh: bool = False,
+                 progress: bool = True, stream: Any = None, plots: bool = True,
+                 stop_after: int | None = None,
+                 on_row: Callable[[dict[str, Any]], None] | None = None) -> CampaignResult:
+    """Run (or resume) a campaign of ``runs`` trials into ``out_dir``.
+
+    ``scheduler`` (an address) or ``client`` (a ``distributed.Client``) sends the trials to Dask instead of
+    ``workers`` local processes. ``stop_after`` stops after that many new runs, as an interruption would
+    (the result has ``interrupted=True``; a later call resumes). ``on_row`` is called with each new row.
+    """
+    if runs < 1:
+        raise CommandLineError(f"--runs: expected at least 1 run, got {runs}")
+    if workers < 1:
+        raise CommandLineError(f"--workers: expected at least 1 worker, got {workers}")
+    _check_inputs(spec)
+    out = Path(out_dir)
+    seeds = [spec.first_seed + i for i in range(runs)]
+    if seeds[-1] >= 2**63:
+        raise CommandLineError("--seed: the campaign's seeds must stay below 2^63")
+    own_client = None
+    if scheduler is not None and client is None:
+        own_client = client = connect_scheduler(scheduler)
+    try:
+        existing = _prepare_dir(out, spec, fresh)
+        done_seeds = {r["seed"] for r in existing}
+        jobs = [(spec.mission, spec.scenario_for(i), seed, spec.perception, spec.timeout_s)
+                for i, seed in enumerate(seeds) if seed not in done_seeds]
+        if stop_after is not None:
+            interrupted = len(jobs) > stop_after
+            jobs = jobs[:stop_after]
+        else:
+            interrupted = False
+        in_range = [r for r in existing if r["seed"] in set(seeds)]
+        meter = _Progress(runs, len(in_range), sum(r["status"] == "SUCCESS" for r in in_range),
+                          stream or sys.stderr, progress)
+        results = _dask_results(jobs, client) if client is not None else _local_results(jobs, workers)
+        new_rows: list[dict[str, Any]] = []
+        try:
+            with open(out / "runs.csv", "a", encoding="utf-8", newline="") as fh:
+                for row in results:
+                    fh.write(format_row(row))
+                    fh.flush()
+                    new_rows.append(row)
+                    meter.update(row)
+                    if on_row is not None:
+                        on_row(row)
+        finally:
+            meter.close()
+            if hasattr(results, "close"):
+                results.close()
+    finally:
+        if own_client is not None:
+            own_client.close()
+    return finish_campaign(out, seeds, ran=len(new_rows), interrupted=interrupted, plots=plots)
+
+
+def finish_campaign(out: Path, seeds: Sequence[int], *, ran: int = 0, interrupted: bool = False,
+                    plots: bool = True) -> CampaignResult:
+    """Sort ``runs.csv`` by seed, read it back, write ``summary.json`` (and the plots) for ``seeds``."""
+    runs_path = out / "runs.csv"
+    rows = sorted(read_rows(runs_path), key=lambda r: r["seed"])
+    write_rows(runs_path, rows)
+    wanted = set(seeds)
+    rows = [r for r in read_rows(runs_path) if r["seed"] in wanted]
+    stats = campaign_statistics(rows)
+    summary = {"campaign": json.loads((out / "campaign.json").read_text(encoding="utf-8")),
+               "seeds": [seeds[0], seeds[-1]], "complete": len(rows) == len(seeds),
+               "paper": PAPER, "statistics": stats}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    figures: list[Path] = []
+    if plots and rows:
+        try:
+            from executive.plots import campaign_figures
+        except ImportError:   # matplotlib is an optional extra
+            pass
+        else:
+            figures = campaign_figures(rows, out)
+    return CampaignResult(out_dir=out, rows=rows, summary=summary, ran=ran, interrupted=interrupted,
+                          figures=figures)
+
+
+def _check_inputs(spec: CampaignSpec) -> None:
+    from executive.loader import load_mission
+
+    if spec.perception not in ("images", "model"):
+        raise CommandLineError(f"--perception: expected images or model, got '{spec.perception}'")
+    if not Path(spec.mission).is_file():
+        raise CommandLineError(f"no such mission file '{spec.mission}'")
+    load_mission(spec.mission)   # a bad mission is a located error now, not N failed runs
+    for scenario in spec.scenarios:
+        if not Path(scenario).is_file():
+            raise CommandLineError(f"--scenario: no such file '{scenario}'")
+        _scenario(str(scenario))
+    if spec.timeout_s is not None and not spec.timeout_s > 0:
+        raise CommandLineError(f"--timeout-s: expected seconds > 0, got {spec.timeout_s}")
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Command line (registered by executive/cli.py)
+
+
+def add_arguments(parser: Any) -> None:
+    parser.add_argument("mission", help="mission file")
+    parser.add_argument("--runs", type=int, required=True, help="number of runs (seeds S, S+1, ...)")
+    parser.add_argument("--workers", type=int, default=max(1, min(os.cpu_count() or 1, 8)),
+                        help="local worker processes (default: the CPU count, at most 8)")
+    parser.add_argument("--scenario", action="append", default=[], metavar="FILE",
+                        help="scenario file; give it several times to alternate scenarios run by run")
+    parser.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    parser.add_argument("--perception", choices=("images", "model"), default="model")
+    parser.add_argument("--timeout-s", type=float, default=None, help="mission timeout per run (s)")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (tcp://host:port)")
+    parser.add_argument("--fresh", action="store_true", help="start over in DIR instead of resuming")
+    parser.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def main(args: Any) -> int:
+    """``iauv campaign``: 0 when every run succeeded, 1 otherwise, 2 on bad input (raised)."""
+    if args.seed < 0:
+        raise CommandLineError(f"--seed: expected a whole number >= 0, got {args.seed}")
+    spec = CampaignSpec(mission=args.mission, scenarios=tuple(args.scenario), perception=args.perception,
+                        first_seed=args.seed, timeout_s=args.timeout_s)
+    try:
+        result = run_campaign(spec, args.runs, args.out, workers=args.workers, scheduler=args.scheduler,
+                              fresh=args.fresh, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"iauv campaign: interrupted; finished runs are in {Path(args.out) / 'runs.csv'}; "
+              "run the same command again to resume", file=sys.stderr)
+        return 130
+    print(summary_table(result.summary["statistics"]))
+    for figure in result.figures:
+        print(f"figure: {figure}")
+    stats = result.summary["statistics"]
+    return 0 if stats["successes"] == stats["runs"] else 1
+
+
+__all__ = ["COLUMNS", "PAPER", "WALL_COLUMNS", "CampaignResult", "CampaignSpec",
+           "campaign_statistics", "connect_scheduler", "deterministic_rows", "finish_campaign", "read_rows",
+           "row_from_summary", "run_campaign", "run_trial", "statistics_from_csv", "summary_table",
+           "wilson_interval", "write_rows"]
