@@ -4,11 +4,12 @@
 features detected in the a priori known template. When a sufficient number of these features are matched,
 the position/orientation of the panel can be accurately estimated." The pipeline here:
 
-1. ORB features of the template, computed once, at several template scales (full size, 1/2, 1/4) so that
-   the panel is matched from close up to several metres away; each template keypoint is stored as a
-   point on the panel face in metres (frame P, x = 0).
+1. ORB features of the template, computed once, at several template scales (full size, 1/2, 1/4, 1/8) so
+   that the panel is matched from 0.3 m to 6-7 m; each template keypoint is stored as a point on the
+   panel face in metres (frame P, x = 0).
 2. ORB on the image (or on the region ``roi_hint`` around where the filter predicts the panel).
-3. Brute-force Hamming k-NN (k = 2) matching with Lowe's ratio test.
+3. Brute-force Hamming k-NN (k = 2) matching with Lowe's ratio test, against all template scales, or,
+   with a region hint, only those whose size can match the panel's expected size in the image.
 4. RANSAC homography from panel-face metres to pixels; plausibility checks on it (enough inliers, the
    projected texture outline is a convex, non-degenerate quadrilateral of reasonable size).
 5. Pose of P in the camera from the inlier correspondences: ``cv2.solvePnP`` with IPPE (planar), refined
@@ -17,8 +18,9 @@ the position/orientation of the panel can be accurately estimated." The pipeline
    template mip level onto the image from that pose's homography, then IPPE on a grid of texture points
    through the refined homography. ORB keypoints sit on pyramid grids (at the template's 1/8 scale a
    keypoint is only good to ~1 cm on the panel), so the feature pose is tilted by up to a few degrees;
-   the refinement brings that to a few tenths. It is dropped, keeping the feature pose, when ECC fails,
-   correlates poorly (an occluded panel) or moves the outline more than a few pixels.
+   the refinement brings that to a few tenths. When the whole texture correlates poorly (part of it is
+   hidden) the alignment is redone on the matched region only; when that fails too, or moves the matched
+   region more than a few pixels, the feature pose is kept.
 7. Checks that the panel is in front of the camera, facing it, within the range and with a small
    reprojection error of the features; an unrefined pose whose tilt is poorly determined (features on a
    small part of a mostly hidden panel) is dropped.
@@ -35,7 +37,12 @@ P in the camera frame and a small rotation vector about the camera axes (``R = e
 not on roll-pitch-yaw of ``T_camera_object``: a panel facing the camera sits exactly at the ZYX gimbal
 lock of that rotation (pitch = -90 deg), where roll-pitch-yaw covariances are undefined.
 
-Algorithmic defaults are in ``vehicles/config/cameras.yaml`` ``panel_detector``.
+Algorithmic defaults are in ``vehicles/config/cameras.yaml`` ``panel_detector``. On rendered 640 x 480
+images (``tests/test_panel_detector.py``) the position error is about a millimetre at 2 m (95th
+percentile < 5 mm within 2.5 m) and the rotation error a few tenths of a degree; with a region hint a
+frame takes well under 16 ms on one core (``benchmarks/bench_panel.py``). A blank, noisy, texture-free or
+wrong-texture image gives None. Simplification: rendered images have no lens distortion, motion blur or
+changing light, so real images would do worse.
 
     detector = PanelDetector.from_config()
     detection = detector.detect(image, t_s=12.4, roi_hint=(200, 150, 460, 340))
