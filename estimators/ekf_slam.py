@@ -515,8 +515,8 @@ class EkfSlam(ExtendedKalmanFilter):
         Reference: filterpy's ``update()`` with the dense H (Joseph form).
         """
         if self.structured:
-            PHt = self.P[:, cols]
-            return self._apply(y, PHt, PHt[cols] + R)
+            P = self.P
+            return self._apply(y, P[:, cols], P[cols, cols] + R)
         PHt = self.P @ H.T
         S = H @ PHt + R
         if not self._gate_accepts(y, S):
