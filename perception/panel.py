@@ -66,6 +66,7 @@ from vehicles.layout import PanelConfig, load_panel
 from vehicles.stub.camera_config import CameraIntrinsics, PanelDetectorConfig, load_camera_config
 
 RoiHint = Sequence[float]   # (x0, y0, x1, y1) in pixels
+_RANSAC_SEED = 20140914
 
 
 def _rodrigues_left(R: Array, r: Array) -> Array:
@@ -225,6 +226,9 @@ class PanelDetector:
             return None
         uv = np.array([kps[i].pt for i in q_idx], dtype=np.float64) + (ox, oy)
         yz = points_m[t_idx]
+        # RANSAC draws from OpenCV's global generator: reseed it so that a detection depends on the image
+        # only, not on what ran before (runs stay reproducible from their seed).
+        cv2.setRNGSeed(_RANSAC_SEED)
         H, inl = cv2.findHomography(yz, uv, cv2.RANSAC, c.ransac_threshold_px, maxIters=c.ransac_iterations,
                                     confidence=0.999)
         if H is None or inl is None:

@@ -139,6 +139,14 @@ def test_detection_carries_kind_camera_inliers_and_a_covariance_that_covers_the_
     assert within >= 0.8 * total      # a 3-sigma box holds most errors: the covariance is not overconfident
 
 
+def test_detection_depends_on_the_image_only(frames, detector):
+    _, _, image, roi = frames[0]
+    first = detector.detect(image, 0.0, roi)
+    cv2.randu(np.zeros(100), 0.0, 1.0)             # advance OpenCV's global generator (RANSAC uses it)
+    second = detector.detect(image, 0.0, roi)
+    assert np.array_equal(first.T_camera_object, second.T_camera_object)
+
+
 def test_depth_is_the_least_certain_axis(envelope):
     for _, _, det, _ in envelope:
         if det is not None:
