@@ -205,6 +205,15 @@ def test_distance_map_grows_towards_the_far_side_of_an_oblique_panel(camera):
     assert abs(left - right) > 0.1              # one side of the structure is nearer than the other
 
 
+def test_panel_seen_from_behind_shows_its_plain_back(camera):
+    panel = load_panel()
+    T_world_body = vehicle_in_panel(1.5, yaw_rad=math.pi)        # behind the structure, looking at it
+    clean, distance = camera.render_clean(camera.T_camera_panel(T_world_body, T_world_panel(panel)))
+    seen = np.isfinite(distance)
+    assert seen.mean() > 0.2
+    assert clean[seen].std(axis=0).max() < 3.0                    # one plain colour: no texture, no funnels
+
+
 def test_front_camera_render_is_reproducible_from_the_seed(camera):
     panel = load_panel()
     T_world_body = vehicle_in_panel(-2.5, y_m=0.2, yaw_rad=0.1)

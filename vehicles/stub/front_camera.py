@@ -4,6 +4,7 @@ The scene is planar pieces in the panel frame P (``vehicles/config/panel.yaml``)
 (``perception/data/panel_texture.png``, 0.8 x 0.6 m, on the face x = 0), the plain grey structure around
 it, the three funnel mouths (muted yellow rings with a dark throat), and the two lower panels that carry
 the valve and the connector (plain plates at the valve's depth in x). Everything else is open water.
+From behind the face only the structure's plain back is drawn.
 Pieces are clipped against the camera's near plane and projected with the pinhole intrinsics from
 ``vehicles/config/cameras.yaml`` at the mount ``vehicles.layout.T_body_front_camera``, so the field of
 view is respected: the panel leaves the image when the vehicle turns away and is cut when close.
@@ -127,9 +128,12 @@ class FrontCamera:
             draw_polygon(image, poly, LOWER_PANEL_BGR)
             draw_polygon(lower, poly, 255)
         poly = project_polygon(K, T_camera_panel, self._structure)
+        # Seen from behind (camera beyond the face, x > 0 in P) the structure shows its plain back.
+        from_front = float(inv_T(T_camera_panel)[0, 3]) < 0.0
         if poly is not None:
             draw_polygon(image, poly, STRUCTURE_BGR)
             draw_polygon(upper, poly, 255)
+        if poly is not None and from_front:
             self._draw_texture(image, T_camera_panel)
             for rings, colour in zip(zip(*self._funnels, strict=True),
                                      (FUNNEL_BGR, FUNNEL_INNER_BGR, THROAT_BGR), strict=True):
