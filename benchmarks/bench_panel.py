@@ -4,6 +4,7 @@
   (``PanelDetector.from_config()``, with the region hint predicted from a pose estimate a few centimetres
   and about a degree off the truth, as the navigation filter gives), on 640 x 480 rendered images with
   the camera about 2 m from the panel.
+- ``panel_fps_no_hint``: the same without the region hint (the first detection, or after a loss).
 - ``front_render_fps``: frames per second of :meth:`vehicles.stub.front_camera.FrontCamera.render` for the
   same views.
 
@@ -64,8 +65,7 @@ def _one_thread(measure):
     return wrapped
 
 
-@_one_thread
-def panel_fps() -> float:
+def _panel_frames() -> tuple[PanelDetector, list[tuple[np.ndarray, tuple | None]]]:
     rng = np.random.default_rng(7)
     camera, T_wp, poses = _views(rng)
     detector = PanelDetector.from_config()
@@ -80,7 +80,19 @@ def panel_fps() -> float:
     found = sum(detector.detect(image, 0.0, roi) is not None for image, roi in frames)
     if found < 0.9 * len(frames):
         raise RuntimeError(f"the detector found the panel in only {found} of {len(frames)} benchmark frames")
+    return detector, frames
+
+
+@_one_thread
+def panel_fps() -> float:
+    detector, frames = _panel_frames()
     return _rate(lambda frame: detector.detect(frame[0], 0.0, frame[1]), frames)
+
+
+@_one_thread
+def panel_fps_no_hint() -> float:
+    detector, frames = _panel_frames()
+    return _rate(lambda frame: detector.detect(frame[0], 0.0), frames)
 
 
 @_one_thread
@@ -90,4 +102,8 @@ def front_render_fps() -> float:
     return _rate(lambda T_world_body: camera.render(T_world_body, T_wp, rng), poses)
 
 
-METRICS = {"panel_fps": panel_fps, "front_render_fps": front_render_fps}
+METRICS = {
+    "panel_fps": panel_fps,
+    "panel_fps_no_hint": panel_fps_no_hint,
+    "front_render_fps": front_render_fps,
+}

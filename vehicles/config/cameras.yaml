@@ -28,7 +28,7 @@ underwater:              # how a rendered image is made to look underwater (this
   noise_std: 3.0                          # sensor noise, std in 8-bit grey levels
 
 panel_detector:          # ORB panel detection (paper sec. III); values are this project's choices, tuned
-                         # on rendered images at 1-4 m so that accuracy holds and a frame takes < 16 ms
+                         # on rendered images at 0.4-7 m so that accuracy holds and a frame takes < 16 ms
   n_features: 300        # ORB keypoints per image (the paper gives no number; fewer is faster)
   scale_factor: 1.2      # ORB pyramid ratio (OpenCV's default)
   n_levels: 6            # ORB pyramid levels on the image
