@@ -1,0 +1,243 @@
+"""The run recorder: what a log holds, that recording leaves the run unchanged, per-tick flushing, the
+exact encodings, and a clean end on SIGTERM."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from executive.loader import load_mission, parse_mission
+from executive.recorder import (
+    TOPIC_INPUTS,
+    TOPIC_TICK,
+    TOPIC_TREE,
+    RecordedRun,
+    decode_arm,
+    decode_detection,
+    decode_navigation,
+    decode_request,
+    encode_arm,
+    encode_detection,
+    encode_navigation,
+    encode_request,
+    read_log,
+)
+from executive.replay import replay
+from executive.runner import MissionRunner
+from vehicles.hal import (
+    ArmState,
+    Detection,
+    DetectionKind,
+    LandmarkEstimate,
+    MotionRequest,
+    NavigationEstimate,
+    Priority,
+    RequestKind,
+)
+from vehicles.stub.vehicle import make_stub_vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCK = ROOT / "missions" / "dock.yaml"
+
+BLACKBOARD = """\
+mission: blackboard
+tree:
+  name: root
+  sequence:
+    - set_blackboard: {key: plan.step, value: 1}
+    - wait: {duration_s: 0.3}
+    - set_blackboard: {key: plan.step, value: 2}
+    - wait: {duration_s: 0.3}
+"""
+
+
+def recorded_dock(seed, log_path=None, **kwargs):
+    run = RecordedRun(load_mission(DOCK), make_stub_vehicle(seed), np.random.default_rng([seed, 1]),
+                      seed=seed, log_path=log_path, **kwargs)
+    return run, run.run()
+
+
+def test_recording_leaves_the_run_unchanged():
+    plain = MissionRunner(load_mission(DOCK), make_stub_vehicle(4), np.random.default_rng([4, 1]),
+                          seed=4).run()
+    _, logged = recorded_dock(4)
+    for key in ("status", "ticks", "sim_time_s", "failures", "phases", "dockings"):
+        assert logged.summary[key] == plain.summary[key], key
+    assert logged.summary["world"]["vehicle"] == plain.summary["world"]["vehicle"]
+
+
+def test_a_log_holds_the_mission_texts_the_options_and_one_segment_per_tick(tmp_path):
+    path = tmp_path / "dock.mcap"
+    _, result = recorded_dock(2, path, options={"perception": "model"})
+    log = read_log(path)
+    meta = log.metadata
+    assert log.complete
+    assert meta["mission_name"] == "dock" and meta["seed"] == 2
+    assert meta["mission_texts"]["dock.yaml"] == DOCK.read_text(encoding="utf-8")
+    assert meta["mission_texts"]["lib/docking.yaml"] == (DOCK.parent / "lib" / "docking.yaml").read_text()
+    assert meta["options"] == {"perception": "model"}
+    assert meta["runner"]["tick_rate_hz"] == 10.0 and "watchdogs" in meta["runner"]["config"]
+    assert meta["rng_state"]["bit_generator"] == "PCG64"
+    paths = [n["path"] for n in log.tree]
+    assert paths[0] == "Docking mission"
+    assert "Docking mission/Docking attempts/sequence/guard/timeout/home" in paths
+    assert {n["phase"] for n in log.tree} >= {"Mapping", "Approach", "Homing", "Push"}
+    ticks = [m for m in log.ticks if m["kind"] == "tick"]
+    assert len(ticks) == result.summary["ticks"]
+    assert [m["tick"] for m in ticks] == list(range(1, len(ticks) + 1))
+    assert log.ticks[-1]["kind"] == "end" and log.ticks[-1]["result"]["status"] == result.status
+    # Every tick read the navigation estimate (the watchdog does) and the clock.
+    assert all("nav" in seg["reads"] and "now" in seg["reads"] for seg in log.inputs[:-1])
+    requesters = {args["requester"] for m in log.ticks for method, args in m["outputs"]
+                  if method == "motion.request"}
+    assert {"map_panel", "go_to_approach_waypoint", "home", "push"} <= requesters
+    # The truth is sampled every 0.5 s of mission time.
+    stamps = [m["t_s"] for m, truth in zip(log.ticks, log.truths, strict=True) if truth is not None]
+    assert np.allclose(np.diff(stamps[:-1]), 0.5, atol=1e-6)
+
+
+def test_the_log_opens_as_plain_mcap_with_json_channels(tmp_path):
+    from mcap.reader import make_reader
+
+    path = tmp_path / "dock.mcap"
+    recorded_dock(1, path, timeout_s=3.0)
+    with open(path, "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        topics = {c.topic: c.message_encoding for c in summary.channels.values()}
+        assert topics[TOPIC_TREE] == topics[TOPIC_TICK] == topics[TOPIC_INPUTS] == "json"
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+        first = next(reader.iter_messages(topics=[TOPIC_TICK]))
+    assert json.loads(metadata["iauv"]["seed"]) == 1
+    assert json.loads(first[2].data)["tick"] == 1
+
+
+def test_the_log_is_readable_after_every_tick_while_the_run_goes_on(tmp_path):
+    path = tmp_path / "live.mcap"
+    run = RecordedRun(load_mission(DOCK), make_stub_vehicle(1), np.random.default_rng([1, 1]), seed=1,
+                      log_path=path, timeout_s=4.0)
+    seen = []
+
+    def peek(info):
+        if info.tick % 10 == 0:
+            log = read_log(path)
+            seen.append((info.tick, len(log.ticks), log.complete))
+
+    run.runner.add_observer(peek)   # after the recorder: the tick is written when peek reads
+    run.run()
+    assert seen and all(n == tick and not complete for tick, n, complete in seen)
+
+
+def test_blackboard_writes_and_failures_are_recorded_when_they_happen(tmp_path):
+    path = tmp_path / "bb.yaml"
+    path.write_text(BLACKBOARD, encoding="utf-8")
+    run = RecordedRun(parse_mission(BLACKBOARD, path), make_stub_vehicle(0), np.random.default_rng(0))
+    run.run()
+    writes = [(m["tick"], m["blackboard"]) for m in run.trace.ticks if m["blackboard"]]
+    assert writes == [(1, {"plan/step": 1}), (4, {"plan/step": 2})]
+    timeout = RecordedRun(load_mission(DOCK), make_stub_vehicle(1), np.random.default_rng([1, 1]),
+                          timeout_s=2.0)
+    timeout.run()
+    failures = [(m["kind"], f["reason"]) for m in timeout.trace.ticks for f in m["failures"]]
+    assert failures == [("end", "MISSION_TIMEOUT")]
+
+
+def test_encodings_round_trip_exactly_through_json():
+    rng = np.random.default_rng(7)
+    nav = NavigationEstimate(t_s=1.1, position_m=rng.normal(size=3), rpy_rad=rng.normal(size=3),
+                             velocity_mps=rng.normal(size=3), angular_velocity_radps=rng.normal(size=3),
+                             position_covariance=rng.normal(size=(3, 3)),
+                             velocity_covariance=np.eye(3) * 1e-7,
+                             landmark=LandmarkEstimate(rng.normal(size=3), rng.normal(size=3),
+                                                       rng.normal(size=(6, 6)), rng.normal(size=(3, 3))))
+    back = decode_navigation(json.loads(json.dumps(encode_navigation(nav))))
+    for name in ("position_m", "rpy_rad", "velocity_mps", "position_covariance", "velocity_covariance"):
+        assert np.array_equal(getattr(back, name), getattr(nav, name))
+    assert np.array_equal(back.landmark.covariance, nav.landmark.covariance)
+    det = Detection(DetectionKind.PANEL, 2.5, "front", rng.normal(size=(4, 4)), None, 0.8, {"inliers": 41})
+    det_back = decode_detection(json.loads(json.dumps(encode_detection(det))))
+    assert np.array_equal(det_back.T_camera_object, det.T_camera_object)
+    assert (det_back.kind, det_back.covariance, det_back.extras) == (det.kind, None, {"inliers": 41})
+    arm = ArmState(3.0, rng.normal(size=4), rng.normal(size=4), True, False, (False, True, False, False))
+    arm_back = decode_arm(json.loads(json.dumps(encode_arm(arm))))
+    assert np.array_equal(arm_back.joint_positions_rad, arm.joint_positions_rad)
+    assert arm_back.at_limits == arm.at_limits
+    req = MotionRequest(RequestKind.POSE, (0.1, 0.2, 1 / 3, 0.0, 0.0, -2.0),
+                        (False, False, False, True, True, False), "home", Priority.SAFETY, 4.2, 0.3)
+    assert decode_request(json.loads(json.dumps(encode_request(req)))) == req
+
+
+SLOW_RUN = """
+import sys, time
+import numpy as np
+from executive.loader import load_mission
+from executive.recorder import RecordedRun
+from vehicles.stub.vehicle import make_stub_vehicle
+
+run = RecordedRun(load_mission(sys.argv[1]), make_stub_vehicle(1), np.random.default_rng([1, 1]), seed=1,
+                  log_path=sys.argv[2], keep=False)
+
+def paced(info):   # a run paced like a slow real-time one, announcing each written tick
+    print(info.tick, flush=True)
+    time.sleep(0.005)
+
+run.runner.add_observer(paced)
+result = run.run(handle_signals=True)
+print("status", result.status, flush=True)
+sys.exit(130 if result.status == "INTERRUPTED" else 0)
+"""
+
+
+def start_slow_run(log_path: Path) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-c", SLOW_RUN, str(DOCK), str(log_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env)
+
+
+def wait_for_tick(proc: subprocess.Popen, tick: int) -> None:
+    for line in proc.stdout:
+        if line.strip().isdigit() and int(line) >= tick:
+            return
+    raise AssertionError(f"the run ended before tick {tick}: {proc.stderr.read()}")
+
+
+def test_sigterm_ends_the_run_cleanly_with_the_log_closed_and_the_vehicle_safe(tmp_path):
+    path = tmp_path / "term.mcap"
+    proc = start_slow_run(path)
+    try:
+        wait_for_tick(proc, 30)
+        proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "status INTERRUPTED" in out
+    log = read_log(path)
+    assert log.complete
+    trace = log.trace
+    assert trace.status == "INTERRUPTED"
+    assert trace.last_failure["reason"] == "INTERRUPTED"
+    assert trace.last_failure["message"] == "stopped by SIGTERM"
+    assert trace.safe_at_end
+    assert trace.statuses("Docking mission")[-1] == "HALTED"
+    # The interrupted run replays identically, stopping at the same tick.
+    result = replay(log)
+    assert result.identical, str(result.divergence)
+    assert result.status == "INTERRUPTED"
+
+
+@pytest.mark.parametrize("bad", ["not an mcap file", ""])
+def test_reading_something_that_is_not_a_log_is_a_located_input_error(tmp_path, bad):
+    from iauv.errors import InputError
+
+    path = tmp_path / "bad.mcap"
+    path.write_text(bad, encoding="utf-8")
+    with pytest.raises(InputError, match=str(path)):
+        read_log(path)
