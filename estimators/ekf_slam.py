@@ -196,10 +196,13 @@ def landmark_observation_noise(T_body_camera: ArrayLike, T_camera_panel: ArrayLi
                                covariance: ArrayLike, rpy_vehicle_rad: ArrayLike) -> Array:
     """R (6 x 6) for :meth:`EkfSlam.update_landmark` from a detection's own covariance.
 
-    ``covariance`` is on ``[x y z roll pitch yaw]`` of ``T_camera_panel`` (as in
-    :class:`vehicles.hal.Detection`); the result is on the measurement of :func:`landmark_observation`,
-    ``R = J covariance J^T`` with ``J = diag(R_body_camera, W(z_a)^-1 Rot R_body_camera W(rpy_camera_panel))``
-    (first order). The AHRS part is not in it; the filter adds that.
+    ``covariance`` is on ``[x y z rx ry rz]`` of ``T_camera_panel`` as the detectors report it
+    (:class:`vehicles.hal.Detection`): the position in the camera frame and a small rotation vector about
+    the camera axes, ``R = exp([r]x) R_hat``. The result is on the measurement of
+    :func:`landmark_observation`, ``R = J covariance J^T`` with ``J = diag(R_body_camera,
+    W(z_a)^-1 Rot R_body_camera)``: ``R_world_panel = Rot R_bc exp([r]x) R_cp = exp([Rot R_bc r]x)
+    R_world_panel``, a world rotation vector ``Rot R_bc r`` that moves the roll-pitch-yaw ``z_a`` by
+    ``W(z_a)^-1 Rot R_bc r`` (first order). The AHRS part is not in it; the filter adds that.
     """
     T_bc = np.asarray(T_body_camera, dtype=float)
     T_cp = np.asarray(T_camera_panel, dtype=float)
@@ -207,12 +210,13 @@ def landmark_observation_noise(T_body_camera: ArrayLike, T_camera_panel: ArrayLi
     if T_bc.shape != (4, 4) or T_cp.shape != (4, 4) or C.shape != (6, 6):
         raise ValueError("expected two 4 x 4 transforms and a 6 x 6 covariance")
     R_bc = T_bc[:3, :3]
-    Rot = rpy_to_R(rpy_vehicle_rad)
-    z_a = R_to_rpy(Rot @ R_bc @ T_cp[:3, :3])
+    R_world_camera = rpy_to_R(rpy_vehicle_rad) @ R_bc
+    z_a = R_to_rpy(R_world_camera @ T_cp[:3, :3])
     J = np.zeros((6, 6))
     J[0:3, 0:3] = R_bc
-    J[3:6, 3:6] = world_to_rpy_rates(z_a) @ Rot @ R_bc @ rpy_rates_to_world(R_to_rpy(T_cp[:3, :3]))
-    return J @ C @ J.T
+    J[3:6, 3:6] = world_to_rpy_rates(z_a) @ R_world_camera
+    out = J @ C @ J.T
+    return 0.5 * (out + out.T)
 
 
 def _column(z: ArrayLike, m: int, what: str) -> Array:

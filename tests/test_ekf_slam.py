@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 from filterpy.kalman import ExtendedKalmanFilter
@@ -24,7 +25,7 @@ from estimators.ekf_slam import (
     world_to_rpy_rates,
 )
 from iauv.errors import ConfigError
-from iauv.geometry import R_to_rpy, inv_T, pose_to_T, rpy_to_R, wrap_angle
+from iauv.geometry import R_to_rpy, inv_T, make_T, pose_to_T, rpy_to_R, wrap_angle
 from vehicles.hal import DepthReading, DvlReading, GpsReading, LandmarkEstimate, NavigationEstimate
 from vehicles.stub.config import load_stub_config
 from vehicles.stub.dynamics import RigidBodyState
@@ -528,15 +529,19 @@ def test_detection_covariance_is_carried_into_the_landmark_measurement_noise():
     layout_T_body_camera = pose_to_T([0.45, 0.0, -0.15], [0.0, 0.0, 0.0]) @ np.array(
         [[0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
     rpy = np.array([0.02, -0.03, 0.8])
-    pose_cp = np.array([0.1, -0.05, 3.0, 1.4, 0.1, 1.5])      # panel 3 m ahead, in the optical frame
+    T_cp = pose_to_T([0.1, -0.05, 3.0], [1.4, 0.1, 1.5])   # panel 3 m ahead, in the optical frame
     C = np.diag([0.01, 0.01, 0.03, 0.02, 0.02, 0.01]) ** 2
     C[0, 4] = C[4, 0] = 0.5 * 0.01 * 0.02                     # correlated, as a PnP covariance is
 
-    def z_of(pose):
-        return landmark_observation(layout_T_body_camera @ pose_to_T(pose[:3], pose[3:]), rpy)
+    def z_of(delta):
+        """The measurement of the detection perturbed as the detectors' covariance is defined:
+        position + delta[:3], rotation exp([delta[3:]]x) R (a rotation vector about the camera axes)."""
+        dR = cv2.Rodrigues(np.asarray(delta[3:], dtype=float).reshape(3, 1))[0]
+        T = make_T(dR @ T_cp[:3, :3], T_cp[:3, 3] + delta[:3])
+        return landmark_observation(layout_T_body_camera @ T, rpy)
 
-    J = _numeric_jacobian(z_of, pose_cp)
-    R = landmark_observation_noise(layout_T_body_camera, pose_to_T(pose_cp[:3], pose_cp[3:]), C, rpy)
+    J = _numeric_jacobian(z_of, np.zeros(6))
+    R = landmark_observation_noise(layout_T_body_camera, T_cp, C, rpy)
     np.testing.assert_allclose(R, J @ C @ J.T, atol=1e-12)
     with pytest.raises(ValueError):
         landmark_observation_noise(np.eye(4), np.eye(4), np.eye(3), rpy)

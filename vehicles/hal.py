@@ -118,9 +118,11 @@ class DetectionKind(enum.Enum):
 class Detection:
     """One detection: the object's pose in the camera's optical frame, with its quality.
 
-    ``covariance`` is 6 x 6 on ``[x, y, z, roll, pitch, yaw]`` of ``T_camera_object`` where the detector
-    can say it, else None. ``extras`` holds detector-specific results (``valve_angle_rad`` for the valve,
-    ``inliers`` for the panel, ...).
+    ``covariance`` is 6 x 6 on ``[x, y, z, rx, ry, rz]`` of ``T_camera_object`` where the detector can say
+    it, else None: the object's position in the camera frame and a small rotation vector about the camera
+    axes (``R = exp([r]x) R_hat``). Not roll-pitch-yaw: a panel facing the camera sits at the ZYX gimbal
+    lock of ``T_camera_object``. ``extras`` holds detector-specific results (``valve_angle_rad`` for the
+    valve, ``inliers`` for the panel, ...).
     """
 
     kind: DetectionKind

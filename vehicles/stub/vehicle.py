@@ -38,9 +38,9 @@ import numpy as np
 
 from controllers.cascade import CascadeController
 from estimators.config import load_ekf_config
-from estimators.ekf_slam import EkfSlam, landmark_observation, world_to_rpy_rates
+from estimators.ekf_slam import EkfSlam, landmark_observation, landmark_observation_noise
 from iauv.errors import CommandLineError
-from iauv.geometry import Array, inv_T, pose_to_T, rpy_to_R
+from iauv.geometry import Array, inv_T, pose_to_T
 from perception.modelled import ModelledPerception
 from vehicles.hal import (
     ArmState,
@@ -426,7 +426,7 @@ class StubVehicle:
         z = landmark_observation(T_body_panel, self._rpy)
         R = None
         if det.covariance is not None:
-            R = landmark_measurement_noise(det.covariance, self._T_body_front[:3, :3], self._rpy, z[3:6])
+            R = landmark_observation_noise(self._T_body_front, det.T_camera_object, det.covariance, self._rpy)
         if self.ekf.update_landmark(det.t_s, z, R, self._rpy):
             self._filter_version += 1
 
@@ -463,24 +463,6 @@ class StubVehicle:
             self._events.append(Event(VehicleEvent.FAULT, self.world.t_s,
                                       f"thrusters failed: {', '.join(names) or 'none'}"))
             self._failed_thrusters = failed
-
-
-def landmark_measurement_noise(cov_camera: Array, R_body_camera: Array, rpy_vehicle_rad: Array,
-                               rpy_landmark_rad: Array) -> Array:
-    """A detection's covariance on ``[x, y, z, rx, ry, rz]`` in the camera frame (position, and a small
-    rotation vector with ``R = exp([r]x) R_hat``) carried into the paper's landmark measurement (eq. 4):
-    the position in the body frame and roll-pitch-yaw in the world.
-
-    Position: ``p_body = R_bc p_cam + t_bc``. Rotation: ``R_wp = R_wb R_bc exp([r]x) R_cp
-    = exp([R_wc r]x) R_wp``, a world rotation vector ``R_wc r``, which moves roll-pitch-yaw by
-    ``W(rpy)^-1 R_wc r``.
-    """
-    R_world_camera = rpy_to_R(rpy_vehicle_rad) @ R_body_camera
-    J = np.zeros((6, 6))
-    J[0:3, 0:3] = R_body_camera
-    J[3:6, 3:6] = world_to_rpy_rates(rpy_landmark_rad) @ R_world_camera
-    out = J @ np.asarray(cov_camera, dtype=float) @ J.T
-    return 0.5 * (out + out.T)
 
 
 def make_stub_vehicle(seed: int, scenario: str | Path | Scenario | None = None,
