@@ -17,6 +17,8 @@ waypoints defined relative to the detected objects:
 ``plug``            approach the receptacle holding the stab, insert, open the jaw, retreat; FAILURE
                     ``NOT_PLUGGED`` (after backing out, still holding the stab)
 ``stow_arm``        back the tool away from the panel, then the stowed pose
+``set_detectors``   switch detectors on or off (the panel's while docked, where the front camera cannot
+                    see it)
 ==================  ======================================================================================
 
 How a waypoint is computed: the object's pose in the arm base is ``^bM_o = ^bM_c ^cM_o`` (eq. 15), with
@@ -63,7 +65,7 @@ import numpy as np
 from py_trees.common import Access, Status
 from pydantic import BaseModel, ConfigDict, Field
 
-from behaviours.base import MissionContext
+from behaviours.base import IauvBehaviour, MissionContext
 from behaviours.docking import VehicleBehaviour
 from controllers.resolved_rate import ResolvedRateController
 from executive.registry import register_behaviour
@@ -240,6 +242,8 @@ class ArmBehaviour(VehicleBehaviour):
 
     Params = _ArmParams
     priority: int = Priority.NORMAL
+    #: Detectors switched on while the behaviour runs and off when it ends (they cost time).
+    detectors: tuple[DetectionKind, ...] = (DetectionKind.JAW_MARKER,)
 
     def __init__(self, name: str, params: BaseModel, context: MissionContext) -> None:
         super().__init__(name, params, context)
@@ -288,9 +292,15 @@ class ArmBehaviour(VehicleBehaviour):
         return self.kin.ik(point_base, self.q_estimated(), jaw_angle_rad=jaw_angle_rad)
 
     # -- the py-trees interface ---------------------------------------------------------------------------
-    def initialise(self) -> None:
-        for kind in (DetectionKind.JAW_MARKER,):
+    def enable_detectors(self, kinds: tuple[DetectionKind, ...]) -> None:
+        for kind in kinds:
             self.vehicle.perception.enable(kind, True)
+            if kind not in self._enabled:
+                self._enabled.append(kind)
+
+    def initialise(self) -> None:
+        self._enabled: list[DetectionKind] = []
+        self.enable_detectors(self.detectors)
         self._failure: tuple[str, str] | None = None
         self._last_tick_s: float | None = None
         self._plan: list[Stage] | None = None
@@ -312,6 +322,9 @@ class ArmBehaviour(VehicleBehaviour):
     def terminate(self, new_status: Status) -> None:
         if self.context.vehicle is not None:
             self.stop_arm()
+            for kind in getattr(self, "_enabled", []):
+                self.vehicle.perception.enable(kind, False)
+            self._enabled = []
         super().terminate(new_status)
 
     def dt_s(self) -> float:
@@ -537,8 +550,7 @@ class DetectObjects(ArmBehaviour):
 
     def initialise(self) -> None:
         super().initialise()
-        for name in self.params.objects:
-            self.vehicle.perception.enable(_KINDS[name], True)
+        self.enable_detectors(tuple(_KINDS[name] for name in self.params.objects))
         self._start_s = self.now_s()
         self._seen: dict[str, list[ObjectEstimate]] = {name: [] for name in self.params.objects}
 
@@ -564,6 +576,26 @@ class DetectObjects(ArmBehaviour):
                                              f"{self.params.timeout_s:g} s")
         self.feedback_message = f"waiting for {', '.join(missing)}"
         return Status.RUNNING
+
+
+@register_behaviour("set_detectors")
+class SetDetectors(IauvBehaviour):
+    """Switch detectors on or off (each costs time; the mission runs only those it needs). A detector not
+    named is left as it is. Docked, the front camera is too close to the panel to detect it, so the
+    intervention switches the panel detector off; the docking behaviours switch it on again."""
+
+    class Params(_Params):
+        panel: bool | None = Field(default=None, description="Front-camera panel detector.")
+        valve: bool | None = Field(default=None, description="Stereo valve detector.")
+        connector: bool | None = Field(default=None, description="Stereo marker detector (connector).")
+        jaw_marker: bool | None = Field(default=None, description="Stereo jaw-marker detector.")
+
+    def update(self) -> Status:
+        for kind in DetectionKind:
+            value = getattr(self.params, kind.value)
+            if value is not None:
+                self.vehicle.perception.enable(kind, bool(value))
+        return Status.SUCCESS
 
 
 @register_behaviour("move_arm_to")
@@ -619,7 +651,6 @@ class TurnValve(ArmBehaviour):
         self._valve = valve
         p = self.params
         pre = valve.point(-p.pre_manipulation_m)
-        self.vehicle.perception.enable(DetectionKind.VALVE, True)
         return [
             Stage("approach", "joints", p.move_timeout_s, q=lambda: self.ik(pre, 0.0)),
             Stage("pre-manipulation", "cartesian", p.move_timeout_s, target=lambda: pre, jaw_angle_rad=0.0,
@@ -640,6 +671,7 @@ class TurnValve(ArmBehaviour):
 
     def _verify_start(self) -> tuple[str, str] | None:
         self._verify_from_s = self.now_s()
+        self.enable_detectors((DetectionKind.VALVE,))
         return None
 
     def _verify(self) -> tuple[str, str] | None:

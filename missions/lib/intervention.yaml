@@ -20,6 +20,8 @@ subtrees:
               - hold_docked: {}
               - name: Valve and connector
                 sequence:
+                  - name: Panel detector off
+                    set_detectors: {panel: false}       # docked, the front camera is too close to see it
                   - phase: Arm initialisation
                     initialise_arm: {}
                   - phase: Object detection
@@ -32,9 +34,13 @@ subtrees:
                     unplug: {require_servoing: $require_servoing}
                   - name: Stow with connector
                     stow_arm: {}
+                  - name: Panel detector on
+                    set_detectors: {panel: true}
         cleanup:
           name: Safe retreat
           sequence:
+            - name: Panel detector on
+              set_detectors: {panel: true}
             - name: Retreat arm
               stow_arm: {keep_docked: true}
             - name: Back out
@@ -55,6 +61,8 @@ subtrees:
               - hold_docked: {}
               - name: Connector
                 sequence:
+                  - name: Panel detector off
+                    set_detectors: {panel: false}
                   - phase: Receptacle detection
                     detect_objects: {objects: [connector]}
                   - phase: Plug
@@ -67,9 +75,13 @@ subtrees:
                         plug: {require_servoing: $require_servoing}
                   - name: Stow arm
                     stow_arm: {}
+                  - name: Panel detector on
+                    set_detectors: {panel: true}
         cleanup:
           name: Safe retreat
           sequence:
+            - name: Panel detector on
+              set_detectors: {panel: true}
             - name: Retreat arm
               stow_arm: {keep_docked: true}
             - name: Back out

@@ -58,7 +58,7 @@ from estimators.visual_servo import VisualServoJointEstimator
 from iauv.errors import ConfigError
 from iauv.geometry import Array, inv_T, pose_to_T
 from iauv.yamlsrc import load_yaml, validate
-from perception.markers import T_panel_connector
+from perception.markers import T_panel_connector, marker_corners_m
 from vehicles.arm_kinematics import N_JOINTS, ArmKinematics, load_arm_config
 from vehicles.hal import ArmState, Detection, DetectionKind
 from vehicles.layout import CONFIG_DIR, Positive, Strict, T_body_arm_base, T_body_stereo
@@ -356,6 +356,22 @@ class Intervention:
                 out.append(model.jaw_marker(T_left, self._T_world_jaw_marker(), t_s, rng))
         return out
 
+    def _jaw_marker_in_view(self) -> bool:
+        """Whether the jaw marker's four corners are in front of the left camera and inside its image,
+        with its printed face towards the camera: if not, the marker detector cannot find it."""
+        T_camera_marker = inv_T(self._T_world_left()) @ self._T_world_jaw_marker()
+        if float(T_camera_marker[:3, 2] @ T_camera_marker[:3, 3]) >= 0.0:     # seen from behind
+            return False
+        corners = marker_corners_m(self.arm_cfg.marker.size_m) @ T_camera_marker[:3, :3].T \
+            + T_camera_marker[:3, 3]
+        if np.any(corners[:, 2] <= 0.05):
+            return False
+        intr = self._v.cameras.stereo.intrinsics()
+        uv = corners @ intr.K.T
+        uv = uv[:, :2] / uv[:, 2:3]
+        return bool(np.all((uv[:, 0] >= 0) & (uv[:, 0] <= intr.width - 1)
+                           & (uv[:, 1] >= 0) & (uv[:, 1] <= intr.height - 1)))
+
     def _detect_images(self, t_s: float, kinds: list[DetectionKind]) -> list[Detection | None]:
         if self._stereo_camera is None:
             from perception.markers import MarkerDetector
@@ -369,6 +385,8 @@ class Intervention:
             self._marker_detector = MarkerDetector(self.panel.marker.dictionary, cams.stereo.intrinsics())
         from vehicles.stub.stereo_camera import StereoScene
 
+        if kinds == [DetectionKind.JAW_MARKER] and not self._jaw_marker_in_view():
+            return []                    # nothing to find: skip rendering (a shortcut, not a detection)
         eta = self._v.world.state.eta
         T_world_body = pose_to_T(eta[:3], eta[3:])
         T_world_panel = self._v.world.T_world_panel
@@ -380,7 +398,11 @@ class Intervention:
             T_world_jaw_marker=T_world_base @ self.arm.T_base_jaw_marker(),
             arm_segments=[(T_world_base[:3, :3] @ p0 + T_world_base[:3, 3], T_world_base[:3, :3] @ p1
                            + T_world_base[:3, 3], r) for p0, p1, r in self.arm.segments_base()])
-        left, right = self._stereo_camera.render(T_world_body, scene, self._rng_stereo)
+        cam = self._stereo_camera
+        left = cam._render_one(cam.T_world_camera(T_world_body, "left"), scene, self._rng_stereo)
+        # The right image only serves the valve detector.
+        right = (cam._render_one(cam.T_world_camera(T_world_body, "right"), scene, self._rng_stereo)
+                 if DetectionKind.VALVE in kinds else None)
         out: list[Detection | None] = []
         for kind in kinds:
             if kind == DetectionKind.VALVE:
