@@ -26,8 +26,9 @@ consumers read them: the panel is P in the front camera; the valve is the handle
 snapped to a quarter turn; the connector detection is, as the image mode's, the pose of the panel's
 marker (:func:`perception.markers.T_panel_marker`), from which the consumer derives the connector; the jaw
 marker is the marker's own frame. ``extras`` carry what the image detectors report where it can be modelled
-(``inliers`` for the panel is a modelled count: ``nominal_inliers`` scaled by the visible fraction and by
-``min(1, (reference_distance_m / d)^2)``), plus ``modelled = 1`` and ``visible_fraction``.
+(``inliers`` for the panel is a modelled count: ``nominal_inliers`` scaled by the visible fraction, flat
+up to ``reference_distance_m`` and falling linearly to zero at ``inliers_zero_distance_m``, as the image
+detector's count does), plus ``modelled = 1`` and ``visible_fraction``.
 
 Simplifications: occlusion by the arm or the vehicle itself is not modelled, nor is lighting; noise is
 independent from one call to the next (the image detectors' errors are partly correlated in time, e.g. the
@@ -181,7 +182,8 @@ class ModelledPerception:
         if det is None:
             return None
         d = float(np.linalg.norm(det.T_camera_object[:3, 3]))
-        falloff = min(1.0, (p.reference_distance_m / d) ** 2)
+        falloff = float(np.clip((p.inliers_zero_distance_m - d) /
+                                (p.inliers_zero_distance_m - p.reference_distance_m), 0.0, 1.0))
         inliers = round(p.nominal_inliers * det.extras["visible_fraction"] * falloff)
         det.extras["inliers"] = float(inliers)
         return det

@@ -87,7 +87,8 @@ modelled:                # the modelled perception mode (fast Monte Carlo, no im
     max_incidence_deg: 70
     edge_margin_px: 0
     dropout_probability: 0.02   # this project's choice: an occasional missed frame
-    nominal_inliers: 235        # image mode: ~235 homography inliers up to 2 m, ~60 at 4 m (~ d^-2 beyond)
+    nominal_inliers: 150        # image mode: ~150 homography inliers up to 2 m, then 114, 77, 60, 38, 21
+    inliers_zero_distance_m: 7.5  #   at 3, 4, 5, 6, 7 m: about linear, reaching zero near 7.5 m
   valve:                 # paper sec. VIII: repeatability 0.57 mm mean, 0.53 mm std (static test, ~0.55 m)
     position_std_m: [0.0005, 0.0005, 0.0008]
     rotation_std_rad: [0.01, 0.01, 0.01]

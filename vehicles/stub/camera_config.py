@@ -151,7 +151,8 @@ class ModelledObject(Strict):
 
 
 class ModelledPanel(ModelledObject):
-    nominal_inliers: Positive          # modelled inlier count at the reference distance, whole panel seen
+    nominal_inliers: Positive          # modelled inlier count up to the reference distance, whole panel seen
+    inliers_zero_distance_m: Positive  # the modelled count falls linearly to zero at this distance
     min_image_coverage: Fraction       # close up: enough texture in view even if most of it is outside
 
 
