@@ -925,6 +925,20 @@ class Trace:
             previous = status
         return out
 
+    def timed_statuses(self, node: str) -> list[tuple[float | None, str]]:
+        """:meth:`statuses` with the mission time of each: ``[(11.6, "RUNNING"), (14.6, "FAILURE")]``."""
+        out = []
+        previous = "INVALID"
+        for seg, status in self._history[self.index(node)]:
+            t_s = self.ticks[seg].get("t_s")
+            if status == "INVALID":
+                if previous == "RUNNING":
+                    out.append((t_s, "HALTED"))
+            else:
+                out.append((t_s, status))
+            previous = status
+        return out
+
     def outcomes(self, node: str) -> list[str]:
         """How each run of the node ended: SUCCESS, FAILURE or HALTED."""
         return [s for s in self.statuses(node) if s in OUTCOMES]

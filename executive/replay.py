@@ -233,19 +233,21 @@ class Divergence:
     node: str
     expected: Any
     got: Any
+    also: list[str] = field(default_factory=list)   # other nodes whose status differs in that segment
 
     def __str__(self) -> str:
         when = f"tick {self.tick}" if self.tick is not None else f"segment {self.segment}"
         t = f" (t = {self.t_s:.2f} s)" if isinstance(self.t_s, (int, float)) else ""
+        also = f" (and {len(self.also)} more nodes)" if self.also else ""
         return (f"first divergence at {when}{t}: {self.what} of '{self.node}': expected "
-                f"{_short(self.expected)}, got {_short(self.got)}")
+                f"{_short(self.expected)}, got {_short(self.got)}{also}")
 
 
 @dataclass
 class NodeDifference:
     node: str
-    expected: list[str] | None   # None: not in the recorded tree
-    got: list[str] | None        # None: not in the replayed tree
+    expected: list[str] | None   # ["RUNNING@11.6s", "FAILURE@14.6s"]; None: not in the recorded tree
+    got: list[str] | None        # the same for the replay; None: not in the replayed tree
 
 
 @dataclass
@@ -302,6 +304,10 @@ def replay(log: RecordedLog | str | Path, mission: Any = None) -> ReplayResult:
             mission = load_recorded_mission(log, folder)
         elif isinstance(mission, (str, Path)):
             mission = load_mission(mission)
+            overrides = _recorded_overrides(log, folder)
+            if overrides:
+                usable = {k: v for k, v in overrides.items() if k in mission.parameters}
+                mission = load_mission(mission.file, usable or None)
         meta = log.metadata
         runner_meta = meta.get("runner") or {}
         rng = generator_from_state(meta["rng_state"])
@@ -338,6 +344,23 @@ def replay(log: RecordedLog | str | Path, mission: Any = None) -> ReplayResult:
     differences = node_differences(log.trace, trace, limit=None if log.complete else limit) if edited else []
     return ReplayResult(log=log, trace=trace, status=status, divergence=divergence, differences=differences,
                         compared_segments=min(limit, len(trace.ticks)))
+
+
+def _recorded_overrides(log: RecordedLog, folder: str | Path) -> dict[str, Any]:
+    """The mission parameters the recorded run set away from its mission's defaults (an edited mission
+    replays with the same ones; its own edited defaults apply to the rest)."""
+    from executive.loader import load_mission
+
+    recorded = log.metadata.get("mission_parameters") or {}
+    texts, name = log.metadata.get("mission_texts") or {}, log.metadata.get("mission_file")
+    if not recorded or name not in texts:
+        return {}
+    root = Path(folder) / "recorded-defaults"
+    for rel, text in texts.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text, encoding="utf-8")
+    defaults = load_mission(root / name).parameters
+    return {k: v for k, v in recorded.items() if defaults.get(k, _NOTHING) != v}
 
 
 def _interruption(log: RecordedLog) -> tuple[int | None, str]:
@@ -387,9 +410,14 @@ def compare(tree_a: Sequence[Mapping[str, Any]], ticks_a: Sequence[Mapping[str, 
         sa, sb = _status_map(tree_a, a), _status_map(tree_b, b)
         if sa != sb:
             order = [n["path"] for n in tree_a] + [n["path"] for n in tree_b]
-            for path in dict.fromkeys(order):
-                if sa.get(path) != sb.get(path):
-                    return diverge("status", path, sa.get(path, "no change"), sb.get(path, "no change"))
+            differ = [p for p in dict.fromkeys(order) if sa.get(p) != sb.get(p)]
+            # Name the node where it started: the deepest one that ran or ended differently (its
+            # ancestors follow it, its halted children are consequences).
+            decided = [p for p in differ if "INVALID" not in (sa.get(p), sb.get(p))] or differ
+            path = max(decided, key=lambda p: p.count("/"))
+            div = diverge("status", path, sa.get(path, "no change"), sb.get(path, "no change"))
+            div.also = [p for p in differ if p != path]
+            return div
         fa, fb = list(a.get("failures", ())), list(b.get("failures", ()))
         for i in range(max(len(fa), len(fb))):
             x, y = (fa[i] if i < len(fa) else None), (fb[i] if i < len(fb) else None)
@@ -411,13 +439,19 @@ def compare(tree_a: Sequence[Mapping[str, Any]], ticks_a: Sequence[Mapping[str, 
 
 
 def node_differences(recorded: Trace, replayed: Trace, limit: int | None = None) -> list[NodeDifference]:
-    """The nodes whose status sequences differ between two runs (by path), and nodes only one tree has."""
+    """The nodes whose status sequences or their times differ between two runs (by path), and the nodes
+    only one tree has. Each difference lists ``STATUS@time`` entries."""
     if limit is not None:
         replayed = Trace(replayed.tree, replayed.ticks[:limit], replayed.truths[:limit])
+    def timed(trace: Trace, path: str) -> list[str] | None:
+        if path not in trace.paths:
+            return None
+        return [f"{status}@{t_s:.1f}s" if isinstance(t_s, (int, float)) else status
+                for t_s, status in trace.timed_statuses(path)]
+
     out = []
     for path in dict.fromkeys([*recorded.paths, *replayed.paths]):
-        a = recorded.statuses(path) if path in recorded.paths else None
-        b = replayed.statuses(path) if path in replayed.paths else None
+        a, b = timed(recorded, path), timed(replayed, path)
         if a != b:
             out.append(NodeDifference(path, a, b))
     return out
@@ -450,11 +484,12 @@ def timeline(log: RecordedLog | Trace) -> list[str]:
             last_tick, last_t = msg["tick"], t_s
         for fault in msg.get("faults", ()):
             lines.append(f"{stamp}fault injected: {_fault_text(fault)}")
+            active_faults.append(fault)
         truth = trace.truths[seg] if seg < len(trace.truths) else None
         if isinstance(truth, Mapping) and isinstance(truth.get("active_faults"), list):
             now = truth["active_faults"]
-            for fault in now:
-                if fault not in active_faults and not msg.get("faults"):
+            for fault in now:      # the world's own (timed) faults, seen at the truth's sampling rate
+                if fault not in active_faults:
                     lines.append(f"{stamp}fault active: {_fault_text(fault)}")
             for fault in active_faults:
                 if fault not in now:

@@ -1,0 +1,237 @@
+"""Deterministic replay: a checked-in failing log verifies, record-then-replay is identical, an edited
+mission shows where it diverges, a log cut short by SIGKILL still reads and replays, and the replay
+vehicle serves what was read when it was read."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from executive import replay as replay_module
+from executive.loader import load_mission
+from executive.recorder import RecordedRun, RecordingVehicle, read_log
+from executive.replay import ReplayVehicle, replay, timeline
+from vehicles.hal import ArmState, DetectionKind
+from vehicles.stub.vehicle import make_stub_vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCK = ROOT / "missions" / "dock.yaml"
+CHECKED_IN = ROOT / "tests" / "data" / "logs" / "dock_homing_blackout.mcap"
+
+SLOW_RUN = """
+import sys, time
+import numpy as np
+from executive.loader import load_mission
+from executive.recorder import RecordedRun
+from vehicles.stub.vehicle import make_stub_vehicle
+
+run = RecordedRun(load_mission(sys.argv[1]), make_stub_vehicle(1), np.random.default_rng([1, 1]), seed=1,
+                  log_path=sys.argv[2], keep=False)
+
+def paced(info):   # a run paced like a slow real-time one, announcing each written tick
+    print(info.tick, flush=True)
+    time.sleep(0.005)
+
+run.runner.add_observer(paced)
+run.run()
+"""
+
+
+def start_slow_run(log_path: Path) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-c", SLOW_RUN, str(DOCK), str(log_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env)
+
+
+def wait_for_tick(proc: subprocess.Popen, tick: int) -> None:
+    for line in proc.stdout:
+        if line.strip().isdigit() and int(line) >= tick:
+            return
+    raise AssertionError(f"the run ended before tick {tick}: {proc.stderr.read()}")
+
+
+def record(tmp_path, seed, *, name="run.mcap", faults=(), **overrides):
+    path = tmp_path / name
+    mission = load_mission(DOCK, overrides or None)
+    run = RecordedRun(mission, make_stub_vehicle(seed), np.random.default_rng([seed, 1]), seed=seed,
+                      log_path=path)
+    for kind, params, when in faults:
+        run.inject(kind, params, **when)
+    run.run()
+    return path
+
+
+def edited_dock(tmp_path, old, new):
+    """A copy of missions/dock.yaml and its library with one text replacement in each file that has it."""
+    folder = tmp_path / "edited"
+    shutil.copytree(DOCK.parent, folder, ignore=shutil.ignore_patterns("__pycache__", "*.py"))
+    changed = 0
+    for target in (folder / "dock.yaml", folder / "lib" / "docking.yaml"):
+        text = target.read_text(encoding="utf-8")
+        changed += old in text
+        target.write_text(text.replace(old, new), encoding="utf-8")
+    assert changed
+    return folder / "dock.yaml"
+
+
+def test_the_checked_in_failing_log_replays_identically(capsys):
+    log = read_log(CHECKED_IN)
+    assert log.complete and log.trace.status == "FAILURE"
+    assert log.trace.last_failure["reason"] == "PANEL_LOST"
+    result = replay(log)
+    assert result.identical, str(result.divergence)
+    assert result.status == "FAILURE"
+    assert result.compared_segments == len(log.ticks)
+    assert replay_module.main([str(CHECKED_IN), "--verify"]) == 0
+    assert "verify: identical" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("seed, faults", [
+    (3, ()),
+    (1, (("camera_blackout", {"camera": "front"},
+          {"when_node_started": "Homing", "after_s": 1.0, "duration_s": 4.0}),)),
+])
+def test_a_recorded_seeded_run_replays_identically(tmp_path, seed, faults):
+    path = record(tmp_path, seed, faults=faults)
+    log = read_log(path)
+    result = replay(path)
+    assert result.identical, str(result.divergence)
+    assert result.status == log.trace.status
+    assert len(result.trace.ticks) == len(log.ticks)
+    # Identical down to every request's values.
+    assert result.trace.outputs() == log.trace.outputs()
+
+
+def test_an_edited_mission_reports_the_first_divergence_and_the_nodes_that_differ(tmp_path, capsys):
+    # Panel lost for 1 s instead of 2 s aborts homing earlier on the same inputs.
+    edited = edited_dock(tmp_path, "panel_lost_s: {type: float, default: 2.0",
+                         "panel_lost_s: {type: float, default: 1.0")
+    # (The log was recorded with attempts: 1; the edited mission replays with the same override.)
+    result = replay(CHECKED_IN, edited)
+    div = result.divergence
+    assert div is not None
+    assert div.what == "status" and div.node.endswith("/guard")
+    assert (div.expected, div.got) == ("no change", "FAILURE")
+    recorded_fail = read_log(CHECKED_IN).trace.first_time_s("Homing", "FAILURE")
+    assert div.t_s < recorded_fail
+    differing = {d.node for d in result.differences}
+    assert "Docking mission/Docking attempts/sequence/guard" in differing
+    assert replay_module.main([str(CHECKED_IN), "--verify", "--mission", str(edited)]) == 1
+    out = capsys.readouterr().out
+    assert f"first divergence at tick {div.tick}" in out and "differs: Docking mission" in out
+
+
+def test_an_edited_request_shows_as_an_output_divergence_of_its_node(tmp_path):
+    path = record(tmp_path, 2)
+    edited = edited_dock(tmp_path, "push_force_n: {type: float, default: 35.0",
+                         "push_force_n: {type: float, default: 30.0")
+    div = replay(path, edited).divergence
+    assert div is not None and div.what == "output" and div.node == "push"
+    assert div.expected[1]["values"][0] == 35.0 and div.got[1]["values"][0] == 30.0
+
+
+def test_a_run_killed_with_sigkill_leaves_a_log_that_reads_and_replays_up_to_the_kill(tmp_path, capsys):
+    path = tmp_path / "killed.mcap"
+    proc = start_slow_run(path)
+    try:
+        wait_for_tick(proc, 40)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == -signal.SIGKILL
+    log = read_log(path)
+    assert not log.complete and log.trace.status is None
+    last_tick = log.ticks[-1]["tick"]
+    assert last_tick >= 40
+    lines = timeline(log)
+    assert lines[-1].startswith(f"log ends at tick {last_tick} ")
+    assert any("phase Mapping SUCCESS" in line for line in lines)
+    assert replay_module.main([str(path), "--timeline"]) == 0
+    assert f"log ends at tick {last_tick}" in capsys.readouterr().out
+    result = replay(log)
+    assert result.identical, str(result.divergence)
+    assert result.status is None                      # the replay too stops at the end of the log
+    assert result.compared_segments == len(log.ticks)
+
+
+def test_the_timeline_shows_phases_faults_failures_and_the_end():
+    lines = timeline(read_log(CHECKED_IN))
+    text = "\n".join(lines)
+    assert lines[0] == "mission dock, seed 1, scenario homing_blackout"
+    for expected in ("== phase Homing started", "fault injected: camera_blackout(camera=front)",
+                     "!! PANEL_LOST at guard: panel not detected during homing",
+                     "run ended: FAILURE (PANEL_LOST: panel not detected during homing)"):
+        assert expected in text
+    homing = next(i for i, line in enumerate(lines) if "phase Homing started" in line)
+    fault = next(i for i, line in enumerate(lines) if "fault injected" in line)
+    assert homing < fault
+
+
+def test_the_replay_command_rejects_missing_files_with_exit_2(tmp_path, capsys):
+    assert replay_module.main([str(tmp_path / "none.mcap"), "--verify"]) == 2
+    assert "no such log" in capsys.readouterr().err
+    assert replay_module.main([str(CHECKED_IN), "--mission", str(tmp_path / "none.yaml")]) == 2
+
+
+# -- the replay vehicle ---------------------------------------------------------------------------------
+
+
+class _Arm:
+    def __init__(self):
+        self.zeroed = False
+
+    def state(self):
+        return ArmState(0.0, np.zeros(2) if self.zeroed else np.ones(2), np.zeros(2), self.zeroed, False,
+                        (False, False))
+
+    def set_zero(self):
+        self.zeroed = True
+
+
+class _NoArm:
+    def state(self):
+        raise RuntimeError("this vehicle has no arm")
+
+
+class _Vehicle:
+    def __init__(self, arm):
+        self.arm = arm
+        self.clock = self.navigation = self.perception = self.motion = None
+
+
+def test_a_read_that_changes_after_a_request_in_the_same_tick_is_served_in_that_order():
+    rec = RecordingVehicle(_Vehicle(_Arm()))
+    before = rec.arm.state()
+    rec.arm.state()                      # unchanged: recorded once
+    rec.arm.set_zero()
+    after = rec.arm.state()
+    assert [tag for tag, _ in rec.segment.reads["arm"]] == [0, 1]
+    served = ReplayVehicle([{"reads": rec.segment.reads}])
+    assert np.array_equal(served.arm.state().joint_positions_rad, before.joint_positions_rad)
+    served.arm.set_zero()
+    got = served.arm.state()
+    assert np.array_equal(got.joint_positions_rad, after.joint_positions_rad) and got.initialised
+
+
+def test_a_read_that_raised_raises_again_in_the_replay():
+    rec = RecordingVehicle(_Vehicle(_NoArm()))
+    with pytest.raises(RuntimeError):
+        rec.arm.state()
+    served = ReplayVehicle([{"reads": rec.segment.reads}])
+    with pytest.raises(RuntimeError, match="no arm"):
+        served.arm.state()
+
+
+def test_a_key_not_read_in_a_segment_is_served_its_last_recorded_value():
+    served = ReplayVehicle([{"reads": {"docked": [[0, True]]}}, {"reads": {}}])
+    served.next_segment()
+    assert served.docked() is True
+    assert served.perception.latest(DetectionKind.VALVE) is None   # never seen: no detection
