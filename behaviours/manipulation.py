@@ -133,6 +133,12 @@ _JAW_TIME_S = _ARM.jaw.actuation_time_s
 ObjectName = Literal["valve", "connector"]
 _KINDS = {"valve": DetectionKind.VALVE, "connector": DetectionKind.CONNECTOR}
 _STORE_KEY = "manipulation/objects"
+#: A commanded jaw rotation that moves less than JAW_STALL_RAD in JAW_STALL_S has stalled (this project's
+#: choice: the jaw's slowest commanded speed, 0.2 rad/s, turns it 0.2 rad in that time).
+JAW_STALL_S = 1.0
+JAW_STALL_RAD = 0.01
+#: A stalled turn of at least this fraction of the requested one is a valve at its stop, i.e. turned.
+TURN_DONE_FRACTION = 0.8
 
 
 class _Params(BaseModel):
@@ -397,7 +403,9 @@ class ArmBehaviour(VehicleBehaviour):
             self._unreachable = str(exc)
         self._stage_jaw = stage.jaw_angle_rad
         if stage.kind == "rotate":
-            self._stage_jaw = float(self.q_estimated()[3] + stage.turn_rad)
+            self._rotate_from = float(self.q_estimated()[3])
+            self._stage_jaw = self._rotate_from + stage.turn_rad
+            self._jaw_history: list[tuple[float, float]] = []
         if stage.kind == "jaw":
             self.vehicle.arm.set_jaw(stage.closed)
             self._jaw_sent_s = self.now_s()
@@ -433,6 +441,11 @@ class ArmBehaviour(VehicleBehaviour):
         if self._stage_target is None:
             return ("WAYPOINT_NOT_REACHED", f"{stage.name}: no target")
         q = self.q_estimated()
+        if stage.kind == "rotate":
+            stalled_turn = self._jaw_stalled(float(q[3]), stage)
+            if stalled_turn is not None:
+                self.stop_arm()
+                return stalled_turn
         qdot = self.controller.update(q, self._stage_target, dt, jaw_angle_rad=self._stage_jaw)
         stalled = not np.any(qdot[:3]) and self.controller.position_error_m <= _CFG.stall_tolerance_m
         jaw_ok = (self._stage_jaw is None
@@ -458,6 +471,23 @@ class ArmBehaviour(VehicleBehaviour):
             return "done"
         self.send_qdot(qdot)
         return timeout if elapsed > stage.timeout_s else "running"
+
+
+    def _jaw_stalled(self, q4: float, stage: Stage) -> str | tuple[str, str] | None:
+        """A jaw rotation that has stopped moving for ``JAW_STALL_S`` while commanded: "done" if it had
+        turned at least ``TURN_DONE_FRACTION`` of the way (the valve at its stop), else the stage's failure
+        (a stuck valve holds the jaw)."""
+        now = self.now_s()
+        self._jaw_history.append((now, q4))
+        while self._jaw_history and now - self._jaw_history[0][0] > JAW_STALL_S + 1e-9:
+            self._jaw_history.pop(0)
+        oldest_s, oldest_q4 = self._jaw_history[0]
+        if now - oldest_s < JAW_STALL_S - 0.05 or abs(q4 - oldest_q4) > JAW_STALL_RAD:
+            return None
+        turned = abs(q4 - self._rotate_from)
+        if turned >= TURN_DONE_FRACTION * abs(stage.turn_rad):
+            return "done"
+        return stage.on_timeout or ("WAYPOINT_NOT_REACHED", f"{stage.name}: the jaw rotation stalled")
 
 
 class _Waiting(Exception):
@@ -659,7 +689,7 @@ class TurnValve(ArmBehaviour):
                   servo_check=True),
             Stage("turn", "rotate", p.turn_timeout_s, target=lambda: valve.point(0.0),
                   turn_rad=p.turn_angle_rad,
-                  on_timeout=("VALVE_STUCK", "the jaw could not turn the valve")),
+                  on_timeout=("VALVE_STUCK", "the jaw could not turn the valve: it stalled or timed out")),
             Stage("retreat", "cartesian", p.move_timeout_s, target=lambda: pre),
             Stage("verify", "check", 0.0, check=self._verify_start),
             Stage("look", "check", 0.0, check=self._verify),
