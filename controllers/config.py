@@ -14,16 +14,14 @@ to a force in newtons (or a moment in N m): ``kp`` in N s/m, ``ki`` in N/m, ``kd
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 from typing import Annotated
 
 import numpy as np
 from pydantic import Field
 
-from iauv.errors import ConfigError
 from iauv.geometry import Array
-from iauv.yamlsrc import load_model
+from iauv.yamlsrc import config_loader
 from vehicles.layout import Positive, Strict
 
 DEFAULT_GAINS_PATH = Path(__file__).parent / "gains.yaml"
@@ -114,11 +112,4 @@ class ControllerGains(Strict):
     approach: ApproachParams
 
 
-@lru_cache(maxsize=8)
-def _load(path: str) -> ControllerGains:
-    return load_model(ControllerGains, path, error=ConfigError)
-
-
-def load_gains(path: str | Path | None = None) -> ControllerGains:
-    """Load and validate a gains file (the packaged ``controllers/gains.yaml`` by default)."""
-    return _load(str(path or DEFAULT_GAINS_PATH))
+load_gains = config_loader(ControllerGains, DEFAULT_GAINS_PATH)

@@ -10,14 +10,12 @@ is given in the YAML file's comments.
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 from typing import Annotated
 
 from pydantic import Field
 
-from iauv.errors import ConfigError
-from iauv.yamlsrc import load_model
+from iauv.yamlsrc import config_loader
 from vehicles.layout import Positive, Strict
 
 EKF_CONFIG_PATH = Path(__file__).parent / "ekf.yaml"
@@ -43,11 +41,4 @@ class EkfConfig(Strict):
     min_eigenvalue: Positive = 1e-12
 
 
-@lru_cache(maxsize=8)
-def _load(path: str) -> EkfConfig:
-    return load_model(EkfConfig, path, error=ConfigError)
-
-
-def load_ekf_config(path: str | Path | None = None) -> EkfConfig:
-    """Load and validate an EKF configuration file (default: ``estimators/ekf.yaml``)."""
-    return _load(str(path or EKF_CONFIG_PATH))
+load_ekf_config = config_loader(EkfConfig, EKF_CONFIG_PATH)

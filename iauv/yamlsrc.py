@@ -14,15 +14,16 @@ a mapping are errors too, since every iauv file is a mapping at the top.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, TypeVar
 
 import pydantic
 import yaml
 
-from iauv.errors import InputError
+from iauv.errors import ConfigError, InputError
 
 Path_ = tuple[str | int, ...]
 M = TypeVar("M", bound=pydantic.BaseModel)
@@ -164,3 +165,30 @@ def validate(model: type[M], doc: SourcedYaml, *, error: type[InputError] = Inpu
 def load_model(model: type[M], path: str | Path, *, error: type[InputError] = InputError) -> M:
     """Load a YAML file and validate it against ``model`` in one step."""
     return validate(model, load_yaml(path, error=error), error=error)
+
+
+def config_loader(model: type[M], default_path: str | Path, *, section: str | None = None,
+                  error: type[InputError] = ConfigError) -> Callable[..., M]:
+    """A cached loader of one kind of configuration file: ``load(path=None) -> model``.
+
+    ``path`` None loads ``default_path`` (the packaged file); each file is read and validated once per
+    process (the models are frozen, so sharing them is safe). With ``section``, only that top-level key of
+    the file is validated, and errors still point into the file::
+
+        load_gains = config_loader(ControllerGains, CONFIG_DIR / "gains.yaml")
+    """
+
+    @lru_cache(maxsize=8)
+    def cached(path: str) -> M:
+        if section is None:
+            return load_model(model, path, error=error)
+        doc = load_yaml(path, error=error)
+        if section not in doc.data:
+            raise doc.error(error, f"missing section '{section}'")
+        return validate(model, doc, error=error, data=doc.data[section], prefix=(section,))
+
+    def load(path: str | Path | None = None) -> M:
+        return cached(str(path or default_path))
+
+    load.__doc__ = f"Load and validate a {model.__name__} file (default: {Path(default_path).name})."
+    return load

@@ -29,8 +29,6 @@ within the joint limits nearest the seed is returned.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
-from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
@@ -39,7 +37,7 @@ from pydantic import Field, model_validator
 
 from iauv.errors import ConfigError
 from iauv.geometry import Array, inv_T, make_T, pose_to_T, wrap_angle
-from iauv.yamlsrc import load_model
+from iauv.yamlsrc import config_loader
 from vehicles.layout import CONFIG_DIR, Positive, Strict, Vec3
 
 N_JOINTS = 4
@@ -212,13 +210,7 @@ class ArmConfig(Strict):
         return inv_T(self.T_ee_marker())
 
 
-@lru_cache(maxsize=8)
-def _load(path: str) -> ArmConfig:
-    return load_model(ArmConfig, path, error=ConfigError)
-
-
-def load_arm_config(path: str | Path | None = None) -> ArmConfig:
-    return _load(str(path or CONFIG_DIR / "arm.yaml"))
+load_arm_config = config_loader(ArmConfig, CONFIG_DIR / "arm.yaml")
 
 
 class UnreachableError(ValueError):

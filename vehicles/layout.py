@@ -13,16 +13,14 @@ Both files are validated by the pydantic models below; a malformed file raises
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from iauv.errors import ConfigError
 from iauv.geometry import Array, make_T, pose_to_T, rot_y, rpy_to_R
-from iauv.yamlsrc import load_model
+from iauv.yamlsrc import config_loader
 
 CONFIG_DIR = Path(__file__).parent / "config"
 
@@ -116,22 +114,8 @@ class LayoutConfig(Strict):
     arm_base: ArmBase
 
 
-@lru_cache(maxsize=8)
-def _load_panel(path: str) -> PanelConfig:
-    return load_model(PanelConfig, path, error=ConfigError)
-
-
-@lru_cache(maxsize=8)
-def _load_layout(path: str) -> LayoutConfig:
-    return load_model(LayoutConfig, path, error=ConfigError)
-
-
-def load_panel(path: str | Path | None = None) -> PanelConfig:
-    return _load_panel(str(path or CONFIG_DIR / "panel.yaml"))
-
-
-def load_layout(path: str | Path | None = None) -> LayoutConfig:
-    return _load_layout(str(path or CONFIG_DIR / "layout.yaml"))
+load_panel = config_loader(PanelConfig, CONFIG_DIR / "panel.yaml")
+load_layout = config_loader(LayoutConfig, CONFIG_DIR / "layout.yaml")
 
 
 # OpenCV optical frame (x right, y down, z forward) expressed in a forward-looking body-like frame

@@ -9,16 +9,13 @@ controllers' thruster allocation read them from here.
 
 from __future__ import annotations
 
-from functools import lru_cache
-from pathlib import Path
 from typing import Annotated
 
 import numpy as np
 from pydantic import Field
 
-from iauv.errors import ConfigError
 from iauv.geometry import Array
-from iauv.yamlsrc import load_model
+from iauv.yamlsrc import config_loader
 from vehicles.layout import CONFIG_DIR, Positive, Strict, Vec3
 
 Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
@@ -51,10 +48,4 @@ class VehicleParams(Strict):
         return np.array(cols).T
 
 
-@lru_cache(maxsize=8)
-def _load(path: str) -> VehicleParams:
-    return load_model(VehicleParams, path, error=ConfigError)
-
-
-def load_vehicle_params(path: str | Path | None = None) -> VehicleParams:
-    return _load(str(path or CONFIG_DIR / "girona500.yaml"))
+load_vehicle_params = config_loader(VehicleParams, CONFIG_DIR / "girona500.yaml")

@@ -15,16 +15,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
-from pathlib import Path
 from typing import Annotated
 
 import numpy as np
 from pydantic import Field
 
-from iauv.errors import ConfigError
 from iauv.geometry import Array
-from iauv.yamlsrc import load_model
+from iauv.yamlsrc import config_loader
 from vehicles.layout import CONFIG_DIR, Strict
 
 Positive = Annotated[float, Field(gt=0)]
@@ -171,11 +168,4 @@ class CameraConfig(Strict):
     modelled: ModelledConfig
 
 
-@lru_cache(maxsize=8)
-def _load(path: str) -> CameraConfig:
-    return load_model(CameraConfig, path, error=ConfigError)
-
-
-def load_camera_config(path: str | Path | None = None) -> CameraConfig:
-    """Load and validate ``cameras.yaml`` (the shipped one by default); errors are located ConfigErrors."""
-    return _load(str(path or CONFIG_DIR / "cameras.yaml"))
+load_camera_config = config_loader(CameraConfig, CONFIG_DIR / "cameras.yaml")

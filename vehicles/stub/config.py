@@ -22,8 +22,7 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from iauv.errors import ConfigError
-from iauv.yamlsrc import load_model
+from iauv.yamlsrc import config_loader
 from vehicles.layout import (
     CONFIG_DIR,
     LayoutConfig,
@@ -153,12 +152,8 @@ class TankConfig(Strict):
 # Loaders
 
 
-def load_sensors_config(path: str | Path | None = None) -> SensorsConfig:
-    return load_model(SensorsConfig, path or CONFIG_DIR / "sensors.yaml", error=ConfigError)
-
-
-def load_tank_config(path: str | Path | None = None) -> TankConfig:
-    return load_model(TankConfig, path or CONFIG_DIR / "tank.yaml", error=ConfigError)
+load_sensors_config = config_loader(SensorsConfig, CONFIG_DIR / "sensors.yaml")
+load_tank_config = config_loader(TankConfig, CONFIG_DIR / "tank.yaml")
 
 
 @dataclass(frozen=True)
