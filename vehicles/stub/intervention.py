@@ -174,12 +174,14 @@ class Intervention:
         T[:3, 3] += self.receptacle_offset_m
         return T
 
-    def _T_P_body(self) -> Array:
+    def T_panel_body(self) -> Array:
+        """The vehicle's true pose in P."""
         eta = self._v.world.state.eta
         return inv_T(self._v.world.T_world_panel) @ pose_to_T(eta[:3], eta[3:])
 
-    def _T_P_tool(self, T_P_body: Array | None = None) -> Array:
-        T_P_body = self._T_P_body() if T_P_body is None else T_P_body
+    def T_panel_tool(self, T_P_body: Array | None = None) -> Array:
+        """The tool point's true pose in P (z along the forearm)."""
+        T_P_body = self.T_panel_body() if T_P_body is None else T_P_body
         return T_P_body @ self.T_body_base @ self.arm.T_base_tool()
 
     def T_P_connector(self) -> Array:
@@ -187,7 +189,7 @@ class Intervention:
         if self.connector_state == DROPPED and self._T_world_dropped is not None:
             return inv_T(self._v.world.T_world_panel) @ self._T_world_dropped
         if self.connector_held and self.connector_state == FREE and self._T_tool_conn is not None:
-            return self._T_P_tool() @ self._T_tool_conn
+            return self.T_panel_tool() @ self._T_tool_conn
         return self._T_P_conn
 
     @property
@@ -206,8 +208,8 @@ class Intervention:
         if not self.arm.step(dt_s) and not self.connector_held:
             return                       # nothing moved: the encoders read as before, no contact changes
         docked = bool(self._v.world.docked)
-        T_P_body = self._T_P_body()
-        T_P_tool = self._T_P_tool(T_P_body)
+        T_P_body = self.T_panel_body()
+        T_P_tool = self.T_panel_tool(T_P_body)
         self._valve(q_prev, T_P_tool, docked, dt_s)
         self._connector(q_prev, T_P_body, T_P_tool, docked, dt_s)
         self._reading = None             # read on demand
@@ -433,7 +435,7 @@ class Intervention:
         T_P_conn = self.T_P_connector()
         T_world_conn = self._v.world.T_world_panel @ T_P_conn
         seat = self.T_P_seat
-        T_P_tool = self._T_P_tool()
+        T_P_tool = self.T_panel_tool()
         q_est = self.arm_state().joint_positions_rad
         turned = abs(self.valve_angle_rad - v.initial_angle_rad) >= abs(v.turn_angle_rad) - math.radians(2.0)
         return {
