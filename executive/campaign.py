@@ -43,6 +43,7 @@ import io
 import json
 import math
 import os
+import socket
 import sys
 import time
 from collections import Counter
@@ -72,10 +73,11 @@ PAPER = {
 WALL_COLUMNS = ("wall_time_s",)
 COLUMNS = (
     "seed", "scenario", "status", "sim_time_s", "dockings", "docking_attempts", "docking_time_s",
-    "homing_x_m", "homing_y_m", "homing_z_m", "homing_yaw_rad", "failure_reasons", *WALL_COLUMNS,
+    "homing_x_m", "homing_y_m", "homing_z_m", "homing_yaw_rad", "failure_reasons",
+    "start_x_m", "start_y_m", "start_z_m", "start_yaw_rad", *WALL_COLUMNS,
 )
 _FLOAT_COLUMNS = ("sim_time_s", "docking_time_s", "homing_x_m", "homing_y_m", "homing_z_m", "homing_yaw_rad",
-                  "wall_time_s")
+                  "start_x_m", "start_y_m", "start_z_m", "start_yaw_rad", "wall_time_s")
 _INT_COLUMNS = ("seed", "dockings", "docking_attempts")
 Z_95 = 1.959963984540054   # the 97.5th percentile of the standard normal
 
@@ -145,9 +147,11 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
         loaded = _scenario(scenario) if scenario is not None else None
         scenario_name = getattr(loaded, "name", "") or ""
         vehicle = make_stub_vehicle(seed, loaded, perception=perception)
+        start = start_in_panel(vehicle)
         rng = np.random.default_rng([seed, 1])
         result = MissionRunner(_mission(mission), vehicle, rng, seed=seed, timeout_s=timeout_s).run()
         row = row_from_summary(result.summary)
+        row.update(start)
     except Exception as exc:  # noqa: BLE001 - recorded in the row, the campaign goes on
         row = {c: None for c in COLUMNS}
         row.update(seed=seed, status="ERROR", dockings=0, docking_attempts=0,
@@ -156,6 +160,17 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
     row["scenario"] = scenario_name
     row["wall_time_s"] = time.perf_counter() - wall_start
     return row
+
+
+def start_in_panel(vehicle: Any) -> dict[str, float | None]:
+    """The vehicle's true start pose in the panel frame P (``start_*`` columns), from ``truth()``."""
+    truth = getattr(vehicle, "truth", None)
+    in_panel = ((truth() if callable(truth) else {}).get("vehicle") or {}).get("in_panel") or {}
+    position = in_panel.get("position_m")
+    if position is None:
+        return {"start_x_m": None, "start_y_m": None, "start_z_m": None, "start_yaw_rad": None}
+    return {"start_x_m": float(position[0]), "start_y_m": float(position[1]), "start_z_m": float(position[2]),
+            "start_yaw_rad": float(in_panel["yaw_rad"])}
 
 
 def row_from_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
@@ -183,6 +198,7 @@ def row_from_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
         "homing_z_m": homing.get("z_m"),
         "homing_yaw_rad": homing.get("yaw_rad"),
         "failure_reasons": ";".join(reasons),
+        "start_x_m": None, "start_y_m": None, "start_z_m": None, "start_yaw_rad": None,
         "wall_time_s": summary.get("wall_time_s"),
     }
 
@@ -299,17 +315,17 @@ def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     for r in rows:
         every.update(set(filter(None, r["failure_reasons"].split(";"))))
     final = Counter((r["failure_reasons"].split(";")[-1] or "NONE") for r in failed)
-    by_scenario: dict[str, dict[str, Any]] = {}
-    for name in sorted({r["scenario"] for r in rows}):
-        subset = [r for r in rows if r["scenario"] == name]
-        ok = sum(1 for r in subset if r["status"] == "SUCCESS")
-        by_scenario[name] = {"runs": len(subset), "successes": ok, "success_rate": ok / len(subset)}
+    by_scenario = {name: _rate([r for r in rows if r["scenario"] == name])
+                   for name in sorted({r["scenario"] for r in rows})}
+    in_view = [panel_in_view(r) for r in rows]
     return {
         "runs": n,
         "successes": successes,
         "success_rate": successes / n if n else None,
         "success_rate_ci95": [low, high],
         "by_scenario": by_scenario,
+        "panel_in_view_at_start": _rate([r for r, v in zip(rows, in_view, strict=True) if v]),
+        "panel_out_of_view_at_start": _rate([r for r, v in zip(rows, in_view, strict=True) if v is False]),
         "homing": homing,
         "docking_attempts_mean": float(np.mean([r["docking_attempts"] for r in rows])) if n else None,
         "docking_time_s": _distribution(docking_times),
@@ -317,6 +333,42 @@ def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "failure_reasons": dict(sorted(every.items())),
         "final_failure_reasons": dict(sorted(final.items())),
     }
+
+
+@lru_cache(maxsize=1)
+def _front_camera() -> tuple[np.ndarray, Any, np.ndarray]:
+    from vehicles.layout import T_body_front_camera, load_layout, load_panel
+    from vehicles.stub.camera_config import load_camera_config
+
+    texture = load_panel().texture
+    w, h = texture.width_m / 2.0, texture.height_m / 2.0
+    corners = np.array([[0.0, -w, -h, 1.0], [0.0, w, -h, 1.0], [0.0, w, h, 1.0], [0.0, -w, h, 1.0]]).T
+    return T_body_front_camera(load_layout()), load_camera_config().front.intrinsics(), corners
+
+
+def panel_in_view(row: Mapping[str, Any]) -> bool | None:
+    """Whether the textured panel (its four corners, ``panel.yaml`` ``texture``) is wholly inside the front
+    camera's image at the run's true start pose (level, as the vehicle starts): the paper's start condition
+    "with the panel in the field of view" (sec. I). None for a row without a start pose."""
+    from iauv.geometry import inv_T, pose_to_T
+
+    if row.get("start_x_m") is None:
+        return None
+    T_body_camera, intrinsics, corners = _front_camera()
+    T_panel_body = pose_to_T([row["start_x_m"], row["start_y_m"], row["start_z_m"]],
+                             [0.0, 0.0, row["start_yaw_rad"]])
+    p = (inv_T(T_panel_body @ T_body_camera) @ corners)[:3]
+    if np.any(p[2] <= 0):
+        return False
+    uv = (intrinsics.K @ (p / p[2]))[:2]
+    return bool(np.all(uv >= 0) and np.all(uv[0] <= intrinsics.width - 1)
+                and np.all(uv[1] <= intrinsics.height - 1))
+
+
+def _rate(subset: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    ok = sum(1 for r in subset if r["status"] == "SUCCESS")
+    return {"runs": len(subset), "successes": ok, "success_rate": ok / len(subset) if subset else None,
+            "success_rate_ci95": list(wilson_interval(ok, len(subset)))}
 
 
 def statistics_from_csv(path: str | Path) -> dict[str, Any]:
@@ -440,6 +492,13 @@ def connect_scheduler(address: str) -> Any:
         raise CommandLineError("--scheduler needs dask distributed: "
                                "pip install 'dask[distributed]'") from None
     try:
+        from distributed.comm import parse_address
+        from distributed.comm.addressing import parse_host_port
+
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls"):   # fail fast on a refused connection, before a Client is made
+            host, port = parse_host_port(location)
+            socket.create_connection((host, port), timeout=5.0).close()
         return Client(address, timeout="10s")
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
         text = " ".join(str(exc).split()) or type(exc).__name__

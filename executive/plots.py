@@ -77,21 +77,30 @@ def homing_error_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> 
         paper = PAPER_SIGMA[axis] * scale
         if values.size:
             sigma = float(values.std(ddof=1)) if values.size > 1 else 0.0
-            span = max(3.0 * paper, float(np.max(np.abs(values))) * 1.05, 1e-6)
-            bins = np.linspace(-span, span, 41)
-            ax.hist(np.clip(values, -span, span), bins=bins, color="#4c72b0", alpha=0.8,
-                    label=f"campaign (n={values.size})")
+            low, high = float(values.min()), float(values.max())
+            if high - low < 1e-9:
+                low, high = low - 0.5 * paper, high + 0.5 * paper
+            bins = np.linspace(low, high, int(np.clip(values.size // 8, 10, 50)) + 1)
+            ax.hist(values, bins=bins, color="#4c72b0", alpha=0.8, label=f"campaign (n={values.size})")
+            grid = np.linspace(-1.6 * paper, 1.6 * paper, 200)
+            width = bins[1] - bins[0]
+            gauss = np.exp(-0.5 * (grid / paper) ** 2) / (paper * math.sqrt(2 * math.pi))
+            density = values.size * width * gauss
+            ax.plot(grid, density, color="#c44e52", lw=1.2, label="paper: N(0, σ²), same run count")
             for sign in (-1, 1):
                 ax.axvline(sign * paper, color="#c44e52", ls="--", lw=1.5,
                            label=f"paper ±σ = {paper:.2f} {unit}" if sign > 0 else None)
                 ax.axvline(values.mean() + sign * sigma, color="black", ls=":", lw=1.5,
                            label=f"campaign mean ±σ, σ = {sigma:.2f} {unit}" if sign > 0 else None)
+            reach = max(1.6 * paper, abs(low), abs(high))
+            ax.set_xlim(-reach, reach)
         else:
             ax.text(0.5, 0.5, "no homing errors", transform=ax.transAxes, ha="center")
         ax.set_xlabel(f"homing error {axis} ({unit})")
         ax.set_ylabel("runs")
         ax.set_title(f"{axis}" + (" (into the panel)" if axis == "x" else ""))
-        ax.legend(fontsize=8, loc="upper left")
+        if values.size:
+            ax.legend(fontsize=8, loc="upper left")
         ax.grid(alpha=0.3)
     fig.suptitle(f"Homing error at the docking waypoint ({len(homed)} of {len(rows)} runs homed)\n"
                  "in the docking waypoint's frame, against the simulator's truth")
@@ -206,21 +215,25 @@ def _build(t: list[float], phases: list[str | None], truths: list[Any], navs: li
 
 
 def trajectory_from_log(path: str | Path) -> Trajectory:
-    """The trajectory of a run recorded by ``executive/recorder.py`` (MCAP); the tick segments only."""
+    """The trajectory of a run recorded by ``executive/recorder.py`` (MCAP): the tick segments that carry
+    the simulator's truth (the recorder writes it every ``truth_period_s``, 0.5 s by default)."""
     try:
         from executive.recorder import read_log
     except ImportError:
         raise CommandLineError("reading logs needs executive.recorder and the mcap package") from None
     log = read_log(path)
     t, phases, truths, navs = [], [], [], []
+    nav = None
     for inputs, truth, tick in zip(log.inputs, log.truths, log.ticks, strict=True):
+        reads = (inputs.get("reads") or {}).get("nav") or []
+        if reads:
+            nav = reads[-1][1]   # the last navigation estimate the tree read
         if tick.get("kind") != "tick" or truth is None or tick.get("t_s") is None:
             continue
         t.append(float(tick["t_s"]))
         phases.append(tick.get("phase"))
         truths.append(truth)
-        reads = (inputs.get("reads") or {}).get("navigation.estimate") or []
-        navs.append(reads[-1][1] if reads else (navs[-1] if navs else None))
+        navs.append(nav)
     if not t:
         raise CommandLineError(f"{path}: the log has no recorded ticks")
     meta = log.metadata
