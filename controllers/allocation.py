@@ -60,7 +60,7 @@ class ThrusterAllocator:
         """Thrust per thruster (N) after saturation by scaling."""
         tau = np.asarray(wrench_n, dtype=float).reshape(6)
         f = self.B_pinv @ tau
-        ratio = np.max(np.abs(f) / self.max_thrust_n) if f.size else 0.0
+        ratio = (np.abs(f) / self.max_thrust_n).max() if f.size else 0.0
         # A thruster exactly at its limit (up to rounding) is feasible, not saturated.
         self.last_scale = 1.0 / ratio if ratio > 1.0 + 1e-9 else 1.0
         return f * self.last_scale
@@ -69,7 +69,9 @@ class ThrusterAllocator:
         """Setpoints in [-1, 1] that produce ``wrench_n`` (or, if infeasible, the largest wrench in its
         direction that the thrusters can give)."""
         u = thrust_to_setpoint(self.thrusts(wrench_n), self.max_thrust_n)
-        return np.clip(u, -1.0, 1.0)   # only rounding can take |u| past 1 after scaling
+        # Clip to [-1, 1]: only rounding can take |u| past 1 after scaling (np.minimum/np.maximum are the
+        # same as np.clip, without its overhead on a handful of values).
+        return np.minimum(np.maximum(u, -1.0, out=u), 1.0, out=u)
 
     def wrench(self, setpoints: ArrayLike) -> Array:
         """The body wrench the setpoints produce in steady state (forward model, for checks)."""

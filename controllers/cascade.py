@@ -82,6 +82,14 @@ def _clip(value: float, limit: float) -> float:
     return min(limit, max(-limit, float(value)))
 
 
+def _floats(values: ArrayLike, n: int) -> list[float]:
+    """``n`` values as Python floats: the per-DoF loops below do scalar work, which is several times
+    cheaper on floats than on numpy scalars."""
+    if type(values) is np.ndarray and values.dtype == np.float64 and values.shape == (n,):
+        return values.tolist()
+    return np.asarray(values, dtype=float).reshape(n).tolist()
+
+
 def _pid(g: PidGains, limit: float) -> PID:
     return PID(g.kp, g.ki, g.kd, output_limit=limit, integral_limit=g.integral_limit)
 
@@ -100,6 +108,12 @@ class CascadeController:
         added = np.asarray(self.params.added_mass, dtype=float)
         inertia = np.asarray(self.params.inertia_kgm2, dtype=float)
         self.mass = np.concatenate([self.params.mass_kg + added[:3], inertia + added[3:]])
+        # The same constants as floats for the per-DoF loops.
+        self._max_velocity: list[float] = self.max_velocity.tolist()
+        self._max_wrench: list[float] = self.max_wrench.tolist()
+        self._linear_damping: list[float] = self.linear_damping.tolist()
+        self._quadratic_damping: list[float] = self.quadratic_damping.tolist()
+        self._mass: list[float] = self.mass.tolist()
         # The linear pose PIDs are not clamped one by one: their outputs are scaled together to the velocity
         # limits in the body frame (keeping the direction of travel), and told what was applied.
         pose_limits = {0: math.inf, 1: math.inf, 2: math.inf, 5: float(self.max_velocity[5])}
@@ -109,7 +123,11 @@ class CascadeController:
         self._requests: dict[tuple[str, RequestKind], MotionRequest] = {}
         self._modes: list[ControlMode | None] = [None] * 6
         self._last_t: float | None = None
-        self._twist_ref = np.full(6, np.nan)    # reference-model state of requested twists
+        self._twist_ref = [math.nan] * 6       # reference-model state of requested twists
+        # The last merge and what it was made from: requests renewed with the same content (the usual case,
+        # a behaviour renewing its request every tick) merge to the same command, so it is reused.
+        self._merge_key: tuple | None = None
+        self._merged: MergedCommand | None = None
         # Diagnostics of the last update.
         self.last_command: MergedCommand | None = None
         self.last_twist_setpoint: Array = np.full(6, np.nan)   # body twist setpoint; NaN where unused
@@ -161,7 +179,7 @@ class CascadeController:
             pid.reset()
         self._modes = [None] * 6
         self._last_t = None
-        self._twist_ref[:] = np.nan
+        self._twist_ref = [math.nan] * 6
         self.last_twist_setpoint = np.full(6, np.nan)
 
     @property
@@ -183,10 +201,10 @@ class CascadeController:
         """First-order reference model of a requested twist: the setpoint for this step and the
         acceleration it asks for over the next step (fed forward through the mass)."""
         ref = self._twist_ref[d]
-        if not np.isfinite(ref):
-            last = self.last_twist_setpoint[d]
-            if np.isfinite(last):
-                ref = float(last)          # from the pose loop: continue from its setpoint, no bump
+        if not math.isfinite(ref):
+            last = float(self.last_twist_setpoint[d])
+            if math.isfinite(last):
+                ref = last          # from the pose loop: continue from its setpoint, no bump
             else:
                 # From idle or wrench: start from the measured velocity when speeding up (that is what
                 # the shaping is for), but take a request to slow down at once: the point of the segment
@@ -212,84 +230,92 @@ class CascadeController:
             dt = max(0.0, now_s - self._last_t)
         self._last_t = now_s
 
-        eta_pos = np.asarray(position_m, dtype=float).reshape(3)
-        rpy = np.asarray(rpy_rad, dtype=float).reshape(3)
-        nu = np.concatenate([np.asarray(velocity_mps, dtype=float).reshape(3),
-                             np.asarray(angular_velocity_radps, dtype=float).reshape(3)])
+        eta_pos = _floats(position_m, 3)
+        rpy = _floats(rpy_rad, 3)
+        nu = _floats(velocity_mps, 3) + _floats(angular_velocity_radps, 3)
 
         self._prune(now_s)
-        command = merge_requests(list(self._requests.values()), now_s,
-                                 pose_tolerance=self.gains.pose_conflict_tolerance)
+        command = self._merge(now_s)
         modes = command.modes()
         modes[3] = modes[4] = None        # roll and pitch are passive
         self._switch_modes(modes)
         self.last_command = command
 
-        twist_sp = np.full(6, np.nan)
-        accel = np.zeros(6)                # reference-model acceleration (TWIST DoFs)
-        tau = np.zeros(6)
-        if any(m is ControlMode.POSE for m in modes):
+        twist_sp = [math.nan] * 6
+        accel = [0.0] * 6                  # reference-model acceleration (TWIST DoFs)
+        tau = [0.0] * 6
+        if ControlMode.POSE in modes:
             self._pose_loop(command, modes, eta_pos, rpy, nu, dt, twist_sp)
         for d in CONTROLLED_DOFS:
             cmd = command.dofs[d]
             if cmd is None:
                 continue
             if modes[d] is ControlMode.TWIST:
-                target = _clip(cmd.twist, self.max_velocity[d])
+                target = _clip(cmd.twist, self._max_velocity[d])
                 twist_sp[d], accel[d] = self._shape_twist(d, target, nu[d], dt)
             if modes[d] is ControlMode.WRENCH:
-                tau[d] = _clip(cmd.wrench, self.max_wrench[d])
+                tau[d] = _clip(cmd.wrench, self._max_wrench[d])
                 continue
             # Velocity loop with damping and requested-wrench feed-forward (POSE and TWIST DoFs).
-            sp = float(twist_sp[d])
-            ff = self.linear_damping[d] * sp + self.quadratic_damping[d] * sp * abs(sp) + cmd.wrench
-            ff += self.mass[d] * accel[d]
-            tau[d] = self._vel_pid[d].update(twist_sp[d] - nu[d], nu[d], dt, feed_forward=ff)
+            sp = twist_sp[d]
+            ff = self._linear_damping[d] * sp + self._quadratic_damping[d] * sp * abs(sp) + cmd.wrench
+            ff += self._mass[d] * accel[d]
+            tau[d] = self._vel_pid[d].update(sp - nu[d], nu[d], dt, feed_forward=ff)
 
         for d in CONTROLLED_DOFS:
             if modes[d] is not ControlMode.TWIST:
-                self._twist_ref[d] = np.nan
-        self.last_twist_setpoint = twist_sp
-        self.last_wrench_n = tau
-        if command.idle() or not np.any(tau):
+                self._twist_ref[d] = math.nan
+        self.last_twist_setpoint = np.array(twist_sp)
+        self.last_wrench_n = np.array(tau)
+        if command.idle() or not any(tau):
             self.last_setpoints = np.zeros(self.allocator.n_thrusters)
         else:
-            self.last_setpoints = self.allocator.allocate(tau)
+            self.last_setpoints = self.allocator.allocate(self.last_wrench_n)
         return self.last_setpoints.copy()
+
+    def _merge(self, now_s: float) -> MergedCommand:
+        """:func:`controllers.merge.merge_requests` of the requests in force (pruned just before), reused
+        while they ask for the same thing: the merged command depends on each request's requester, kind,
+        priority, values and mask, not on its stamp."""
+        requests = list(self._requests.values())
+        key = tuple((r.requester, r.kind, r.priority, r.values, r.disable_axis) for r in requests)
+        if key != self._merge_key or self._merged is None:
+            self._merged = merge_requests(requests, now_s, pose_tolerance=self.gains.pose_conflict_tolerance)
+            self._merge_key = key
+        return self._merged
 
     def update_from_estimate(self, nav: NavigationEstimate) -> Array:
         """:meth:`update` from a navigation estimate, at the estimate's time."""
         return self.update(nav.t_s, nav.position_m, nav.rpy_rad, nav.velocity_mps, nav.angular_velocity_radps)
 
-    def _pose_loop(self, command: MergedCommand, modes: Sequence[ControlMode | None], eta_pos: Array,
-                   rpy: Array, nu: Array, dt: float, twist_sp: Array) -> None:
+    def _pose_loop(self, command: MergedCommand, modes: Sequence[ControlMode | None], eta_pos: list[float],
+                   rpy: list[float], nu: list[float], dt: float, twist_sp: list[float]) -> None:
         R = rpy_to_R(rpy)
-        v_world = R @ nu[:3]
-        v_world_sp = np.zeros(3)
+        v_world = (R @ nu[:3]).tolist()
+        v_world_sp = [0.0, 0.0, 0.0]
         for d in LINEAR_DOFS:
             if modes[d] is ControlMode.POSE:
                 goal = command.dofs[d].pose
                 v_world_sp[d] = self._pose_pid[d].update(goal - eta_pos[d], eta_pos[d], dt,
                                                          measurement_rate=v_world[d])
         # Body twist from the world velocity, only on the body axes in POSE mode.
-        body = R.T @ v_world_sp
-        in_pose = np.array([modes[d] is ControlMode.POSE for d in LINEAR_DOFS])
-        body[~in_pose] = 0.0
-        limits = self.max_velocity[:3]
-        ratio = float(np.max(np.abs(body) / limits))
+        in_pose = [modes[d] is ControlMode.POSE for d in LINEAR_DOFS]
+        body = [b if on else 0.0 for b, on in zip((R.T @ v_world_sp).tolist(), in_pose, strict=True)]
+        limits = self._max_velocity[:3]
+        ratio = max(abs(b) / lim for b, lim in zip(body, limits, strict=True))
         if ratio > 1.0:
-            body /= ratio                 # keep the direction of travel
+            body = [b / ratio for b in body]    # keep the direction of travel
         for d in LINEAR_DOFS:
             if in_pose[d]:
                 twist_sp[d] = _clip(body[d] + command.dofs[d].twist, limits[d])
         # Anti-windup across the rotation and the scaling: what each world axis actually got.
-        applied_world = R @ body
+        applied_world = (R @ body).tolist()
         for d in LINEAR_DOFS:
             if modes[d] is ControlMode.POSE:
-                self._pose_pid[d].limit_output(float(applied_world[d]))
+                self._pose_pid[d].limit_output(applied_world[d])
         if modes[5] is ControlMode.POSE:
-            roll, pitch, yaw = (float(v) for v in rpy)
+            roll, pitch, yaw = rpy
             yaw_rate = (nu[4] * math.sin(roll) + nu[5] * math.cos(roll)) / max(math.cos(pitch), 1e-3)
             e = float(wrap_angle(command.dofs[5].pose - yaw))
             r_sp = self._pose_pid[5].update(e, yaw, dt, measurement_rate=yaw_rate)
-            twist_sp[5] = _clip(r_sp + command.dofs[5].twist, self.max_velocity[5])
+            twist_sp[5] = _clip(r_sp + command.dofs[5].twist, self._max_velocity[5])

@@ -163,6 +163,31 @@ def test_a_renewal_with_a_new_goal_replaces_the_old_request_instead_of_conflicti
     assert len(ctl.active_requests()) == 1
 
 
+def test_the_command_in_force_is_always_the_merge_of_the_active_requests(ctl):
+    # The controller reuses its last merge while renewals ask for the same thing; whatever the sequence of
+    # renewals, changes and expiries, what it acts on must equal a fresh merge of the requests in force.
+    from controllers.merge import merge_requests
+
+    rng = np.random.default_rng(3)
+    kinds = [(RequestKind.POSE, ("z", "yaw")), (RequestKind.TWIST, ("x",)), (RequestKind.WRENCH, ("y",))]
+    changes = 0
+    previous = None
+    for k in range(300):
+        t = round(0.1 * k, 10)
+        for i, (kind, axes) in enumerate(kinds):
+            if rng.random() < 0.7:                  # renewed this tick, sometimes with a new value
+                value = float(rng.choice([0.2, 0.4]))
+                priority = Priority.NORMAL if rng.random() < 0.9 else Priority.SAFETY_HIGH
+                ctl.request(req(kind, (value, value, value, 0, 0, value), axes, requester=f"b{i}", stamp_s=t,
+                                priority=priority))
+        ctl.update(t, *AT_REST)
+        expected = merge_requests(ctl.active_requests(t), t)
+        assert ctl.last_command == expected, f"at t={t}"
+        changes += previous is not None and expected != previous
+        previous = expected
+    assert changes > 50          # the sequence really exercised changes of the merged command
+
+
 def test_a_wrench_request_is_applied_directly_and_allocated(ctl):
     ctl.request(req(RequestKind.WRENCH, (35, 0, 0, 0, 0, 0), ("x",)))
     u = ctl.update(0.0, *AT_REST)
