@@ -18,7 +18,11 @@ ended, or the end of the run. Each segment is written as three JSON messages, in
 - ``/iauv/inputs``: ``{"segment", "reads": {key: [[n_outputs, value], ...]}}``. A read is stored when its
   value differs from the previous read of the same key in the segment; ``n_outputs`` is the number of
   requests the tree had sent in the segment when that value was first seen (a request such as
-  ``arm.set_zero`` may change what the next read returns). ``events`` stores every call.
+  ``arm.set_zero`` may change what the next read returns). A read that returns the very object last
+  seen before the segment (a detection not renewed since) is not stored again: the replay carries the
+  last value forward. ``events`` stores every call. Float arrays of more than a vector (covariances,
+  transforms) are stored exactly as base64 of their little-endian float64 bytes (``{"f8", "shape"}``);
+  positions, attitudes and velocities as plain numbers, so they plot in Foxglove.
 - ``/iauv/truth``: the simulator's true state (``vehicle.truth()``) after the tick, for analysis only.
 - ``/iauv/tick``: the tree's side: ``{"segment", "kind": "tick"|"cleanup"|"end", "tick", "t_s", "phase",
   "status": [[node_index, STATUS], ...] (changes since the previous segment), "failures": [...] (new),
@@ -38,6 +42,7 @@ segment. Reads the tree makes of attributes other than those listed above are fo
 
 from __future__ import annotations
 
+import base64
 import contextlib
 import copy
 import json
@@ -109,22 +114,42 @@ def _arr(value: Any) -> Any:
     return None if value is None else np.asarray(value).tolist()
 
 
+def _packed(value: Any) -> Any:
+    """A float64 array as ``{"f8": base64 of its little-endian bytes, "shape": [...]}`` (exact, and much
+    cheaper to write than decimal text); other arrays as nested lists."""
+    if value is None:
+        return None
+    a = np.asarray(value)
+    if a.dtype != np.float64:
+        return a.tolist()
+    return {"f8": base64.b64encode(a.astype("<f8", copy=False).tobytes()).decode("ascii"),
+            "shape": list(a.shape)}
+
+
+def _unpacked(value: Any) -> Any:
+    if value is None:
+        return None
+    if isinstance(value, Mapping) and "f8" in value:
+        return np.frombuffer(base64.b64decode(value["f8"]), dtype="<f8").astype(np.float64).reshape(
+            value["shape"])
+    return np.asarray(value)
+
+
 def encode_navigation(est: NavigationEstimate) -> dict[str, Any]:
     lm = est.landmark
     landmark = None
     if lm is not None:
         landmark = {"position_m": _arr(lm.position_m), "rpy_rad": _arr(lm.rpy_rad),
-                    "covariance": _arr(lm.covariance),
-                    "relative_position_covariance": _arr(lm.relative_position_covariance)}
+                    "covariance": _packed(lm.covariance),
+                    "relative_position_covariance": _packed(lm.relative_position_covariance)}
     return {"t_s": float(est.t_s), "position_m": _arr(est.position_m), "rpy_rad": _arr(est.rpy_rad),
             "velocity_mps": _arr(est.velocity_mps),
             "angular_velocity_radps": _arr(est.angular_velocity_radps),
-            "position_covariance": _arr(est.position_covariance),
-            "velocity_covariance": _arr(est.velocity_covariance), "landmark": landmark}
+            "position_covariance": _packed(est.position_covariance),
+            "velocity_covariance": _packed(est.velocity_covariance), "landmark": landmark}
 
 
-def _np(value: Any) -> Any:
-    return None if value is None else np.asarray(value)
+_np = _unpacked
 
 
 def decode_navigation(d: Mapping[str, Any]) -> NavigationEstimate:
@@ -145,7 +170,7 @@ def encode_detection(det: Detection | None) -> dict[str, Any] | None:
     if det is None:
         return None
     return {"kind": det.kind.value, "t_s": float(det.t_s), "camera": det.camera,
-            "T_camera_object": _arr(det.T_camera_object), "covariance": _arr(det.covariance),
+            "T_camera_object": _packed(det.T_camera_object), "covariance": _packed(det.covariance),
             "quality": _plain(det.quality), "extras": _plain(det.extras)}
 
 
@@ -190,6 +215,10 @@ def decode_request(d: Mapping[str, Any]) -> MotionRequest:
                          expiry_s=d["expiry_s"])
 
 
+def _encode_requests(requests: Sequence[MotionRequest]) -> list[dict[str, Any]]:
+    return [encode_request(r) for r in requests]
+
+
 def encode_error(exc: BaseException) -> dict[str, Any]:
     return {"__error__": type(exc).__name__, "message": str(exc)}
 
@@ -199,6 +228,7 @@ def encode_error(exc: BaseException) -> dict[str, Any]:
 
 
 _UNSEEN = object()
+_SCALARS = (bool, int, float, str, type(None))
 
 
 @dataclass
@@ -210,6 +240,7 @@ class Segment:
     outputs: list[list[Any]] = field(default_factory=list)
     faults: list[dict[str, Any]] = field(default_factory=list)
     last_obj: dict[str, Any] = field(default_factory=dict)
+    carried: dict[str, Any] = field(default_factory=dict)   # the last object of each key before
     now: Any = _UNSEEN
 
 
@@ -223,7 +254,7 @@ class _ClockProxy:
         seg = self._rec.segment
         if t != seg.now:
             seg.now = t
-            self._rec.note("now", t, float(t))
+            self._rec.note("now", t, float)
         return t
 
 
@@ -240,7 +271,7 @@ class _NavigationProxy:
             rec.note_error("nav", exc)
             raise
         if rec.segment.last_obj.get("nav", _UNSEEN) is not est:
-            rec.note("nav", est, encode_navigation(est))
+            rec.note("nav", est, encode_navigation)
         return est
 
 
@@ -258,7 +289,7 @@ class _PerceptionProxy:
             rec.note_error(key, exc)
             raise
         if rec.segment.last_obj.get(key, _UNSEEN) is not det:
-            rec.note(key, det, encode_detection(det))
+            rec.note(key, det, encode_detection)
         return det
 
     def enable(self, kind: DetectionKind, enabled: bool) -> None:
@@ -289,7 +320,7 @@ class _MotionProxy:
         except Exception as exc:
             rec.note_error("active_requests", exc)
             raise
-        rec.note("active_requests", active, [encode_request(r) for r in active])
+        rec.note("active_requests", active, _encode_requests)
         return active
 
 
@@ -306,7 +337,7 @@ class _ArmProxy:
             rec.note_error("arm", exc)
             raise
         if rec.segment.last_obj.get("arm", _UNSEEN) is not state:
-            rec.note("arm", state, encode_arm(state))
+            rec.note("arm", state, encode_arm)
         return state
 
     def request_joint_velocities(self, qdot_radps: Any, requester: str) -> None:
@@ -340,23 +371,32 @@ class RecordingVehicle:
         self.arm = _ArmProxy(self)
 
     # -- recording ----------------------------------------------------------------------------------
-    def note(self, key: str, obj: Any, value: Any) -> None:
+    def note(self, key: str, obj: Any, encode: Callable[[Any], Any]) -> None:
+        """Record that a read of ``key`` returned ``obj`` (``encode(obj)`` is its plain form). Nothing is
+        stored when it is the very object last seen before this segment (a detection not renewed since):
+        the replay carries the last recorded value forward."""
         seg = self.segment
         seg.last_obj[key] = obj
         entries = seg.reads.get(key)
         if entries is None:
-            seg.reads[key] = [[len(seg.outputs), value]]
-        elif entries[-1][1] != value:
+            if seg.carried.get(key, _UNSEEN) is obj:
+                return
+            seg.reads[key] = [[len(seg.outputs), encode(obj)]]
+            return
+        value = encode(obj)
+        if entries[-1][1] != value:
             entries.append([len(seg.outputs), value])
 
     def note_error(self, key: str, exc: BaseException) -> None:
-        self.note(key, None, encode_error(exc))
+        error = encode_error(exc)
+        self.note(key, object(), lambda _: error)   # a fresh object: never taken as unchanged
 
     def output(self, method: str, args: Any) -> None:
         self.segment.outputs.append([method, args])
 
     def new_segment(self) -> None:
-        self.segment = Segment(self.segment.index + 1)
+        old = self.segment
+        self.segment = Segment(old.index + 1, carried={**old.carried, **old.last_obj})
 
     @property
     def segment_empty(self) -> bool:
@@ -372,7 +412,7 @@ class RecordingVehicle:
 
     def docked(self) -> bool:
         docked = bool(self.inner.docked())
-        self.note("docked", docked, docked)
+        self.note("docked", docked, bool)
         return docked
 
     def advance(self, dt_s: float) -> None:
@@ -517,7 +557,7 @@ class Recorder:
 
     def __init__(self, runner: Any, vehicle: RecordingVehicle, *, sink: McapSink | None = None,
                  metadata: Mapping[str, Any] | None = None, keep: bool = True,
-                 on_segment: Callable[[], None] | None = None, truth_period_s: float = 0.5) -> None:
+                 on_segment: Callable[[], None] | None = None, truth_period_s: float = 1.0) -> None:
         self.runner = runner
         self.truth_period_s = float(truth_period_s)
         self._next_truth_s = -float("inf")
@@ -532,7 +572,7 @@ class Recorder:
         self.stop_requested: str | None = None
         self._last_status = [py_trees.common.Status.INVALID] * len(self.nodes)
         self._failures = 0
-        self._blackboard: dict[str, str] = {}
+        self._blackboard: dict[str, tuple[Any, Any]] = {}
         self._prefix = runner.context.namespace + "/"
         self._last_t_s = 0.0
         self._truth_fn = getattr(vehicle.inner, "truth", None)
@@ -584,12 +624,16 @@ class Recorder:
         bb = {}
         storage = py_trees.blackboard.Blackboard.storage
         prefix = self._prefix
+        known = self._blackboard
         for key, value in storage.items():
             if key.startswith(prefix):
-                text = json.dumps(_plain(value), sort_keys=True)
                 name = key[len(prefix):]
-                if self._blackboard.get(name) != text:
-                    self._blackboard[name] = text
+                if type(value) in _SCALARS:
+                    seen = (type(value), value)
+                else:
+                    seen = (None, _dumps(_plain(value)))
+                if known.get(name, _UNSEEN) != seen:
+                    known[name] = seen
                     bb[name] = _plain(value)
         return {"status": changes, "failures": new, "blackboard": bb}
 

@@ -163,7 +163,7 @@ class ReplayVehicle:
 
     def serve(self, key: str, decode: Callable[[Any], Any], default: Any = _NOTHING) -> Any:
         entries = self._reads.get(key)
-        if entries:
+        if entries and entries[0][0] <= self.outputs:
             chosen = 0
             for i in range(1, len(entries)):
                 if entries[i][0] <= self.outputs:

@@ -98,9 +98,9 @@ def test_a_log_holds_the_mission_texts_the_options_and_one_segment_per_tick(tmp_
     requesters = {args["requester"] for m in log.ticks for method, args in m["outputs"]
                   if method == "motion.request"}
     assert {"map_panel", "go_to_approach_waypoint", "home", "push"} <= requesters
-    # The truth is sampled every 0.5 s of mission time.
+    # The truth is sampled every second of mission time.
     stamps = [m["t_s"] for m, truth in zip(log.ticks, log.truths, strict=True) if truth is not None]
-    assert np.allclose(np.diff(stamps[:-1]), 0.5, atol=1e-6)
+    assert np.allclose(np.diff(stamps[:-1]), 1.0, atol=1e-6)
 
 
 def test_the_log_opens_as_plain_mcap_with_json_channels(tmp_path):

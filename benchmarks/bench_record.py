@@ -1,0 +1,73 @@
+"""Recorder benchmark: what logging a run costs.
+
+``record_overhead_ratio`` = wall time of a run of ``missions/dock.yaml`` on the stub vehicle (modelled
+perception, seed 1) recorded to an MCAP log with ``iauv run --log``'s settings (flushed every tick, the
+truth every 0.5 s) / wall time of the same run unrecorded. Target: at most 1.30. Runs alternate, five of
+each, and the fastest of each kind is kept (the least disturbed by other work on the machine).
+
+``replay_ticks_per_s``: ticks per second of a replay of that log against the recorded inputs (no simulator).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from executive.loader import load_mission
+from executive.recorder import RecordedRun
+from executive.replay import replay
+from executive.runner import MissionRunner
+from vehicles.stub.vehicle import make_stub_vehicle
+
+ROOT = Path(__file__).resolve().parent.parent
+MISSION = ROOT / "missions" / "dock.yaml"
+SEED = 1
+REPEATS = 5
+
+
+def _plain_s(mission) -> float:
+    runner = MissionRunner(mission, make_stub_vehicle(SEED), np.random.default_rng([SEED, 1]), seed=SEED)
+    start = time.process_time()
+    runner.run()
+    return time.process_time() - start
+
+
+def _logged_s(mission, path: Path) -> float:
+    run = RecordedRun(mission, make_stub_vehicle(SEED), np.random.default_rng([SEED, 1]), seed=SEED,
+                      log_path=path, keep=False)
+    start = time.process_time()
+    run.run()
+    return time.process_time() - start
+
+
+def record_overhead_ratio() -> float:
+    mission = load_mission(MISSION)
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "bench.mcap"
+        _plain_s(mission), _logged_s(mission, path)     # warm caches and imports
+        plain, logged = [], []
+        for _ in range(REPEATS):
+            plain.append(_plain_s(mission))
+            logged.append(_logged_s(mission, path))
+    return min(logged) / min(plain)
+
+
+def replay_ticks_per_s() -> float:
+    mission = load_mission(MISSION)
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "bench.mcap"
+        _logged_s(mission, path)
+        best = float("inf")
+        ticks = 0
+        for _ in range(3):
+            start = time.process_time()
+            result = replay(path)
+            best = min(best, time.process_time() - start)
+            ticks = len(result.trace.ticks)
+    return ticks / best
+
+
+METRICS = {"record_overhead_ratio": record_overhead_ratio, "replay_ticks_per_s": replay_ticks_per_s}
