@@ -401,6 +401,8 @@ class ArmBehaviour(VehicleBehaviour):
             self._stage_target = None
             self._stage_q = None
             self._unreachable = str(exc)
+        else:
+            self._unreachable = "no target"
         self._stage_jaw = stage.jaw_angle_rad
         if stage.kind == "rotate":
             self._rotate_from = float(self.q_estimated()[3])
@@ -429,7 +431,7 @@ class ArmBehaviour(VehicleBehaviour):
             return timeout if elapsed > stage.timeout_s else "running"
         if stage.kind == "joints":
             if self._stage_q is None:
-                return ("WAYPOINT_NOT_REACHED", f"{stage.name}: unreachable")
+                return ("WAYPOINT_NOT_REACHED", f"{stage.name}: {self._unreachable}")
             qdot, reached = joint_rates(self.q_estimated(), self._stage_q, dt, _CFG.joint_gain_per_s,
                                         _CFG.joint_tolerance_rad)
             if reached:
@@ -439,7 +441,7 @@ class ArmBehaviour(VehicleBehaviour):
             return timeout if elapsed > stage.timeout_s else "running"
         # cartesian / rotate
         if self._stage_target is None:
-            return ("WAYPOINT_NOT_REACHED", f"{stage.name}: no target")
+            return ("WAYPOINT_NOT_REACHED", f"{stage.name}: {self._unreachable}")
         q = self.q_estimated()
         if stage.kind == "rotate":
             stalled_turn = self._jaw_stalled(float(q[3]), stage)
@@ -529,17 +531,15 @@ class InitialiseArm(ArmBehaviour):
         self._stalled = np.zeros(N_JOINTS, dtype=int)
 
     def stages(self) -> list[Stage]:
-        return [Stage("ready pose", "joints", self.params.timeout_s, q=lambda: np.array(_CFG.ready_q_rad))] \
-            if self.params.ready else []
+        ready = Stage("ready pose", "joints", self.params.timeout_s, q=lambda: np.array(_CFG.ready_q_rad),
+                      on_timeout=("ARM_INIT_FAILED", "the ready pose was not reached"))
+        return [ready] if self.params.ready else []
 
     def update(self) -> Status:
         if self.now_s() - self._start_s > self.params.timeout_s:
             return self.fail("ARM_INIT_FAILED", f"not initialised within {self.params.timeout_s:g} s")
         if self._zeroed:
-            status = super().update()
-            if status == Status.FAILURE:
-                return self.fail("ARM_INIT_FAILED", "the ready pose was not reached")
-            return status
+            return super().update()
         self.dt_s()
         st = self.vehicle.arm.state()
         hall = np.asarray(st.hall_positions_rad, dtype=float)

@@ -202,3 +202,11 @@ def test_the_manipulation_behaviours_are_registered_with_described_parameters():
         described = registry.describe(name)
         assert described["summary"]
         assert all(p["description"] for p in described["parameters"].values()), name
+
+
+def test_the_same_seed_gives_the_same_manipulation_bit_for_bit():
+    first, vehicle_a = run_mission(DOCKED_WORK, seed=5)
+    second, vehicle_b = run_mission(DOCKED_WORK, seed=5)
+    assert first.summary["sim_time_s"] == second.summary["sim_time_s"]
+    assert vehicle_a.truth()["arm"] == vehicle_b.truth()["arm"]
+    assert vehicle_a.truth()["valve"] == vehicle_b.truth()["valve"]

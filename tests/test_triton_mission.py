@@ -110,6 +110,8 @@ def test_iauv_run_defaults_to_triton_and_leaves_the_valve_turned_and_the_stab_pl
 
 
 def test_triton_succeeds_in_the_tank_current_over_several_seeds():
+    """The paper's whole intervention took 481 s (docked at 99 s, second docking 90 s); the stub's dockings
+    are quicker, so the simulated total is reported for comparison, not asserted against it."""
     times = []
     for seed in (1, 2, 3):
         result, vehicle, _ = run_triton(seed, TANK_CURRENT)

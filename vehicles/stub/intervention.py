@@ -205,9 +205,10 @@ class Intervention:
 
     def step(self, dt_s: float) -> None:
         q_prev = self.arm.q_true_rad
-        if not self.arm.step(dt_s) and not self.connector_held:
-            return                       # nothing moved: the encoders read as before, no contact changes
+        moved = self.arm.step(dt_s)
         docked = bool(self._v.world.docked)
+        if not moved and not (self.connector_held and docked):
+            return                       # nothing moved: the encoders read as before, no contact changes
         T_P_body = self.T_panel_body()
         T_P_tool = self.T_panel_tool(T_P_body)
         self._valve(q_prev, T_P_tool, docked, dt_s)
