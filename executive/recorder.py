@@ -5,7 +5,7 @@
     run = RecordedRun(mission, make_stub_vehicle(seed, scenario), np.random.default_rng([seed, 1]),
                       seed=seed, log_path="dock.mcap", scenario_path=scenario)
     result = run.run(handle_signals=True)       # SIGINT / SIGTERM end the run cleanly
-    trace = run.trace                           # or Trace.from_log("dock.mcap")
+    trace = run.trace                           # or read_log("dock.mcap").trace
 
 What is recorded. The behaviours' view of the vehicle is wrapped in a recording proxy
 (:class:`RecordingVehicle`): every read the tree makes (``clock.now_s``, ``navigation.estimate``,
@@ -13,26 +13,29 @@ What is recorded. The behaviours' view of the vehicle is wrapped in a recording 
 request it sends (``motion.request``/``cancel``, ``perception.enable``, the arm's requests, ``safe_stop``,
 ``surface``) is captured. The log is a sequence of *segments*: a segment holds what happened between two
 ``advance`` calls of the simulated clock, i.e. one tick of the tree, or one cleanup step after the tree
-ended, or the end of the run. Each segment is written as three JSON messages, in this order:
+ended, or the end of the run. Each segment is written as one JSON message on ``/iauv/tick``, preceded
+(once per second of mission time, and at the end) by the simulator's true state on ``/iauv/truth``
+(``{"segment", "truth": vehicle.truth()}``, for analysis only, never replayed):
 
-- ``/iauv/inputs``: ``{"segment", "reads": {key: [[n_outputs, value], ...]}}``. A read is stored when its
-  value differs from the previous read of the same key in the segment; ``n_outputs`` is the number of
-  requests the tree had sent in the segment when that value was first seen (a request such as
-  ``arm.set_zero`` may change what the next read returns). A read that returns the very object last
-  seen before the segment (a detection not renewed since) is not stored again: the replay carries the
-  last value forward. ``events`` stores every call. Float arrays of more than a vector (covariances,
-  transforms) are stored exactly as base64 of their little-endian float64 bytes (``{"f8", "shape"}``);
-  positions, attitudes and velocities as plain numbers, so they plot in Foxglove.
-- ``/iauv/truth``: the simulator's true state (``vehicle.truth()``) after the tick, for analysis only.
-- ``/iauv/tick``: the tree's side: ``{"segment", "kind": "tick"|"cleanup"|"end", "tick", "t_s", "phase",
-  "status": [[node_index, STATUS], ...] (changes since the previous segment), "failures": [...] (new),
-  "blackboard": {key: value} (changed keys), "outputs": [[method, args], ...], "faults": [...] (injected
-  this segment)}``. The ``end`` segment also carries the run's ``result`` (status and summary).
+- the tree's side: ``{"segment", "kind": "tick"|"cleanup"|"end", "tick", "t_s", "phase", "status":
+  [[node_index, STATUS], ...] (changes since the previous segment), "failures": [...] (new),
+  "blackboard": {key: value} (changed keys), "outputs": [[method, args], ...] (the requests sent),
+  "faults": [...] (injected this segment)}``; the ``end`` segment also carries the run's ``result``
+  (status and summary) and the motion requests still active after the safe stop;
+- the inputs: ``"reads": {key: [[n_outputs, value], ...]}``. A read is stored when its value differs from
+  the previous read of the same key in the segment; ``n_outputs`` is the number of requests the tree had
+  sent in the segment when that value was first seen (a request such as ``arm.set_zero`` may change what
+  the next read returns). A read that returns the very object last seen before the segment (a detection
+  not renewed since) is not stored again: the replay carries the last value forward. ``events`` stores
+  every call. Float arrays of more than a vector (covariances, transforms) are stored exactly as base64
+  of their little-endian float64 bytes (``{"f8", "shape"}``); positions, attitudes and velocities as plain
+  numbers, so they plot in Foxglove.
 
 Before the first segment: an MCAP metadata record ``iauv`` (mission file texts, seed, scenario text,
 options, the run generator's state, the runner's configuration) and one ``/iauv/tree`` message (the nodes
-in pre-order, with their parent, class, phase and source location). The writer flushes a chunk after every
-segment, so a run killed with SIGKILL leaves a log readable up to its last complete tick
+in pre-order, with their parent, class, phase and source location). Messages are written unchunked and
+the file is flushed after every segment, so a run killed with SIGKILL leaves a log readable up to its last
+complete tick
 (:func:`read_log` stops quietly at a truncated record); a clean end writes the MCAP summary and footer.
 
 Simplifications: node statuses are sampled once per segment (after the tick), so a node that starts and
@@ -70,10 +73,9 @@ from vehicles.hal import (
 
 LOG_FORMAT_VERSION = 1
 TOPIC_TREE = "/iauv/tree"
-TOPIC_INPUTS = "/iauv/inputs"
 TOPIC_TRUTH = "/iauv/truth"
 TOPIC_TICK = "/iauv/tick"
-TOPICS = (TOPIC_TREE, TOPIC_INPUTS, TOPIC_TRUTH, TOPIC_TICK)
+TOPICS = (TOPIC_TREE, TOPIC_TRUTH, TOPIC_TICK)
 
 
 class RunInterrupted(Exception):  # noqa: N818 - it is a request, not an error
@@ -655,10 +657,11 @@ class Recorder:
         if extra:
             msg.update(extra)
         if self.sink is not None:
-            self.sink.write(TOPIC_INPUTS, t_s, inputs)
             if truth is not None:
                 self.sink.write(TOPIC_TRUTH, t_s, {"segment": seg.index, "truth": truth})
+            msg["reads"] = seg.reads          # one message per segment: the inputs ride with the tick
             self.sink.write(TOPIC_TICK, t_s, msg)
+            del msg["reads"]
             self.sink.flush()
         if self.keep:
             self.segments.append({"inputs": inputs, "truth": truth, "tick": msg})
@@ -869,7 +872,6 @@ def read_log(path: str | Path) -> RecordedLog:
     metadata: dict[str, Any] = {}
     tree: list[dict[str, Any]] = []
     channels: dict[int, str] = {}
-    pending_inputs: dict[str, Any] | None = None
     pending_truth: Any = None
     inputs, truths, ticks = [], [], []
     try:
@@ -891,15 +893,13 @@ def read_log(path: str | Path) -> RecordedLog:
                     data = json.loads(record.data)
                     if topic == TOPIC_TREE:
                         tree = data["nodes"]
-                    elif topic == TOPIC_INPUTS:
-                        pending_inputs, pending_truth = data, None
                     elif topic == TOPIC_TRUTH:
                         pending_truth = data.get("truth")
-                    elif topic == TOPIC_TICK and pending_inputs is not None:
-                        inputs.append(pending_inputs)
+                    elif topic == TOPIC_TICK:
+                        inputs.append({"segment": data.get("segment"), "reads": data.pop("reads", {})})
                         truths.append(pending_truth)
                         ticks.append(data)
-                        pending_inputs, pending_truth = None, None
+                        pending_truth = None
         except Exception as exc:  # noqa: BLE001 - a truncated file ends in a partial record
             if not ticks and not tree:
                 raise InputError(f"not a readable iauv log ({type(exc).__name__})", file=str(path)) from None

@@ -15,9 +15,9 @@ import pytest
 
 from executive.loader import load_mission, parse_mission
 from executive.recorder import (
-    TOPIC_INPUTS,
     TOPIC_TICK,
     TOPIC_TREE,
+    TOPIC_TRUTH,
     RecordedRun,
     decode_arm,
     decode_detection,
@@ -112,7 +112,7 @@ def test_the_log_opens_as_plain_mcap_with_json_channels(tmp_path):
         reader = make_reader(stream)
         summary = reader.get_summary()
         topics = {c.topic: c.message_encoding for c in summary.channels.values()}
-        assert topics[TOPIC_TREE] == topics[TOPIC_TICK] == topics[TOPIC_INPUTS] == "json"
+        assert topics[TOPIC_TREE] == topics[TOPIC_TICK] == topics[TOPIC_TRUTH] == "json"
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
         first = next(reader.iter_messages(topics=[TOPIC_TICK]))
     assert json.loads(metadata["iauv"]["seed"]) == 1
