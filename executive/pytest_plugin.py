@@ -219,18 +219,19 @@ def iauv_trial(request: pytest.FixtureRequest,
 
 @pytest.fixture
 def iauv_replay(request: pytest.FixtureRequest) -> Callable[..., ReplayResult]:
-    """``iauv_replay(log_path, mission=None)``: replay a log; ``.identical``, ``.divergence``, ``.trace``."""
+    """``iauv_replay(log_path, mission=None, substitutions=None)``: replay a log; ``.identical``,
+    ``.divergence``, ``.differences``, ``.trace``."""
     from executive.replay import replay
 
     coverage = request.config.stash.get(_COVERAGE, None)
     root = Path(request.config.rootpath)
 
-    def run(log: Any, mission: Any = None) -> ReplayResult:
+    def run(log: Any, mission: Any = None, substitutions: Mapping[str, Any] | None = None) -> ReplayResult:
         if isinstance(log, (str, Path)):
             log = _resolve(log, root)
         if isinstance(mission, (str, Path)):
             mission = _resolve(mission, root)
-        result = replay(log, mission)
+        result = replay(log, mission, substitutions)
         if coverage is not None:
             name = result.log.metadata.get("mission_name", "?")
             coverage.add(str(name), result.trace)

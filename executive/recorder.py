@@ -711,8 +711,11 @@ def generator_from_state(state: Mapping[str, Any]) -> np.random.Generator:
 @contextlib.contextmanager
 def stop_on_signals(recorder: Recorder) -> Iterator[None]:
     """While inside, SIGINT and SIGTERM ask the run to stop at the next tick boundary (the runner then halts
-    the tree, makes the vehicle safe and the recorder closes the log)."""
+    the tree, makes the vehicle safe and the recorder closes the log). A second signal raises
+    KeyboardInterrupt at once (the runner's safe end still runs, and the log is closed)."""
     def handler(signum: int, frame: Any) -> None:
+        if recorder.stop_requested is not None:   # asked twice: stop now (the runner still stops safe)
+            raise KeyboardInterrupt(signal.Signals(signum).name)
         recorder.stop_requested = signal.Signals(signum).name
 
     previous = {}
@@ -794,6 +797,7 @@ class RecordedRun:
             "runner": {"tick_rate_hz": self.runner.tick_rate_hz, "timeout_s": self.runner.timeout_s,
                        "on_failure": self.runner.on_failure, "config": self.runner.config.model_dump()},
             "faults": [],
+            "substitutions": sorted(runner_kwargs.get("substitutions") or ()),
         }
         sink = McapSink(log_path) if log_path is not None else None
         self.recorder = Recorder(self.runner, self.vehicle, sink=sink, metadata=metadata, keep=keep)

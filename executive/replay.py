@@ -286,10 +286,13 @@ def load_recorded_mission(log: RecordedLog, folder: str | Path) -> Any:
     return load_mission(root / name, overrides=params)
 
 
-def replay(log: RecordedLog | str | Path, mission: Any = None) -> ReplayResult:
+def replay(log: RecordedLog | str | Path, mission: Any = None,
+           substitutions: Mapping[str, Any] | None = None) -> ReplayResult:
     """Re-execute the tree against ``log``'s inputs and compare with the recording.
 
     ``mission``: a loaded mission, a mission file, or None for the mission stored in the log.
+    ``substitutions``: the behaviour substitutions the recorded run used (a log names them in its
+    metadata but cannot hold the code); without them such a log is refused.
     """
     from executive.loader import load_mission
     from executive.runner import MissionRunner, RunnerConfig
@@ -299,6 +302,11 @@ def replay(log: RecordedLog | str | Path, mission: Any = None) -> ReplayResult:
     if not log.inputs:
         raise InputError("the log holds no complete tick", file=log.path)
     edited = mission is not None
+    needed = log.metadata.get("substitutions") or []
+    missing = sorted(set(needed) - set(substitutions or {}))
+    if missing:
+        raise InputError(f"the recorded run substituted behaviours {', '.join(missing)}; replay it with "
+                         f"the same substitutions", file=log.path)
     with tempfile.TemporaryDirectory(prefix="iauv-replay-") as folder:
         if mission is None:
             mission = load_recorded_mission(log, folder)
@@ -317,7 +325,8 @@ def replay(log: RecordedLog | str | Path, mission: Any = None) -> ReplayResult:
         runner = MissionRunner(mission, vehicle, rng, seed=meta.get("seed"),
                                tick_rate_hz=runner_meta.get("tick_rate_hz"),
                                timeout_s=runner_meta.get("timeout_s"),
-                               on_failure=runner_meta.get("on_failure"), config=config)
+                               on_failure=runner_meta.get("on_failure"), config=config,
+                               substitutions=substitutions)
         recorder = Recorder(runner, vehicle, sink=None, metadata=meta, keep=True,
                             on_segment=served.next_segment)
         stop_tick, signame = _interruption(log)

@@ -235,3 +235,22 @@ def test_a_key_not_read_in_a_segment_is_served_its_last_recorded_value():
     served.next_segment()
     assert served.docked() is True
     assert served.perception.latest(DetectionKind.VALVE) is None   # never seen: no detection
+
+
+def test_a_run_with_substituted_behaviours_replays_only_with_the_same_substitutions(tmp_path):
+    from executive import registry
+    from iauv.errors import InputError
+
+    text = "mission: subst\ntree:\n  name: root\n  sequence:\n    - wait: {duration_s: 5.0}\n" \
+           "    - wait: {duration_s: 0.2}\n"
+    path = tmp_path / "subst.yaml"
+    path.write_text(text, encoding="utf-8")
+    succeed = registry.behaviours()["succeed"]
+    substitutions = {"wait": lambda name, params, ctx: succeed(name, params, ctx)}
+    log_path = tmp_path / "subst.mcap"
+    run = RecordedRun(load_mission(path), make_stub_vehicle(0), np.random.default_rng(0), log_path=log_path,
+                      substitutions=substitutions)
+    assert run.run().status == "SUCCESS" and run.runner.ticks == 1
+    with pytest.raises(InputError, match="substituted behaviours wait"):
+        replay(log_path)
+    assert replay(log_path, substitutions=substitutions).identical
