@@ -6,9 +6,9 @@
     iauv plot --static-test --out DIR      # the static test of Fig. 7 (seeded with --seed)
 
 Campaign figures (:func:`campaign_figures`, drawn by ``iauv campaign``): ``homing_errors.png``, histograms
-of the homing error in x, y, z and yaw with the campaign's and the paper's one-sigma bands marked, and
+of the homing error in x, y, z and yaw with the campaign's and the paper's one-sigma bands marked,
 ``docking_time.png``, the docking-time distribution with the paper's mean (Palomeras et al., IROS 2014,
-sec. VIII).
+sec. VIII), and ``starts.png``, the runs' start positions in the panel frame by outcome.
 
 Per-run figures, from a :class:`Trajectory` (read from a recorded MCAP log with :func:`trajectory_from_log`,
 or collected during a run by a :class:`TrajectoryObserver` added to the runner):
@@ -60,10 +60,51 @@ def _pyplot() -> Any:
 
 
 def campaign_figures(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> list[Path]:
-    """``homing_errors.png`` and ``docking_time.png`` of a campaign's ``runs.csv`` rows."""
+    """``homing_errors.png``, ``docking_time.png`` and ``starts.png`` of a campaign's ``runs.csv`` rows."""
     out = Path(out_dir)
     return [homing_error_figure(rows, out / "homing_errors.png"),
-            docking_time_figure(rows, out / "docking_time.png")]
+            docking_time_figure(rows, out / "docking_time.png"),
+            start_figure(rows, out / "starts.png")]
+
+
+def start_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
+    """The runs' true start positions in the panel frame P (top and side views), by outcome."""
+    from executive.campaign import panel_in_view
+
+    plt = _pyplot()
+    fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.8))
+    placed = [r for r in rows if r.get("start_x_m") is not None]
+    groups = (("SUCCESS", "o", "#55a868", 10), ("FAILURE", "x", "#c44e52", 40), ("ERROR", "s", "black", 30))
+    for status, marker, colour, size in groups:
+        sel = [r for r in placed if (r["status"] == status)]
+        if not sel:
+            continue
+        x = np.array([r["start_x_m"] for r in sel])
+        label = f"{status.lower()} ({len(sel)})"
+        top.scatter(x, [r["start_y_m"] for r in sel], marker=marker, s=size, color=colour, label=label)
+        side.scatter(x, [r["start_z_m"] for r in sel], marker=marker, s=size, color=colour, label=label)
+    hidden = [r for r in placed if panel_in_view(r) is False]
+    for ax, column in ((top, "start_y_m"), (side, "start_z_m")):
+        if hidden:
+            ax.scatter([r["start_x_m"] for r in hidden], [r[column] for r in hidden], s=60,
+                       facecolors="none", edgecolors="grey", lw=0.8,
+                       label=f"panel not wholly in view at start ({len(hidden)})")
+    for ax, (lo, hi) in ((top, (-0.4, 0.4)), (side, (-0.3, 0.3))):
+        ax.plot([0, 0], [lo, hi], color="#4c72b0", lw=4, solid_capstyle="butt", label="textured panel")
+        ax.set_xlabel("x in P (m, towards the panel)")
+        ax.grid(alpha=0.3)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.legend(fontsize=8, loc="best")
+    top.set_ylabel("y in P (m, right)")
+    top.set_title("top view")
+    side.set_ylabel("z in P (m, down)")
+    side.invert_yaxis()
+    side.set_title("side view")
+    fig.suptitle(f"Start positions of {len(placed)} runs in the panel frame, by outcome")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
 
 
 def homing_error_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
@@ -215,8 +256,9 @@ def _build(t: list[float], phases: list[str | None], truths: list[Any], navs: li
 
 
 def trajectory_from_log(path: str | Path) -> Trajectory:
-    """The trajectory of a run recorded by ``executive/recorder.py`` (MCAP): the tick segments that carry
-    the simulator's truth (the recorder writes it every ``truth_period_s``, 0.5 s by default)."""
+    """The trajectory of a run recorded by ``executive/recorder.py`` (MCAP), one sample per tick. The
+    recorder writes the simulator's truth every ``truth_period_s``, not every tick: the true pose and tool
+    point are NaN at the other ticks (the navigation estimate the tree read is there at every tick)."""
     try:
         from executive.recorder import read_log
     except ImportError:
@@ -228,7 +270,7 @@ def trajectory_from_log(path: str | Path) -> Trajectory:
         reads = (inputs.get("reads") or {}).get("nav") or []
         if reads:
             nav = reads[-1][1]   # the last navigation estimate the tree read
-        if tick.get("kind") != "tick" or truth is None or tick.get("t_s") is None:
+        if tick.get("kind") != "tick" or tick.get("t_s") is None:
             continue
         t.append(float(tick["t_s"]))
         phases.append(tick.get("phase"))
@@ -272,6 +314,14 @@ class TrajectoryObserver:
 # Per-run figures
 
 
+def _unwrap(angles_rad: np.ndarray) -> np.ndarray:
+    """``np.unwrap`` over the finite samples, NaN kept where they are."""
+    out = np.array(angles_rad, dtype=float)
+    known = np.isfinite(out)
+    out[known] = np.unwrap(out[known])
+    return out
+
+
 def vehicle_pose_figure(traj: Trajectory, path: str | Path) -> Path:
     """Fig. 8: x, y, z (m, NED) and yaw (deg) against time, phases shaded."""
     plt = _pyplot()
@@ -282,12 +332,12 @@ def vehicle_pose_figure(traj: Trajectory, path: str | Path) -> Path:
     series = ((traj.position_m[:, 0], traj.nav_position_m[:, 0], "x north (m)"),
               (traj.position_m[:, 1], traj.nav_position_m[:, 1], "y east (m)"),
               (traj.position_m[:, 2], traj.nav_position_m[:, 2], "z depth (m)"),
-              (np.degrees(np.unwrap(traj.rpy_rad[:, 2])), np.degrees(np.unwrap(traj.nav_yaw_rad))
-               if np.all(np.isfinite(traj.nav_yaw_rad)) else np.degrees(traj.nav_yaw_rad), "yaw (deg)"))
+              (np.degrees(_unwrap(traj.rpy_rad[:, 2])), np.degrees(_unwrap(traj.nav_yaw_rad)), "yaw (deg)"))
     for ax, (truth, nav, label) in zip(axes, series, strict=True):
         for name, t0, t1 in spans:
             ax.axvspan(t0, t1, color=colours[name], alpha=0.15, lw=0)
-        ax.plot(traj.t_s, truth, color="black", lw=1.4, label="true")
+        known = np.isfinite(truth)
+        ax.plot(traj.t_s[known], truth[known], color="black", lw=1.4, label="true")
         if np.any(np.isfinite(nav)):
             ax.plot(traj.t_s, nav, color="#1f77b4", lw=1.0, ls="--", label="navigation estimate (EKF-SLAM)")
         ax.set_ylabel(label)
@@ -301,7 +351,7 @@ def vehicle_pose_figure(traj: Trajectory, path: str | Path) -> Path:
     labels += names
     fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=8, frameon=False)
     fig.suptitle(f"Vehicle pose during the run (cf. paper Fig. 8)\n{traj.title}")
-    fig.tight_layout(rect=(0, 0.06 + 0.02 * (len(labels) // 4), 1, 1))
+    fig.tight_layout(rect=(0, 0.03 + 0.02 * (len(labels) // 4), 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
@@ -333,7 +383,8 @@ def end_effector_figure(traj: Trajectory, path: str | Path) -> Path:
     fig = plt.figure(figsize=(11, 5))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2)
-    true_cm, est_cm = 100.0 * traj.tool_m, 100.0 * traj.tool_estimated_m
+    true_cm = 100.0 * traj.tool_m[np.all(np.isfinite(traj.tool_m), axis=1)]
+    est_cm = 100.0 * traj.tool_estimated_m[np.all(np.isfinite(traj.tool_estimated_m), axis=1)]
     rest = 100.0 * rest_points(traj)
     ax3.plot(true_cm[:, 0], true_cm[:, 1], true_cm[:, 2], color="black", lw=1.2, label="true")
     ax3.plot(est_cm[:, 0], est_cm[:, 1], est_cm[:, 2], color="#1f77b4", lw=1.0, ls="--", label="estimated")

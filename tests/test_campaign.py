@@ -51,10 +51,10 @@ def test_campaign_of_24_runs_writes_runs_csv_summary_and_plots(campaign) -> None
     summary = json.loads((out / "summary.json").read_text())
     assert summary["complete"] is True and summary["seeds"] == [40, 40 + RUNS - 1]
     assert summary["statistics"]["runs"] == RUNS
-    for name in ("homing_errors.png", "docking_time.png"):
+    for name in ("homing_errors.png", "docking_time.png", "starts.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
-    assert sorted(p.name for p in campaign.figures) == ["docking_time.png", "homing_errors.png"]
+    assert sorted(p.name for p in campaign.figures) == ["docking_time.png", "homing_errors.png", "starts.png"]
 
 
 def test_summary_statistics_equal_those_recomputed_from_runs_csv(campaign) -> None:

@@ -46,13 +46,15 @@ def _rows(n: int, rng: np.random.Generator) -> list[dict]:
             "docking_time_s": float(rng.uniform(20, 60)) if ok else None,
             "homing_x_m": float(rng.normal(0, 0.01)), "homing_y_m": float(rng.normal(0, 0.01)),
             "homing_z_m": float(rng.normal(0, 0.002)), "homing_yaw_rad": float(rng.normal(0, 0.002)),
-            "failure_reasons": "" if ok else "PANEL_LOST", "wall_time_s": 1.0})
+            "failure_reasons": "" if ok else "PANEL_LOST", "wall_time_s": 1.0,
+            "start_x_m": float(rng.uniform(-5, -3)), "start_y_m": float(rng.uniform(-1, 1)),
+            "start_z_m": float(rng.uniform(-0.9, 0.5)), "start_yaw_rad": 0.0})
     return rows
 
 
 def test_campaign_figures_are_pngs_with_homing_and_docking_time(tmp_path: Path) -> None:
     figures = campaign_figures(_rows(60, np.random.default_rng(0)), tmp_path)
-    assert [f.name for f in figures] == ["homing_errors.png", "docking_time.png"]
+    assert [f.name for f in figures] == ["homing_errors.png", "docking_time.png", "starts.png"]
     assert all(_is_png(f) for f in figures)
 
 
@@ -139,13 +141,13 @@ def test_log_trajectory_equals_the_observer_trajectory_of_the_same_run(observed_
                                scenario_path=SCENARIO, keep=False)
     assert run.run().succeeded
     traj = trajectory_from_log(log)
-    # The recorder samples the truth every truth_period_s (0.5 s): compare at the logged times.
-    assert len(traj.t_s) >= observed_run.t_s[-1] / 0.5
-    index = [int(np.argmin(np.abs(observed_run.t_s - t))) for t in traj.t_s]
-    np.testing.assert_allclose(observed_run.t_s[index], traj.t_s, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(traj.position_m, observed_run.position_m[index], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(traj.nav_position_m, observed_run.nav_position_m[index], rtol=0, atol=1e-12)
-    assert traj.phase == [observed_run.phase[i] for i in index]
+    # One sample per tick; the recorder writes the truth every truth_period_s, NaN at the other ticks.
+    np.testing.assert_allclose(traj.t_s, observed_run.t_s, rtol=0, atol=1e-9)
+    known = np.all(np.isfinite(traj.position_m), axis=1)
+    assert known.sum() >= 10
+    np.testing.assert_allclose(traj.position_m[known], observed_run.position_m[known], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(traj.nav_position_m, observed_run.nav_position_m, rtol=0, atol=1e-12)
+    assert traj.phase == observed_run.phase
     out = tmp_path / "figs"
     assert cli.main(["plot", str(log), "--out", str(out)]) == 0
     assert _is_png(out / "vehicle_pose.png")
