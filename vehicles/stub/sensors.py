@@ -74,6 +74,7 @@ class NavigationSensors:
             "depth": _Schedule(cfg.depth.rate_hz),
             "gps": _Schedule(cfg.gps.rate_hz),
         }
+        self._schedule_list = [self._schedule[name] for name in SENSOR_NAMES]
         self._buffers: dict[str, deque] = {name: deque(maxlen=_BUFFER) for name in SENSOR_NAMES}
         self._next_any_s = min(s.next_s for s in self._schedule.values())
 
@@ -84,33 +85,39 @@ class NavigationSensors:
         if t_s < self._next_any_s - 1e-9:
             return
         cfg = self.cfg
-        sched = self._schedule
-        if sched["dvl"].due(t_s) and "dvl" not in dropped:
-            n = self._rng["dvl"].standard_normal(3) * cfg.dvl.velocity_std_mps
+        dvl, ahrs, depth, gps = self._schedule_list        # in SENSOR_NAMES order
+        # Noise is drawn per reading as a block from the sensor's stream and applied on plain floats.
+        if dvl.due(t_s) and "dvl" not in dropped:
+            std = cfg.dvl.velocity_std_mps
+            n0, n1, n2 = self._rng["dvl"].standard_normal(3).tolist()
             self._buffers["dvl"].append(DvlReading(
-                t_s=t_s, velocity_mps=np.array([nu[0], nu[1], nu[2]]) + n, std_mps=cfg.dvl.velocity_std_mps))
-        if sched["ahrs"].due(t_s) and "ahrs" not in dropped:
+                t_s=t_s, velocity_mps=np.array([nu[0] + n0 * std, nu[1] + n1 * std, nu[2] + n2 * std]),
+                std_mps=std))
+        if ahrs.due(t_s) and "ahrs" not in dropped:
             a = cfg.ahrs
-            n = self._rng["ahrs"].standard_normal(6)
-            yaw = float(eta[5]) + n[2] * a.yaw_std_rad
+            n0, n1, n2, n3, n4, n5 = self._rng["ahrs"].standard_normal(6).tolist()
+            std_rp, std_w = a.roll_pitch_std_rad, a.angular_velocity_std_radps
+            yaw = float(eta[5]) + n2 * a.yaw_std_rad
             yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
             self._buffers["ahrs"].append(AhrsReading(
                 t_s=t_s,
-                rpy_rad=np.array([eta[3] + n[0] * a.roll_pitch_std_rad, eta[4] + n[1] * a.roll_pitch_std_rad,
-                                  yaw]),
-                angular_velocity_radps=np.array([nu[3], nu[4], nu[5]]) + n[3:] * a.angular_velocity_std_radps,
+                rpy_rad=np.array([eta[3] + n0 * std_rp, eta[4] + n1 * std_rp, yaw]),
+                angular_velocity_radps=np.array([nu[3] + n3 * std_w, nu[4] + n4 * std_w, nu[5] + n5 * std_w]),
                 std_rad=a.yaw_std_rad))
-        if sched["depth"].due(t_s) and "depth" not in dropped:
+        if depth.due(t_s) and "depth" not in dropped:
             d = float(eta[2]) + depth_offset_m + float(self._rng["depth"].standard_normal()) * cfg.depth.std_m
             self._buffers["depth"].append(DepthReading(t_s=t_s, depth_m=d, std_m=cfg.depth.std_m))
-        if sched["gps"].due(t_s) and "gps" not in dropped and float(eta[2]) <= cfg.gps.max_depth_m:
-            n = self._rng["gps"].standard_normal(2) * cfg.gps.std_m
+        if gps.due(t_s) and "gps" not in dropped and float(eta[2]) <= cfg.gps.max_depth_m:
+            std = cfg.gps.std_m
+            n0, n1 = self._rng["gps"].standard_normal(2).tolist()
             self._buffers["gps"].append(GpsReading(
-                t_s=t_s, north_east_m=np.array([eta[0], eta[1]]) + n, std_m=cfg.gps.std_m))
-        self._next_any_s = min(s.next_s for s in sched.values())
+                t_s=t_s, north_east_m=np.array([eta[0] + n0 * std, eta[1] + n1 * std]), std_m=std))
+        self._next_any_s = min(dvl.next_s, ahrs.next_s, depth.next_s, gps.next_s)
 
     def _drain(self, name: str) -> list:
         buf = self._buffers[name]
+        if not buf:                 # the usual case between two samples
+            return []
         out = list(buf)
         buf.clear()
         return out

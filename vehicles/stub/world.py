@@ -189,9 +189,10 @@ class StubWorld:
             else list(thruster_setpoints)
         tau = self.thrusters.step_list(sp, dt)
         ext = self._external
-        for i in range(6):
-            tau[i] += ext[i]
-            ext[i] = 0.0
+        if any(ext):
+            for i in range(6):
+                tau[i] += ext[i]
+                ext[i] = 0.0
         # Jet and gusts (NED forces) in the body frame.
         jet = self.tank_thruster
         jet.update(self.t_s, dt)
