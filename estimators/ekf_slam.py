@@ -624,12 +624,19 @@ class EkfSlam(ExtendedKalmanFilter):
     # Output
 
     def estimate(self, rpy_rad: ArrayLike, angular_velocity: ArrayLike) -> NavigationEstimate:
-        """The navigation estimate at ``t_s``; attitude and angular velocity pass through from the AHRS."""
+        """The navigation estimate at ``t_s``; attitude and angular velocity pass through from the AHRS.
+
+        With the panel mapped, the landmark carries the covariance of its position relative to the
+        vehicle's, ``Cov(l_p - p) = P_ll + P_pp - P_lp - P_pl``: in SLAM the absolute one never drops below
+        the vehicle's own uncertainty at mapping time, the relative one does, and docking needs it.
+        """
         x, P = self.x[:, 0], self.P
         landmark = None
         if self._mapped:
+            relative = P[LPOS, LPOS] + P[POS, POS] - P[LPOS, POS] - P[POS, LPOS]
             landmark = LandmarkEstimate(position_m=x[LPOS].copy(), rpy_rad=x[LRPY].copy(),
-                                        covariance=P[6:12, 6:12].copy())
+                                        covariance=P[6:12, 6:12].copy(),
+                                        relative_position_covariance=relative)
         return NavigationEstimate(
             t_s=self.t_s,
             position_m=x[POS].copy(),

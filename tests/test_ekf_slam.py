@@ -586,6 +586,18 @@ def test_estimate_reports_the_state_and_passes_the_attitude_through():
     assert ekf.x[0, 0] != 99.0
 
 
+def test_estimate_gives_the_landmark_position_covariance_relative_to_the_vehicle():
+    ekf = _mapped_filter(seconds=2.0)
+    rel = ekf.estimate(RPY, np.zeros(3)).landmark.relative_position_covariance
+    # Cov(l - p) from the joint covariance of [p, l]: D P D^T with D = [-I, I].
+    D = np.hstack([-np.eye(3), np.eye(3)])
+    joint = ekf.P[np.ix_([0, 1, 2, 6, 7, 8], [0, 1, 2, 6, 7, 8])]
+    np.testing.assert_allclose(rel, D @ joint @ D.T, rtol=1e-12, atol=1e-15)
+    # Mapping put the vehicle's own uncertainty into the map: relative to the vehicle, the panel is known
+    # better than in absolute terms.
+    assert np.trace(rel) < np.trace(ekf.P[6:9, 6:9])
+
+
 def test_config_file_errors_are_located(tmp_path):
     path = tmp_path / "ekf.yaml"
     text = EKF_CONFIG_PATH.read_text()
