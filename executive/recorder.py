@@ -46,6 +46,7 @@ segment. Reads the tree makes of attributes other than those listed above are fo
 from __future__ import annotations
 
 import base64
+import binascii
 import contextlib
 import copy
 import json
@@ -113,7 +114,14 @@ _dumps = _ENCODER.encode
 
 
 def _arr(value: Any) -> Any:
-    return None if value is None else np.asarray(value).tolist()
+    if value is None:
+        return None
+    if type(value) is np.ndarray:
+        return value.tolist()
+    return np.asarray(value).tolist()
+
+
+_NATIVE_F8 = np.dtype("<f8")
 
 
 def _packed(value: Any) -> Any:
@@ -121,11 +129,12 @@ def _packed(value: Any) -> Any:
     cheaper to write than decimal text); other arrays as nested lists."""
     if value is None:
         return None
-    a = np.asarray(value)
+    a = value if type(value) is np.ndarray else np.asarray(value)
     if a.dtype != np.float64:
         return a.tolist()
-    return {"f8": base64.b64encode(a.astype("<f8", copy=False).tobytes()).decode("ascii"),
-            "shape": list(a.shape)}
+    if a.dtype != _NATIVE_F8:
+        a = a.astype(_NATIVE_F8)
+    return {"f8": binascii.b2a_base64(a.tobytes(), newline=False).decode("ascii"), "shape": list(a.shape)}
 
 
 def _unpacked(value: Any) -> Any:

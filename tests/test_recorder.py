@@ -241,3 +241,24 @@ def test_reading_something_that_is_not_a_log_is_a_located_input_error(tmp_path, 
     path.write_text(bad, encoding="utf-8")
     with pytest.raises(InputError, match=str(path)):
         read_log(path)
+
+
+def test_the_record_command_runs_records_and_reports_like_iauv_run(tmp_path, capsys):
+    from executive.recorder import main
+
+    log, summary = tmp_path / "cmd.mcap", tmp_path / "summary.json"
+    scenario = ROOT / "tests" / "data" / "logs" / "homing_blackout.yaml"
+    code = main([str(DOCK), "--log", str(log), "--seed", "1", "--scenario", str(scenario), "--quiet",
+                 "--json", str(summary), "--timeout-s", "40"])
+    assert code == 1                                  # the homing blackout and the timeout: a failure
+    data = json.loads(summary.read_text(encoding="utf-8"))
+    trace = read_log(log).trace
+    assert trace.status == data["status"] == "FAILURE"
+    assert trace.failure_reasons == [f["reason"] for f in data["failures"]]
+    assert trace.metadata["scenario_name"] == "homing_blackout"
+    assert trace.metadata["scenario_text"] == scenario.read_text(encoding="utf-8")
+    # The scenario's node-triggered blackout was fired by the run.
+    (_, fault), = trace.faults
+    assert fault["kind"] == "camera_blackout" and fault["when"]["node_started"] == "Homing"
+    assert main([str(DOCK), "--log", str(tmp_path / "no" / "such" / "dir.mcap"), "--quiet"]) == 2
+    assert "--log: no such directory" in capsys.readouterr().err
