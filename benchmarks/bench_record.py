@@ -1,9 +1,10 @@
 """Recorder benchmark: what logging a run costs.
 
 ``record_overhead_ratio`` = wall time of a run of ``missions/dock.yaml`` on the stub vehicle (modelled
-perception, seed 1) recorded to an MCAP log with ``iauv run --log``'s settings (flushed every tick, the
-truth every 0.5 s) / wall time of the same run unrecorded. Target: at most 1.30. Runs alternate, five of
-each, and the fastest of each kind is kept (the least disturbed by other work on the machine).
+perception, seed 1) recorded to an MCAP log with ``iauv run --log``'s settings (a message and a flush
+every tick, the truth once a second) / wall time of the same run unrecorded. Target: at most 1.30. Runs
+alternate, seven of each after one of each to warm up, and the fastest of each kind is kept (the least
+disturbed by other work on the machine).
 
 ``replay_ticks_per_s``: ticks per second of a replay of that log against the recorded inputs (no simulator).
 """
@@ -25,22 +26,22 @@ from vehicles.stub.vehicle import make_stub_vehicle
 ROOT = Path(__file__).resolve().parent.parent
 MISSION = ROOT / "missions" / "dock.yaml"
 SEED = 1
-REPEATS = 5
+REPEATS = 7
 
 
 def _plain_s(mission) -> float:
     runner = MissionRunner(mission, make_stub_vehicle(SEED), np.random.default_rng([SEED, 1]), seed=SEED)
-    start = time.process_time()
+    start = time.perf_counter()
     runner.run()
-    return time.process_time() - start
+    return time.perf_counter() - start
 
 
 def _logged_s(mission, path: Path) -> float:
     run = RecordedRun(mission, make_stub_vehicle(SEED), np.random.default_rng([SEED, 1]), seed=SEED,
                       log_path=path, keep=False)
-    start = time.process_time()
+    start = time.perf_counter()
     run.run()
-    return time.process_time() - start
+    return time.perf_counter() - start
 
 
 def record_overhead_ratio() -> float:
@@ -63,9 +64,9 @@ def replay_ticks_per_s() -> float:
         best = float("inf")
         ticks = 0
         for _ in range(3):
-            start = time.process_time()
+            start = time.perf_counter()
             result = replay(path)
-            best = min(best, time.process_time() - start)
+            best = min(best, time.perf_counter() - start)
             ticks = len(result.trace.ticks)
     return ticks / best
 
