@@ -106,6 +106,7 @@ class ManipulationConfig(Strict):
     servo_max_age_s: Positive
     fresh_s: Positive
     stall_tolerance_m: Positive
+    valve_overturn_rad: float = Field(ge=0)
     settle_ticks: int = Field(ge=1)
 
 
@@ -661,8 +662,10 @@ class MoveArmTo(ArmBehaviour):
 @register_behaviour("turn_valve")
 class TurnValve(ArmBehaviour):
     """Turn the quarter-turn valve (sec. VII): pre-manipulation waypoint in front of the valve, manipulation
-    waypoint on it (the V-shaped tool takes the handle), rotate the jaw by ``turn_angle_rad``, retreat to the
-    pre-manipulation waypoint, and check the valve's detected angle. FAILURE ``VALVE_STUCK`` (after
+    waypoint on it (the V-shaped tool takes the handle), rotate the jaw by ``turn_angle_rad`` (asking for
+    ``overturn_rad`` more, so that the turn ends against the valve's stop, where the jaw stalls, rather than
+    short of it by the joint estimate's error), retreat to the pre-manipulation waypoint, and check the
+    valve's detected angle. FAILURE ``VALVE_STUCK`` (after
     retreating) if the jaw cannot turn or the valve is seen at its old angle."""
 
     class Params(_ArmParams):
@@ -670,6 +673,8 @@ class TurnValve(ArmBehaviour):
                                       description="Jaw rotation that turns the valve (rad).")
         pre_manipulation_m: float = Field(default=_CFG.pre_manipulation_m, gt=0,
                                           description="Pre-manipulation waypoint in front of the valve (m).")
+        overturn_rad: float = Field(default=_CFG.valve_overturn_rad, ge=0,
+                                    description="Turn this much further, against the valve's stop (rad).")
         turn_timeout_s: float = Field(default=15.0, gt=0, description="The turn must be done by then (s).")
         verify_timeout_s: float = Field(default=5.0, ge=0, description="How long to look for the valve "
                                         "after the retreat (s); unseen, the jaw's rotation is the evidence.")
@@ -688,7 +693,7 @@ class TurnValve(ArmBehaviour):
             Stage("manipulation", "cartesian", p.move_timeout_s, target=lambda: valve.point(0.0),
                   servo_check=True),
             Stage("turn", "rotate", p.turn_timeout_s, target=lambda: valve.point(0.0),
-                  turn_rad=p.turn_angle_rad,
+                  turn_rad=p.turn_angle_rad + math.copysign(p.overturn_rad, p.turn_angle_rad),
                   on_timeout=("VALVE_STUCK", "the jaw could not turn the valve: it stalled or timed out")),
             Stage("retreat", "cartesian", p.move_timeout_s, target=lambda: pre),
             Stage("verify", "check", 0.0, check=self._verify_start),
