@@ -254,3 +254,21 @@ def test_a_run_with_substituted_behaviours_replays_only_with_the_same_substituti
     with pytest.raises(InputError, match="substituted behaviours wait"):
         replay(log_path)
     assert replay(log_path, substitutions=substitutions).identical
+
+
+def test_the_timeline_shows_the_worlds_own_timed_faults_at_the_truths_sampling(tmp_path):
+    from vehicles.stub.scenario import load_scenario
+
+    text = "mission: waits\ntree:\n  name: root\n  sequence:\n    - wait: {duration_s: 3.0}\n"
+    mission_path, scenario_path = tmp_path / "waits.yaml", tmp_path / "spike.yaml"
+    mission_path.write_text(text, encoding="utf-8")
+    scenario_path.write_text("name: spike\nfaults:\n  - kind: depth_spike\n    at_s: 0.5\n"
+                             "    duration_s: 1.2\n    params: {offset_m: 0.2}\n", encoding="utf-8")
+    log_path = tmp_path / "spike.mcap"
+    vehicle = make_stub_vehicle(0, load_scenario(scenario_path))
+    RecordedRun(load_mission(mission_path), vehicle, np.random.default_rng(0), log_path=log_path).run()
+    lines = timeline(read_log(log_path))
+    active = [line for line in lines if "fault active: depth_spike(offset_m=0.2)" in line]
+    ended = [line for line in lines if "fault ended: depth_spike(offset_m=0.2)" in line]
+    assert len(active) == len(ended) == 1
+    assert active[0].split()[0] == "1.0" and ended[0].split()[0] == "2.0"
