@@ -103,13 +103,17 @@ def test_a_short_dvl_dropout_during_the_approach_is_ridden_out(iauv_trial):
 
 def test_a_lasting_dvl_dropout_makes_homing_lose_the_panel_and_the_vehicle_is_left_safe(iauv_mission,
                                                                                          iauv_trial):
-    # Dead reckoning without the DVL drifts: the vehicle misses the panel and the guard aborts homing.
+    # Dead reckoning without the DVL drifts: the vehicle misses the docking waypoint, the panel leaves the
+    # camera's view and the guard aborts homing (with this seed; another drift could end the attempt in
+    # one of the docking branch's other failures).
     trial = iauv_trial(iauv_mission(DOCK, attempts=1), seed=1)
     trial.inject("sensor_dropout", {"sensor": "dvl"}, when_node_started="Approach", after_s=2.0)
     trace = trial.run()
     assert trace.status == "FAILURE"
     assert trace.failure_reasons == ["PANEL_LOST"]
-    assert trace.statuses("Homing") == ["RUNNING", "FAILURE"]
+    assert trace.outcomes("Homing") == ["FAILURE"]
+    assert trace.last_failure["t_s"] > trace.first_time_s("Approach") + 2.0
+    assert trial.fired[0][1].params["sensor"] == "dvl"
     assert not trial.world["docked"]
     assert_vehicle_safe(trial, trace)
 
