@@ -70,6 +70,31 @@ def test_readings_carry_their_configured_standard_deviation():
     assert s.read_gps()[0].std_m == CFG.gps.std_m
 
 
+def test_each_reading_is_the_truth_plus_its_std_times_its_own_streams_normals():
+    # Each sensor draws its noise from its own spawned stream, one block per reading, in order.
+    eta = [1.0, -2.0, 0.2, 0.01, -0.02, 1.0]          # at the surface, so the GPS has fixes too
+    s = sampled(3.0, eta=eta, seed=7)
+    streams = dict(zip(("dvl", "ahrs", "depth", "gps"), np.random.default_rng(7).spawn(4), strict=True))
+    dvl, ahrs, depth, gps = s.read_dvl(), s.read_ahrs(), s.read_depth(), s.read_gps()
+    assert dvl and ahrs and depth and gps
+    for r in dvl:
+        n = streams["dvl"].standard_normal(3)
+        np.testing.assert_array_equal(r.velocity_mps, np.array(NU[:3]) + n * CFG.dvl.velocity_std_mps)
+    for r in ahrs:
+        n = streams["ahrs"].standard_normal(6)
+        a = CFG.ahrs
+        yaw = (eta[5] + n[2] * a.yaw_std_rad + math.pi) % (2 * math.pi) - math.pi
+        np.testing.assert_array_equal(r.rpy_rad, [eta[3] + n[0] * a.roll_pitch_std_rad,
+                                                  eta[4] + n[1] * a.roll_pitch_std_rad, yaw])
+        np.testing.assert_array_equal(r.angular_velocity_radps,
+                                      np.array(NU[3:]) + n[3:] * a.angular_velocity_std_radps)
+    for r in depth:
+        assert r.depth_m == eta[2] + float(streams["depth"].standard_normal()) * CFG.depth.std_m
+    for r in gps:
+        n = streams["gps"].standard_normal(2)
+        np.testing.assert_array_equal(r.north_east_m, np.array(eta[:2]) + n * CFG.gps.std_m)
+
+
 def test_the_yaw_reading_wraps_to_plus_minus_pi():
     s = sampled(50.0, eta=[0.0, 0.0, 2.0, 0.0, 0.0, math.pi - 1e-3])
     yaws = np.array([r.rpy_rad[2] for r in s.read_ahrs()])
