@@ -107,6 +107,7 @@ class ManipulationConfig(Strict):
     fresh_s: Positive
     stall_tolerance_m: Positive
     valve_overturn_rad: float = Field(ge=0)
+    seat_margin_m: Positive
     settle_ticks: int = Field(ge=1)
 
 
@@ -140,6 +141,9 @@ JAW_STALL_S = 1.0
 JAW_STALL_RAD = 0.01
 #: A stalled turn of at least this fraction of the requested one is a valve at its stop, i.e. turned.
 TURN_DONE_FRACTION = 0.8
+#: A tool driven to a waypoint that moves less than BLOCKED_M in BLOCKED_S is blocked by a contact.
+BLOCKED_S = 1.0
+BLOCKED_M = 0.001
 
 
 class _Params(BaseModel):
@@ -227,7 +231,10 @@ class Stage:
 
     ``on_timeout`` is the failure ``(reason, message)`` to report when the stage times out (after the
     behaviour's retreat stages); by default ``WAYPOINT_NOT_REACHED``. ``servo_check`` asks for the
-    visual-servoing check when a cartesian stage is reached.
+    visual-servoing check when a cartesian stage is reached. ``blocked_within_m`` (cartesian stages): a
+    tool that stops moving for ``BLOCKED_S`` while driven is blocked by a contact; blocked within this
+    distance of the waypoint the stage is done (an insertion that bottomed out), farther it fails with
+    ``on_timeout`` at once.
     """
 
     name: str
@@ -241,6 +248,7 @@ class Stage:
     check: Callable[[], tuple[str, str] | None] | None = None
     on_timeout: tuple[str, str] | None = None
     servo_check: bool = False
+    blocked_within_m: float | None = None
 
 
 class ArmBehaviour(VehicleBehaviour):
@@ -405,6 +413,7 @@ class ArmBehaviour(VehicleBehaviour):
         else:
             self._unreachable = "no target"
         self._stage_jaw = stage.jaw_angle_rad
+        self._tool_history: list[tuple[float, Array]] = []
         if stage.kind == "rotate":
             self._rotate_from = float(self.q_estimated()[3])
             self._stage_jaw = self._rotate_from + stage.turn_rad
@@ -449,6 +458,11 @@ class ArmBehaviour(VehicleBehaviour):
             if stalled_turn is not None:
                 self.stop_arm()
                 return stalled_turn
+        if stage.blocked_within_m is not None:
+            blocked = self._blocked(self.kin.fk(q)[:3, 3], stage, stage.blocked_within_m)
+            if blocked is not None:
+                self.stop_arm()
+                return blocked
         qdot = self.controller.update(q, self._stage_target, dt, jaw_angle_rad=self._stage_jaw)
         stalled = not np.any(qdot[:3]) and self.controller.position_error_m <= _CFG.stall_tolerance_m
         jaw_ok = (self._stage_jaw is None
@@ -475,6 +489,21 @@ class ArmBehaviour(VehicleBehaviour):
         self.send_qdot(qdot)
         return timeout if elapsed > stage.timeout_s else "running"
 
+
+    def _blocked(self, tool: Array, stage: Stage, within_m: float) -> str | tuple[str, str] | None:
+        """"done" if the tool has been still for ``BLOCKED_S`` within ``within_m`` of the waypoint, the
+        stage's failure if it has been still farther away, None while it moves."""
+        now = self.now_s()
+        self._tool_history.append((now, tool))
+        while self._tool_history and now - self._tool_history[0][0] > BLOCKED_S + 1e-9:
+            self._tool_history.pop(0)
+        oldest_s, oldest = self._tool_history[0]
+        if now - oldest_s < BLOCKED_S - 0.05 or float(np.linalg.norm(tool - oldest)) > BLOCKED_M:
+            return None
+        assert self._stage_target is not None
+        if float(np.linalg.norm(self._stage_target - tool)) <= within_m:
+            return "done"
+        return stage.on_timeout or ("WAYPOINT_NOT_REACHED", f"{stage.name}: blocked")
 
     def _jaw_stalled(self, q4: float, stage: Stage) -> str | tuple[str, str] | None:
         """A jaw rotation that has stopped moving for ``JAW_STALL_S`` while commanded: "done" if it had
@@ -766,9 +795,11 @@ class Unplug(ArmBehaviour):
 @register_behaviour("plug")
 class Plug(ArmBehaviour):
     """Plug the hot stab back (sec. VII), holding it: approach in front of the receptacle (the stab's tip
-    clear of the mouth), insert along the axis, open the jaw, retreat. FAILURE ``NOT_PLUGGED`` (after backing
-    out to the approach waypoint, still holding the stab) if the insertion waypoint is not reached: the stab
-    did not enter the funnel."""
+    clear of the mouth), insert along the axis aiming ``overshoot_m`` past the seat, open the jaw, retreat.
+    The insertion is done when the arm stops with the tool within ``overshoot_m + seat_margin_m`` of that
+    aim (the stab bottomed out in its seat). FAILURE ``NOT_PLUGGED`` (after backing out to the approach
+    waypoint, still holding the stab) if the arm stops farther out (the stab against the panel face beside
+    the funnel) or the insertion times out."""
 
     class Params(_ArmParams):
         grasp_offset_m: float = Field(default=_CFG.grasp_offset_m, gt=0,
@@ -777,6 +808,9 @@ class Plug(ArmBehaviour):
                                    description="Approach waypoint: the stab this far out of the seat (m).")
         overshoot_m: float = Field(default=_CFG.insert_overshoot_m, ge=0,
                                    description="Insertion aims this far past the seat (m).")
+        seat_margin_m: float = Field(default=_CFG.seat_margin_m, gt=0,
+                                     description="The stab bottoming out this close to the expected seat "
+                                                 "(beyond the overshoot) is plugged (m).")
         insert_timeout_s: float = Field(default=20.0, gt=0, description="The insertion must be done by "
                                         "then (s).")
         retreat_m: float = Field(default=_CFG.retreat_m, gt=0, description="Retreat after release (m).")
@@ -792,8 +826,9 @@ class Plug(ArmBehaviour):
             Stage("approach", "joints", p.move_timeout_s, q=lambda: self.ik(pre, 0.0)),
             Stage("pre-plug", "cartesian", p.move_timeout_s, target=lambda: pre, jaw_angle_rad=0.0,
                   servo_check=True),
-            Stage("insert", "cartesian", p.insert_timeout_s, target=lambda: conn.point(-p.grasp_offset_m
-                                                                                      + p.overshoot_m),
+            Stage("insert", "cartesian", p.insert_timeout_s,
+                  target=lambda: conn.point(-p.grasp_offset_m + p.overshoot_m),
+                  blocked_within_m=p.overshoot_m + p.seat_margin_m,
                   on_timeout=("NOT_PLUGGED", "the stab did not go into the receptacle")),
             Stage("release", "jaw", 5.0, closed=False),
             Stage("retreat", "cartesian", p.move_timeout_s,

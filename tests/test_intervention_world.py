@@ -49,9 +49,10 @@ def tool_P(vehicle: StubVehicle) -> np.ndarray:
     return vehicle.intervention.T_panel_tool()[:3, 3]
 
 
-def drive_tool(vehicle: StubVehicle, point_P, max_s: float = 40.0, jaw_rad: float | None = None) -> None:
+def drive_tool(vehicle: StubVehicle, point_P, max_s: float = 40.0, jaw_rad: float | None = None,
+               check: bool = True) -> None:
     """Move the tool point to ``point_P`` (panel frame) with the true kinematics and joint angles (the jaw
-    rotation to ``jaw_rad`` if given)."""
+    rotation to ``jaw_rad`` if given); ``check``: assert that it got there."""
     iv = vehicle.intervention
     T_P_base = iv.T_panel_body() @ iv.T_body_base
     target = (inv_T(T_P_base) @ np.append(np.asarray(point_P, dtype=float), 1.0))[:3]
@@ -62,7 +63,8 @@ def drive_tool(vehicle: StubVehicle, point_P, max_s: float = 40.0, jaw_rad: floa
             break
         run(vehicle, DT_S, qdot)
     run(vehicle, DT_S, [0.0] * 4)
-    assert np.linalg.norm(tool_P(vehicle) - point_P) < 0.005
+    if check:
+        assert np.linalg.norm(tool_P(vehicle) - point_P) < 0.005
 
 
 def set_jaw(vehicle: StubVehicle, closed: bool) -> None:
@@ -169,10 +171,12 @@ def test_free_stab_within_the_funnel_radius_is_guided_in_and_stays_plugged_when_
     grasp_and_unplug(vehicle)
     side = np.array([0.0, lateral_m, 0.0])
     drive_tool(vehicle, GRASP_P - 0.12 * X_P + side)
-    drive_tool(vehicle, GRASP_P + 0.003 * X_P + side)
+    drive_tool(vehicle, GRASP_P + 0.02 * X_P + side, max_s=15.0, check=False)    # 2 cm past the seat
     conn = vehicle.truth()["connector"]
     assert conn["plugged"] and conn["held"]
     assert conn["offset_from_seat_m"] == pytest.approx([0.0, 0.0, 0.0], abs=0.004)   # on the axis
+    # The stab bottomed out: the arm stopped with the tool short of where it was sent.
+    assert tool_P(vehicle)[0] < GRASP_P[0] + 0.01
     set_jaw(vehicle, False)
     drive_tool(vehicle, GRASP_P - 0.10 * X_P)
     conn = vehicle.truth()["connector"]

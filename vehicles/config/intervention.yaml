@@ -28,8 +28,8 @@ manipulation:
   plug_clearance_m: 0.05        # plugging approaches to this far beyond the unplug distance (the stab
                                 #   tip clears the receptacle's mouth)
   pull_margin_m: 0.02           # unplugging pulls this far beyond panel.yaml's unplug_distance_m
-  insert_overshoot_m: 0.010     # insertion aims this far past the seat (the grip slides along the handle once
-                                #   the stab bottoms out), so a waypoint reached a few mm short still seats it
+  insert_overshoot_m: 0.010     # insertion aims this far past the seat: the stab bottoms out on the way and
+                                #   the arm stops there (the plug behaviour takes that as seated)
   retreat_m: 0.10               # a retreat backs the tool this far out along the object's axis
   joint_tolerance_rad: 0.01     # joint-space moves (initialisation, ready, stow) end within this
   joint_gain_per_s: 1.0         # joint-space moves: qdot = gain * error, clipped to the joints' speeds
@@ -49,3 +49,6 @@ manipulation:
   valve_overturn_rad: 0.1       # the turn asks for this much more than the quarter turn, so it ends against
                                 #   the valve's stop (the jaw stalls there) instead of 1-2 deg short of it by
                                 #   the jaw angle's estimate and tolerance
+  seat_margin_m: 0.008          # plugging: the arm stopping with the tool within the overshoot plus this of
+                                #   the insertion aim means the stab bottomed out in its seat (a stab against
+                                #   the face stops 8 cm out); covers the few-mm grasp and estimate errors

@@ -20,13 +20,15 @@ What it simulates:
   initial angle and the initial angle plus ``turn_angle_rad``. A stuck valve (``valve.stuck`` or an active
   ``valve_stuck`` fault), or one at a stop, stalls the jaw rotation.
 - **The hot stab**: plugged in its receptacle at start (``connector.plugged``). Closing the jaw with the
-  tool point within ``grasp_tolerance_m`` of the handle's grasp point grasps it; while grasped and in the
-  receptacle it slides along the receptacle's axis only, and it is free once pulled out by
-  ``unplug_distance_m``. A free stab moves with the tool, and so with the vehicle. Brought back with its
-  axis within ``receptacle_mouth_radius_m`` of the receptacle's (the funnel's capture radius) it enters the
-  funnel, is guided onto the axis and is plugged once pushed to within ``seat_tolerance_m`` of the seat;
-  brought back farther off the axis it hits the panel face and the arm stalls. Opening the jaw releases
-  it: a plugged or half-inserted stab stays, a free one falls (it is lost).
+  tool point within ``grasp_tolerance_m`` of the handle's grasp point grasps it, wherever on the handle
+  the tool is (the grip then holds). In the receptacle it slides along the receptacle's axis only, follows
+  the tool's motion along that axis, and is free once pulled out by ``unplug_distance_m``; pushed against
+  the bottom of the receptacle it stops the arm. A free stab moves with the tool, and so with the vehicle.
+  Brought back with its axis within ``receptacle_mouth_radius_m`` of the receptacle's (the funnel's capture
+  radius) it enters the funnel, is guided onto the axis and is plugged once pushed to within
+  ``seat_tolerance_m`` of the seat; brought back farther off the axis it hits the panel face and the arm
+  stalls. Opening the jaw releases it: a plugged or half-inserted stab stays, a free one falls (it is
+  lost).
 - **Stereo detections**: in ``images`` mode both images are rendered (:class:`StereoCamera`, with the
   arm's capsules as occluders, the jaw marker, the valve's angle and the stab) and the valve and marker
   detectors run on them; in ``model`` mode :class:`perception.modelled.ModelledPerception` gives them from
@@ -40,8 +42,9 @@ that transform, used to test plugging failures.
 
 Simplifications: contacts are kinematic (no forces, no compliance): the valve's handle is engaged by
 distance alone, whatever the V notch's orientation; a grasped stab in its receptacle follows only the
-tool's motion along the axis; a stuck valve or a stab against the face stops the arm at once. There is no
-collision between the arm and the panel or the vehicle. The camera calibration is exact.
+tool's motion along the axis; a stuck valve, or a stab against the panel face or the bottom of its
+receptacle, stops the arm at once. There is no collision between the arm and the panel or the vehicle.
+The camera calibration is exact.
 """
 
 from __future__ import annotations
@@ -264,14 +267,15 @@ class Intervention:
             if axial < -depth:                                        # pulled out of the receptacle
                 self.connector_state = FREE
                 return
+            if axial > 0.0:
+                # The stab against the bottom of the receptacle: the arm cannot push it further.
+                self.arm.hold_joints(q_prev, dt_s)
+                T_P_tool = self.T_panel_tool(T_P_body)
+                axial = min(0.0, float(((T_P_tool @ self._T_tool_conn)[:3, 3] - seat[:3, 3]) @ axis))
+            # In the receptacle the stab slides along its axis only.
             self._T_P_conn = seat.copy()
-            self._T_P_conn[:3, 3] += min(0.0, axial) * axis
-            if axial >= -w.seat_tolerance_m:
-                self.connector_state = PLUGGED
-            elif self.connector_state == PLUGGED:
-                self.connector_state = IN_FUNNEL
-            # The grasp slides along the stab: the stab stays on the receptacle's axis.
-            self._T_tool_conn = inv_T(T_P_tool) @ self._T_P_conn
+            self._T_P_conn[:3, 3] += axial * axis
+            self.connector_state = PLUGGED if axial >= -w.seat_tolerance_m else IN_FUNNEL
             return
         # FREE, held: does it reach the receptacle?
         if axial > -depth:
