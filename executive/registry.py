@@ -24,7 +24,7 @@ import pydantic
 from behaviours.base import IauvBehaviour
 
 #: Modules whose behaviours are registered by importing them.
-BUILTIN_MODULES: tuple[str, ...] = ("behaviours.common", "behaviours.docking")
+BUILTIN_MODULES: tuple[str, ...] = ("behaviours.common", "behaviours.docking", "behaviours.manipulation")
 
 #: Keys a behaviour may not be called because the mission language uses them.
 RESERVED_NAMES = frozenset({
