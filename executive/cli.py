@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -126,6 +127,10 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
     except KeyboardInterrupt:  # the runner has already stopped the vehicle on its way out
         print("iauv: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (iauv behaviours | head): not an error of ours
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())   # so the interpreter's final flush does not fail again
+        return 0
 
 
 def _check(paths: Sequence[str]) -> int:

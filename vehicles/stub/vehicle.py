@@ -30,7 +30,7 @@ All randomness comes from one ``numpy.random.Generator`` seeded with the run's s
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -55,6 +55,7 @@ from vehicles.layout import T_body_front_camera
 from vehicles.stub.camera_config import load_camera_config
 from vehicles.stub.config import StubConfig, load_stub_config
 from vehicles.stub.dynamics import RigidBodyState
+from vehicles.stub.intervention import Intervention
 from vehicles.stub.scenario import Scenario, load_scenario
 from vehicles.stub.world import StubWorld
 
@@ -143,23 +144,24 @@ class _ArmRequest:
 
 
 class _Arm:
-    """The arm as behaviours see it. Filled in by :mod:`vehicles.stub.intervention` when present."""
+    """The arm as behaviours see it; :mod:`vehicles.stub.intervention` simulates it. Joint-velocity
+    requests expire like motion requests."""
 
     def __init__(self, vehicle: StubVehicle) -> None:
         self._v = vehicle
 
     def state(self) -> ArmState:
-        return self._v._arm_state()
+        return self._v.intervention.arm_state()
 
     def request_joint_velocities(self, qdot_radps: Array, requester: str) -> None:
         self._v._arm_request = _ArmRequest(np.asarray(qdot_radps, dtype=float).copy(), requester,
                                            self._v.world.t_s)
 
     def set_jaw(self, closed: bool) -> None:
-        self._v._set_jaw(closed)
+        self._v.intervention.set_jaw(closed)
 
     def set_zero(self) -> None:
-        self._v._set_arm_zero()
+        self._v.intervention.set_zero()
 
 
 @dataclass
@@ -184,7 +186,7 @@ class StubVehicle:
         self.scenario = scenario or Scenario.default()
         self.config = config or load_stub_config()
         self.rng = np.random.default_rng(self.seed)
-        rng_world, rng_nav, rng_perception, rng_arm, self.rng_faults = self.rng.spawn(5)
+        rng_world, rng_nav, rng_perception, rng_arm, self.rng_faults, self.rng_mission = self.rng.spawn(6)
         self._rng_perception = rng_perception
         self._rng_arm = rng_arm
 
@@ -224,15 +226,10 @@ class StubVehicle:
             self._panel_detector = PanelDetector.from_config(self.config.panel,
                                                              self.cameras.front.intrinsics())
 
-        # Arm and intervention objects (optional until the manipulation layer is wired in).
+        # The arm and the intervention objects (valve, hot stab).
         self._arm_request: _ArmRequest | None = None
-        self.intervention: Any = None
-        try:
-            from vehicles.stub.intervention import Intervention
-        except ImportError:  # pragma: no cover - the manipulation layer is not installed
-            Intervention = None  # noqa: N806
-        if Intervention is not None:
-            self.intervention = Intervention(self, rng_arm)
+        self._arm_commanded = False
+        self.intervention = Intervention(self, rng_arm)
 
         # Events.
         self._events: list[Event] = []
@@ -287,19 +284,18 @@ class StubVehicle:
             "mapped": bool(self.ekf.mapped),
             "position_error_m": (self.ekf.x[0:3, 0] - np.asarray(truth["vehicle"]["position_m"])).tolist(),
         }
-        if self.intervention is not None:
-            truth.update(self.intervention.truth())
+        truth.update(self.intervention.truth())
         return truth
 
     def inject(self, fault: Any) -> None:
         """Inject a scenario fault now (the executive's node-triggered faults, tests)."""
-        if self.intervention is not None and self.intervention.handles(fault):
+        if self.intervention.handles(fault):
             self.intervention.inject(fault)
         else:
             self.world.inject(fault)
 
     def clear(self, fault: Any) -> None:
-        if self.intervention is not None and self.intervention.handles(fault):
+        if self.intervention.handles(fault):
             self.intervention.clear(fault)
         else:
             self.world.clear(fault)
@@ -315,11 +311,12 @@ class StubVehicle:
             est = self._estimate()
             self._setpoints = self.controller.update(t, est.position_m, est.rpy_rad, est.velocity_mps,
                                                      est.angular_velocity_radps)
-        if self.intervention is not None:
-            req = self._arm_request
-            active = req is not None and t - req.stamp_s <= self.options.request_expiry_s
+        req = self._arm_request
+        active = req is not None and t - req.stamp_s <= self.options.request_expiry_s
+        if active or self._arm_commanded:        # an idle arm is not re-commanded every step
             self.intervention.command_arm(req.qdot_radps if active else None)
-            self.intervention.step(self.dt_s)
+            self._arm_commanded = active
+        self.intervention.step(self.dt_s)
         world.step(self._setpoints)
         self._feed_navigation()
         self._run_perception()
@@ -348,12 +345,6 @@ class StubVehicle:
         if cached is not None and cached[0] == self._filter_version:
             return cached[1]
         est = self.ekf.estimate(self._rpy, self._omega)
-        if est.landmark is not None:
-            # The map's uncertainty relative to the vehicle: what docking needs (the absolute one never
-            # drops below the vehicle's own initial uncertainty in SLAM).
-            P = self.ekf.P
-            rel = P[6:9, 6:9] + P[0:3, 0:3] - P[6:9, 0:3] - P[0:3, 6:9]
-            est = replace(est, landmark=replace(est.landmark, relative_position_covariance=rel))
         self._estimate_cache = (self._filter_version, est)
         return est
 
@@ -379,7 +370,7 @@ class StubVehicle:
                 self._detections[DetectionKind.PANEL] = det
                 self.perception_stats.count(self.perception_stats.detections, "panel")
                 self._update_landmark(det)
-        if self.intervention is not None and self._stereo_stream.due(t):
+        if self._stereo_stream.due(t):
             stereo_kinds = {DetectionKind.VALVE, DetectionKind.CONNECTOR, DetectionKind.JAW_MARKER}
             if self._enabled & stereo_kinds:
                 self.perception_stats.count(self.perception_stats.frames, "stereo")
@@ -429,24 +420,6 @@ class StubVehicle:
             R = landmark_observation_noise(self._T_body_front, det.T_camera_object, det.covariance, self._rpy)
         if self.ekf.update_landmark(det.t_s, z, R, self._rpy):
             self._filter_version += 1
-
-    # ------------------------------------------------------------------------------------------------------
-    # Arm (delegated to the intervention layer)
-
-    def _arm_state(self) -> ArmState:
-        if self.intervention is None:
-            raise RuntimeError("this stub vehicle has no arm")
-        return self.intervention.arm_state()
-
-    def _set_jaw(self, closed: bool) -> None:
-        if self.intervention is None:
-            raise RuntimeError("this stub vehicle has no arm")
-        self.intervention.set_jaw(closed)
-
-    def _set_arm_zero(self) -> None:
-        if self.intervention is None:
-            raise RuntimeError("this stub vehicle has no arm")
-        self.intervention.set_zero()
 
     # ------------------------------------------------------------------------------------------------------
     # Events
