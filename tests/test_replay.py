@@ -272,3 +272,26 @@ def test_the_timeline_shows_the_worlds_own_timed_faults_at_the_truths_sampling(t
     ended = [line for line in lines if "fault ended: depth_spike(offset_m=0.2)" in line]
     assert len(active) == len(ended) == 1
     assert active[0].split()[0] == "1.0" and ended[0].split()[0] == "2.0"
+
+
+def test_compare_reports_the_first_changed_segment_whatever_was_changed():
+    import copy
+
+    from executive.replay import compare
+
+    log = read_log(CHECKED_IN)
+    assert compare(log.tree, log.ticks, log.tree, log.ticks) is None
+    changed = copy.deepcopy(log.ticks)
+    seg = next(i for i, m in enumerate(changed) if m["outputs"] and i > 20)
+    changed[seg]["outputs"][0][1]["values"][0] += 1e-12           # the smallest change counts
+    div = compare(log.tree, log.ticks, log.tree, changed)
+    assert (div.segment, div.what) == (seg, "output")
+    changed = copy.deepcopy(log.ticks)
+    seg = next(i for i, m in enumerate(changed) if m["failures"])
+    changed[seg]["failures"][0]["reason"] = "SOMETHING_ELSE"
+    div = compare(log.tree, log.ticks, log.tree, changed)
+    assert (div.segment, div.what, div.node) == (seg, "failure", "guard")
+    div = compare(log.tree, log.ticks, log.tree, log.ticks[:-1])
+    assert (div.what, div.expected, div.got) == ("segment", "end", "the end of the run")
+    # A recording cut short is compared only as far as it goes.
+    assert compare(log.tree, log.ticks[:50], log.tree, log.ticks, complete=False) is None
