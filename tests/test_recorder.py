@@ -208,12 +208,13 @@ def wait_for_tick(proc: subprocess.Popen, tick: int) -> None:
     raise AssertionError(f"the run ended before tick {tick}: {proc.stderr.read()}")
 
 
-def test_sigterm_ends_the_run_cleanly_with_the_log_closed_and_the_vehicle_safe(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_stop_signal_ends_the_run_cleanly_with_the_log_closed_and_the_vehicle_safe(tmp_path, signum):
     path = tmp_path / "term.mcap"
     proc = start_slow_run(path)
     try:
         wait_for_tick(proc, 30)
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(signum)
         out, err = proc.communicate(timeout=60)
     finally:
         proc.kill()
@@ -224,7 +225,7 @@ def test_sigterm_ends_the_run_cleanly_with_the_log_closed_and_the_vehicle_safe(t
     trace = log.trace
     assert trace.status == "INTERRUPTED"
     assert trace.last_failure["reason"] == "INTERRUPTED"
-    assert trace.last_failure["message"] == "stopped by SIGTERM"
+    assert trace.last_failure["message"] == f"stopped by {signal.Signals(signum).name}"
     assert trace.safe_at_end
     assert trace.statuses("Docking mission")[-1] == "HALTED"
     # The interrupted run replays identically, stopping at the same tick.
