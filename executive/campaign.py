@@ -27,7 +27,9 @@ Resuming: when ``DIR`` already holds a ``campaign.json`` for the same mission fi
 perception, first seed and timeout, the campaign resumes by default: runs already in ``runs.csv`` are not
 run again (a row cut short by a killed process is dropped and its seed re-run), and ``--runs`` may be larger
 than before to extend the campaign. A ``DIR`` holding a different campaign is an error (exit 2) unless
-``--fresh`` is given, which starts over. Ctrl-C stops the campaign: the finished rows stay in ``runs.csv``.
+``--fresh`` is given, which starts over. Ctrl-C or SIGTERM stops the campaign (exit 130): the finished rows
+stay in ``runs.csv``, the trials in flight are dropped. A ``campaign.lock`` file lock keeps a second
+campaign out of a directory in use (exit 2).
 
 Statistics (:func:`campaign_statistics`): success rate with its 95 % Wilson score interval; homing error
 mean and sample standard deviation (``ddof=1``) in x, y, z (m, in the docking waypoint's frame) and yaw, over
@@ -43,6 +45,7 @@ import io
 import json
 import math
 import os
+import signal
 import socket
 import sys
 import time
@@ -461,6 +464,11 @@ def _clock(seconds: float) -> str:
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
 
+def _worker_init() -> None:
+    """Workers leave Ctrl-C to the campaign process, which stops handing out trials and shuts them down."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _local_results(jobs: Sequence[tuple], workers: int) -> Iterator[dict[str, Any]]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -469,7 +477,8 @@ def _local_results(jobs: Sequence[tuple], workers: int) -> Iterator[dict[str, An
         for job in jobs:
             yield run_trial(*job)
         return
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_worker_init)
     try:
         queue = list(jobs)
         running = set()
@@ -514,6 +523,25 @@ def _dask_results(jobs: Sequence[tuple], client: Any) -> Iterator[dict[str, Any]
             yield future.result()
     finally:
         client.cancel([f for f in futures if not f.done()])
+
+
+def _lock_dir(out_dir: Path) -> Any:
+    """An exclusive lock on ``out_dir/campaign.lock`` (released when the returned file is closed), so two
+    campaigns never write the same directory."""
+    import fcntl
+
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CommandLineError(f"--out: '{out_dir}' exists and is not a directory")
+    if not out_dir.parent.is_dir():
+        raise CommandLineError(f"--out: no such directory '{out_dir.parent}'")
+    out_dir.mkdir(exist_ok=True)
+    handle = open(out_dir / "campaign.lock", "w")  # noqa: SIM115 - held for the whole campaign
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        raise CommandLineError(f"--out: another campaign is running in '{out_dir}'") from None
+    return handle
 
 
 def _prepare_dir(out_dir: Path, spec: CampaignSpec, fresh: bool) -> list[dict[str, Any]]:
@@ -567,7 +595,9 @@ def run_campaign(spec: CampaignSpec, runs: int, out_dir: str | Path, *, workers:
     own_client = None
     if scheduler is not None and client is None:
         own_client = client = connect_scheduler(scheduler)
+    lock = None
     try:
+        lock = _lock_dir(out)
         existing = _prepare_dir(out, spec, fresh)
         done_seeds = {r["seed"] for r in existing}
         jobs = [(spec.mission, spec.scenario_for(i), seed, spec.perception, spec.timeout_s)
@@ -595,10 +625,12 @@ def run_campaign(spec: CampaignSpec, runs: int, out_dir: str | Path, *, workers:
             meter.close()
             if hasattr(results, "close"):
                 results.close()
+        return finish_campaign(out, seeds, ran=len(new_rows), interrupted=interrupted, plots=plots)
     finally:
         if own_client is not None:
             own_client.close()
-    return finish_campaign(out, seeds, ran=len(new_rows), interrupted=interrupted, plots=plots)
+        if lock is not None:
+            lock.close()
 
 
 def finish_campaign(out: Path, seeds: Sequence[int], *, ran: int = 0, interrupted: bool = False,
@@ -668,6 +700,10 @@ def main(args: Any) -> int:
         raise CommandLineError(f"--seed: expected a whole number >= 0, got {args.seed}")
     spec = CampaignSpec(mission=args.mission, scenarios=tuple(args.scenario), perception=args.perception,
                         first_seed=args.seed, timeout_s=args.timeout_s)
+    def on_term(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)   # SIGTERM stops a campaign as Ctrl-C does
     try:
         result = run_campaign(spec, args.runs, args.out, workers=args.workers, scheduler=args.scheduler,
                               fresh=args.fresh, progress=not args.quiet)
@@ -675,6 +711,8 @@ def main(args: Any) -> int:
         print(f"iauv campaign: interrupted; finished runs are in {Path(args.out) / 'runs.csv'}; "
               "run the same command again to resume", file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     print(summary_table(result.summary["statistics"]))
     for figure in result.figures:
         print(f"figure: {figure}")

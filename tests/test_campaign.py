@@ -155,3 +155,14 @@ def test_a_directory_holding_another_campaign_is_refused_unless_fresh(campaign, 
     out = capsys.readouterr().out
     assert code in (0, 1) and "paper (sec. VIII)" in out
     assert [r["seed"] for r in read_rows(tmp_path / "runs.csv")] == [41]
+
+
+def test_a_directory_in_use_by_a_running_campaign_is_refused(tmp_path, capsys) -> None:
+    import fcntl
+
+    tmp_path.joinpath("campaign.lock").touch()
+    with open(tmp_path / "campaign.lock") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        code = cli.main(["campaign", MISSION, "--runs", "1", "--out", str(tmp_path), "--workers", "1"])
+    assert code == 2 and "another campaign is running" in capsys.readouterr().err
+    assert not (tmp_path / "runs.csv").exists()
