@@ -195,8 +195,19 @@ class Trajectory:
     nav_yaw_rad: np.ndarray
     tool_m: np.ndarray
     tool_estimated_m: np.ndarray
+    arm_initialised: np.ndarray | None = None   # per sample: the arm's joint estimate initialised (sec. VI)
     title: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
+    phases_table: list[tuple[str, float, float]] = field(default_factory=list)   # the run's phases
+
+    def top_phase_spans(self) -> list[tuple[str, float, float]]:
+        """The outermost phases of the run (those not inside another), from the run's phase table, or the
+        contiguous spans of the per-tick phase when there is no table."""
+        table = [(n, a, b) for n, a, b in self.phases_table if b is not None]
+        if not table:
+            return self.phase_spans()
+        return [(n, a, b) for i, (n, a, b) in enumerate(table)
+                if not any(j != i and a2 <= a + 1e-9 and b <= b2 + 1e-9 and (b2 - a2) > (b - a) + 1e-9
+                           for j, (_, a2, b2) in enumerate(table))]
 
     @property
     def has_arm(self) -> bool:
@@ -225,25 +236,31 @@ def _vec(value: Any, n: int = 3) -> list[float]:
     return [math.nan if v is None else float(v) for v in value]
 
 
-Sample = tuple[list[float], list[float], list[float], list[float]]
+Sample = tuple[list[float], list[float], list[float], list[float], bool]
 
 
 def _truth_sample(truth: Mapping[str, Any] | None) -> Sample:
     vehicle = (truth or {}).get("vehicle") or {}
     arm = (truth or {}).get("arm") or {}
     return (_vec(vehicle.get("position_m")), _vec(vehicle.get("rpy_rad")), _vec(arm.get("tool_position_m")),
-            _vec(arm.get("tool_estimated_m")))
+            _vec(arm.get("tool_estimated_m")), bool(arm.get("initialised", False)))
+
+
+def _phase_table(phases: Sequence[Mapping[str, Any]] | None) -> list[tuple[str, float, float]]:
+    return [(str(p["name"]), float(p["start_s"]), float(p["end_s"])) for p in phases or ()
+            if p.get("end_s") is not None]
 
 
 def _build(t: list[float], phases: list[str | None], truths: list[Any], navs: list[Any],
-           title: str) -> Trajectory:
-    pos, rpy, tool, tool_est = [], [], [], []
+           title: str, table: list[tuple[str, float, float]] | None = None) -> Trajectory:
+    pos, rpy, tool, tool_est, init = [], [], [], [], []
     for truth in truths:
-        p, a, q, e = _truth_sample(truth)
+        p, a, q, e, ready = _truth_sample(truth)
         pos.append(p)
         rpy.append(a)
         tool.append(q)
         tool_est.append(e)
+        init.append(ready)
     nav_p = [_vec((n or {}).get("position_m")) for n in navs]
     nav_yaw = []
     for n in navs:
@@ -252,7 +269,8 @@ def _build(t: list[float], phases: list[str | None], truths: list[Any], navs: li
     return Trajectory(t_s=np.array(t, dtype=float), phase=phases, position_m=np.array(pos).reshape(-1, 3),
                       rpy_rad=np.array(rpy).reshape(-1, 3), nav_position_m=np.array(nav_p).reshape(-1, 3),
                       nav_yaw_rad=np.array(nav_yaw, dtype=float), tool_m=np.array(tool).reshape(-1, 3),
-                      tool_estimated_m=np.array(tool_est).reshape(-1, 3), title=title)
+                      tool_estimated_m=np.array(tool_est).reshape(-1, 3),
+                      arm_initialised=np.array(init, dtype=bool), title=title, phases_table=list(table or []))
 
 
 def trajectory_from_log(path: str | Path) -> Trajectory:
@@ -282,7 +300,9 @@ def trajectory_from_log(path: str | Path) -> Trajectory:
     title = f"mission {meta.get('mission_name', '?')}, seed {meta.get('seed', '?')}"
     if meta.get("scenario_name"):
         title += f", scenario {meta['scenario_name']}"
-    return _build(t, phases, truths, navs, title)
+    end = log.ticks[-1] if log.complete else {}
+    table = _phase_table(((end.get("result") or {}).get("summary") or {}).get("phases"))
+    return _build(t, phases, truths, navs, title, table)
 
 
 class TrajectoryObserver:
@@ -296,8 +316,10 @@ class TrajectoryObserver:
         self.phases: list[str | None] = []
         self.truths: list[Any] = []
         self.navs: list[Any] = []
+        self.report: Any = None
 
     def __call__(self, info: Any) -> None:
+        self.report = getattr(info.context, "report", None)
         self.t.append(float(info.t_s))
         self.phases.append(info.phase)
         truth = getattr(self.vehicle, "truth", None)
@@ -307,7 +329,9 @@ class TrajectoryObserver:
                           "rpy_rad": np.asarray(est.rpy_rad).tolist()})
 
     def trajectory(self) -> Trajectory:
-        return _build(self.t, self.phases, self.truths, self.navs, self.title)
+        phases = [{"name": p.name, "start_s": p.start_s, "end_s": p.end_s}
+                  for p in getattr(self.report, "phases", ())]
+        return _build(self.t, self.phases, self.truths, self.navs, self.title, _phase_table(phases))
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -326,16 +350,15 @@ def vehicle_pose_figure(traj: Trajectory, path: str | Path) -> Path:
     """Fig. 8: x, y, z (m, NED) and yaw (deg) against time, phases shaded."""
     plt = _pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
-    spans = traj.phase_spans()
-    names = list(dict.fromkeys(name for name, _, _ in spans))
-    colours = {name: PHASE_COLOURS[i % len(PHASE_COLOURS)] for i, name in enumerate(names)}
+    spans = traj.top_phase_spans()
+    colours = [PHASE_COLOURS[i % len(PHASE_COLOURS)] for i in range(len(spans))]
     series = ((traj.position_m[:, 0], traj.nav_position_m[:, 0], "x north (m)"),
               (traj.position_m[:, 1], traj.nav_position_m[:, 1], "y east (m)"),
               (traj.position_m[:, 2], traj.nav_position_m[:, 2], "z depth (m)"),
               (np.degrees(_unwrap(traj.rpy_rad[:, 2])), np.degrees(_unwrap(traj.nav_yaw_rad)), "yaw (deg)"))
     for ax, (truth, nav, label) in zip(axes, series, strict=True):
-        for name, t0, t1 in spans:
-            ax.axvspan(t0, t1, color=colours[name], alpha=0.15, lw=0)
+        for (_, t0, t1), colour in zip(spans, colours, strict=True):
+            ax.axvspan(t0, t1, color=colour, alpha=0.18, lw=0)
         known = np.isfinite(truth)
         ax.plot(traj.t_s[known], truth[known], color="black", lw=1.4, label="true")
         if np.any(np.isfinite(nav)):
@@ -347,8 +370,8 @@ def vehicle_pose_figure(traj: Trajectory, path: str | Path) -> Path:
     handles, labels = axes[0].get_legend_handles_labels()
     from matplotlib.patches import Patch
 
-    handles += [Patch(color=colours[n], alpha=0.3) for n in names]
-    labels += names
+    handles += [Patch(color=c, alpha=0.35) for c in colours]
+    labels += [f"{name} ({t0:.0f}-{t1:.0f} s)" for name, t0, t1 in spans]
     fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=8, frameon=False)
     fig.suptitle(f"Vehicle pose during the run (cf. paper Fig. 8)\n{traj.title}")
     fig.tight_layout(rect=(0, 0.03 + 0.02 * (len(labels) // 4), 1, 1))
@@ -357,10 +380,12 @@ def vehicle_pose_figure(traj: Trajectory, path: str | Path) -> Path:
     return Path(path)
 
 
-def rest_points(traj: Trajectory, rest_s: float = 1.0, still_m: float = 0.002) -> np.ndarray:
-    """Where the estimated tool point stayed within ``still_m`` for ``rest_s`` after moving (N x 3)."""
+def rest_points(traj: Trajectory, rest_s: float = 1.0, still_m: float = 0.002,
+                only: np.ndarray | None = None) -> np.ndarray:
+    """Where the estimated tool point stayed within ``still_m`` for ``rest_s`` after moving (N x 3), among
+    the samples ``only`` (default all)."""
     est = traj.tool_estimated_m
-    ok = np.all(np.isfinite(est), axis=1)
+    ok = np.all(np.isfinite(est), axis=1) & (True if only is None else np.asarray(only, bool))
     points: list[np.ndarray] = []
     anchor = None
     anchor_t = 0.0
@@ -383,9 +408,12 @@ def end_effector_figure(traj: Trajectory, path: str | Path) -> Path:
     fig = plt.figure(figsize=(11, 5))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2)
-    true_cm = 100.0 * traj.tool_m[np.all(np.isfinite(traj.tool_m), axis=1)]
-    est_cm = 100.0 * traj.tool_estimated_m[np.all(np.isfinite(traj.tool_estimated_m), axis=1)]
-    rest = 100.0 * rest_points(traj)
+    ready = traj.arm_initialised if traj.arm_initialised is not None else np.ones(len(traj.t_s), bool)
+    if not ready.any():
+        ready = np.ones(len(traj.t_s), bool)
+    true_cm = 100.0 * traj.tool_m[ready & np.all(np.isfinite(traj.tool_m), axis=1)]
+    est_cm = 100.0 * traj.tool_estimated_m[ready & np.all(np.isfinite(traj.tool_estimated_m), axis=1)]
+    rest = 100.0 * rest_points(traj, only=ready)
     ax3.plot(true_cm[:, 0], true_cm[:, 1], true_cm[:, 2], color="black", lw=1.2, label="true")
     ax3.plot(est_cm[:, 0], est_cm[:, 1], est_cm[:, 2], color="#1f77b4", lw=1.0, ls="--", label="estimated")
     if rest.size:
@@ -407,7 +435,8 @@ def end_effector_figure(traj: Trajectory, path: str | Path) -> Path:
     ax2.set_aspect("equal", adjustable="datalim")
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
-    fig.suptitle(f"End-effector trajectory in the arm base frame (cf. paper Fig. 9)\n{traj.title}")
+    fig.suptitle("End-effector trajectory in the arm base frame once the arm is initialised "
+                 f"(cf. paper Fig. 9)\n{traj.title}")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
