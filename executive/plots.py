@@ -123,7 +123,8 @@ def homing_error_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> 
                 low, high = low - 0.5 * paper, high + 0.5 * paper
             bins = np.linspace(low, high, int(np.clip(values.size // 8, 10, 50)) + 1)
             ax.hist(values, bins=bins, color="#4c72b0", alpha=0.8, label=f"campaign (n={values.size})")
-            grid = np.linspace(-1.6 * paper, 1.6 * paper, 200)
+            reach = max(1.6 * paper, abs(low), abs(high))
+            grid = np.linspace(-reach, reach, 200)
             width = bins[1] - bins[0]
             gauss = np.exp(-0.5 * (grid / paper) ** 2) / (paper * math.sqrt(2 * math.pi))
             density = values.size * width * gauss
@@ -133,7 +134,6 @@ def homing_error_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> 
                            label=f"paper ±σ = {paper:.2f} {unit}" if sign > 0 else None)
                 ax.axvline(values.mean() + sign * sigma, color="black", ls=":", lw=1.5,
                            label=f"campaign mean ±σ, σ = {sigma:.2f} {unit}" if sign > 0 else None)
-            reach = max(1.6 * paper, abs(low), abs(high))
             ax.set_xlim(-reach, reach)
         else:
             ax.text(0.5, 0.5, "no homing errors", transform=ax.transAxes, ha="center")
@@ -169,7 +169,7 @@ def docking_time_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> 
     ax.set_xlabel("docking time, start of docking to seated (s)")
     ax.set_ylabel("runs")
     ax.set_title(f"Docking time ({times.size} successful dockings of {len(rows)} runs)")
-    ax.legend(fontsize=9)
+    ax.legend(fontsize=9, loc="best", framealpha=0.9)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
