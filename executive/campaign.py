@@ -35,7 +35,11 @@ Statistics (:func:`campaign_statistics`): success rate with its 95 % Wilson scor
 mean and sample standard deviation (``ddof=1``) in x, y, z (m, in the docking waypoint's frame) and yaw, over
 the runs with a homing error; mean and 5/50/95th percentiles of the docking time (first docking, start of
 the docking to seated, successful dockings only) and of the mission (simulated) time; failure reasons
-counted. Percentiles are numpy's default linear interpolation.
+counted (runs in which a reason occurred, and the last reason of each failed run); the success rate per
+scenario and split by :func:`panel_in_view` of the true start pose (the ``start_*`` columns, in the panel
+frame). Percentiles are numpy's default linear interpolation. A mission with several dockings
+(``missions/triton.yaml``) contributes the homing error and time of its first docking and the attempts of
+all of them.
 """
 
 from __future__ import annotations
@@ -721,6 +725,6 @@ def main(args: Any) -> int:
 
 
 __all__ = ["COLUMNS", "PAPER", "WALL_COLUMNS", "CampaignResult", "CampaignSpec",
-           "campaign_statistics", "connect_scheduler", "deterministic_rows", "finish_campaign", "read_rows",
-           "row_from_summary", "run_campaign", "run_trial", "statistics_from_csv", "summary_table",
-           "wilson_interval", "write_rows"]
+           "campaign_statistics", "connect_scheduler", "deterministic_rows", "finish_campaign",
+           "panel_in_view", "read_rows", "row_from_summary", "run_campaign", "run_trial", "start_in_panel",
+           "statistics_from_csv", "summary_table", "wilson_interval", "write_rows"]
