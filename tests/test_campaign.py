@@ -166,3 +166,16 @@ def test_a_directory_in_use_by_a_running_campaign_is_refused(tmp_path, capsys) -
         code = cli.main(["campaign", MISSION, "--runs", "1", "--out", str(tmp_path), "--workers", "1"])
     assert code == 2 and "another campaign is running" in capsys.readouterr().err
     assert not (tmp_path / "runs.csv").exists()
+
+
+def test_panel_in_view_needs_the_whole_textured_panel_inside_the_front_image() -> None:
+    from executive.campaign import panel_in_view
+
+    def start(x, y=0.0, z=0.0, yaw=0.0):
+        return {"start_x_m": x, "start_y_m": y, "start_z_m": z, "start_yaw_rad": yaw}
+
+    assert panel_in_view(start(-4.0)) is True
+    assert panel_in_view(start(-2.6, z=-1.0)) is False       # high and close: the panel below the image
+    assert panel_in_view(start(-4.0, yaw=1.2)) is False      # looking away
+    assert panel_in_view(start(2.0)) is False                # behind the panel's face
+    assert panel_in_view({"start_x_m": None}) is None
