@@ -290,8 +290,15 @@ class PanelDetector:
         cov = self._covariance(obj, R, t, res)
         if cov is None:
             return None
-        if extras:                                     # refined by ECC: more accurate than the feature fit
+        whole = self._outline_in_image(R_final, t_final)
+        if extras and whole:                           # refined by ECC: more accurate than the feature fit
             cov = cov * c.ecc_covariance_factor
+        if not whole:
+            # The texture runs off the image (close up): the tilt, and so the panel's yaw in the body,
+            # is then far worse than the features' residual says (measured: several degrees at 0.6 m).
+            floor = math.radians(c.partial_view_rotation_std_floor_deg) ** 2
+            for i in (3, 4):
+                cov[i, i] += max(0.0, floor - cov[i, i])
         elif math.degrees(math.sqrt(max(cov[3, 3], cov[4, 4]))) > c.max_unrefined_tilt_std_deg:
             return None                                # few features on a small part of the panel: the
             #                                            tilt is too weakly determined to be trusted
@@ -402,6 +409,16 @@ class PanelDetector:
             return None
         R1, _ = cv2.Rodrigues(rvec)
         return R1, tvec.ravel(), float(correlation)
+
+    def _outline_in_image(self, R: Array, t: Array) -> bool:
+        """Whether the whole texture outline, seen from the pose (R, t), lies inside the image."""
+        corners = np.column_stack([np.zeros(4), self._outline_m]) @ R.T + t
+        if np.any(corners[:, 2] <= 0):
+            return False
+        q = corners @ self.intrinsics.K.T
+        uv = q[:, :2] / q[:, 2:3]
+        return bool(np.all(uv >= -0.5) and np.all(uv[:, 0] <= self.intrinsics.width - 0.5)
+                    and np.all(uv[:, 1] <= self.intrinsics.height - 0.5))
 
     def _covariance(self, obj: Array, R: Array, t: Array, res: Array) -> Array | None:
         """sigma^2 (J^T J)^-1 on [x, y, z, rx, ry, rz], J by central differences."""

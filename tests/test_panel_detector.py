@@ -274,3 +274,35 @@ def test_texture_has_no_saturated_red_that_the_valve_detector_could_take_for_pai
     hsv = cv2.cvtColor(load_panel_texture(), cv2.COLOR_BGR2HSV)
     red = ((hsv[..., 0] < 15) | (hsv[..., 0] > 165)) & (hsv[..., 1] > 120)
     assert red.mean() < 1e-4
+
+
+def test_close_up_views_with_the_texture_cut_by_the_border_report_a_tilt_uncertainty_that_covers_the_error():
+    """At the docking waypoint the panel overflows the front image; the planar pose's tilt is then
+    poorly determined and the covariance must say so, or the filter's map of the panel's yaw degrades."""
+    import cv2
+
+    from iauv.geometry import pose_to_T
+    from vehicles.layout import T_world_panel, load_layout, load_panel
+    from vehicles.stub.camera_config import load_camera_config
+    from vehicles.stub.front_camera import FrontCamera
+
+    cameras, panel = load_camera_config(), load_panel()
+    camera = FrontCamera(cameras, panel, load_layout())
+    detector = PanelDetector.from_config(panel, cameras.front.intrinsics())
+    T_wp = T_world_panel(panel)
+    floor_rad = np.radians(cameras.panel_detector.partial_view_rotation_std_floor_deg)
+    seen = 0
+    for k in range(8):
+        rng = np.random.default_rng(100 + k)
+        T_wb = T_wp @ pose_to_T([-1.05, rng.uniform(-0.1, 0.1), rng.uniform(-0.05, 0.05)],
+                                [0.0, 0.0, rng.uniform(-0.03, 0.03)])
+        det = detector.detect(camera.render(T_wb, T_wp, rng), 0.0)
+        if det is None:
+            continue
+        seen += 1
+        T_true = camera.T_camera_panel(T_wb, T_wp)
+        error = cv2.Rodrigues(det.T_camera_object[:3, :3] @ T_true[:3, :3].T)[0].ravel()
+        std = np.sqrt(np.diag(det.covariance)[3:5])
+        assert np.all(std >= floor_rad - 1e-12)
+        assert np.all(np.abs(error[:2]) < 3.0 * std)
+    assert seen >= 6

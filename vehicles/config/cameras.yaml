@@ -69,6 +69,11 @@ panel_detector:          # ORB panel detection (paper sec. III); values are this
   ecc_covariance_factor: 0.25      # a refined pose's covariance is the feature fit's times this: measured
                                    #   on rendered images at 1-7 m, refined errors are ~1/3 of the feature
                                    #   fit's inflated std; this still leaves the std ~1.4 x the rms error
+  partial_view_rotation_std_floor_deg: 3.0   # when the texture runs off the image (closer than ~1.3 m the
+                                   #   0.8 m panel overflows the 55 deg view), the tilt stds are raised to
+                                   #   at least this, and the refinement's factor is not applied: measured
+                                   #   on rendered images at 0.6 m, tilt errors of 1-6 deg (std ~2.7 deg)
+                                   #   against residual-based stds of ~0.1 deg
 
 modelled:                # the modelled perception mode (fast Monte Carlo, no images): same visibility rules
                          # as the image mode, Gaussian pose noise in the camera frame. Noise std at distance d

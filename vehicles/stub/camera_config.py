@@ -127,6 +127,7 @@ class PanelDetectorConfig(Strict):
     ecc_min_grid_points: Annotated[int, Field(ge=4)]
     max_unrefined_tilt_std_deg: Positive
     ecc_covariance_factor: Annotated[float, Field(gt=0, le=1)]
+    partial_view_rotation_std_floor_deg: Positive
 
 
 class ModelledObject(Strict):
