@@ -21,6 +21,7 @@ mission file that is a ``guard`` on ``detection.panel.age_s`` around ``home`` in
 ``hold_docked``              keeps pushing (the panel has no latch); RUNNING while docked, FAILURE
                              ``PUSHED_OUT`` when the probes leave the funnels for ``grace_s``
 ``undock``                   stops pushing and backs away ``distance_m``; SUCCESS when clear
+``back_away``                backs away ``distance_m`` holding depth and heading (e.g. for a wider view)
 ``move_away``                pose request to a position relative to the panel, given or drawn from
                              the run's Generator; SUCCESS within tolerance
 ===========================  ==========================================================================
@@ -407,3 +408,10 @@ class MoveAway(VehicleBehaviour):
         self.send(RequestKind.POSE, {"x": target[0], "y": target[1], "z": target[2], "yaw": yaw})
         self.feedback_message = f"{distance_m:.2f} m to go"
         return Status.RUNNING
+
+
+@register_behaviour("back_away")
+class BackAway(Undock):
+    """Back away ``distance_m`` along the heading, holding depth and heading (the panel's once it is
+    mapped). The same motion as ``undock``, for a vehicle that is not docked: a wider view of a panel that
+    is partly out of the front camera's frame."""

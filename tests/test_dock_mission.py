@@ -76,3 +76,10 @@ def test_dock_mission_docks_with_image_perception_the_default(tmp_path):
     (docking,) = summary["dockings"]
     for axis, sigma in PAPER_SIGMA.items():
         assert abs(docking["homing_error"][axis]) < sigma, axis
+
+
+def test_a_panel_partly_out_of_view_is_found_after_backing_away_for_a_wider_view(tmp_path):
+    code, summary = run(tmp_path, DOCK, "--seed", "1", "--perception", "model", "--scenario",
+                        f"{SCENARIOS}/panel_partly_out_of_view.yaml")
+    assert code == 0 and summary["world"]["docked"] is True
+    assert [f["reason"] for f in summary["failures"]] == ["PANEL_NOT_FOUND"]   # the first, narrow look

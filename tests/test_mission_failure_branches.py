@@ -67,7 +67,9 @@ def test_a_camera_blind_from_the_start_never_maps_the_panel(iauv_trial):
     trial.inject("camera_blackout", {"camera": "front"}, at_s=0.0)
     trace = trial.run()
     assert trace.status == "FAILURE"
-    assert trace.failure_reasons == ["PANEL_NOT_FOUND"]
+    # One look, then a second look after backing away for a wider view; both find nothing.
+    assert trace.failure_reasons == ["PANEL_NOT_FOUND", "PANEL_NOT_FOUND"]
+    assert trace.outcomes("back_away") == ["SUCCESS"]
     assert trace.statuses("Mapping") == ["RUNNING", "FAILURE"]
     trace.assert_not_reached("Approach")
     assert not trial.world["navigation"]["mapped"]

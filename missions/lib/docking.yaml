@@ -9,11 +9,17 @@ subtrees:
       panel_lost_s: {type: float, default: 2.0, description: homing aborts when the panel is unseen this long (s)}
       push_force_n: {type: float, default: 35.0, description: forward force of the push (N)}
       homing_timeout_s: {type: float, default: 90.0, description: an attempt's homing gives up after this (s)}
+      mapping_timeout_s: {type: float, default: 20.0, description: each look for the panel gives up after this (s)}
     tree:
       name: Dock
       sequence:
         - phase: Mapping
-          map_panel: {timeout_s: 60}
+          selector:
+            - map_panel: {timeout_s: $mapping_timeout_s}
+            - on_failure: PANEL_NOT_FOUND     # the panel may be partly out of the frame: widen the view
+              sequence:
+                - force_success: {child: {back_away: {distance_m: 1.5}}}
+                - map_panel: {timeout_s: $mapping_timeout_s}
         - name: Docking attempts
           retry:
             attempts: $attempts
