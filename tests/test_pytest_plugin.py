@@ -14,21 +14,51 @@ pytest_plugins = ["pytester"] + ([] if _ENTRY_POINT else ["executive.pytest_plug
 PLUGIN_ARGS = [] if _ENTRY_POINT else ["-p", "executive.pytest_plugin"]
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCK = ROOT / "missions" / "dock.yaml"
 CHECKED_IN = ROOT / "tests" / "data" / "logs" / "dock_homing_blackout.mcap"
 
+# A small mission of the tests' own, so that what they expect does not follow missions/dock.yaml's edits.
+DEMO = """\
+mission: demo
+description: A mission for the plugin's tests; it fails on purpose.
+parameters:
+  pause_s: {type: float, default: 0.5, description: how long the first wait lasts}
+tree:
+  name: root
+  sequence:
+    - phase: Prepare
+      wait: {duration_s: $pause_s}
+    - name: attempts
+      retry:
+        attempts: 2
+        child:
+          sequence:
+            - name: try
+              wait: {duration_s: 0.3}
+            - fail: {reason: PLANNED, message: fails on purpose}
+    - name: never
+      succeed: {}
+"""
+
 SESSION = f"""
-DOCK = {str(DOCK)!r}
+from pathlib import Path
+
+DEMO = str(Path(__file__).parent / "demo.yaml")
 LOG = {str(CHECKED_IN)!r}
 
 
-def test_a_blind_camera_fails_the_mapping(iauv_trial):
-    trial = iauv_trial(DOCK, seed=2)
-    trial.inject("camera_blackout", {{"camera": "front"}}, at_s=0.0)
-    trace = trial.run()
+def test_the_demo_mission_fails_after_two_attempts(iauv_trial):
+    trace = iauv_trial(DEMO, seed=2).run()
     assert trace.status == "FAILURE"
-    trace.assert_failure("PANEL_NOT_FOUND", last=True)
-    trace.assert_not_reached("Approach")
+    trace.assert_failure("PLANNED", last=True)
+    trace.assert_attempts("try", 2)
+    trace.assert_not_reached("never")
+
+
+def test_a_timed_fault_fires_in_a_trial(iauv_trial):
+    trial = iauv_trial(DEMO, seed=2)
+    trial.inject("dvl_dropout", at_s=0.2, duration_s=0.2)
+    trial.run()
+    assert [f.kind for _, f in trial.fired] == ["sensor_dropout"]
 
 
 def test_the_recorded_log_replays(iauv_replay):
@@ -38,19 +68,24 @@ def test_the_recorded_log_replays(iauv_replay):
 
 
 def test_a_mission_loads_with_overrides(iauv_mission):
-    assert iauv_mission(DOCK, attempts=2).parameters["attempts"] == 2
+    assert iauv_mission(DEMO, pause_s=0.1).parameters["pause_s"] == 0.1
 """
 
 
 def test_the_fixtures_run_missions_and_replays_in_a_session_and_coverage_is_reported(pytester):
+    pytester.makefile(".yaml", demo=DEMO)
     pytester.makepyfile(test_session=SESSION)
     result = pytester.runpytest_subprocess(*PLUGIN_ARGS, "--iauv-coverage", "-q")
-    result.assert_outcomes(passed=3)
+    result.assert_outcomes(passed=4)
     result.stdout.fnmatch_lines([
         "*iauv mission coverage*",
+        "mission demo: 6/7 nodes ran",
+        "  root: failure",
+        "  root/wait: success",
+        "  root/attempts/sequence: failure",
+        "  root/attempts/sequence/try: success",
+        "  root/never: never ran",
         "mission dock: 10/11 nodes ran",
-        "  Docking mission: failure",
-        "  Docking mission/map_panel: success, failure",
         "  Docking mission/Docking attempts/sequence/guard: failure",
         "  Docking mission/Docking attempts/sequence/guard/timeout/home: halted",
         "  Docking mission/Docking attempts/sequence/push: never ran",
@@ -58,49 +93,62 @@ def test_the_fixtures_run_missions_and_replays_in_a_session_and_coverage_is_repo
 
 
 def test_without_the_option_there_is_no_coverage_report(pytester):
+    pytester.makefile(".yaml", demo=DEMO)
     pytester.makepyfile(test_session=SESSION)
     result = pytester.runpytest_subprocess(*PLUGIN_ARGS, "-q", "-k", "overrides")
-    result.assert_outcomes(passed=1, deselected=2)
+    result.assert_outcomes(passed=1, deselected=3)
     assert "iauv mission coverage" not in result.stdout.str()
 
 
 @pytest.fixture(scope="module")
-def short_trace():
+def short_trace(tmp_path_factory):
     from executive.loader import load_mission
     from executive.pytest_plugin import MissionTrial
 
-    trial = MissionTrial(load_mission(DOCK), seed=1, timeout_s=3.0)
-    return trial.run()
+    path = tmp_path_factory.mktemp("demo") / "demo.yaml"
+    path.write_text(DEMO, encoding="utf-8")
+    return MissionTrial(load_mission(path), seed=1, timeout_s=0.65).run()
 
 
 def test_trace_assertions_fail_with_what_happened(short_trace):
-    with pytest.raises(AssertionError, match=r"node 'push' never ran; nodes that ran: Docking mission, "):
-        short_trace.assert_reached("push")
+    with pytest.raises(AssertionError, match=r"node 'never' never ran; nodes that ran: root, root/wait, "):
+        short_trace.assert_reached("never")
     with pytest.raises(AssertionError, match=r"statuses \['RUNNING', 'HALTED'\], expected \['RUNNING'\]"):
-        short_trace.assert_statuses("Approach", ["RUNNING"])
-    with pytest.raises(AssertionError, match="expected last failure reason PANEL_LOST; failures: "
+        short_trace.assert_statuses("try", ["RUNNING"])
+    with pytest.raises(AssertionError, match="expected last failure reason PLANNED; failures: "
                                              r"\['MISSION_TIMEOUT'\]"):
-        short_trace.assert_failure("PANEL_LOST", last=True)
+        short_trace.assert_failure("PLANNED", last=True)
     with pytest.raises(AssertionError, match="started 1 times, expected 2"):
-        short_trace.assert_attempts("Approach", 2)
-    with pytest.raises(KeyError, match="'timeout' names 2 nodes; use a path"):
-        short_trace.statuses("timeout")
+        short_trace.assert_attempts("try", 2)
+    with pytest.raises(KeyError, match="no node 'nowhere' in the tree"):
+        short_trace.statuses("nowhere")
     # And they pass on what did happen.
-    short_trace.assert_reached("map_panel")
-    short_trace.assert_statuses("Approach", ["RUNNING", "HALTED"])
+    short_trace.assert_reached("Prepare")
+    short_trace.assert_statuses("try", ["RUNNING", "HALTED"])
     short_trace.assert_failure("MISSION_TIMEOUT", last=True)
-    short_trace.assert_attempts("Approach", 1)
+    short_trace.assert_attempts("try", 1)
+
+
+def test_a_name_shared_by_several_nodes_must_be_given_as_a_path(short_trace):
+    from executive.recorder import Trace
+
+    tree = [dict(n) for n in short_trace.tree]
+    tree[-1]["name"] = "try"                  # a second node called 'try'
+    trace = Trace(tree, short_trace.ticks)
+    with pytest.raises(KeyError, match="'try' names 2 nodes; use a path: root/attempts/sequence/try, "):
+        trace.statuses("try")
+    assert trace.statuses("root/attempts/sequence/try") == ["RUNNING", "HALTED"]
 
 
 def test_coverage_merges_outcomes_over_runs_of_a_mission(short_trace):
     from executive.pytest_plugin import Coverage
 
     coverage = Coverage()
-    coverage.add("dock", short_trace)
-    first = coverage.as_dict()["dock"]
-    assert first["Docking mission/map_panel"] == ["SUCCESS"]
-    assert first["Docking mission/Docking attempts/sequence/timeout/go_to_approach_waypoint"] == ["HALTED"]
-    assert first["Docking mission/Docking attempts/sequence/push"] is None
-    coverage.add("dock", short_trace)
-    assert coverage.as_dict()["dock"] == first
-    assert coverage.lines()[0] == "mission dock: 6/11 nodes ran"
+    coverage.add("demo", short_trace)
+    first = coverage.as_dict()["demo"]
+    assert first["root/wait"] == ["SUCCESS"]
+    assert first["root/attempts/sequence/try"] == ["HALTED"]
+    assert first["root/never"] is None
+    coverage.add("demo", short_trace)
+    assert coverage.as_dict()["demo"] == first
+    assert coverage.lines()[0] == "mission demo: 5/7 nodes ran"

@@ -81,6 +81,20 @@ def edited_dock(tmp_path, old, new):
     return folder / "dock.yaml"
 
 
+def edited_recorded_mission(tmp_path, log_path, old, new):
+    """The mission stored in a log, written out with one text replacement in each file that has it."""
+    log = read_log(log_path)
+    folder = tmp_path / "edited-recorded"
+    changed = 0
+    for rel, text in log.metadata["mission_texts"].items():
+        target = folder / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        changed += old in text
+        target.write_text(text.replace(old, new), encoding="utf-8")
+    assert changed
+    return folder / log.metadata["mission_file"]
+
+
 def test_the_checked_in_failing_log_replays_identically(capsys):
     log = read_log(CHECKED_IN)
     assert log.complete and log.trace.status == "FAILURE"
@@ -111,8 +125,8 @@ def test_a_recorded_seeded_run_replays_identically(tmp_path, seed, faults):
 
 def test_an_edited_mission_reports_the_first_divergence_and_the_nodes_that_differ(tmp_path, capsys):
     # Panel lost for 1 s instead of 2 s aborts homing earlier on the same inputs.
-    edited = edited_dock(tmp_path, "panel_lost_s: {type: float, default: 2.0",
-                         "panel_lost_s: {type: float, default: 1.0")
+    edited = edited_recorded_mission(tmp_path, CHECKED_IN, "panel_lost_s: {type: float, default: 2.0",
+                                     "panel_lost_s: {type: float, default: 1.0")
     # (The log was recorded with attempts: 1; the edited mission replays with the same override.)
     result = replay(CHECKED_IN, edited)
     div = result.divergence
