@@ -14,12 +14,16 @@ subtrees:
       name: Dock
       sequence:
         - phase: Mapping
+          name: Find the panel
           selector:
-            - map_panel: {timeout_s: $mapping_timeout_s}
+            - name: Look
+              map_panel: {timeout_s: $mapping_timeout_s}
             - on_failure: PANEL_NOT_FOUND     # the panel may be partly out of the frame: widen the view
+              name: Look wider
               sequence:
                 - force_success: {child: {back_away: {distance_m: 1.5}}}
-                - map_panel: {timeout_s: $mapping_timeout_s}
+                - name: Look again
+                  map_panel: {timeout_s: $mapping_timeout_s}
         - name: Docking attempts
           retry:
             attempts: $attempts
