@@ -3,7 +3,8 @@
 ::
 
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
-             [--timeout-s S] [--quiet]
+             [--timeout-s S] [--quiet] [--log PATH]
+    iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
     iauv check MISSION...
     iauv show MISSION [--format ascii|unicode|dot|svg]
     iauv behaviours [--json]
@@ -88,6 +89,11 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", metavar="PATH|-", help="write the JSON summary to PATH, or to stdout with -")
     run.add_argument("--timeout-s", type=_positive_s, default=None, help="mission timeout (s, default 3600)")
     run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    run.add_argument("--log", metavar="PATH",
+                     help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
+    from executive.replay import add_arguments as add_replay_arguments
+
+    add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
     check = sub.add_parser("check", help="validate mission files")
     check.add_argument("missions", nargs="+", metavar="MISSION")
     show = sub.add_parser("show", help="draw a mission tree")
@@ -108,6 +114,10 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         args = make_parser().parse_args(argv)
         if args.command == "run":
             return _run(args, vehicle_factory)
+        if args.command == "replay":
+            from executive.replay import run_command
+
+            return run_command(args)
         if args.command == "check":
             return _check(args.missions)
         if args.command == "show":
@@ -186,8 +196,27 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     # The run's generator is derived from the seed but independent of the vehicle's own streams.
     rng = np.random.default_rng([args.seed, 1])
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-    runner = MissionRunner(mission, vehicle, rng, seed=args.seed, timeout_s=args.timeout_s, progress=progress)
-    result = runner.run()
+    log = getattr(args, "log", None)
+    if log is not None:
+        # Recorded: the vehicle behind a recording proxy, the scenario's node-triggered faults fired,
+        # SIGINT/SIGTERM stop the run at a tick boundary (executive/recorder.py).
+        from executive.recorder import RecordedRun
+
+        if not Path(log).parent.is_dir():
+            raise CommandLineError(f"--log: no such directory '{Path(log).parent}'")
+        recorded = RecordedRun(mission, vehicle, rng, seed=args.seed, log_path=log,
+                               scenario_path=args.scenario, keep=False,
+                               options={"perception": args.perception}, timeout_s=args.timeout_s,
+                               progress=progress)
+        result = recorded.run(handle_signals=True)
+    else:
+        from executive.faults import FaultInjector
+
+        runner = MissionRunner(mission, vehicle, rng, seed=args.seed, timeout_s=args.timeout_s,
+                               progress=progress)
+        scenario = getattr(vehicle, "scenario", None)
+        runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))
+        result = runner.run()
     text = json.dumps(result.summary, indent=2)
     if args.json == "-":
         print(text)
@@ -196,4 +225,6 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
             json_out.write_text(text + "\n", encoding="utf-8")
         except OSError as exc:
             raise CommandLineError(f"--json: cannot write '{json_out}': {exc.strerror}") from None
+    if result.status == "INTERRUPTED":
+        return 130
     return 0 if result.succeeded else 1
