@@ -182,3 +182,22 @@ def test_faults_cannot_be_added_once_the_run_has_started(tmp_path):
     run.run()
     with pytest.raises(RuntimeError, match="before the run"):
         run.inject("valve_stuck", at_s=0.0)
+
+
+def test_iauv_run_fires_the_scenarios_node_triggered_faults_without_a_log(tmp_path):
+    import json
+    from pathlib import Path
+
+    from executive import cli
+
+    root = Path(__file__).resolve().parents[1]
+    summary = tmp_path / "summary.json"
+    code = cli.main(["run", str(root / "missions" / "dock.yaml"), "--seed", "1", "--perception", "model",
+                     "--quiet", "--scenario", str(root / "tests" / "data" / "logs" / "homing_blackout.yaml"),
+                     "--timeout-s", "40", "--json", str(summary)])
+    assert code == 1
+    data = json.loads(summary.read_text(encoding="utf-8"))
+    # The blackout struck during homing: the guard aborted it.
+    assert data["failures"][0]["reason"] == "PANEL_LOST" and data["failures"][0]["node"] == "guard"
+    assert {"kind": "camera_blackout", "params": {"camera": "front"},
+            "when": {"node_started": "Homing", "after_s": 1.0}} in data["world"]["active_faults"]

@@ -263,3 +263,18 @@ def test_the_record_command_runs_records_and_reports_like_iauv_run(tmp_path, cap
     assert fault["kind"] == "camera_blackout" and fault["when"]["node_started"] == "Homing"
     assert main([str(DOCK), "--log", str(tmp_path / "no" / "such" / "dir.mcap"), "--quiet"]) == 2
     assert "--log: no such directory" in capsys.readouterr().err
+
+
+def test_iauv_run_with_log_records_a_log_that_iauv_replay_verifies(tmp_path, capsys):
+    from executive import cli
+
+    path = tmp_path / "cli.mcap"
+    args = ["run", str(DOCK), "--seed", "2", "--perception", "model", "--quiet", "--log", str(path)]
+    assert cli.main(args) == 0
+    log = read_log(path)
+    assert log.complete and log.trace.status == "SUCCESS"
+    assert log.metadata["options"] == {"perception": "model"} and log.metadata["seed"] == 2
+    assert cli.main(["replay", str(path), "--verify"]) == 0
+    assert "verify: identical" in capsys.readouterr().out
+    assert cli.main(["run", str(DOCK), "--quiet", "--log", str(tmp_path / "none" / "x.mcap")]) == 2
+    assert "--log: no such directory" in capsys.readouterr().err

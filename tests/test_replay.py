@@ -309,3 +309,21 @@ def test_compare_reports_the_first_changed_segment_whatever_was_changed():
     assert (div.what, div.expected, div.got) == ("segment", "end", "the end of the run")
     # A recording cut short is compared only as far as it goes.
     assert compare(log.tree, log.ticks[:50], log.tree, log.ticks, complete=False) is None
+
+
+def test_iauv_replay_reads_a_killed_runs_log_and_rejects_a_missing_one(tmp_path, capsys):
+    from executive import cli
+
+    path = tmp_path / "killed.mcap"
+    proc = start_slow_run(path)
+    try:
+        wait_for_tick(proc, 20)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    assert cli.main(["replay", str(path), "--timeline"]) == 0
+    assert "the run did not finish" in capsys.readouterr().out
+    assert cli.main(["replay", str(path), "--verify", "--json"]) == 0
+    assert '"identical": true' in capsys.readouterr().out
+    assert cli.main(["replay", str(tmp_path / "none.mcap")]) == 2
