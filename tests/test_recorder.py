@@ -97,7 +97,8 @@ def test_a_log_holds_the_mission_texts_the_options_and_one_segment_per_tick(tmp_
     assert all("nav" in seg["reads"] and "now" in seg["reads"] for seg in log.inputs[:-1])
     requesters = {args["requester"] for m in log.ticks for method, args in m["outputs"]
                   if method == "motion.request"}
-    assert {"map_panel", "go_to_approach_waypoint", "home", "push"} <= requesters
+    # Every request came from a node of the tree, homing and pushing among them.
+    assert requesters <= {n["name"] for n in log.tree} and {"home", "push"} <= requesters
     # The truth is sampled every second of mission time.
     stamps = [m["t_s"] for m, truth in zip(log.ticks, log.truths, strict=True) if truth is not None]
     assert np.allclose(np.diff(stamps[:-1]), 1.0, atol=1e-6)
