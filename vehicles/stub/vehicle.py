@@ -186,7 +186,7 @@ class StubVehicle:
         self.scenario = scenario or Scenario.default()
         self.config = config or load_stub_config()
         self.rng = np.random.default_rng(self.seed)
-        rng_world, rng_nav, rng_perception, rng_arm, self.rng_faults, self.rng_mission = self.rng.spawn(6)
+        rng_world, rng_nav, rng_perception, rng_arm = self.rng.spawn(4)
         self._rng_perception = rng_perception
         self._rng_arm = rng_arm
 
