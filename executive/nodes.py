@@ -91,17 +91,23 @@ class TimeoutNode(Decorator):
             self.initialise()
         now_s = self.context.now_s()
         if now_s >= self.deadline_s - 1e-9 and self.decorated.status == Status.RUNNING:
-            self.decorated.stop(Status.INVALID)
-            message = f"'{self.decorated.name}' still running after {self.timeout_s:g} s"
-            self.feedback_message = f"TIMEOUT: {message}"
-            self.context.report.add_failure(node=self.name, reason="TIMEOUT", message=message, t_s=now_s)
-            self.stop(Status.FAILURE)
+            _abort(self, self.context, "TIMEOUT",
+                   f"'{self.decorated.name}' still running after {self.timeout_s:g} s")
             yield self
             return
         yield from Decorator.tick(self)
 
     def update(self) -> Status:
         return self.decorated.status
+
+
+def _abort(node: Decorator, context: MissionContext, reason: str, message: str) -> None:
+    """End a decorator with FAILURE: halt its running child and record the failure with its reason."""
+    if node.decorated.status == Status.RUNNING:
+        node.decorated.stop(Status.INVALID)
+    node.feedback_message = f"{reason}: {message}"
+    context.report.add_failure(node=node.name, reason=reason, message=message, t_s=context.now_s())
+    node.stop(Status.FAILURE)
 
 
 class GuardNode(Decorator):
@@ -127,13 +133,7 @@ class GuardNode(Decorator):
         if self.status != Status.RUNNING:
             self.initialise()
         if not self.reader.evaluate(self.condition):
-            if self.decorated.status == Status.RUNNING:
-                self.decorated.stop(Status.INVALID)
-            self.feedback_message = f"{self.reason}: {self.message}"
-            self.context.report.add_failure(
-                node=self.name, reason=self.reason, message=self.message, t_s=self.context.now_s()
-            )
-            self.stop(Status.FAILURE)
+            _abort(self, self.context, self.reason, self.message)
             yield self
             return
         yield from Decorator.tick(self)
