@@ -536,12 +536,15 @@ def describe_tree(runner: Any) -> list[dict[str, Any]]:
     index = {id(n): i for i, n in enumerate(nodes)}
     phases = {id(node): name for node, name in runner.tree.phases}
     sources = runner.tree.sources
+    top = Path(runner.mission.file).resolve().parent
     out = []
     for i, node in enumerate(nodes):
         spec = sources.get(id(node))
         source = None
         if spec is not None:
-            parts = [getattr(spec, a, None) for a in ("file", "line", "column")]
+            file = getattr(spec, "file", None)
+            parts = [_relative_to(file, top) if file else None,
+                     getattr(spec, "line", None), getattr(spec, "column", None)]
             source = ":".join(str(p) for p in parts if p is not None) or None
         out.append({"index": i, "name": node.name, "path": paths[i],
                     "parent": index.get(id(node.parent)) if node.parent is not None else None,
@@ -549,17 +552,21 @@ def describe_tree(runner: Any) -> list[dict[str, Any]]:
     return out
 
 
+def _relative_to(file: str | Path, top: Path) -> str:
+    """A mission file's path relative to the mission's folder (logs carry no absolute paths)."""
+    path = Path(file).resolve()
+    try:
+        return path.relative_to(top).as_posix()
+    except ValueError:
+        return path.name
+
+
 def _mission_texts(mission: Any) -> dict[str, str]:
     """The mission file and its includes, keyed by their path relative to the mission's folder."""
     top = Path(mission.file).resolve().parent
     texts = {}
     for name in [mission.file, *[f for f in mission.files if f != mission.file]]:
-        path = Path(name).resolve()
-        try:
-            rel = path.relative_to(top).as_posix()
-        except ValueError:
-            rel = path.name
-        texts[rel] = path.read_text(encoding="utf-8")
+        texts[_relative_to(name, top)] = Path(name).resolve().read_text(encoding="utf-8")
     return texts
 
 
