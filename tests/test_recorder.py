@@ -4,14 +4,12 @@ exact encodings, and a clean end on SIGTERM."""
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from slow_run import start_slow_run, wait_for_tick
 
 from executive.loader import load_mission, parse_mission
 from executive.recorder import (
@@ -173,40 +171,6 @@ def test_encodings_round_trip_exactly_through_json():
     req = MotionRequest(RequestKind.POSE, (0.1, 0.2, 1 / 3, 0.0, 0.0, -2.0),
                         (False, False, False, True, True, False), "home", Priority.SAFETY, 4.2, 0.3)
     assert decode_request(json.loads(json.dumps(encode_request(req)))) == req
-
-
-SLOW_RUN = """
-import sys, time
-import numpy as np
-from executive.loader import load_mission
-from executive.recorder import RecordedRun
-from vehicles.stub.vehicle import make_stub_vehicle
-
-run = RecordedRun(load_mission(sys.argv[1]), make_stub_vehicle(1), np.random.default_rng([1, 1]), seed=1,
-                  log_path=sys.argv[2], keep=False)
-
-def paced(info):   # a run paced like a slow real-time one, announcing each written tick
-    print(info.tick, flush=True)
-    time.sleep(0.005)
-
-run.runner.add_observer(paced)
-result = run.run(handle_signals=True)
-print("status", result.status, flush=True)
-sys.exit(130 if result.status == "INTERRUPTED" else 0)
-"""
-
-
-def start_slow_run(log_path: Path) -> subprocess.Popen:
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-c", SLOW_RUN, str(DOCK), str(log_path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env)
-
-
-def wait_for_tick(proc: subprocess.Popen, tick: int) -> None:
-    for line in proc.stdout:
-        if line.strip().isdigit() and int(line) >= tick:
-            return
-    raise AssertionError(f"the run ended before tick {tick}: {proc.stderr.read()}")
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])

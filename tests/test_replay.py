@@ -4,15 +4,13 @@ vehicle serves what was read when it was read."""
 
 from __future__ import annotations
 
-import os
 import shutil
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from slow_run import start_slow_run, wait_for_tick
 
 from executive import replay as replay_module
 from executive.loader import load_mission
@@ -24,37 +22,6 @@ from vehicles.stub.vehicle import make_stub_vehicle
 ROOT = Path(__file__).resolve().parents[1]
 DOCK = ROOT / "missions" / "dock.yaml"
 CHECKED_IN = ROOT / "tests" / "data" / "logs" / "dock_homing_blackout.mcap"
-
-SLOW_RUN = """
-import sys, time
-import numpy as np
-from executive.loader import load_mission
-from executive.recorder import RecordedRun
-from vehicles.stub.vehicle import make_stub_vehicle
-
-run = RecordedRun(load_mission(sys.argv[1]), make_stub_vehicle(1), np.random.default_rng([1, 1]), seed=1,
-                  log_path=sys.argv[2], keep=False)
-
-def paced(info):   # a run paced like a slow real-time one, announcing each written tick
-    print(info.tick, flush=True)
-    time.sleep(0.005)
-
-run.runner.add_observer(paced)
-run.run()
-"""
-
-
-def start_slow_run(log_path: Path) -> subprocess.Popen:
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-c", SLOW_RUN, str(DOCK), str(log_path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env)
-
-
-def wait_for_tick(proc: subprocess.Popen, tick: int) -> None:
-    for line in proc.stdout:
-        if line.strip().isdigit() and int(line) >= tick:
-            return
-    raise AssertionError(f"the run ended before tick {tick}: {proc.stderr.read()}")
 
 
 def record(tmp_path, seed, *, name="run.mcap", faults=(), **overrides):
