@@ -52,11 +52,12 @@ import copy
 import json
 import signal
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 import py_trees
 from py_trees.behaviour import Behaviour
 
@@ -111,6 +112,37 @@ def _json_default(value: Any) -> Any:
 
 _ENCODER = json.JSONEncoder(separators=(",", ":"), default=_json_default)
 _dumps = _ENCODER.encode
+# Dataclasses and datetimes go to ``default`` (str) as with the standard encoder; numpy arrays too (tolist).
+_ORJSON_OPTIONS = orjson.OPT_PASSTHROUGH_DATACLASS | orjson.OPT_PASSTHROUGH_DATETIME
+
+
+def _finite(value: Any) -> bool:
+    """True when ``value`` (plain data) provably holds no NaN or infinity: orjson writes those as
+    ``null``, the standard encoder as ``NaN``/``Infinity``, which read back exactly."""
+    t = type(value)
+    if t is float:
+        return value - value == 0.0
+    if t is str or t is int or t is bool or value is None:
+        return True
+    if t is list or t is tuple:
+        return all(_finite(v) for v in value)
+    if t is dict:
+        return all(_finite(v) for v in value.values())
+    return False            # anything else: let the standard encoder decide
+
+
+def _json(value: Any) -> bytes:
+    """``value`` as compact JSON bytes, exactly as the standard encoder would read back (every float
+    round-trips). orjson does the work (an order of magnitude faster than the standard encoder, most of
+    whose time goes into formatting floats); the standard encoder takes over for what orjson would write
+    differently: NaN and infinities (orjson writes ``null``), integers beyond 64 bits, non-string keys."""
+    try:
+        out = orjson.dumps(value, default=_json_default, option=_ORJSON_OPTIONS)
+    except TypeError:
+        return _dumps(value).encode()
+    if b"null" in out and not _finite(value):
+        return _dumps(value).encode()
+    return out
 
 
 def _arr(value: Any) -> Any:
@@ -122,6 +154,7 @@ def _arr(value: Any) -> Any:
 
 
 _NATIVE_F8 = np.dtype("<f8")
+_b64 = binascii.b2a_base64
 
 
 def _packed(value: Any) -> Any:
@@ -130,11 +163,11 @@ def _packed(value: Any) -> Any:
     if value is None:
         return None
     a = value if type(value) is np.ndarray else np.asarray(value)
-    if a.dtype != np.float64:
-        return a.tolist()
-    if a.dtype != _NATIVE_F8:
+    if a.dtype is not _NATIVE_F8:      # (the usual case, native float64, is one identity test)
+        if a.dtype != np.float64:
+            return a.tolist()
         a = a.astype(_NATIVE_F8)
-    return {"f8": binascii.b2a_base64(a.tobytes(), newline=False).decode("ascii"), "shape": list(a.shape)}
+    return {"f8": _b64(a.tobytes(), newline=False).decode("ascii"), "shape": list(a.shape)}
 
 
 def _unpacked(value: Any) -> Any:
@@ -180,7 +213,7 @@ def decode_navigation(d: Mapping[str, Any]) -> NavigationEstimate:
 def encode_detection(det: Detection | None) -> dict[str, Any] | None:
     if det is None:
         return None
-    return {"kind": det.kind.value, "t_s": float(det.t_s), "camera": det.camera,
+    return {"kind": det.kind._value_, "t_s": float(det.t_s), "camera": det.camera,
             "T_camera_object": _packed(det.T_camera_object), "covariance": _packed(det.covariance),
             "quality": _plain(det.quality), "extras": _plain(det.extras)}
 
@@ -196,7 +229,7 @@ def decode_detection(d: Mapping[str, Any] | None) -> Detection | None:
 def encode_arm(state: ArmState) -> dict[str, Any]:
     return {"t_s": float(state.t_s), "joint_positions_rad": _arr(state.joint_positions_rad),
             "hall_positions_rad": _arr(state.hall_positions_rad), "initialised": bool(state.initialised),
-            "jaw_closed": bool(state.jaw_closed), "at_limits": [bool(b) for b in state.at_limits]}
+            "jaw_closed": bool(state.jaw_closed), "at_limits": list(map(bool, state.at_limits))}
 
 
 def decode_arm(d: Mapping[str, Any]) -> ArmState:
@@ -206,7 +239,7 @@ def decode_arm(d: Mapping[str, Any]) -> ArmState:
 
 
 def encode_event(event: Event) -> dict[str, Any]:
-    return {"kind": event.kind.value, "t_s": float(event.t_s), "detail": event.detail}
+    return {"kind": event.kind._value_, "t_s": float(event.t_s), "detail": event.detail}
 
 
 def decode_event(d: Mapping[str, Any]) -> Event:
@@ -214,8 +247,8 @@ def decode_event(d: Mapping[str, Any]) -> Event:
 
 
 def encode_request(req: MotionRequest) -> dict[str, Any]:
-    return {"kind": req.kind.value, "values": [float(v) for v in req.values],
-            "disable_axis": [bool(b) for b in req.disable_axis], "requester": req.requester,
+    return {"kind": req.kind._value_, "values": list(map(float, req.values)),
+            "disable_axis": list(map(bool, req.disable_axis)), "requester": req.requester,
             "priority": int(req.priority), "stamp_s": float(req.stamp_s), "expiry_s": float(req.expiry_s)}
 
 
@@ -242,17 +275,19 @@ _UNSEEN = object()
 _SCALARS = (bool, int, float, str, type(None))
 
 
-@dataclass
 class Segment:
     """What the tree read and sent between two ``advance`` calls."""
 
-    index: int
-    reads: dict[str, list[list[Any]]] = field(default_factory=dict)
-    outputs: list[list[Any]] = field(default_factory=list)
-    faults: list[dict[str, Any]] = field(default_factory=list)
-    last_obj: dict[str, Any] = field(default_factory=dict)
-    carried: dict[str, Any] = field(default_factory=dict)   # the last object of each key before
-    now: Any = _UNSEEN
+    __slots__ = ("index", "reads", "outputs", "faults", "last_obj", "carried", "now")
+
+    def __init__(self, index: int, carried: dict[str, Any] | None = None) -> None:
+        self.index = index
+        self.reads: dict[str, list[list[Any]]] = {}
+        self.outputs: list[list[Any]] = []
+        self.faults: list[dict[str, Any]] = []
+        self.last_obj: dict[str, Any] = {}                                  # the last object of each key
+        self.carried: dict[str, Any] = {} if carried is None else carried   # ... before this segment
+        self.now: Any = _UNSEEN
 
 
 class _ClockProxy:
@@ -293,7 +328,7 @@ class _PerceptionProxy:
 
     def latest(self, kind: DetectionKind) -> Detection | None:
         rec = self._rec
-        key = "det/" + kind.value
+        key = "det/" + kind._value_
         try:
             det = self._inner.latest(kind)
         except Exception as exc:
@@ -407,7 +442,9 @@ class RecordingVehicle:
 
     def new_segment(self) -> None:
         old = self.segment
-        self.segment = Segment(old.index + 1, carried={**old.carried, **old.last_obj})
+        carried = old.carried          # handed on: nothing else holds it
+        carried.update(old.last_obj)
+        self.segment = Segment(old.index + 1, carried)
 
     @property
     def segment_empty(self) -> bool:
@@ -482,11 +519,13 @@ class McapSink:
         self._writer.add_metadata(name, dict(data))
         self._writer.flush()
 
-    def write(self, topic: str, t_s: float, message: Mapping[str, Any]) -> None:
+    def write(self, topic: str, t_s: float, message: Mapping[str, Any] | bytes) -> None:
+        """Write one message (plain data, or its JSON bytes)."""
         stamp = max(0, int(round(t_s * 1e9)))
         self._sequence += 1
-        self._writer.add_message(self._channels[topic], log_time=stamp, publish_time=stamp,
-                                 data=_dumps(message).encode(), sequence=self._sequence)
+        data = message if isinstance(message, bytes) else _json(message)
+        self._writer.add_message(self._channels[topic], log_time=stamp, publish_time=stamp, data=data,
+                                 sequence=self._sequence)
 
     def flush(self) -> None:
         self._file.flush()
@@ -649,7 +688,7 @@ class Recorder:
                 if type(value) in _SCALARS:
                     seen = (type(value), value)
                 else:
-                    seen = (None, _dumps(_plain(value)))
+                    seen = (None, _json(_plain(value)))
                 if known.get(name, _UNSEEN) != seen:
                     known[name] = seen
                     bb[name] = _plain(value)
@@ -676,7 +715,7 @@ class Recorder:
             if truth is not None:
                 self.sink.write(TOPIC_TRUTH, t_s, {"segment": seg.index, "truth": truth})
             msg["reads"] = seg.reads          # one message per segment: the inputs ride with the tick
-            self.sink.write(TOPIC_TICK, t_s, msg)
+            self.sink.write(TOPIC_TICK, t_s, _json(msg))
             del msg["reads"]
             self.sink.flush()
         if self.keep:

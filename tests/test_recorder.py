@@ -173,6 +173,25 @@ def test_encodings_round_trip_exactly_through_json():
     assert decode_request(json.loads(json.dumps(encode_request(req)))) == req
 
 
+def test_the_fast_json_encoding_reads_back_as_the_standard_one_nan_and_all():
+    from executive.recorder import _json
+
+    nav = NavigationEstimate(t_s=float("nan"), position_m=np.array([np.nan, np.inf, -np.inf]),
+                             rpy_rad=np.zeros(3), velocity_mps=np.array([1e-300, -0.0, 1 / 3]),
+                             angular_velocity_radps=np.zeros(3), position_covariance=np.eye(3),
+                             velocity_covariance=None, landmark=None)
+    values = [encode_navigation(nav), {"big": 2 ** 80, 3: "int key", "t": (1.5, None)}, [None, 0.1, "NaN"],
+              {"x": np.float64(2.5), "a": np.arange(3), "s": {1}}, float("inf"), None, 5e-324]
+    for value in values:
+        expected = json.dumps(value, default=lambda v: v.tolist() if hasattr(v, "tolist") else list(v))
+        got = json.loads(_json(value))
+        assert json.dumps(got) == json.dumps(json.loads(expected)), value
+    back = decode_navigation(json.loads(_json(encode_navigation(nav))))
+    assert np.isnan(back.t_s) and np.isnan(back.position_m[0])
+    assert list(back.position_m[1:]) == [np.inf, -np.inf]
+    assert str(back.velocity_mps[1]) == "-0.0" and back.velocity_mps[2] == 1 / 3
+
+
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_a_stop_signal_ends_the_run_cleanly_with_the_log_closed_and_the_vehicle_safe(tmp_path, signum):
     path = tmp_path / "term.mcap"
