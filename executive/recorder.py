@@ -521,9 +521,9 @@ class McapSink:
 
     def write(self, topic: str, t_s: float, message: Mapping[str, Any] | bytes) -> None:
         """Write one message (plain data, or its JSON bytes)."""
-        stamp = max(0, int(round(t_s * 1e9)))
+        stamp = int(round(t_s * 1e9)) if t_s > 0.0 else 0
         self._sequence += 1
-        data = message if isinstance(message, bytes) else _json(message)
+        data = message if type(message) is bytes else _json(message)
         self._writer.add_message(self._channels[topic], log_time=stamp, publish_time=stamp, data=data,
                                  sequence=self._sequence)
 
@@ -632,7 +632,8 @@ class Recorder:
         self._blackboard: dict[str, tuple[Any, Any]] = {}
         self._prefix = runner.context.namespace + "/"
         self._last_t_s = 0.0
-        self._truth_fn = getattr(vehicle.inner, "truth", None)
+        truth_fn = getattr(vehicle.inner, "truth", None)
+        self._truth_fn = truth_fn if callable(truth_fn) else None
         self.closed = False
         self._header_written = False
         vehicle.on_advance = self._on_advance
@@ -666,60 +667,69 @@ class Recorder:
         except Exception:  # a clock that cannot be read any more: keep the last stamp
             return self._last_t_s
 
-    def _tree_side(self) -> dict[str, Any]:
+    def _tree_side(self) -> tuple[list[list[Any]], list[dict[str, Any]], dict[str, Any]]:
+        """The node status changes, the new failures and the changed blackboard keys since the last call."""
         changes = []
         last = self._last_status
-        for i, node in enumerate(self.nodes):
+        i = 0
+        for node in self.nodes:
             status = node.status
             if status is not last[i]:
                 last[i] = status
                 changes.append([i, status.name])
+            i += 1
+        new = []
         failures = self.runner.report.failures
-        new = [{"node": f.node, "reason": f.reason, "message": f.message, "t_s": f.t_s}
-               for f in failures[self._failures:]]
-        self._failures = len(failures)
+        if len(failures) != self._failures:
+            new = [{"node": f.node, "reason": f.reason, "message": f.message, "t_s": f.t_s}
+                   for f in failures[self._failures:]]
+            self._failures = len(failures)
         bb = {}
         storage = py_trees.blackboard.Blackboard.storage
-        prefix = self._prefix
-        known = self._blackboard
-        for key, value in storage.items():
-            if key.startswith(prefix):
-                name = key[len(prefix):]
-                if type(value) in _SCALARS:
-                    seen = (type(value), value)
-                else:
-                    seen = (None, _json(_plain(value)))
-                if known.get(name, _UNSEEN) != seen:
-                    known[name] = seen
-                    bb[name] = _plain(value)
-        return {"status": changes, "failures": new, "blackboard": bb}
+        if storage:
+            prefix = self._prefix
+            known = self._blackboard
+            for key, value in storage.items():
+                if key.startswith(prefix):
+                    name = key[len(prefix):]
+                    if type(value) in _SCALARS:
+                        seen = (type(value), value)
+                    else:
+                        seen = (None, _json(_plain(value)))
+                    if known.get(name, _UNSEEN) != seen:
+                        known[name] = seen
+                        bb[name] = _plain(value)
+        return changes, new, bb
 
     def _flush(self, kind: str, *, tick: int | None, t_s: float, phase: str | None,
                extra: Mapping[str, Any] | None = None) -> None:
-        self.write_header()
+        if not self._header_written:
+            self.write_header()
         seg = self.vehicle.segment
         self._last_t_s = t_s
-        inputs = {"segment": seg.index, "reads": seg.reads}
         truth = None
-        if callable(self._truth_fn) and (kind == "end" or t_s >= self._next_truth_s - 1e-9):
+        if self._truth_fn is not None and (t_s >= self._next_truth_s - 1e-9 or kind == "end"):
             self._next_truth_s = t_s + self.truth_period_s
             try:
                 truth = self._truth_fn()
             except Exception as exc:  # the truth is for analysis; never let it break a run
                 truth = encode_error(exc)
-        msg = {"segment": seg.index, "kind": kind, "tick": tick, "t_s": t_s, "phase": phase,
-               **self._tree_side(), "outputs": seg.outputs, "faults": seg.faults}
+        status, failures, blackboard = self._tree_side()
+        msg = {"segment": seg.index, "kind": kind, "tick": tick, "t_s": t_s, "phase": phase, "status": status,
+               "failures": failures, "blackboard": blackboard, "outputs": seg.outputs, "faults": seg.faults}
         if extra:
             msg.update(extra)
-        if self.sink is not None:
+        sink = self.sink
+        if sink is not None:
             if truth is not None:
-                self.sink.write(TOPIC_TRUTH, t_s, {"segment": seg.index, "truth": truth})
+                sink.write(TOPIC_TRUTH, t_s, {"segment": seg.index, "truth": truth})
             msg["reads"] = seg.reads          # one message per segment: the inputs ride with the tick
-            self.sink.write(TOPIC_TICK, t_s, _json(msg))
+            sink.write(TOPIC_TICK, t_s, _json(msg))
             del msg["reads"]
-            self.sink.flush()
+            sink.flush()
         if self.keep:
-            self.segments.append({"inputs": inputs, "truth": truth, "tick": msg})
+            self.segments.append({"inputs": {"segment": seg.index, "reads": seg.reads}, "truth": truth,
+                                  "tick": msg})
         self.vehicle.new_segment()
         if self.on_segment is not None:
             self.on_segment()
