@@ -69,7 +69,7 @@ from controllers.merge import (
     merge_requests,
 )
 from controllers.pid import PID
-from iauv.geometry import Array, rpy_to_R, wrap_angle
+from iauv.geometry import Array, wrap_angle
 from vehicles.hal import MotionRequest, NavigationEstimate, RequestKind
 from vehicles.params import VehicleParams, load_vehicle_params
 
@@ -78,8 +78,34 @@ LINEAR_DOFS = (0, 1, 2)
 
 
 def _clip(value: float, limit: float) -> float:
-    limit = float(limit)
-    return min(limit, max(-limit, float(value)))
+    """``value`` limited to ``[-limit, limit]`` (both floats)."""
+    return limit if value > limit else (-limit if value < -limit else value)
+
+
+Rows = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+
+
+def _rotation_rows(rpy: Sequence[float]) -> Rows:
+    """R_world_body (ZYX, as :func:`iauv.geometry.rpy_to_R`) as three rows of floats: the pose loop
+    rotates three vectors an update, which is cheaper on floats than with numpy."""
+    roll, pitch, yaw = rpy
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+            (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+            (-sp, cp * sr, cp * cr))
+
+
+def _rotate(R: Rows, x: float, y: float, z: float) -> list[float]:
+    """R @ (x, y, z)."""
+    return [r[0] * x + r[1] * y + r[2] * z for r in R]
+
+
+def _rotate_back(R: Rows, x: float, y: float, z: float) -> list[float]:
+    """R^T @ (x, y, z)."""
+    r0, r1, r2 = R
+    return [r0[i] * x + r1[i] * y + r2[i] * z for i in range(3)]
 
 
 def _floats(values: ArrayLike, n: int) -> list[float]:
@@ -290,8 +316,8 @@ class CascadeController:
 
     def _pose_loop(self, command: MergedCommand, modes: Sequence[ControlMode | None], eta_pos: list[float],
                    rpy: list[float], nu: list[float], dt: float, twist_sp: list[float]) -> None:
-        R = rpy_to_R(rpy)
-        v_world = (R @ nu[:3]).tolist()
+        R = _rotation_rows(rpy)
+        v_world = _rotate(R, nu[0], nu[1], nu[2])
         v_world_sp = [0.0, 0.0, 0.0]
         for d in LINEAR_DOFS:
             if modes[d] is ControlMode.POSE:
@@ -300,16 +326,16 @@ class CascadeController:
                                                          measurement_rate=v_world[d])
         # Body twist from the world velocity, only on the body axes in POSE mode.
         in_pose = [modes[d] is ControlMode.POSE for d in LINEAR_DOFS]
-        body = [b if on else 0.0 for b, on in zip((R.T @ v_world_sp).tolist(), in_pose, strict=True)]
+        body = [b if on else 0.0 for b, on in zip(_rotate_back(R, *v_world_sp), in_pose, strict=True)]
         limits = self._max_velocity[:3]
-        ratio = max(abs(b) / lim for b, lim in zip(body, limits, strict=True))
+        ratio = max(abs(body[0]) / limits[0], abs(body[1]) / limits[1], abs(body[2]) / limits[2])
         if ratio > 1.0:
             body = [b / ratio for b in body]    # keep the direction of travel
         for d in LINEAR_DOFS:
             if in_pose[d]:
                 twist_sp[d] = _clip(body[d] + command.dofs[d].twist, limits[d])
         # Anti-windup across the rotation and the scaling: what each world axis actually got.
-        applied_world = (R @ body).tolist()
+        applied_world = _rotate(R, body[0], body[1], body[2])
         for d in LINEAR_DOFS:
             if modes[d] is ControlMode.POSE:
                 self._pose_pid[d].limit_output(applied_world[d])

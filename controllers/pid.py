@@ -68,15 +68,20 @@ class PID:
 
         unclamped_wo_i = feed_forward + self.kp * error - self.kd * rate
         candidate = self.integral + self.ki * error * dt_s
-        candidate = min(self.integral_limit, max(-self.integral_limit, candidate))
+        i_limit = self.integral_limit
+        if candidate > i_limit:
+            candidate = i_limit
+        elif candidate < -i_limit:
+            candidate = -i_limit
         total = unclamped_wo_i + candidate
-        if abs(total) > self.output_limit and abs(total) > abs(unclamped_wo_i + self.integral):
+        limit = self.output_limit
+        if abs(total) > limit and abs(total) > abs(unclamped_wo_i + self.integral):
             # Clamped and the new integral would push further into saturation: hold it (anti-windup).
             candidate = self.integral
             total = unclamped_wo_i + candidate
         self._integral_before = self.integral
         self.integral = candidate
-        out = min(self.output_limit, max(-self.output_limit, total))
+        out = limit if total > limit else (-limit if total < -limit else total)
         self.saturated = out != total
         self.last_output = out
         return out

@@ -219,6 +219,26 @@ def landmark_observation_noise(T_body_camera: ArrayLike, T_camera_panel: ArrayLi
     return 0.5 * (out + out.T)
 
 
+def landmark_measurement(T_body_camera: Array, T_camera_panel: Array, covariance: Array | None,
+                         rpy_vehicle_rad: ArrayLike) -> tuple[Array, Array | None]:
+    """:func:`landmark_observation` and :func:`landmark_observation_noise` of one detection together, sharing
+    the rotation ``Rot R_body_camera R_camera_panel`` and its roll-pitch-yaw (the stub vehicle's path for
+    every panel detection). ``covariance`` None gives R None (the filter's configured default)."""
+    R_bc = T_body_camera[:3, :3]
+    R_world_camera = rpy_to_R(rpy_vehicle_rad) @ R_bc
+    z = np.empty(6)
+    z[0:3] = R_bc @ T_camera_panel[:3, 3] + T_body_camera[:3, 3]
+    z_a = R_to_rpy(R_world_camera @ T_camera_panel[:3, :3])
+    z[3:6] = z_a
+    if covariance is None:
+        return z, None
+    J = np.zeros((6, 6))
+    J[0:3, 0:3] = R_bc
+    J[3:6, 3:6] = world_to_rpy_rates(z_a) @ R_world_camera
+    out = J @ np.asarray(covariance, dtype=float) @ J.T
+    return z, 0.5 * (out + out.T)
+
+
 def _column(z: ArrayLike, m: int, what: str) -> Array:
     """z as an (m, 1) column. filterpy's update() needs a column: a flat z broadcasts silently against
     the (m, 1) prediction into an (m, m) residual and a wrongly shaped state, so the shape is fixed here."""

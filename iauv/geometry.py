@@ -41,17 +41,26 @@ def rot_z(a: float) -> Array:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def rpy_to_R(rpy_rad: ArrayLike) -> Array:
-    """Rotation matrix R_world_body from roll, pitch, yaw (ZYX)."""
-    roll, pitch, yaw = (float(v) for v in np.asarray(rpy_rad, dtype=float).reshape(3))
+def _rpy_floats(rpy_rad: ArrayLike) -> list[float]:
+    if isinstance(rpy_rad, np.ndarray):
+        return rpy_rad.astype(float, copy=False).reshape(3).tolist()
+    return [float(v) for v in np.asarray(rpy_rad, dtype=float).reshape(3)]
+
+
+def _rotation_list(roll: float, pitch: float, yaw: float) -> list[list[float]]:
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array([
+    return [
         [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
         [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
         [-sp, cp * sr, cp * cr],
-    ])
+    ]
+
+
+def rpy_to_R(rpy_rad: ArrayLike) -> Array:
+    """Rotation matrix R_world_body from roll, pitch, yaw (ZYX)."""
+    return np.array(_rotation_list(*_rpy_floats(rpy_rad)))
 
 
 def R_to_rpy(R: ArrayLike) -> Array:
@@ -72,7 +81,11 @@ def make_T(R: ArrayLike, t: ArrayLike) -> Array:
 
 
 def pose_to_T(position_m: ArrayLike, rpy_rad: ArrayLike) -> Array:
-    return make_T(rpy_to_R(rpy_rad), position_m)
+    """Homogeneous transform of a position and a roll-pitch-yaw attitude (built in one array call: this
+    runs on every camera frame)."""
+    x, y, z = np.asarray(position_m, dtype=float).reshape(3).tolist()
+    r0, r1, r2 = _rotation_list(*_rpy_floats(rpy_rad))
+    return np.array([[*r0, x], [*r1, y], [*r2, z], [0.0, 0.0, 0.0, 1.0]])
 
 
 def T_to_pose(T: ArrayLike) -> tuple[Array, Array]:

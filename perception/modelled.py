@@ -46,7 +46,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from iauv.geometry import inv_T, make_T, transform_points, wrap_angle
+from iauv.geometry import Array, inv_T, make_T, transform_points, wrap_angle
 from iauv.yamlsrc import load_yaml
 from perception.markers import T_panel_marker, marker_corners_m
 from perception.valve import T_panel_valve, snap_quarter_turn, valve_mark_points
@@ -55,6 +55,9 @@ from vehicles.layout import CONFIG_DIR, LayoutConfig, PanelConfig, T_body_front_
 from vehicles.stub.camera_config import CameraConfig, CameraIntrinsics, ModelledConfig, ModelledObject
 
 _PANEL_GRID = (9, 7)     # points across the texture used for the visible fraction
+# Lower bounds of the five in-image conditions of ModelledPerception._fraction_in_image: the four image
+# bounds (>= 0) and the depth (> 1 mm).
+_IN_IMAGE_LOWER = np.array([0.0, 0.0, 0.0, 0.0, np.nextafter(1e-3, 1.0)])
 
 
 def _jaw_marker_size_m() -> float:
@@ -80,6 +83,8 @@ class ModelledPerception:
                              np.linspace(-h / 2, h / 2, _PANEL_GRID[1]))
         self._panel_points = np.column_stack([np.zeros(gy.size), gy.ravel(), gz.ravel()])
         self._jaw_size_m: float | None = None
+        self._bounds: dict[tuple[int, float], tuple[CameraIntrinsics, Array]] = {}
+        self._std: dict[int, tuple[ModelledObject, Array]] = {}
         u, v = np.meshgrid(np.linspace(0, self.front.width - 1, 16),
                            np.linspace(0, self.front.height - 1, 12))
         pix = np.column_stack([u.ravel(), v.ravel(), np.ones(u.size)])
@@ -89,29 +94,47 @@ class ModelledPerception:
     def visible_fraction(self, intrinsics: CameraIntrinsics, T_world_camera: ArrayLike,
                          points_world: ArrayLike, margin_px: float = 0.0) -> float:
         """Fraction of the points in front of the camera and inside the image (``margin_px`` in)."""
-        p = transform_points(inv_T(T_world_camera), points_world)
-        front = p[:, 2] > 1e-3
-        if not front.any():
-            return 0.0
-        q = p[front] @ intrinsics.K.T
-        uv = q[:, :2] / q[:, 2:3]
-        inside = ((uv[:, 0] >= -0.5 + margin_px) & (uv[:, 0] <= intrinsics.width - 0.5 - margin_px)
-                  & (uv[:, 1] >= -0.5 + margin_px) & (uv[:, 1] <= intrinsics.height - 0.5 - margin_px))
-        return float(inside.sum()) / len(p)
+        return self._fraction_in_image(intrinsics, inv_T(T_world_camera), points_world, margin_px)
+
+    def _fraction_in_image(self, intrinsics: CameraIntrinsics, T_camera_frame: Array, points: ArrayLike,
+                           margin_px: float) -> float:
+        """:meth:`visible_fraction` of points given in a frame F, with ``T_camera_frame`` = T_camera_F.
+
+        With q = K (R p + t) a point's homogeneous pixel, "in front and inside the image" is five linear
+        conditions on q: ``q_z > 0`` (taken as > 1 mm) and ``lo q_z <= q_x <= hi q_z`` and the same for
+        ``q_y``, with the image bounds ``lo``, ``hi`` of each axis. They are the columns of one (3 x 5)
+        matrix ``B`` (cached per camera and margin), so the test is one product and one comparison."""
+        key = (id(intrinsics), margin_px)
+        cached = self._bounds.get(key)
+        if cached is None or cached[0] is not intrinsics:
+            lo = -0.5 + margin_px
+            B = np.array([[1.0, -1.0, 0.0, 0.0, 0.0],
+                          [0.0, 0.0, 1.0, -1.0, 0.0],
+                          [-lo, intrinsics.width - 0.5 - margin_px, -lo, intrinsics.height - 0.5 - margin_px,
+                           1.0]])
+            cached = (intrinsics, intrinsics.K.T @ B)
+            self._bounds[key] = cached
+        KB = cached[1]
+        P = np.asarray(points, dtype=float).reshape(-1, 3)
+        V = P @ (T_camera_frame[:3, :3].T @ KB) + T_camera_frame[:3, 3] @ KB
+        return int(np.count_nonzero((V >= _IN_IMAGE_LOWER).all(axis=1))) / len(P)
 
     def image_coverage(self, T_world_camera: ArrayLike, T_world_panel: ArrayLike) -> float:
         """Fraction of the front image (a 16 x 12 grid of pixels) whose rays meet the panel's texture."""
-        T = inv_T(T_world_camera) @ np.asarray(T_world_panel, dtype=float)      # T_camera_panel
+        return self._coverage(inv_T(T_world_camera) @ np.asarray(T_world_panel, dtype=float))
+
+    def _coverage(self, T_camera_panel: Array) -> float:
+        """:meth:`image_coverage` given ``T_camera_panel``."""
+        T = T_camera_panel
         n, t = T[:3, 0], T[:3, 3]
         rays = self._front_rays
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = float(n @ t) / (rays @ n)
-        hit = s > 0
-        X = rays[hit] * s[hit, None] - t
-        yz = X @ T[:3, 1:3]                                                       # P (y, z) of the hits
+        along = rays @ n
+        hit = along * float(n @ t) > 0             # the ray meets the panel's plane in front of the camera
+        s = float(n @ t) / np.where(hit, along, 1.0)
+        yz = (rays * s[:, None] - t) @ T[:3, 1:3]  # P (y, z) of the ray's point on the plane
         w, h = self.panel_cfg.texture.width_m, self.panel_cfg.texture.height_m
-        inside = (np.abs(yz[:, 0]) <= w / 2) & (np.abs(yz[:, 1]) <= h / 2)
-        return float(inside.sum()) / len(rays)
+        inside = hit & (np.abs(yz[:, 0]) <= w / 2) & (np.abs(yz[:, 1]) <= h / 2)
+        return int(np.count_nonzero(inside)) / len(rays)
 
     def observe(self, kind: DetectionKind, camera: str, intrinsics: CameraIntrinsics,
                 T_world_camera: ArrayLike, T_world_object: ArrayLike, visible_points_world: ArrayLike | None,
@@ -125,20 +148,16 @@ class ModelledPerception:
         that must see the points too (the right camera of the stereo pair). ``visible_points_world`` None
         means the caller has checked visibility itself (its ``extras`` should then say how much is seen).
         """
-        T_world_camera = np.asarray(T_world_camera, dtype=float)
-        T_camera_object = inv_T(T_world_camera) @ np.asarray(T_world_object, dtype=float)
-        d = float(np.linalg.norm(T_camera_object[:3, 3]))
-        if not (params.min_distance_m <= d <= params.max_distance_m) or T_camera_object[2, 3] <= 0:
+        T_camera_world = inv_T(T_world_camera)
+        T_camera_object = T_camera_world @ np.asarray(T_world_object, dtype=float)
+        into_face = None if into_face_world is None else \
+            T_camera_world[:3, :3] @ np.asarray(into_face_world, dtype=float)
+        if not self._in_range(T_camera_object, params, into_face):
             return None
-        if into_face_world is not None:
-            ray = (T_world_object[:3, 3] - T_world_camera[:3, 3]) / d
-            n = np.asarray(into_face_world, dtype=float)
-            if float(ray @ n) / float(np.linalg.norm(n)) < math.cos(math.radians(params.max_incidence_deg)):
-                return None
         margin = params.edge_margin_px
         fraction = 1.0
         if visible_points_world is not None:
-            fraction = self.visible_fraction(intrinsics, T_world_camera, visible_points_world, margin)
+            fraction = self._fraction_in_image(intrinsics, T_camera_world, visible_points_world, margin)
             if fraction < params.min_visible_fraction:
                 return None
         if also_seen_by is not None and visible_points_world is not None:
@@ -146,20 +165,46 @@ class ModelledPerception:
             if other < params.min_visible_fraction:
                 return None
             fraction = min(fraction, other)
+        return self._noisy(kind, camera, T_camera_object, rng, t_s, params, fraction, extras)
+
+    @staticmethod
+    def _in_range(T_camera_object: Array, params: ModelledObject, into_face_camera: Array | None) -> bool:
+        """The range and incidence rules (``into_face_camera``: the face normal in the camera frame)."""
+        x, y, z = T_camera_object[:3, 3].tolist()
+        d = math.sqrt(x * x + y * y + z * z)
+        if not (params.min_distance_m <= d <= params.max_distance_m) or z <= 0:
+            return False
+        if into_face_camera is not None:
+            n0, n1, n2 = into_face_camera.tolist()
+            # The viewing ray (camera to object) against the normal: the incidence angle's cosine.
+            cos_incidence = (x * n0 + y * n1 + z * n2) / (d * math.sqrt(n0 * n0 + n1 * n1 + n2 * n2))
+            if cos_incidence < math.cos(math.radians(params.max_incidence_deg)):
+                return False
+        return True
+
+    def _noisy(self, kind: DetectionKind, camera: str, T_camera_object: Array, rng: np.random.Generator,
+               t_s: float, params: ModelledObject, fraction: float,
+               extras: dict[str, float] | None) -> Detection | None:
+        """The dropout draw and the pose noise of a visible object (see the module docstring)."""
         if rng.random() < params.dropout_probability:
             return None
-        scale = (d / params.reference_distance_m) ** params.distance_exponent
-        pos_std = np.asarray(params.position_std_m) * scale
-        rot_std = np.asarray(params.rotation_std_rad) * scale
-        dp = rng.normal(0.0, 1.0, 3) * pos_std
-        dr = rng.normal(0.0, 1.0, 3) * rot_std
-        dR, _ = cv2.Rodrigues(dr.reshape(3, 1))
-        T = make_T(dR @ T_camera_object[:3, :3], T_camera_object[:3, 3] + dp)
-        cov = np.diag(np.concatenate([pos_std, rot_std]) ** 2)
+        cached = self._std.get(id(params))
+        if cached is None or cached[0] is not params:
+            cached = (params, np.array([*params.position_std_m, *params.rotation_std_rad]))
+            self._std[id(params)] = cached
+        d = math.sqrt(sum(v * v for v in T_camera_object[:3, 3].tolist()))
+        std = cached[1] * (d / params.reference_distance_m) ** params.distance_exponent
+        noise = rng.standard_normal(6) * std            # position along the camera axes, then rotation
+        dR, _ = cv2.Rodrigues(noise[3:])
+        T = np.empty((4, 4))
+        T[:3, :3] = dR @ T_camera_object[:3, :3]
+        T[:3, 3] = T_camera_object[:3, 3] + noise[:3]
+        T[3] = (0.0, 0.0, 0.0, 1.0)
         ex = {"modelled": 1.0, "visible_fraction": fraction}
-        ex.update(extras or {})
-        return Detection(kind=kind, t_s=float(t_s), camera=camera, T_camera_object=T, covariance=cov,
-                         quality=1.0, extras=ex)
+        if extras:
+            ex.update(extras)
+        return Detection(kind=kind, t_s=float(t_s), camera=camera, T_camera_object=T,
+                         covariance=np.diag(std * std), quality=1.0, extras=ex)
 
     # -- the four objects -----------------------------------------------------------------------------
     def panel(self, T_world_body: ArrayLike, T_world_panel: ArrayLike, t_s: float,
@@ -168,23 +213,20 @@ class ModelledPerception:
         at least ``min_visible_fraction`` of the texture is in the image, or, close up, when the texture
         covers at least ``min_image_coverage`` of the image (the image detector needs enough texture in
         view, not the whole panel)."""
-        T_world_panel = np.asarray(T_world_panel, dtype=float)
         T_world_camera = np.asarray(T_world_body, dtype=float) @ self.T_body_front
+        T_camera_panel = inv_T(T_world_camera) @ np.asarray(T_world_panel, dtype=float)
         p = self.cfg.panel
-        points = transform_points(T_world_panel, self._panel_points)
-        fraction = self.visible_fraction(self.front, T_world_camera, points, p.edge_margin_px)
-        if fraction < p.min_visible_fraction and \
-                self.image_coverage(T_world_camera, T_world_panel) < p.min_image_coverage:
+        fraction = self._fraction_in_image(self.front, T_camera_panel, self._panel_points, p.edge_margin_px)
+        if fraction < p.min_visible_fraction and self._coverage(T_camera_panel) < p.min_image_coverage:
             return None
-        det = self.observe(DetectionKind.PANEL, "front", self.front, T_world_camera, T_world_panel, None, rng,
-                           t_s, params=p, into_face_world=T_world_panel[:3, 0],
-                           extras={"visible_fraction": fraction})
+        if not self._in_range(T_camera_panel, p, T_camera_panel[:3, 0]):   # P's x points into the face
+            return None
+        det = self._noisy(DetectionKind.PANEL, "front", T_camera_panel, rng, t_s, p, fraction, None)
         if det is None:
             return None
-        d = float(np.linalg.norm(det.T_camera_object[:3, 3]))
-        falloff = float(np.clip((p.inliers_zero_distance_m - d) /
-                                (p.inliers_zero_distance_m - p.reference_distance_m), 0.0, 1.0))
-        inliers = round(p.nominal_inliers * det.extras["visible_fraction"] * falloff)
+        d = math.sqrt(sum(v * v for v in det.T_camera_object[:3, 3].tolist()))
+        falloff = (p.inliers_zero_distance_m - d) / (p.inliers_zero_distance_m - p.reference_distance_m)
+        inliers = round(p.nominal_inliers * fraction * min(1.0, max(0.0, falloff)))
         det.extras["inliers"] = float(inliers)
         return det
 

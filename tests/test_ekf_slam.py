@@ -19,6 +19,7 @@ from scipy.stats import chi2
 from estimators.config import EKF_CONFIG_PATH, EkfConfig, load_ekf_config
 from estimators.ekf_slam import (
     EkfSlam,
+    landmark_measurement,
     landmark_observation,
     landmark_observation_noise,
     rpy_rates_to_world,
@@ -607,3 +608,21 @@ def test_config_file_errors_are_located(tmp_path):
     path.write_text(text + "\nbogus_noise: 1\n")
     with pytest.raises(ConfigError, match=r"unknown key 'bogus_noise'"):
         load_ekf_config(path)
+
+
+T_BODY_FRONT_CAMERA = pose_to_T([0.45, 0.0, -0.15], [0.0, 0.0, 0.0]) @ np.array(
+    [[0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def test_landmark_measurement_is_the_observation_and_its_noise_together():
+    rng = np.random.default_rng(7)
+    T_body_camera = T_BODY_FRONT_CAMERA
+    for _ in range(20):
+        rpy = rng.normal(0.0, [0.05, 0.05, 1.5])
+        T_camera_panel = pose_to_T(rng.normal(0.0, 1.0, 3) + [0.0, 0.0, 3.0], rng.normal(0.0, 0.4, 3))
+        A = rng.normal(0.0, 0.01, (6, 6))
+        C = A @ A.T + np.eye(6) * 1e-6
+        z, R = landmark_measurement(T_body_camera, T_camera_panel, C, rpy)
+        assert np.allclose(z, landmark_observation(T_body_camera @ T_camera_panel, rpy), atol=1e-12)
+        assert np.allclose(R, landmark_observation_noise(T_body_camera, T_camera_panel, C, rpy), atol=1e-15)
+        assert landmark_measurement(T_body_camera, T_camera_panel, None, rpy)[1] is None

@@ -207,6 +207,7 @@ class ThrusterBank:
         self._u = [0.0] * self.n
         self._thrust = [0.0] * self.n
         self._failed = [False] * self.n
+        self.failures = 0          # fail and restore calls so far: a watcher compares it to see a change
         self._alpha_dt = -1.0
         self._alpha = [1.0] * self.n
 
@@ -223,11 +224,13 @@ class ThrusterBank:
 
     def fail(self, index: int | str) -> None:
         i = self.index(index)
+        self.failures += 1
         self._failed[i] = True
         self._u[i] = 0.0
         self._thrust[i] = 0.0
 
     def restore(self, index: int | str) -> None:
+        self.failures += 1
         self._failed[self.index(index)] = False
 
     @property

@@ -105,13 +105,22 @@ class _Arm(StubArm):
     def step(self, dt_s: float) -> bool:
         """As :meth:`StubArm.step`; returns False (and only advances the clock) when nothing moves: no
         command (or an expired one) and the jaw at its target."""
-        stale = self._t - self._cmd_t > self.cfg.command_timeout_s + 1e-12
-        if (stale or not self._cmd.any()) and self._jaw == self._jaw_target and dt_s > 0.0:
-            self._t += dt_s
-            if self._qdot.any():
-                self._qdot = np.zeros(N_JOINTS)
+        if self.idle_step(dt_s):
             return False
         super().step(dt_s)
+        return True
+
+    def idle_step(self, dt_s: float) -> bool:
+        """If nothing moves this step, advance the clock only and return True; else do nothing and return
+        False."""
+        if self._jaw != self._jaw_target or dt_s <= 0.0:
+            return False
+        stale = self._t - self._cmd_t > self.cfg.command_timeout_s + 1e-12
+        if not stale and self._cmd.any():
+            return False
+        self._t += dt_s
+        if self._qdot.any():
+            self._qdot = np.zeros(N_JOINTS)
         return True
 
     def hold_joints(self, q_rad: ArrayLike, dt_s: float) -> None:
@@ -207,9 +216,11 @@ class Intervention:
         self.arm.set_joint_velocities(np.zeros(N_JOINTS) if qdot_radps is None else qdot_radps)
 
     def step(self, dt_s: float) -> None:
+        docked = bool(self._v.world.docked)
+        if not (self.connector_held and docked) and self.arm.idle_step(dt_s):
+            return                       # the usual case: an idle arm, nothing to update
         q_prev = self.arm.q_true_rad
         moved = self.arm.step(dt_s)
-        docked = bool(self._v.world.docked)
         if not moved and not (self.connector_held and docked):
             return                       # nothing moved: the encoders read as before, no contact changes
         T_P_body = self.T_panel_body()

@@ -77,6 +77,7 @@ class NavigationSensors:
         self._schedule_list = [self._schedule[name] for name in SENSOR_NAMES]
         self._buffers: dict[str, deque] = {name: deque(maxlen=_BUFFER) for name in SENSOR_NAMES}
         self._next_any_s = min(s.next_s for s in self._schedule.values())
+        self.taken = 0            # readings taken so far (a reader compares it to see if any are new)
 
     def sample(self, t_s: float, eta: Sequence[float], nu: Sequence[float], *, depth_offset_m: float = 0.0,
                dropped: Collection[str] = ()) -> None:
@@ -90,6 +91,7 @@ class NavigationSensors:
         if dvl.due(t_s) and "dvl" not in dropped:
             std = cfg.dvl.velocity_std_mps
             n0, n1, n2 = self._rng["dvl"].standard_normal(3).tolist()
+            self.taken += 1
             self._buffers["dvl"].append(DvlReading(
                 t_s=t_s, velocity_mps=np.array([nu[0] + n0 * std, nu[1] + n1 * std, nu[2] + n2 * std]),
                 std_mps=std))
@@ -99,6 +101,7 @@ class NavigationSensors:
             std_rp, std_w = a.roll_pitch_std_rad, a.angular_velocity_std_radps
             yaw = float(eta[5]) + n2 * a.yaw_std_rad
             yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
+            self.taken += 1
             self._buffers["ahrs"].append(AhrsReading(
                 t_s=t_s,
                 rpy_rad=np.array([eta[3] + n0 * std_rp, eta[4] + n1 * std_rp, yaw]),
@@ -106,10 +109,12 @@ class NavigationSensors:
                 std_rad=a.yaw_std_rad))
         if depth.due(t_s) and "depth" not in dropped:
             d = float(eta[2]) + depth_offset_m + float(self._rng["depth"].standard_normal()) * cfg.depth.std_m
+            self.taken += 1
             self._buffers["depth"].append(DepthReading(t_s=t_s, depth_m=d, std_m=cfg.depth.std_m))
         if gps.due(t_s) and "gps" not in dropped and float(eta[2]) <= cfg.gps.max_depth_m:
             std = cfg.gps.std_m
             n0, n1 = self._rng["gps"].standard_normal(2).tolist()
+            self.taken += 1
             self._buffers["gps"].append(GpsReading(
                 t_s=t_s, north_east_m=np.array([eta[0] + n0 * std, eta[1] + n1 * std]), std_m=std))
         self._next_any_s = min(dvl.next_s, ahrs.next_s, depth.next_s, gps.next_s)

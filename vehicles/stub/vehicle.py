@@ -38,7 +38,7 @@ import numpy as np
 
 from controllers.cascade import CascadeController
 from estimators.config import load_ekf_config
-from estimators.ekf_slam import EkfSlam, landmark_observation, landmark_observation_noise
+from estimators.ekf_slam import EkfSlam, landmark_measurement
 from iauv.errors import CommandLineError
 from iauv.geometry import Array, inv_T, pose_to_T
 from perception.modelled import ModelledPerception
@@ -204,6 +204,7 @@ class StubVehicle:
         self._rpy = np.zeros(3)
         self._omega = np.zeros(3)
         self._ahrs_t_s = -math.inf
+        self._readings_fed = 0
         self._estimate_cache: tuple[int, NavigationEstimate] | None = None
         self._filter_version = 0
 
@@ -235,6 +236,7 @@ class StubVehicle:
         self._events: list[Event] = []
         self._was_docked = self.world.docked
         self._failed_thrusters = tuple(self.world.thrusters.failed)
+        self._failures_seen = self.world.thrusters.failures
 
         # The behaviour side.
         self.clock = _Clock(self)
@@ -318,9 +320,12 @@ class StubVehicle:
             self._arm_commanded = active
         self.intervention.step(self.dt_s)
         world.step(self._setpoints)
-        self._feed_navigation()
+        if world.sensors.taken != self._readings_fed:     # new navigation readings to feed
+            self._readings_fed = world.sensors.taken
+            self._feed_navigation()
         self._run_perception()
-        self._watch_events()
+        if world.docked != self._was_docked or world.thrusters.failures != self._failures_seen:
+            self._watch_events()
 
     def _feed_navigation(self) -> None:
         world, ekf = self.world, self.ekf
@@ -413,11 +418,7 @@ class StubVehicle:
         vehicle frame and its orientation in the world."""
         if det.t_s - self._ahrs_t_s > 0.2:   # no recent attitude to express the panel in the world
             return
-        T_body_panel = self._T_body_front @ det.T_camera_object
-        z = landmark_observation(T_body_panel, self._rpy)
-        R = None
-        if det.covariance is not None:
-            R = landmark_observation_noise(self._T_body_front, det.T_camera_object, det.covariance, self._rpy)
+        z, R = landmark_measurement(self._T_body_front, det.T_camera_object, det.covariance, self._rpy)
         if self.ekf.update_landmark(det.t_s, z, R, self._rpy):
             self._filter_version += 1
 
@@ -436,6 +437,7 @@ class StubVehicle:
             self._events.append(Event(VehicleEvent.FAULT, self.world.t_s,
                                       f"thrusters failed: {', '.join(names) or 'none'}"))
             self._failed_thrusters = failed
+        self._failures_seen = self.world.thrusters.failures
 
 
 def make_stub_vehicle(seed: int, scenario: str | Path | Scenario | None = None,
