@@ -51,6 +51,8 @@ import contextlib
 import copy
 import json
 import signal
+import struct
+import zlib
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -140,9 +142,22 @@ def _json(value: Any) -> bytes:
         out = orjson.dumps(value, default=_json_default, option=_ORJSON_OPTIONS)
     except TypeError:
         return _dumps(value).encode()
-    if b"null" in out and not _finite(value):
+    if b"null" in out and not _nulls_are_nones(value, out) and not _finite(value):
         return _dumps(value).encode()
     return out
+
+
+def _nulls_are_nones(value: Any, out: bytes) -> bool:
+    """True when every ``null`` in ``out`` (the JSON of ``value``) is one of ``value``'s own None values: a
+    tick message's ``phase`` or ``tick``, most often. (A string holding "null" only makes the count
+    larger, and then the values are checked one by one.)"""
+    if type(value) is not dict:
+        return False
+    nones = 0
+    for v in value.values():
+        if v is None:
+            nones += 1
+    return out.count(b"null") == nones
 
 
 def _arr(value: Any) -> Any:
@@ -278,16 +293,13 @@ _SCALARS = (bool, int, float, str, type(None))
 class Segment:
     """What the tree read and sent between two ``advance`` calls."""
 
-    __slots__ = ("index", "reads", "outputs", "faults", "last_obj", "carried", "now")
+    __slots__ = ("index", "reads", "outputs", "faults")
 
-    def __init__(self, index: int, carried: dict[str, Any] | None = None) -> None:
+    def __init__(self, index: int) -> None:
         self.index = index
         self.reads: dict[str, list[list[Any]]] = {}
         self.outputs: list[list[Any]] = []
         self.faults: list[dict[str, Any]] = []
-        self.last_obj: dict[str, Any] = {}                                  # the last object of each key
-        self.carried: dict[str, Any] = {} if carried is None else carried   # ... before this segment
-        self.now: Any = _UNSEEN
 
 
 class _ClockProxy:
@@ -297,10 +309,10 @@ class _ClockProxy:
 
     def now_s(self) -> float:
         t = self._inner.now_s()
-        seg = self._rec.segment
-        if t != seg.now:
-            seg.now = t
-            self._rec.note("now", t, float)
+        rec = self._rec
+        if t != rec.now:
+            rec.now = t
+            rec.note("now", t, float)
         return t
 
 
@@ -316,7 +328,7 @@ class _NavigationProxy:
         except Exception as exc:
             rec.note_error("nav", exc)
             raise
-        if rec.segment.last_obj.get("nav", _UNSEEN) is not est:
+        if rec.seen.get("nav", _UNSEEN) is not est:
             rec.note("nav", est, encode_navigation)
         return est
 
@@ -334,7 +346,7 @@ class _PerceptionProxy:
         except Exception as exc:
             rec.note_error(key, exc)
             raise
-        if rec.segment.last_obj.get(key, _UNSEEN) is not det:
+        if rec.seen.get(key, _UNSEEN) is not det:
             rec.note(key, det, encode_detection)
         return det
 
@@ -382,7 +394,7 @@ class _ArmProxy:
         except Exception as exc:
             rec.note_error("arm", exc)
             raise
-        if rec.segment.last_obj.get("arm", _UNSEEN) is not state:
+        if rec.seen.get("arm", _UNSEEN) is not state:
             rec.note("arm", state, encode_arm)
         return state
 
@@ -409,6 +421,8 @@ class RecordingVehicle:
     def __init__(self, inner: Any) -> None:
         self.inner = inner
         self.segment = Segment(0)
+        self.seen: dict[str, Any] = {}     # the object each key's last read returned (this segment or before)
+        self.now: Any = _UNSEEN            # the clock's last value read in this segment
         self.on_advance: Callable[[], None] | None = None
         self.clock = _ClockProxy(self)
         self.navigation = _NavigationProxy(self)
@@ -422,13 +436,15 @@ class RecordingVehicle:
         stored when it is the very object last seen before this segment (a detection not renewed since):
         the replay carries the last recorded value forward."""
         seg = self.segment
-        seg.last_obj[key] = obj
+        seen = self.seen
         entries = seg.reads.get(key)
         if entries is None:
-            if seg.carried.get(key, _UNSEEN) is obj:
+            if seen.get(key, _UNSEEN) is obj:    # (before this segment: within it the proxies check)
                 return
+            seen[key] = obj
             seg.reads[key] = [[len(seg.outputs), encode(obj)]]
             return
+        seen[key] = obj
         value = encode(obj)
         if entries[-1][1] != value:
             entries.append([len(seg.outputs), value])
@@ -441,10 +457,8 @@ class RecordingVehicle:
         self.segment.outputs.append([method, args])
 
     def new_segment(self) -> None:
-        old = self.segment
-        carried = old.carried          # handed on: nothing else holds it
-        carried.update(old.last_obj)
-        self.segment = Segment(old.index + 1, carried)
+        self.segment = Segment(self.segment.index + 1)
+        self.now = _UNSEEN
 
     @property
     def segment_empty(self) -> bool:
@@ -493,39 +507,82 @@ class RecordingVehicle:
 # Sinks
 
 
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+# A Message record: opcode 0x05, record length, channel id, sequence, log time, publish time, then the data.
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_FIXED = 2 + 4 + 8 + 8
+
+
 class McapSink:
-    """Writes JSON messages to an MCAP file (``json`` message encoding, one chunk per segment)."""
+    """Writes JSON messages to an MCAP file (``json`` message encoding, unchunked).
+
+    The file is what ``mcap.writer.Writer(use_chunking=False, compression=NONE)`` writes, byte for byte
+    (header, schemas, channels, metadata, messages; at the end the data end and a summary with the schemas,
+    channels, statistics, metadata index and summary offsets, and the footer), but a message is one
+    fixed-size header and its data written straight to the file: the library's writer builds every record
+    in a buffer of its own through a dozen Python calls, which was the largest part of writing a tick.
+    The rare records are written with the library's record classes.
+    """
 
     def __init__(self, path: str | Path) -> None:
-        from mcap.writer import CompressionType, Writer
+        from mcap.data_stream import RecordBuilder
+        from mcap.records import Channel, Header, Schema
 
         self.path = Path(path)
         self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         # Unchunked: every message goes straight to the file, and the file is flushed after every segment,
         # so a killed run loses at most the segment in progress (chunks would hold messages back).
-        self._writer = Writer(self._file, compression=CompressionType.NONE, use_chunking=False)
-        self._writer.start(profile="", library="iauv")
+        builder = RecordBuilder()
+        Header(profile="", library="iauv").write(builder)
         schema = json.dumps({"type": "object"}).encode()
+        self._schemas: list[Any] = []
+        self._channel_records: list[Any] = []
         self._channels: dict[str, int] = {}
         for topic in TOPICS:
-            schema_id = self._writer.register_schema(name=topic.strip("/").replace("/", "."),
-                                                     encoding="jsonschema", data=schema)
-            self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json",
-                                                                  schema_id=schema_id)
+            record = Schema(id=len(self._schemas) + 1, name=topic.strip("/").replace("/", "."),
+                            encoding="jsonschema", data=schema)
+            record.write(builder)
+            self._schemas.append(record)
+            channel = Channel(id=len(self._channel_records) + 1, topic=topic, message_encoding="json",
+                              schema_id=record.id, metadata={})
+            channel.write(builder)
+            self._channel_records.append(channel)
+            self._channels[topic] = channel.id
+        self._file.write(_MCAP_MAGIC)
+        self._file.write(builder.end())
+        self._metadata_index: list[Any] = []
+        self._counts: dict[int, int] = {}       # messages per channel, in the order of their first message
+        self._start_ns: int | None = None
+        self._end_ns = 0
         self._sequence = 0
         self.closed = False
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
-        self._writer.add_metadata(name, dict(data))
-        self._writer.flush()
+        from mcap.data_stream import RecordBuilder
+        from mcap.records import Metadata, MetadataIndex
+
+        builder = RecordBuilder()
+        Metadata(name=name, metadata=dict(data)).write(builder)
+        record = builder.end()
+        self._metadata_index.append(MetadataIndex(offset=self._file.tell(), length=len(record), name=name))
+        self._file.write(record)
+        self._file.flush()
 
     def write(self, topic: str, t_s: float, message: Mapping[str, Any] | bytes) -> None:
         """Write one message (plain data, or its JSON bytes)."""
         stamp = int(round(t_s * 1e9)) if t_s > 0.0 else 0
         self._sequence += 1
         data = message if type(message) is bytes else _json(message)
-        self._writer.add_message(self._channels[topic], log_time=stamp, publish_time=stamp, data=data,
-                                 sequence=self._sequence)
+        channel = self._channels[topic]
+        self._file.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED + len(data), channel,
+                                            self._sequence, stamp, stamp) + data)
+        counts = self._counts
+        counts[channel] = counts.get(channel, 0) + 1
+        if self._start_ns is None or stamp < self._start_ns:
+            self._start_ns = stamp
+        if stamp > self._end_ns:
+            self._end_ns = stamp
 
     def flush(self) -> None:
         self._file.flush()
@@ -535,9 +592,53 @@ class McapSink:
             return
         self.closed = True
         try:
-            self._writer.finish()
+            self._finish()
         finally:
             self._file.close()
+
+    def _finish(self) -> None:
+        from mcap.data_stream import RecordBuilder
+        from mcap.opcode import Opcode
+        from mcap.records import DataEnd, Footer, Statistics, SummaryOffset
+
+        out = self._file
+        builder = RecordBuilder()
+        DataEnd(data_section_crc=0).write(builder)
+        out.write(builder.end())
+        summary_start = out.tell()
+        summary = RecordBuilder()
+        offsets = []
+
+        def group(opcode: Opcode, records: Sequence[Any]) -> None:
+            begin = summary.count
+            for record in records:
+                record.write(summary)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + begin,
+                                         group_length=summary.count - begin))
+
+        statistics = Statistics(message_count=sum(self._counts.values()), schema_count=len(self._schemas),
+                                channel_count=len(self._channel_records), attachment_count=0,
+                                metadata_count=len(self._metadata_index), chunk_count=0,
+                                message_start_time=self._start_ns or 0, message_end_time=self._end_ns,
+                                channel_message_counts=dict(self._counts))
+        group(Opcode.SCHEMA, self._schemas)
+        group(Opcode.CHANNEL, self._channel_records)
+        group(Opcode.STATISTICS, [statistics])
+        group(Opcode.CHUNK_INDEX, [])
+        group(Opcode.ATTACHMENT_INDEX, [])
+        group(Opcode.METADATA_INDEX, self._metadata_index)
+        summary_offset_start = summary_start + summary.count
+        for offset in offsets:
+            offset.write(summary)
+        data = summary.end()
+        crc = zlib.crc32(data)
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start),
+                         crc)
+        out.write(data)
+        Footer(summary_start=summary_start, summary_offset_start=summary_offset_start,
+               summary_crc=crc).write(builder)
+        out.write(builder.end())
+        out.write(_MCAP_MAGIC)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -670,14 +771,13 @@ class Recorder:
     def _tree_side(self) -> tuple[list[list[Any]], list[dict[str, Any]], dict[str, Any]]:
         """The node status changes, the new failures and the changed blackboard keys since the last call."""
         changes = []
+        statuses = [node.status for node in self.nodes]
         last = self._last_status
-        i = 0
-        for node in self.nodes:
-            status = node.status
-            if status is not last[i]:
-                last[i] = status
-                changes.append([i, status.name])
-            i += 1
+        if statuses != last:                  # (list equality: identity first, and statuses are enums)
+            changes = [[i, status._name_]
+                       for i, (status, before) in enumerate(zip(statuses, last, strict=True))
+                       if status is not before]
+            self._last_status = statuses
         new = []
         failures = self.runner.report.failures
         if len(failures) != self._failures:

@@ -118,6 +118,37 @@ def test_the_log_opens_as_plain_mcap_with_json_channels(tmp_path):
     assert json.loads(first[2].data)["tick"] == 1
 
 
+def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
+    from mcap.writer import CompressionType, Writer
+
+    from executive.recorder import TOPICS, McapSink
+
+    messages = [(TOPIC_TREE, 0.0, b'{"nodes":[]}'), (TOPIC_TRUTH, 0.0, b'{"truth":1}'),
+                (TOPIC_TICK, 0.1, b'{"tick":1}'), (TOPIC_TICK, 0.2, b'{"tick":2}'),
+                (TOPIC_TRUTH, 0.2, b'{"truth":2}'), (TOPIC_TICK, 0.15, b"{}")]
+    sink = McapSink(tmp_path / "ours.mcap")
+    sink.metadata("iauv", {"seed": "1", "mission_name": "dock"})
+    for topic, t_s, data in messages:
+        sink.write(topic, t_s, data)
+        sink.flush()
+    sink.close()
+    with open(tmp_path / "library.mcap", "wb") as stream:
+        writer = Writer(stream, compression=CompressionType.NONE, use_chunking=False)
+        writer.start(profile="", library="iauv")
+        channels = {}
+        for topic in TOPICS:
+            schema = writer.register_schema(name=topic.strip("/").replace("/", "."), encoding="jsonschema",
+                                            data=json.dumps({"type": "object"}).encode())
+            channels[topic] = writer.register_channel(topic=topic, message_encoding="json", schema_id=schema)
+        writer.add_metadata("iauv", {"seed": "1", "mission_name": "dock"})
+        for sequence, (topic, t_s, data) in enumerate(messages, 1):
+            stamp = int(round(t_s * 1e9))
+            writer.add_message(channels[topic], log_time=stamp, publish_time=stamp, data=data,
+                               sequence=sequence)
+        writer.finish()
+    assert (tmp_path / "ours.mcap").read_bytes() == (tmp_path / "library.mcap").read_bytes()
+
+
 def test_the_log_is_readable_after_every_tick_while_the_run_goes_on(tmp_path):
     path = tmp_path / "live.mcap"
     run = RecordedRun(load_mission(DOCK), make_stub_vehicle(1), np.random.default_rng([1, 1]), seed=1,
