@@ -2,10 +2,13 @@
 # All values SI; angles in rad. Loaded by estimators/config.py (load_ekf_config).
 
 # Process noise: the zero-mean white acceleration noise n = [n_u n_v n_w] of the constant-velocity model,
-# eq. (2), in the body frame. Source: this project's choice. The paper gives no value; 0.1 m/s^2 (1 sigma)
-# covers the Girona 500's accelerations under the cascade controller's velocity limits (0.5 m/s reached in
-# a few seconds, PARAMETERS.md) without letting the velocity wander between 5 Hz DVL readings.
-acceleration_noise_std_mps2: [0.1, 0.1, 0.1]
+# eq. (2), in the body frame. Source: this project's choice; the paper gives no value. 0.3 m/s^2 (1 sigma)
+# covers the accelerations of the Girona 500 under the cascade controller, which can reach a good part of
+# what the thrusters give (280 N of surge on 147 kg with added mass: 1.9 m/s^2). With 0.1 m/s^2 the
+# close-range panel detections (sub-millimetre noise in the modelled mode) came out at d^2 of 30-170
+# during the final approach and were gated out for seconds on end, leaving the homing on a stale map
+# (cm-level errors on some seeds).
+acceleration_noise_std_mps2: [0.3, 0.3, 0.3]
 
 # AHRS attitude noise [roll, pitch, yaw] (1 sigma). The paper takes the AHRS orientation as a noise-free
 # control input; this filter propagates this noise into the prediction (through Rot in eq. 2) and into the

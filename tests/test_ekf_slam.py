@@ -213,9 +213,9 @@ def test_forgetting_the_landmark_lets_the_next_detection_map_it_afresh():
 def test_dvl_relocks_after_a_real_velocity_jump():
     ekf = EkfSlam(CONFIG, [0.0, 0.0, 3.0], 0.1, 0.0)
     t = 0.0
-    for _ in range(20):
+    for k in range(30):                                    # speeding up to 1 m/s
         t += 0.2
-        assert ekf.update_dvl(DvlReading(t, np.array([0.3, 0.0, 0.0]), 0.003), RPY)
+        assert ekf.update_dvl(DvlReading(t, np.array([min(1.0, 0.05 * (k + 1)), 0.0, 0.0]), 0.003), RPY)
     for k in range(CONFIG.relock_after_rejections + 1):   # the vehicle hits something and stops
         t += 0.2
         applied = ekf.update_dvl(DvlReading(t, np.zeros(3), 0.003), RPY)

@@ -6,10 +6,13 @@ import numpy as np
 import pytest
 
 from vehicles.params import load_vehicle_params
+from vehicles.stub.config import load_stub_config
 from vehicles.stub.dynamics import RigidBodyState, ThrusterBank, dynamics_step
+from vehicles.stub.scenario import load_scenario
+from vehicles.stub.world import StubWorld
 
 PARAMS = load_vehicle_params()
-DT = 0.02
+DT = load_stub_config().tank.physics.dt_s         # the stub's physics step (tank.yaml)
 NO_CURRENT = np.zeros(3)
 
 
@@ -68,7 +71,7 @@ def test_a_constant_current_drifts_an_idle_vehicle_at_the_current_speed():
     assert s.eta[0] > 20.0 and s.eta[1] < -10.0
 
 
-def test_the_integration_stays_bounded_under_large_forces_at_dt_0_02():
+def test_the_integration_stays_bounded_under_large_forces_at_the_stubs_step():
     s = run(RigidBodyState.at([0.0, 0.0, 2.0]), [600.0, -600.0, 600.0, 0, 0, 300.0], 60.0)
     assert np.all(np.isfinite(s.eta)) and np.all(np.isfinite(s.nu))
     assert np.all(np.abs(s.nu[:3]) < 3.0) and abs(s.nu[5]) < 2.0
@@ -134,3 +137,31 @@ def test_unknown_thrusters_and_wrong_setpoint_counts_are_rejected():
         bank.fail(7)
     with pytest.raises(ValueError, match="expected 5"):
         bank.step([0.0, 0.0], DT)
+
+
+def _free_flight(dt_s: float, seconds: float = 60.0) -> np.ndarray:
+    """Pose (x, y, z, yaw) every 0.1 s of the stub world under random thruster setpoints re-drawn every
+    0.1 s (as fast as the controller can change them), in the tank's current and jet."""
+    cfg = load_stub_config()
+    scenario = load_scenario("vehicles/stub/scenarios/tank_current.yaml")
+    start = RigidBodyState(np.array([0.0, 0.0, 2.5, 0.0, 0.0, 0.3]), np.zeros(6))
+    world = StubWorld(cfg, scenario, np.random.default_rng(3), start=start, dt_s=dt_s)
+    setpoints = np.random.default_rng(11).uniform(-0.6, 0.6, (int(round(seconds / 0.1)), 5))
+    steps = int(round(0.1 / dt_s))
+    poses = []
+    for sp in setpoints:
+        for _ in range(steps):
+            world.step(sp)
+        poses.append([world.state.eta[0], world.state.eta[1], world.state.eta[2], world.state.eta[5]])
+    return np.array(poses)
+
+
+def test_the_physics_step_keeps_close_to_a_1_ms_reference_under_random_thrust_steps():
+    """The accuracy quoted in tank.yaml for its ``dt_s``: the drift from a 1 ms step stays within 3 cm and
+    0.08 deg over 60 s (measured 2.1 cm and 0.05 deg at 0.05 s; the end-of-step thrust of the earlier
+    scheme gave 5.1 cm and 0.16 deg at that step)."""
+    reference = _free_flight(0.001)
+    poses = _free_flight(DT)
+    assert np.abs(poses[:, :3] - reference[:, :3]).max() < 0.03
+    assert math.degrees(np.abs(poses[:, 3] - reference[:, 3]).max()) < 0.08
+    assert np.linalg.norm(np.diff(reference[:, :3], axis=0), axis=1).sum() > 5.0    # it did move

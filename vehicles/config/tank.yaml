@@ -6,8 +6,13 @@ origin_ned_m: [-8.0, -4.0, 0.0]    # this project's choice: the tank's north-wes
                                    # world origin is at the tank's centre and the panel (x = 6 m) 2 m from its north wall
 
 physics:
-  dt_s: 0.02                       # this project's choice: fixed physics step (50 Hz), stable for the dynamics
-  contact_substeps: 2              # this project's choice: 10 ms steps while in contact (the stiff springs and the
+  dt_s: 0.05                       # this project's choice: fixed physics step (20 Hz). The navigation sensors', the
+                                   # controller's and the front camera's rates (20, 10, 5 Hz) fall on its steps. Its
+                                   # accuracy against a 1 ms step, on 60 s of random thrust steps in the jet
+                                   # (tests/test_stub_dynamics.py): 2.1 cm and 0.05 deg of drift, against 1.0 cm and
+                                   # 0.05 deg with the 0.02 s step and end-of-step thrust used before (ThrusterBank
+                                   # now applies the mid-step thrust). A stub run costs about a third less.
+  contact_substeps: 5              # this project's choice: 10 ms steps while in contact (the stiff springs and the
                                    # vehicle's light yaw inertia need them; see contact below)
   contact_margin_m: 0.1            # sub-step while a contact point is this close to the panel face
 

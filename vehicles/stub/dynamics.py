@@ -19,7 +19,7 @@ nu_c``. In the horizontal plane, with the body origin at the centre of gravity, 
 Integration is semi-implicit (symplectic Euler): each velocity is advanced with its damping treated
 implicitly, ``nu' = (M nu + dt (F + d nu_c)) / (M + dt d)`` with ``d = D_l + D_q |nu_r|`` taken at the old
 velocity, then the pose is advanced with the new velocity. The damping term cannot make it unstable at any
-step; at dt 0.02 s the explicit Coriolis terms are far inside their stability limit.
+step; at the stub's dt of 0.05 s the explicit Coriolis terms are far inside their stability limit.
 
 Simplifications: 4 DoF only (roll and pitch moments in ``tau`` are ignored), constant added mass and
 damping coefficients (no dependence on the vehicle's attitude or on the arm's configuration), the centre of
@@ -183,8 +183,12 @@ class ThrusterBank:
     """The vehicle's thrusters: setpoints in [-1, 1] with a first-order lag per thruster, thrust
     ``max_thrust_n * u |u|`` and the body wrench through the thruster allocation matrix.
 
-    The lag is discretised exactly, ``u += (sp - u) (1 - exp(-dt / T))``. A failed thruster produces no
-    thrust whatever its setpoint until it is restored (then it spins up from zero through its lag).
+    The lag is discretised exactly, ``u += (sp - u) (1 - exp(-dt / T))``. The wrench of a step is that of the
+    thrusters at mid-step, ``u_mid = u + (sp - u) (1 - exp(-dt / 2T))``: it stands for the thrust over the
+    whole step to second order, where the end-of-step thrust would lead the true response by half a step
+    (on 60 s of random thrust steps at dt 0.05 s this cuts the drift from a 1 ms reference from 5.1 to
+    2.1 cm; ``tests/test_stub_dynamics.py``). A failed thruster produces no thrust whatever its setpoint
+    until it is restored (then it spins up from zero through its lag).
 
     >>> from vehicles.params import load_vehicle_params
     >>> bank = ThrusterBank(load_vehicle_params())
@@ -210,6 +214,7 @@ class ThrusterBank:
         self.failures = 0          # fail and restore calls so far: a watcher compares it to see a change
         self._alpha_dt = -1.0
         self._alpha = [1.0] * self.n
+        self._alpha_mid = [1.0] * self.n
 
     def index(self, thruster: int | str) -> int:
         """Index of a thruster given by index or name; ValueError if there is no such thruster."""
@@ -249,7 +254,8 @@ class ThrusterBank:
 
     def step(self, setpoints: ArrayLike, dt_s: float) -> Array:
         """Advance the thrusters by ``dt_s`` towards ``setpoints`` (clipped to [-1, 1]); return the body
-        wrench ``[X, Y, Z, K, M, N]`` they produce at the end of the step."""
+        wrench ``[X, Y, Z, K, M, N]`` they produce over the step (at mid-step, see the class docstring);
+        :attr:`thrust_n` is the thrust at the end of the step."""
         sp = setpoints.tolist() if isinstance(setpoints, np.ndarray) else list(setpoints)
         return np.array(self.step_list(sp, dt_s))
 
@@ -259,6 +265,7 @@ class ThrusterBank:
             raise ValueError(f"expected {self.n} thruster setpoints, got {len(sp)}")
         if dt_s != self._alpha_dt:
             self._alpha = [1.0 - math.exp(-dt_s / tc) if tc > 0 else 1.0 for tc in self._tc]
+            self._alpha_mid = [1.0 - math.exp(-0.5 * dt_s / tc) if tc > 0 else 1.0 for tc in self._tc]
             self._alpha_dt = dt_s
         tau = [0.0] * 6
         u = self._u
@@ -269,10 +276,12 @@ class ThrusterBank:
             s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
             if s != s:  # NaN setpoint: treat as zero
                 s = 0.0
-            uj = u[j] + (s - u[j]) * self._alpha[j]
+            u0 = u[j]
+            u_mid = u0 + (s - u0) * self._alpha_mid[j]
+            uj = u0 + (s - u0) * self._alpha[j]
             u[j] = uj
-            f = self._max[j] * uj * abs(uj)
-            self._thrust[j] = f
+            self._thrust[j] = self._max[j] * uj * abs(uj)
+            f = self._max[j] * u_mid * abs(u_mid)
             for i, k in self._cols[j]:
                 tau[i] += k * f
         return tau

@@ -98,6 +98,10 @@ def load_intervention_world_config(path: str | Path | None = None) -> Interventi
     return _load(str(path or CONFIG_DIR / "intervention.yaml"))
 
 
+_STILL = np.zeros(N_JOINTS)
+_STILL.flags.writeable = False
+
+
 class _Arm(StubArm):
     """The stub arm, with what contacts need (undoing a step the world does not allow) and a cheap step
     while it stands still."""
@@ -119,8 +123,8 @@ class _Arm(StubArm):
         if not stale and self._cmd.any():
             return False
         self._t += dt_s
-        if self._qdot.any():
-            self._qdot = np.zeros(N_JOINTS)
+        if self._qdot is not _STILL:
+            self._qdot = _STILL          # shared and never written in place (every update assigns anew)
         return True
 
     def hold_joints(self, q_rad: ArrayLike, dt_s: float) -> None:

@@ -15,8 +15,9 @@ What each one measures (the paper's navigation sensors, sec. III):
 - **GPS** (``GpsReading``): north, east, only while the vehicle is within ``max_depth_m`` of the surface.
 
 Simplifications: white noise only (no biases, no drift, no outliers, no latency); the DVL never loses bottom
-lock; a sample is taken at the first physics step at or after its scheduled time, so at dt 0.02 s a 20 Hz
-AHRS alternates 0.04 s and 0.06 s intervals (20 Hz on average).
+lock; a sample is taken at the first physics step at or after its scheduled time (with the stub's 0.05 s
+step every rate of ``sensors.yaml`` falls on a step; a 20 Hz AHRS on a 0.02 s step would alternate 0.04 s
+and 0.06 s intervals).
 
 >>> import numpy as np
 >>> from vehicles.stub.config import load_sensors_config

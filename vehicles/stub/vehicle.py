@@ -310,9 +310,8 @@ class StubVehicle:
         t = world.t_s
         if t + 1e-9 >= self._next_control_s:
             self._next_control_s += self._control_period_s
-            est = self._estimate()
-            self._setpoints = self.controller.update(t, est.position_m, est.rpy_rad, est.velocity_mps,
-                                                     est.angular_velocity_radps)
+            x = self.ekf.x[:, 0]          # the filter's state as the estimate has it, without building one
+            self._setpoints = self.controller.update(t, x[0:3], self._rpy, x[3:6], self._omega)
         req = self._arm_request
         active = req is not None and t - req.stamp_s <= self.options.request_expiry_s
         if active or self._arm_commanded:        # an idle arm is not re-commanded every step
