@@ -1,6 +1,7 @@
 """Stub vehicle speed: ``stub_rtf``, simulated seconds per wall second of closed-loop station keeping and
 transit (600 s simulated, modelled perception, the EKF-SLAM and the cascade controller running), on one
-core."""
+core. The run is made three times (the same seed) and the fastest is reported: the other two include
+interference from other work on the machine, as in the recorder benchmark."""
 
 from __future__ import annotations
 
@@ -34,9 +35,12 @@ def run_station_keeping_and_transit(seed: int = 1, duration_s: float = 600.0, ti
     return vehicle.clock.now_s(), time.perf_counter() - t0
 
 
+REPEATS = 3
+
+
 def stub_rtf() -> float:
-    sim_s, wall_s = run_station_keeping_and_transit()
-    return sim_s / wall_s
+    runs = [run_station_keeping_and_transit() for _ in range(REPEATS)]
+    return max(sim_s / wall_s for sim_s, wall_s in runs)
 
 
 METRICS = {"stub_rtf": stub_rtf}

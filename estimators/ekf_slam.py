@@ -608,11 +608,17 @@ class EkfSlam(ExtendedKalmanFilter):
 
         X^T X is one exactly symmetric product, so the update adds no asymmetry to P.
         """
-        L, info = dpotrf(S, lower=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"innovation covariance is not positive definite (info {info})")
-        Linv, _ = dtrtri(L, lower=1)        # small and unblocked; a threaded triangular solve stalls
-        X = Linv @ np.concatenate((PHt.T, y), axis=1)
+        if y.shape[0] == 1:                 # a scalar measurement (depth): L = sqrt(S), the same numbers
+            s = float(S[0, 0])
+            if not s > 0.0:
+                raise np.linalg.LinAlgError("innovation variance is not positive")
+            X = np.concatenate((PHt.T, y), axis=1) * (1.0 / math.sqrt(s))
+        else:
+            L, info = dpotrf(S, lower=1)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"innovation covariance is not positive definite (info {info})")
+            Linv, _ = dtrtri(L, lower=1)    # small and unblocked; a threaded triangular solve stalls
+            X = Linv @ np.concatenate((PHt.T, y), axis=1)
         XtX = X.T @ X
         if not self._passes_gate(y.shape[0], float(XtX[DIM_X, DIM_X])):
             return False
