@@ -238,6 +238,8 @@ class ArmKinematics:
         self.lower_rad = cfg.lower_rad
         self.upper_rad = cfg.upper_rad
         self._T_4_ee = make_T(np.eye(3), [0.0, 0.0, cfg.tool.offset_along_axis_m])
+        self._fk_key = b""
+        self._fk_last = np.eye(4)
         j2, j3, j4 = cfg.joints[1], cfg.joints[2], cfg.joints[3]
         d_tool = j4.d_m + cfg.tool.offset_along_axis_m
         # Elbow-to-tool vector in frame 2, after the elbow's rotation: a3 x3 + d x(z3), a fixed length at a
@@ -264,8 +266,14 @@ class ArmKinematics:
         return frames
 
     def fk(self, q: ArrayLike) -> Array:
-        """``T_base_ee``: the tool frame (origin at the V-shaped tool point, z along the forearm axis)."""
-        return self.fk_all(q)[-1]
+        """``T_base_ee``: the tool frame (origin at the V-shaped tool point, z along the forearm axis).
+        The last configuration's result is kept: callers ask for the same one several times a step."""
+        q = self._q(q)
+        key = q.tobytes()
+        if key != self._fk_key:
+            self._fk_last = self.fk_all(q)[-1]
+            self._fk_key = key
+        return self._fk_last.copy()
 
     def jacobian(self, q: ArrayLike) -> Array:
         """Geometric Jacobian (6 x 4) at the tool point: rows ``[vx vy vz wx wy wz]`` in the base frame.
