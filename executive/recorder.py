@@ -182,7 +182,11 @@ def _packed(value: Any) -> Any:
         if a.dtype != np.float64:
             return a.tolist()
         a = a.astype(_NATIVE_F8)
-    return {"f8": _b64(a.tobytes(), newline=False).decode("ascii"), "shape": list(a.shape)}
+    try:
+        text = _b64(a, newline=False)          # straight from the array's memory, when C-contiguous
+    except ValueError:
+        text = _b64(a.tobytes(), newline=False)
+    return {"f8": text.decode("ascii"), "shape": list(a.shape)}
 
 
 def _unpacked(value: Any) -> Any:
@@ -195,15 +199,23 @@ def _unpacked(value: Any) -> Any:
 
 
 def encode_navigation(est: NavigationEstimate) -> dict[str, Any]:
+    # Read once per tick: numpy vectors are listed in place, without a call to _arr each.
+    nd = np.ndarray
     lm = est.landmark
     landmark = None
     if lm is not None:
-        landmark = {"position_m": _arr(lm.position_m), "rpy_rad": _arr(lm.rpy_rad),
+        p, r = lm.position_m, lm.rpy_rad
+        landmark = {"position_m": p.tolist() if type(p) is nd else _arr(p),
+                    "rpy_rad": r.tolist() if type(r) is nd else _arr(r),
                     "covariance": _packed(lm.covariance),
                     "relative_position_covariance": _packed(lm.relative_position_covariance)}
-    return {"t_s": float(est.t_s), "position_m": _arr(est.position_m), "rpy_rad": _arr(est.rpy_rad),
-            "velocity_mps": _arr(est.velocity_mps),
-            "angular_velocity_radps": _arr(est.angular_velocity_radps),
+    p, r, v, w = est.position_m, est.rpy_rad, est.velocity_mps, est.angular_velocity_radps
+    t = est.t_s
+    return {"t_s": t if type(t) is float else float(t),
+            "position_m": p.tolist() if type(p) is nd else _arr(p),
+            "rpy_rad": r.tolist() if type(r) is nd else _arr(r),
+            "velocity_mps": v.tolist() if type(v) is nd else _arr(v),
+            "angular_velocity_radps": w.tolist() if type(w) is nd else _arr(w),
             "position_covariance": _packed(est.position_covariance),
             "velocity_covariance": _packed(est.velocity_covariance), "landmark": landmark}
 
@@ -469,7 +481,12 @@ class RecordingVehicle:
     def events(self) -> list[Event]:
         events = list(self.inner.events())
         seg = self.segment
-        seg.reads.setdefault("events", []).append([len(seg.outputs), [encode_event(e) for e in events]])
+        entry = [len(seg.outputs), [encode_event(e) for e in events] if events else []]
+        entries = seg.reads.get("events")
+        if entries is None:
+            seg.reads["events"] = [entry]
+        else:
+            entries.append(entry)
         return events
 
     def docked(self) -> bool:
@@ -759,7 +776,8 @@ class Recorder:
     def _on_advance(self) -> None:
         # After the tree has stopped, the runner steps the vehicle while it finishes cleanups: each step
         # is a segment of its own. (Between a tick's flush and its advance nothing is read or sent.)
-        if not self.vehicle.segment_empty:
+        seg = self.vehicle.segment
+        if seg.reads or seg.outputs or seg.faults:
             self._flush("cleanup", tick=None, t_s=self._now(), phase=None)
 
     def _now(self) -> float:
