@@ -41,10 +41,13 @@ def rot_z(a: float) -> Array:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _rpy_floats(rpy_rad: ArrayLike) -> list[float]:
-    if isinstance(rpy_rad, np.ndarray):
-        return rpy_rad.astype(float, copy=False).reshape(3).tolist()
-    return [float(v) for v in np.asarray(rpy_rad, dtype=float).reshape(3)]
+def _three_floats(values: ArrayLike) -> list[float]:
+    """Three values as Python floats (a list of three floats is taken as it is)."""
+    if isinstance(values, list) and len(values) == 3 and all(type(v) is float for v in values):
+        return values
+    if isinstance(values, np.ndarray):
+        return values.astype(float, copy=False).reshape(3).tolist()
+    return [float(v) for v in np.asarray(values, dtype=float).reshape(3)]
 
 
 def _rotation_list(roll: float, pitch: float, yaw: float) -> list[list[float]]:
@@ -60,7 +63,7 @@ def _rotation_list(roll: float, pitch: float, yaw: float) -> list[list[float]]:
 
 def rpy_to_R(rpy_rad: ArrayLike) -> Array:
     """Rotation matrix R_world_body from roll, pitch, yaw (ZYX)."""
-    return np.array(_rotation_list(*_rpy_floats(rpy_rad)))
+    return np.array(_rotation_list(*_three_floats(rpy_rad)))
 
 
 def R_to_rpy(R: ArrayLike) -> Array:
@@ -83,8 +86,8 @@ def make_T(R: ArrayLike, t: ArrayLike) -> Array:
 def pose_to_T(position_m: ArrayLike, rpy_rad: ArrayLike) -> Array:
     """Homogeneous transform of a position and a roll-pitch-yaw attitude (built in one array call: this
     runs on every camera frame)."""
-    x, y, z = np.asarray(position_m, dtype=float).reshape(3).tolist()
-    r0, r1, r2 = _rotation_list(*_rpy_floats(rpy_rad))
+    x, y, z = _three_floats(position_m)
+    r0, r1, r2 = _rotation_list(*_three_floats(rpy_rad))
     return np.array([[*r0, x], [*r1, y], [*r2, z], [0.0, 0.0, 0.0, 1.0]])
 
 

@@ -62,6 +62,28 @@ class _Schedule:
         return True
 
 
+class _Normals:
+    """Standard normal draws of one sensor's stream, drawn ahead in blocks: the same numbers in the same
+    order as one draw per reading (numpy's Generator fills an array one value after another), at a
+    fraction of the cost of a call per reading."""
+
+    __slots__ = ("_rng", "_block", "_values", "_next")
+
+    def __init__(self, rng: np.random.Generator, block: int = 600) -> None:
+        self._rng = rng
+        self._block = block
+        self._values: list[float] = []
+        self._next = 0
+
+    def take(self, n: int) -> list[float]:
+        i = self._next
+        if i + n > len(self._values):
+            self._values = self._values[i:] + self._rng.standard_normal(self._block).tolist()
+            i = 0
+        self._next = i + n
+        return self._values[i:i + n]
+
+
 class NavigationSensors:
     """DVL, AHRS, depth and GPS of the stub vehicle. Call :meth:`sample` after every physics step."""
 
@@ -69,6 +91,7 @@ class NavigationSensors:
         self.cfg = cfg
         streams = rng.spawn(len(SENSOR_NAMES))
         self._rng = dict(zip(SENSOR_NAMES, streams, strict=True))
+        self._noise = {name: _Normals(stream) for name, stream in self._rng.items()}
         self._schedule = {
             "dvl": _Schedule(cfg.dvl.rate_hz),
             "ahrs": _Schedule(cfg.ahrs.rate_hz),
@@ -88,17 +111,17 @@ class NavigationSensors:
             return
         cfg = self.cfg
         dvl, ahrs, depth, gps = self._schedule_list        # in SENSOR_NAMES order
-        # Noise is drawn per reading as a block from the sensor's stream and applied on plain floats.
+        # Noise comes from the sensor's own stream (drawn ahead in blocks) and is applied on plain floats.
         if dvl.due(t_s) and "dvl" not in dropped:
             std = cfg.dvl.velocity_std_mps
-            n0, n1, n2 = self._rng["dvl"].standard_normal(3).tolist()
+            n0, n1, n2 = self._noise["dvl"].take(3)
             self.taken += 1
             self._buffers["dvl"].append(DvlReading(
                 t_s=t_s, velocity_mps=np.array([nu[0] + n0 * std, nu[1] + n1 * std, nu[2] + n2 * std]),
                 std_mps=std))
         if ahrs.due(t_s) and "ahrs" not in dropped:
             a = cfg.ahrs
-            n0, n1, n2, n3, n4, n5 = self._rng["ahrs"].standard_normal(6).tolist()
+            n0, n1, n2, n3, n4, n5 = self._noise["ahrs"].take(6)
             std_rp, std_w = a.roll_pitch_std_rad, a.angular_velocity_std_radps
             yaw = float(eta[5]) + n2 * a.yaw_std_rad
             yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
@@ -109,12 +132,12 @@ class NavigationSensors:
                 angular_velocity_radps=np.array([nu[3] + n3 * std_w, nu[4] + n4 * std_w, nu[5] + n5 * std_w]),
                 std_rad=a.yaw_std_rad))
         if depth.due(t_s) and "depth" not in dropped:
-            d = float(eta[2]) + depth_offset_m + float(self._rng["depth"].standard_normal()) * cfg.depth.std_m
+            d = float(eta[2]) + depth_offset_m + self._noise["depth"].take(1)[0] * cfg.depth.std_m
             self.taken += 1
             self._buffers["depth"].append(DepthReading(t_s=t_s, depth_m=d, std_m=cfg.depth.std_m))
         if gps.due(t_s) and "gps" not in dropped and float(eta[2]) <= cfg.gps.max_depth_m:
             std = cfg.gps.std_m
-            n0, n1 = self._rng["gps"].standard_normal(2).tolist()
+            n0, n1 = self._noise["gps"].take(2)
             self.taken += 1
             self._buffers["gps"].append(GpsReading(
                 t_s=t_s, north_east_m=np.array([eta[0] + n0 * std, eta[1] + n1 * std]), std_m=std))

@@ -356,8 +356,7 @@ class StubVehicle:
     # Perception
 
     def _T_world_body(self) -> Array:
-        eta = self.world.state.eta
-        return pose_to_T(eta[:3], eta[3:])
+        return self.world.T_world_body()
 
     def _blackout(self, camera: str) -> bool:
         return self.world.fault_active("camera_blackout", camera=camera)

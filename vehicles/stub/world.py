@@ -141,6 +141,11 @@ class StubWorld:
             self._state_cache = RigidBodyState(np.array(self._eta), np.array(self._nu))
         return self._state_cache
 
+    def T_world_body(self) -> Array:
+        """The true vehicle pose as a transform (cheaper than going through :attr:`state`)."""
+        eta = self._eta
+        return pose_to_T(eta[0:3], eta[3:6])
+
     @property
     def T_world_panel(self) -> Array:
         """The true panel pose (changes while a ``panel_moved`` fault is active)."""
