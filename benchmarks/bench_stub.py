@@ -1,11 +1,16 @@
 """Stub vehicle speed: ``stub_rtf``, simulated seconds per wall second of closed-loop station keeping and
 transit (600 s simulated, modelled perception, the EKF-SLAM and the cascade controller running), on one
-core. The run is made three times (the same seed) and the fastest is reported: the other two include
-interference from other work on the machine, as in the recorder benchmark."""
+core. The process is pinned to one core for the measurement (where the OS allows it; the previous
+affinity is restored afterwards), so the run does not migrate between cores. The run is made three times
+(the same seed) and the fastest is reported: the other two include interference from other work on the
+machine, as in the recorder benchmark."""
 
 from __future__ import annotations
 
+import contextlib
+import os
 import time
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -38,8 +43,23 @@ def run_station_keeping_and_transit(seed: int = 1, duration_s: float = 600.0, ti
 REPEATS = 3
 
 
+@contextlib.contextmanager
+def one_core() -> Iterator[None]:
+    """Run the body pinned to one of the cores this process may use (Linux; elsewhere, unpinned)."""
+    if not hasattr(os, "sched_getaffinity"):
+        yield
+        return
+    allowed = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {max(allowed)})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, allowed)
+
+
 def stub_rtf() -> float:
-    runs = [run_station_keeping_and_transit() for _ in range(REPEATS)]
+    with one_core():
+        runs = [run_station_keeping_and_transit() for _ in range(REPEATS)]
     return max(sim_s / wall_s for sim_s, wall_s in runs)
 
 
