@@ -197,3 +197,21 @@ def test_front_camera_detections_feed_the_map_through_the_filter():
     est_rel = np.asarray(lm.position_m) - vehicle.navigation.estimate().position_m
     true_rel = vehicle.world.T_world_panel[:3, 3] - vehicle.world.state.eta[:3]
     assert np.linalg.norm(est_rel - true_rel) < 0.03
+
+
+def test_reading_the_truth_does_not_change_the_run():
+    """truth() is for analysis (the recorder samples it every second): it must not take an encoder reading,
+    which would draw noise and make a recorded run differ from the same run unrecorded."""
+    def run(read_truth: bool) -> list[float]:
+        vehicle = make_stub_vehicle(5)
+        readings = []
+        for k in range(30):
+            vehicle.arm.request_joint_velocities([0.05, -0.05, 0.05, 0.1], "test")
+            vehicle.advance(TICK_S)
+            if read_truth:
+                vehicle.truth()
+            if k % 5 == 4:
+                readings.extend(vehicle.arm.state().hall_positions_rad.tolist())
+        return readings
+
+    assert run(read_truth=True) == run(read_truth=False)

@@ -175,6 +175,7 @@ class Intervention:
         self._was_closed = self.arm.jaw_closed
         # Readings.
         self._reading: Any = self.arm.read_encoders()
+        self._last_reading: Any = self._reading   # kept when the arm moves; what truth() reports from
         self.servo_updates = 0
         self._stereo_camera: Any = None
         self._valve_detector: Any = None
@@ -310,16 +311,19 @@ class Intervention:
 
     def _encoders(self) -> Any:
         if self._reading is None:
-            self._reading = self.arm.read_encoders()
+            self._reading = self._last_reading = self.arm.read_encoders()
         return self._reading
 
     def arm_state(self) -> ArmState:
         r = self._encoders()
         hall = np.asarray(r.hall_counts_rad, dtype=float)
-        joints = self.estimator.joints(hall) if self.arm.initialised else hall.copy()
+        joints = self._joint_estimate(hall)
         return ArmState(t_s=float(self._v.world.t_s), joint_positions_rad=joints,
                         hall_positions_rad=hall.copy(), initialised=self.arm.initialised,
                         jaw_closed=self.arm.jaw_closed, at_limits=tuple(r.at_limits))
+
+    def _joint_estimate(self, hall: Array) -> Array:
+        return self.estimator.joints(hall) if self.arm.initialised else hall.copy()
 
     def set_jaw(self, closed: bool) -> None:
         self.arm.set_jaw(bool(closed))
@@ -329,7 +333,7 @@ class Intervention:
         against a limit); the visual-servo offsets are forgotten."""
         self.arm.set_zero()
         self.estimator.reset()
-        self._reading = self.arm.read_encoders()
+        self._reading = self._last_reading = self.arm.read_encoders()
 
     # ------------------------------------------------------------------------------------------------------
     # Stereo detections
@@ -456,7 +460,10 @@ class Intervention:
         T_world_conn = self._v.world.T_world_panel @ T_P_conn
         seat = self.T_P_seat
         T_P_tool = self.T_panel_tool()
-        q_est = self.arm_state().joint_positions_rad
+        # The estimate from the last encoder reading taken: truth() must not take a reading itself, which
+        # would draw encoder noise and make a recorded run (truth sampled every second) differ from the
+        # same run unrecorded.
+        q_est = self._joint_estimate(np.asarray(self._last_reading.hall_counts_rad, dtype=float))
         turned = abs(self.valve_angle_rad - v.initial_angle_rad) >= abs(v.turn_angle_rad) - math.radians(2.0)
         return {
             "valve": {"angle_rad": self.valve_angle_rad, "turned": bool(turned), "stuck": self.valve_stuck},
