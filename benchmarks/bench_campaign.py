@@ -3,9 +3,11 @@ perception, still water and the tank current alternating) completed per minute b
 worker processes; ``campaign_scaling``, that rate on 2 workers divided by the rate on 1 worker (same seeds;
 target >= 1.8 on a machine with 2 free cores).
 
-Both rates are steady-state: runs completed after the first one, over the time from the first completed run
-to the last, so the worker pool's start-up (a few seconds of imports per spawned process) is left out. A
-campaign of N runs takes about that start-up plus N / rate.
+Both rates are steady-state: the runs completed in the second half of the campaign, over the time they
+took, so the worker pool's start-up is left out. (A spawned worker spends a few seconds on its imports and
+the second one may start producing rows a second or two after the first: with a docking run now taking
+about 0.1 s of one core, timing from the first completed run would count that ramp against the 2-worker
+rate.) A campaign of N runs takes about that start-up plus N / rate.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ SPEC = CampaignSpec(mission=str(ROOT / "missions/dock.yaml"),
                     scenarios=(str(ROOT / "vehicles/stub/scenarios/default.yaml"),
                                str(ROOT / "vehicles/stub/scenarios/tank_current.yaml")),
                     perception="model", first_seed=500)
-RUNS = 24
+RUNS = 64
 
 
 def runs_per_min(workers: int, runs: int = RUNS) -> float:
@@ -29,7 +31,8 @@ def runs_per_min(workers: int, runs: int = RUNS) -> float:
     with tempfile.TemporaryDirectory() as out:
         run_campaign(SPEC, runs, out, workers=workers, progress=False, plots=False,
                      on_row=lambda row: stamps.append(time.perf_counter()))
-    return 60.0 * (len(stamps) - 1) / (stamps[-1] - stamps[0])
+    half = len(stamps) // 2
+    return 60.0 * (len(stamps) - 1 - half) / (stamps[-1] - stamps[half])
 
 
 def campaign_runs_per_min() -> float:

@@ -473,6 +473,21 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def run_trials(jobs: Sequence[tuple]) -> list[dict[str, Any]]:
+    """:func:`run_trial` of each job, in order (one task of the local pool)."""
+    return [run_trial(*job) for job in jobs]
+
+
+def _chunk_size(jobs: Sequence[tuple], workers: int) -> int:
+    """Trials per pool task. A modelled docking run takes about 0.1 s of one core, short enough for the
+    pool's per-task hand-over to cost a noticeable part of a core, so such runs go four to a task (while
+    there are enough of them to keep every worker busy). Image runs take seconds: one to a task, so that
+    Ctrl-C stops a campaign after little work."""
+    if not jobs or any(job[3] != "model" for job in jobs):
+        return 1
+    return max(1, min(4, len(jobs) // (4 * workers)))
+
+
 def _local_results(jobs: Sequence[tuple], workers: int) -> Iterator[dict[str, Any]]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -481,17 +496,18 @@ def _local_results(jobs: Sequence[tuple], workers: int) -> Iterator[dict[str, An
         for job in jobs:
             yield run_trial(*job)
         return
+    size = _chunk_size(jobs, workers)
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                initializer=_worker_init)
     try:
-        queue = list(jobs)
+        queue = [list(jobs[i:i + size]) for i in range(0, len(jobs), size)]
         running = set()
         while queue or running:
             while queue and len(running) < 2 * workers:   # a bounded queue: Ctrl-C cancels little work
-                running.add(pool.submit(run_trial, *queue.pop(0)))
+                running.add(pool.submit(run_trials, queue.pop(0)))
             done, running = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
-                yield future.result()
+                yield from future.result()
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
