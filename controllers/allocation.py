@@ -67,16 +67,9 @@ class ThrusterAllocator:
 
     def allocate(self, wrench_n: ArrayLike) -> Array:
         """Setpoints in [-1, 1] that produce ``wrench_n`` (or, if infeasible, the largest wrench in its
-        direction that the thrusters can give): :meth:`thrusts` and :func:`thrust_to_setpoint` in one pass
-        over the five thrusts (this runs on every control update)."""
-        f = self.B_pinv @ np.asarray(wrench_n, dtype=float).reshape(6)
-        load = np.abs(f) / self.max_thrust_n                 # |f| / f_max per thruster
-        ratio = load.max() if f.size else 0.0
-        # A thruster exactly at its limit (up to rounding) is feasible, not saturated.
-        self.last_scale = 1.0 / ratio if ratio > 1.0 + 1e-9 else 1.0
-        if self.last_scale != 1.0:
-            load = np.abs(f * self.last_scale) / self.max_thrust_n
-        u = np.copysign(np.sqrt(load), f)
+        direction that the thrusters can give)."""
+        f = self.thrusts(wrench_n)
+        u = np.copysign(np.sqrt(np.abs(f) / self.max_thrust_n), f)    # thrust_to_setpoint, in one call less
         # Clip to [-1, 1]: only rounding can take |u| past 1 after scaling.
         return np.minimum(np.maximum(u, -1.0, out=u), 1.0, out=u)
 

@@ -69,7 +69,7 @@ from controllers.merge import (
     merge_requests,
 )
 from controllers.pid import PID
-from iauv.geometry import Array, wrap_angle
+from iauv.geometry import Array, rotation_rows, wrap_angle
 from vehicles.hal import MotionRequest, NavigationEstimate, RequestKind
 from vehicles.params import VehicleParams, load_vehicle_params
 
@@ -82,19 +82,7 @@ def _clip(value: float, limit: float) -> float:
     return limit if value > limit else (-limit if value < -limit else value)
 
 
-Rows = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
-
-
-def _rotation_rows(rpy: Sequence[float]) -> Rows:
-    """R_world_body (ZYX, as :func:`iauv.geometry.rpy_to_R`) as three rows of floats: the pose loop
-    rotates three vectors an update, which is cheaper on floats than with numpy."""
-    roll, pitch, yaw = rpy
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    return ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
-            (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
-            (-sp, cp * sr, cp * cr))
+Rows = list[list[float]]     # a rotation matrix's rows (iauv.geometry.rotation_rows)
 
 
 def _rotate(R: Rows, x: float, y: float, z: float) -> list[float]:
@@ -316,7 +304,7 @@ class CascadeController:
 
     def _pose_loop(self, command: MergedCommand, modes: Sequence[ControlMode | None], eta_pos: list[float],
                    rpy: list[float], nu: list[float], dt: float, twist_sp: list[float]) -> None:
-        R = _rotation_rows(rpy)
+        R = rotation_rows(*rpy)
         v_world = _rotate(R, nu[0], nu[1], nu[2])
         v_world_sp = [0.0, 0.0, 0.0]
         for d in LINEAR_DOFS:

@@ -209,21 +209,17 @@ def landmark_observation_noise(T_body_camera: ArrayLike, T_camera_panel: ArrayLi
     C = np.asarray(covariance, dtype=float)
     if T_bc.shape != (4, 4) or T_cp.shape != (4, 4) or C.shape != (6, 6):
         raise ValueError("expected two 4 x 4 transforms and a 6 x 6 covariance")
-    R_bc = T_bc[:3, :3]
-    R_world_camera = rpy_to_R(rpy_vehicle_rad) @ R_bc
-    z_a = R_to_rpy(R_world_camera @ T_cp[:3, :3])
-    J = np.zeros((6, 6))
-    J[0:3, 0:3] = R_bc
-    J[3:6, 3:6] = world_to_rpy_rates(z_a) @ R_world_camera
-    out = J @ C @ J.T
-    return 0.5 * (out + out.T)
+    R = landmark_measurement(T_bc, T_cp, C, rpy_vehicle_rad)[1]
+    assert R is not None
+    return R
 
 
 def landmark_measurement(T_body_camera: Array, T_camera_panel: Array, covariance: Array | None,
                          rpy_vehicle_rad: ArrayLike) -> tuple[Array, Array | None]:
-    """:func:`landmark_observation` and :func:`landmark_observation_noise` of one detection together, sharing
-    the rotation ``Rot R_body_camera R_camera_panel`` and its roll-pitch-yaw (the stub vehicle's path for
-    every panel detection). ``covariance`` None gives R None (the filter's configured default)."""
+    """The landmark measurement ``z`` of :func:`landmark_observation` (for ``T_body_camera @
+    T_camera_panel``) and its noise R (:func:`landmark_observation_noise`, which documents it) of one
+    detection, sharing the rotation ``Rot R_body_camera R_camera_panel`` and its roll-pitch-yaw (the stub
+    vehicle's path for every panel detection). ``covariance`` None gives R None (the filter's default)."""
     R_bc = T_body_camera[:3, :3]
     R_world_camera = rpy_to_R(rpy_vehicle_rad) @ R_bc
     z = np.empty(6)

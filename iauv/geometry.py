@@ -50,7 +50,9 @@ def _three_floats(values: ArrayLike) -> list[float]:
     return [float(v) for v in np.asarray(values, dtype=float).reshape(3)]
 
 
-def _rotation_list(roll: float, pitch: float, yaw: float) -> list[list[float]]:
+def rotation_rows(roll: float, pitch: float, yaw: float) -> list[list[float]]:
+    """R_world_body (ZYX) as three rows of Python floats: for callers that rotate a few vectors on floats
+    (the controller's pose loop), and the one place the matrix's entries are written."""
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
@@ -63,7 +65,7 @@ def _rotation_list(roll: float, pitch: float, yaw: float) -> list[list[float]]:
 
 def rpy_to_R(rpy_rad: ArrayLike) -> Array:
     """Rotation matrix R_world_body from roll, pitch, yaw (ZYX)."""
-    return np.array(_rotation_list(*_three_floats(rpy_rad)))
+    return np.array(rotation_rows(*_three_floats(rpy_rad)))
 
 
 def R_to_rpy(R: ArrayLike) -> Array:
@@ -87,7 +89,7 @@ def pose_to_T(position_m: ArrayLike, rpy_rad: ArrayLike) -> Array:
     """Homogeneous transform of a position and a roll-pitch-yaw attitude (built in one array call: this
     runs on every camera frame)."""
     x, y, z = _three_floats(position_m)
-    r0, r1, r2 = _rotation_list(*_three_floats(rpy_rad))
+    r0, r1, r2 = rotation_rows(*_three_floats(rpy_rad))
     return np.array([[*r0, x], [*r1, y], [*r2, z], [0.0, 0.0, 0.0, 1.0]])
 
 

@@ -624,5 +624,13 @@ def test_landmark_measurement_is_the_observation_and_its_noise_together():
         C = A @ A.T + np.eye(6) * 1e-6
         z, R = landmark_measurement(T_body_camera, T_camera_panel, C, rpy)
         assert np.allclose(z, landmark_observation(T_body_camera @ T_camera_panel, rpy), atol=1e-12)
-        assert np.allclose(R, landmark_observation_noise(T_body_camera, T_camera_panel, C, rpy), atol=1e-15)
+
+        def z_of(delta, T_cp=T_camera_panel, rpy=rpy):
+            """The observation of the detection perturbed as the detectors' covariance is defined."""
+            dR = cv2.Rodrigues(np.asarray(delta[3:], dtype=float).reshape(3, 1))[0]
+            T = make_T(dR @ T_cp[:3, :3], T_cp[:3, 3] + delta[:3])
+            return landmark_observation(T_body_camera @ T, rpy)
+
+        J = _numeric_jacobian(z_of, np.zeros(6))      # R is the detection's noise carried through z
+        np.testing.assert_allclose(R, J @ C @ J.T, atol=1e-11)
         assert landmark_measurement(T_body_camera, T_camera_panel, None, rpy)[1] is None

@@ -213,6 +213,9 @@ class ArmConfig(Strict):
 load_arm_config = config_loader(ArmConfig, CONFIG_DIR / "arm.yaml")
 
 
+_FK_CACHE_SIZE = 4      # configurations whose tool pose ArmKinematics.fk keeps
+
+
 class UnreachableError(ValueError):
     """No joint configuration within the limits puts the tool point at the requested position."""
 
@@ -238,8 +241,7 @@ class ArmKinematics:
         self.lower_rad = cfg.lower_rad
         self.upper_rad = cfg.upper_rad
         self._T_4_ee = make_T(np.eye(3), [0.0, 0.0, cfg.tool.offset_along_axis_m])
-        self._fk_key = b""
-        self._fk_last = np.eye(4)
+        self._fk_cache: dict[bytes, Array] = {}
         j2, j3, j4 = cfg.joints[1], cfg.joints[2], cfg.joints[3]
         d_tool = j4.d_m + cfg.tool.offset_along_axis_m
         # Elbow-to-tool vector in frame 2, after the elbow's rotation: a3 x3 + d x(z3), a fixed length at a
@@ -267,13 +269,17 @@ class ArmKinematics:
 
     def fk(self, q: ArrayLike) -> Array:
         """``T_base_ee``: the tool frame (origin at the V-shaped tool point, z along the forearm axis).
-        The last configuration's result is kept: callers ask for the same one several times a step."""
+        The results of the last few configurations are kept: callers ask for the same ones several times a
+        step (the true and the estimated joints, for the stub's truth)."""
         q = self._q(q)
         key = q.tobytes()
-        if key != self._fk_key:
-            self._fk_last = self.fk_all(q)[-1]
-            self._fk_key = key
-        return self._fk_last.copy()
+        T = self._fk_cache.get(key)
+        if T is None:
+            T = self.fk_all(q)[-1]
+            if len(self._fk_cache) >= _FK_CACHE_SIZE:
+                del self._fk_cache[next(iter(self._fk_cache))]   # the oldest
+            self._fk_cache[key] = T
+        return T.copy()
 
     def jacobian(self, q: ArrayLike) -> Array:
         """Geometric Jacobian (6 x 4) at the tool point: rows ``[vx vy vz wx wy wz]`` in the base frame.

@@ -155,7 +155,6 @@ class StubArm:
         self.transmission = PistonTransmission(cfg)
         q0 = np.asarray(cfg.stowed_q_rad if q0_rad is None else q0_rad, dtype=float).reshape(N_JOINTS)
         self._q = np.clip(q0, cfg.lower_rad, cfg.upper_rad)
-        self._fk_cache: tuple[Array, Array] | None = None
         self._qdot = np.zeros(N_JOINTS)
         self._cmd = np.zeros(N_JOINTS)
         self._t = float(t0_s)
@@ -253,13 +252,8 @@ class StubArm:
         return self._jaw
 
     def T_base_ee(self) -> Array:
-        """True pose of the V-shaped tool point (tool frame, z along the forearm axis) in the arm base.
-        Computed once per joint configuration: ``_q`` is replaced, never written in place, when the arm
-        moves, so its identity tells whether the cached pose is current."""
-        cached = self._fk_cache
-        if cached is None or cached[0] is not self._q:
-            cached = self._fk_cache = (self._q, self.kin.fk(self._q))
-        return cached[1].copy()
+        """True pose of the V-shaped tool point (tool frame, z along the forearm axis) in the arm base."""
+        return self.kin.fk(self._q)
 
     def T_base_tool(self) -> Array:
         """Same as :meth:`T_base_ee`: the V-shaped tool point is the end-effector frame's origin."""
