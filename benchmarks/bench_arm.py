@@ -39,15 +39,6 @@ def _marker_view(arm: StubArm, T_base_camera: np.ndarray, rng: np.random.Generat
     return T @ pose_to_T(rng.normal(0.0, 0.0005, 3), rng.normal(0.0, 0.005, 3))
 
 
-def _initialise(arm: StubArm) -> None:
-    for _ in range(2000):
-        if all(arm.at_limits):
-            break
-        arm.set_joint_velocities(-0.25 * np.ones(4))
-        arm.step(DT_S)
-    arm.set_zero()
-
-
 def arm_ik_solves_per_s() -> float:
     cfg, kin, _ = _setup()
     rng = np.random.default_rng(0)
@@ -76,7 +67,7 @@ def _mission(seed: int, visual_servo: bool) -> tuple[list[float], int, float]:
     rng = np.random.default_rng(seed)
     arm = StubArm(cfg, rng)
     ctrl = ResolvedRateController(kin)
-    _initialise(arm)
+    arm.drive_to_limits_and_zero(DT_S)
     est = None
     cycles, elapsed = 0, 0.0
 

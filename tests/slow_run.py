@@ -12,6 +12,7 @@ a stop signal interrupted the run.
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -32,6 +33,18 @@ def wait_for_tick(proc: subprocess.Popen, tick: int) -> None:
         if line.strip().isdigit() and int(line) >= tick:
             return
     raise AssertionError(f"the run ended before tick {tick}: {proc.stderr.read()}")
+
+
+def kill_after_tick(log_path: Path, tick: int) -> int:
+    """Start a slow run, SIGKILL it once it has written ``tick``; returns its exit code."""
+    proc = start_slow_run(log_path)
+    try:
+        wait_for_tick(proc, tick)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    return proc.returncode
 
 
 def main(mission: str, log_path: str) -> int:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from slow_run import start_slow_run, wait_for_tick
+from slow_run import kill_after_tick
 
 from executive import replay as replay_module
 from executive.loader import load_mission
@@ -120,14 +120,7 @@ def test_an_edited_request_shows_as_an_output_divergence_of_its_node(tmp_path):
 
 def test_a_run_killed_with_sigkill_leaves_a_log_that_reads_and_replays_up_to_the_kill(tmp_path, capsys):
     path = tmp_path / "killed.mcap"
-    proc = start_slow_run(path)
-    try:
-        wait_for_tick(proc, 40)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
-    finally:
-        proc.kill()
-    assert proc.returncode == -signal.SIGKILL
+    assert kill_after_tick(path, 40) == -signal.SIGKILL
     log = read_log(path)
     assert not log.complete and log.trace.status is None
     last_tick = log.ticks[-1]["tick"]
@@ -282,13 +275,7 @@ def test_iauv_replay_reads_a_killed_runs_log_and_rejects_a_missing_one(tmp_path,
     from executive import cli
 
     path = tmp_path / "killed.mcap"
-    proc = start_slow_run(path)
-    try:
-        wait_for_tick(proc, 20)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
-    finally:
-        proc.kill()
+    assert kill_after_tick(path, 20) == -signal.SIGKILL
     assert cli.main(["replay", str(path), "--timeline"]) == 0
     assert "the run did not finish" in capsys.readouterr().out
     assert cli.main(["replay", str(path), "--verify", "--json"]) == 0

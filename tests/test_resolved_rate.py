@@ -114,15 +114,6 @@ def _marker_view(arm: StubArm, rng: np.random.Generator) -> np.ndarray:
     return T @ pose_to_T(rng.normal(0.0, 0.0005, 3), rng.normal(0.0, 0.005, 3))
 
 
-def _initialise(arm: StubArm) -> None:
-    for _ in range(2000):
-        if all(arm.at_limits):
-            break
-        arm.set_joint_velocities(-0.25 * np.ones(4))
-        arm.step(DT)
-    arm.set_zero()
-
-
 def _waypoints_base() -> list[tuple[str, np.ndarray]]:
     """The paper's waypoints (sec. VII) for the docked vehicle, in the arm base: valve pre-manipulation and
     manipulation, connector pre-manipulation, manipulation, unplug (8 cm back) and plug again."""
@@ -151,7 +142,7 @@ def _mission(seed: int, visual_servo: bool) -> tuple[float, ...]:
     rng = np.random.default_rng(seed)
     arm = StubArm(CFG, rng)
     ctrl = ResolvedRateController(KIN)
-    _initialise(arm)
+    arm.drive_to_limits_and_zero(DT)
     est: VisualServoJointEstimator | None = None
 
     def drive(target: np.ndarray, timeout_s: float = 40.0) -> None:

@@ -29,12 +29,8 @@ def initialise(arm: StubArm) -> None:
     """Paper sec. VI: move every joint to its mechanical limit (all initialise at the lower one here),
     then fix the encoders' zero."""
     assert all(j.init_limit == "lower" for j in CFG.joints)
-    for _ in range(2000):
-        if all(arm.at_limits):
-            break
-        arm.set_joint_velocities(-0.25 * np.ones(4))
-        arm.step(DT)
-    arm.set_zero()
+    arm.drive_to_limits_and_zero(DT)
+    assert all(arm.at_limits)
 
 
 def test_speed_shaping_follows_the_drivers_deadband_minimum_and_maximum():

@@ -199,6 +199,19 @@ class StubArm:
         reading = self.transmission.reading_rad(self._q, noise, a_noise) + self._zero_offset
         return JointEncoderReading(t_s=self._t, hall_counts_rad=reading, at_limits=self.at_limits)
 
+    def drive_to_limits_and_zero(self, dt_s: float, speed_radps: float = 0.25, max_steps: int = 2000) -> None:
+        """The whole initialisation at the device (paper sec. VI), for tests and benchmarks that drive the
+        arm without the mission's ``initialise_arm``: every joint moves at ``speed_radps`` towards its
+        initialisation limit (``init_limit`` in ``arm.yaml``) until all are against a limit, then
+        :meth:`set_zero` (which raises if ``max_steps`` steps of ``dt_s`` were not enough)."""
+        direction = np.array([-1.0 if j.init_limit == "lower" else 1.0 for j in self.cfg.joints])
+        for _ in range(max_steps):
+            if all(self.at_limits):
+                break
+            self.set_joint_velocities(speed_radps * direction)
+            self.step(dt_s)
+        self.set_zero()
+
     def set_zero(self) -> None:
         """Initialisation (paper sec. VI): with every joint pressed against a mechanical limit, the counts'
         zero is fixed so that each reading becomes the driver's value for that limit. Raises
