@@ -45,8 +45,9 @@ gate_probability: 0.999
 # a spike from a real change such as the vehicle hitting the panel, which must not lock the filter out.
 relock_after_rejections: 3
 
-# Covariance hygiene of the fast update path: P is symmetrised after every update and a Cholesky check
-# runs every this many updates; if it fails, eigenvalues are floored at min_eigenvalue. Source: this
-# project's choice (a 12-state filter in double precision almost never needs the repair).
+# Covariance hygiene: the fast path keeps P exactly symmetric; every this many steps P is symmetrised (for
+# the reference path) and checked by Cholesky, and if the check fails its eigenvalues are floored at
+# min_eigenvalue. Source: this project's choice (a 12-state filter in double precision almost never needs
+# the repair).
 pd_check_interval: 50
 min_eigenvalue: 1.0e-12

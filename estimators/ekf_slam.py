@@ -62,16 +62,15 @@ Two implementations of the same equations are selectable with ``structured``:
 
 - ``structured=False`` runs filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter` ``predict()`` and
   ``update()`` with the dense F, Q and H above (Joseph-form covariance update). It is the reference.
-- ``structured=True`` (default) computes the same thing with few small products and no filterpy call:
-  the prediction is one product ``M D M^T = F P F^T + G Sigma G^T`` (``M = [F | G]``,
-  ``D = diag(P, Sigma)``); DVL, depth and GPS take column blocks of P instead of multiplying by H; every
-  update goes through the Cholesky factor of S (``X = L^-1 [H P, y]``, then ``X^T X`` holds
-  ``K S K^T``, ``K y`` and ``d^2`` at once), the optimal-gain form of the covariance update (equal to the
-  Joseph form for the Kalman gain) computed as an exactly symmetric product; the AHRS Jacobians are
-  written out in scalars. Predictions leave roundoff-level asymmetry, so every ``pd_check_interval``
-  steps P is symmetrised and tested by Cholesky; if it has lost positive definiteness its eigenvalues
-  are floored at ``min_eigenvalue`` (``covariance_repairs``). The tests check both paths agree step by
-  step, gate decisions included.
+- ``structured=True`` (default) computes the same thing in compiled kernels (numba,
+  :mod:`estimators.ekf_kernels`) that use the structure of F and H instead of multiplying by them: the
+  prediction changes only the position rows and columns of P; DVL, depth and GPS take blocks of P; the
+  landmark's H is applied as its blocks. Every update goes through the Cholesky factor of S (``d^2``,
+  ``K y`` and ``K S K^T`` from ``L^-1 [H P, y]``), the optimal-gain form of the covariance update (equal
+  to the Joseph form for the Kalman gain). Each kernel writes the upper triangle of P and mirrors it, so
+  P stays exactly symmetric; every ``pd_check_interval`` steps P is still tested by Cholesky and, if it
+  has lost positive definiteness, its eigenvalues are floored at ``min_eigenvalue``
+  (``covariance_repairs``). The tests check both paths agree step by step, gate decisions included.
 
 Example::
 
@@ -93,9 +92,9 @@ from collections.abc import Callable
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike
-from scipy.linalg.lapack import dpotrf, dtrtri
 from scipy.stats import chi2
 
+from estimators import ekf_kernels as kernels
 from estimators.config import EkfConfig
 from iauv.geometry import Array, R_to_rpy, rpy_to_R, wrap_angle
 from vehicles.hal import (
@@ -114,8 +113,10 @@ LPOS = slice(6, 9)     # lx ly lz (world)
 LRPY = slice(9, 12)    # lphi ltheta lpsi (world)
 
 STALE_TOLERANCE_S = 1e-9
+_LARGEST_FINITE = float(np.finfo(float).max)
 
 _I3 = np.eye(3)
+_ZERO6 = np.zeros((6, 6))
 
 
 def _selection(rows: list[int]) -> Array:
@@ -219,20 +220,14 @@ def landmark_measurement(T_body_camera: Array, T_camera_panel: Array, covariance
     """The landmark measurement ``z`` of :func:`landmark_observation` (for ``T_body_camera @
     T_camera_panel``) and its noise R (:func:`landmark_observation_noise`, which documents it) of one
     detection, sharing the rotation ``Rot R_body_camera R_camera_panel`` and its roll-pitch-yaw (the stub
-    vehicle's path for every panel detection). ``covariance`` None gives R None (the filter's default)."""
-    R_bc = T_body_camera[:3, :3]
-    R_world_camera = rpy_to_R(rpy_vehicle_rad) @ R_bc
-    z = np.empty(6)
-    z[0:3] = R_bc @ T_camera_panel[:3, 3] + T_body_camera[:3, 3]
-    z_a = R_to_rpy(R_world_camera @ T_camera_panel[:3, :3])
-    z[3:6] = z_a
-    if covariance is None:
-        return z, None
-    J = np.zeros((6, 6))
-    J[0:3, 0:3] = R_bc
-    J[3:6, 3:6] = world_to_rpy_rates(z_a) @ R_world_camera
-    out = J @ np.asarray(covariance, dtype=float) @ J.T
-    return z, 0.5 * (out + out.T)
+    vehicle's path for every panel detection, by the compiled kernel
+    :func:`estimators.ekf_kernels.landmark_measurement`). ``covariance`` None gives R None (the filter's
+    default)."""
+    roll, pitch, yaw = rpy_vehicle_rad
+    C = _ZERO6 if covariance is None else np.asarray(covariance, dtype=float)
+    z, R = kernels.landmark_measurement(np.asarray(T_body_camera, dtype=float),
+                                        np.asarray(T_camera_panel, dtype=float), C, roll, pitch, yaw)
+    return z, (None if covariance is None else R)
 
 
 def _column(z: ArrayLike, m: int, what: str) -> Array:
@@ -286,17 +281,9 @@ class EkfSlam(ExtendedKalmanFilter):
         self._last_rpy: ArrayLike = np.zeros(3)   # attitude for depth/GPS predictions (no AHRS input)
         self._rw_key: list[float] | None = None    # cache of (Rot, W) for the last attitude seen
         self._rw: tuple[Array, Array, tuple[float, ...]] = (_I3, _I3, ())
-        # Prediction as one product: P <- M D M^T with M = [F | G] (12 x 18), D = diag(P, Sigma_n, Sigma_a).
-        self._M = np.zeros((DIM_X, DIM_X + 6))
-        self._M[:, :DIM_X] = np.eye(DIM_X)
-        self._D = np.zeros((DIM_X + 6, DIM_X + 6))
-        # Work buffers of the structured path.
-        self._sigma_na2 = np.concatenate([self._sigma_n2, self._sigma_a2])
-        self._D[DIM_X:, DIM_X:] = np.diag(self._sigma_na2)
+        self._sigma_na2 = np.concatenate([self._sigma_n2, self._sigma_a2])   # diag(Sigma_n, Sigma_a)
         self._R_dvl_std = -1.0                     # cache of the DVL R for the last std seen
         self._R_dvl = _I3
-        self._H_lm = np.zeros((6, DIM_X))          # eq. (4)
-        self._H_lm[3:6, LRPY] = _I3
 
     def _rot(self, rpy_rad: ArrayLike) -> tuple[Array, Array, tuple[float, ...]]:
         """(Rot, W, trig) of an attitude, cached: one AHRS reading usually serves a prediction and an
@@ -339,32 +326,14 @@ class EkfSlam(ExtendedKalmanFilter):
         self.t_s = float(t_s)
 
     def _predict_structured(self, t: float, rpy_rad: ArrayLike) -> None:
-        """x = F x, P = F P F^T + Q with F and Q of eq. (2), as one product.
+        """x = F x, P = F P F^T + Q with F and Q of eq. (2), by the compiled kernel
+        (:func:`estimators.ekf_kernels.predict`).
 
         Q is nonzero only on the vehicle block: Q[0:6, 0:6] = G diag(Sigma_n, Sigma_a) G^T with
-        G = [[Rot t^2/2, Ja], [I t, 0]] and Ja = d p_k / d rpy = -[Rot v t]x W (zero if the AHRS is exact),
-        so F P F^T + Q = M D M^T with M = [F | G] and D = diag(P, Sigma_n, Sigma_a).
+        G = [[Rot t^2/2, Ja], [I t, 0]] and Ja = d p_k / d rpy = -[Rot v t]x W (zero if the AHRS is exact).
         """
-        Rot, _, (_, _, cp, sp, cy, sy) = self._rot(rpy_rad)
-        M, D = self._M, self._D
-        A = np.multiply(Rot, t, out=M[POS, VEL])     # F = [[I, Rot t, 0], [0, I, 0], [0, 0, I]]
-        Av = A @ self.x[VEL]                         # Rot v t
-        M[3, 12] = M[4, 13] = M[5, 14] = t           # G[3:6, 0:3] = I t
-        if self._ahrs_noise:
-            # G[0:3] = [Rot t^2/2, -Ja] with -Ja = [a]x W, a = Rot v t, W = [[cy cp, -sy, 0],
-            # [sy cp, cy, 0], [-sp, 0, 1]], written out (the sign of Ja cancels in G Sigma G^T).
-            a0, a1, a2 = Av[:, 0].tolist()
-            w00, w10 = cy * cp, sy * cp
-            h = t / 2.0
-            r = A.ravel().tolist()
-            M[0:3, DIM_X:] = ((r[0] * h, r[1] * h, r[2] * h, -a2 * w10 - a1 * sp, -a2 * cy, a1),
-                              (r[3] * h, r[4] * h, r[5] * h, a2 * w00 + a0 * sp, -a2 * sy, -a0),
-                              (r[6] * h, r[7] * h, r[8] * h, -a1 * w00 + a0 * w10, a1 * sy + a0 * cy, 0.0))
-        else:
-            M[0:3, DIM_X:DIM_X + 3] = A * (t / 2.0)   # Rot t^2/2
-        D[:DIM_X, :DIM_X] = self.P
-        self.P = M @ D @ M.T                         # F P F^T + G Sigma G^T
-        self.x[POS] += Av                            # x = F x: p + Rot v t
+        roll, pitch, yaw = rpy_rad
+        kernels.predict(self.P, self.x, roll, pitch, yaw, t, self._sigma_na2, self._ahrs_noise)
         self._count_step()
 
     # -----------------------------------------------------------------------------------------------------
@@ -487,18 +456,11 @@ class EkfSlam(ExtendedKalmanFilter):
             R_eff = self.landmark_noise(z, rpy_rad, R)
             y = _landmark_residual(z, self.landmark_prediction(rpy_rad))
             return self._update(z, y, self.landmark_jacobian(rpy_rad), R_eff)
-        Rot, _, _ = self._rot(rpy_rad)
-        H = self._H_lm                                      # eq. (4)
-        H[0:3, LPOS] = Rot.T
-        np.negative(Rot.T, out=H[0:3, POS])
-        hx = H @ self.x                                     # h(x) = H x: eq. (4) is linear given Rot
-        y = z - hx
-        R_eff = self.landmark_noise(z, rpy_rad, R, h_p=hx[0:3, 0].tolist())
-        angles = y[3:6, 0].tolist()                         # wrap the angle residuals (rarely needed)
-        if max(angles) >= math.pi or min(angles) < -math.pi:
-            y[3:6, 0] = [wrap_angle(v) for v in angles]
-        PHt = self.P @ H.T
-        return self._apply(y, PHt, H @ PHt + R_eff)
+        roll, pitch, yaw = rpy_rad
+        status, d2, y, S = kernels.update_landmark(
+            self.P, self.x, roll, pitch, yaw, z, self.R_landmark if R is None else R, self._sigma_a2,
+            self._ahrs_noise, self._threshold(6))
+        return self._applied(status, d2, y, S)
 
     def _initialise_landmark(self, z: Array, R: Array, rpy_rad: ArrayLike) -> None:
         """Map the panel: l_p = p + Rot z_p, l_a = z_a, with the covariance of that function."""
@@ -519,6 +481,7 @@ class EkfSlam(ExtendedKalmanFilter):
             P_ll += (Ga * self._sigma_a2) @ Ga.T
         floor = np.array([self.config.landmark_initial_position_std_floor_m] * 3
                          + [self.config.landmark_initial_rpy_std_floor_rad] * 3) ** 2
+        P_ll = 0.5 * (P_ll + P_ll.T)                        # exactly symmetric, as the kernels keep P
         d = np.diag(P_ll)
         P_ll[np.diag_indices(6)] = np.maximum(d, floor)      # raise only: the block stays PD
         P[6:12, :] = 0.0
@@ -535,8 +498,10 @@ class EkfSlam(ExtendedKalmanFilter):
         Reference: filterpy's ``update()`` with the dense H (Joseph form).
         """
         if self.structured:
-            P = self.P
-            return self._apply(y, P[:, cols], P[cols, cols] + R)
+            assert cols is not None and cols.stop - cols.start == z.shape[0]
+            status, d2, y, S = kernels.update_block(self.P, self.x, cols.start, z, R,
+                                                    self._threshold(z.shape[0]))
+            return self._applied(status, d2, y, S)
         PHt = self.P @ H.T
         S = H @ PHt + R
         if not self._gate_accepts(y, S):
@@ -559,23 +524,32 @@ class EkfSlam(ExtendedKalmanFilter):
         return self._passes_gate(y.shape[0], float((y.T @ np.linalg.solve(S, y))[0, 0]))
 
     def _passes_gate(self, m: int, d2: float) -> bool:
-        """The Mahalanobis gate. ``m`` (the measurement size) tells the sensors apart: 1 depth, 2 GPS,
-        3 DVL, 6 landmark. A DVL, depth or GPS reading is applied anyway after ``relock_after_rejections``
-        rejections in a row of that sensor: those updates are linear in x, so a large innovation is handled
-        exactly, and a real change (a collision, a gust) must not lock the filter out for good. Landmark
-        detections are never forced (see :meth:`forget_landmark`)."""
+        """The Mahalanobis gate on a measurement of size ``m`` with distance ``d2`` (see
+        :meth:`_threshold`); counts the decision."""
+        accepted = d2 <= self._threshold(m)
+        self._count_gate(m, d2, accepted)
+        return accepted
+
+    def _threshold(self, m: int) -> float:
+        """The largest d^2 to accept for the next measurement of size ``m``. ``m`` tells the sensors apart:
+        1 depth, 2 GPS, 3 DVL, 6 landmark. A DVL, depth or GPS reading is applied anyway, whatever its
+        (finite) d^2, after ``relock_after_rejections`` rejections in a row of that sensor: those updates are
+        linear in x, so a large innovation is handled exactly, and a real change (a collision, a gust) must
+        not lock the filter out for good. Landmark detections are never forced (see
+        :meth:`forget_landmark`)."""
+        if m != 6 and self._rejections_in_a_row[m] >= self.config.relock_after_rejections:
+            return _LARGEST_FINITE          # accepts any finite d^2, never inf or NaN
+        return self._gate[m]
+
+    def _count_gate(self, m: int, d2: float, accepted: bool) -> None:
         self.last_mahalanobis_sq = d2
-        if d2 <= self._gate[m]:
-            self._rejections_in_a_row[m] = 0
-            return True
-        if m != 6 and math.isfinite(d2) \
-                and self._rejections_in_a_row[m] >= self.config.relock_after_rejections:
-            self._rejections_in_a_row[m] = 0
+        if not accepted:
+            self._rejections_in_a_row[m] += 1
+            self.rejected_outliers += 1
+            return
+        if d2 > self._gate[m]:
             self.forced_updates += 1
-            return True
-        self._rejections_in_a_row[m] += 1
-        self.rejected_outliers += 1
-        return False
+        self._rejections_in_a_row[m] = 0
 
     @property
     def landmark_rejections_in_a_row(self) -> int:
@@ -593,38 +567,17 @@ class EkfSlam(ExtendedKalmanFilter):
         self.x[6:12] = 0.0
         self._rejections_in_a_row[6] = 0
 
-    def _apply(self, y: Array, PHt: Array, S: Array) -> bool:
-        """Structured update given y, P H^T and S = H P H^T + R, through the Cholesky factor S = L L^T:
-
-            X = L^-1 [H P, y] = [M^T, w]   (M = P H^T L^-T, w = L^-1 y; L^-1 of the m x m factor)
-            X^T X = [[M M^T, M w], [., w^T w]]
-            d^2 = w^T w = y^T S^-1 y       (gate)
-            x  += M w      = K y           (K = P H^T S^-1)
-            P  -= M M^T    = K S K^T = K H P
-
-        X^T X is one exactly symmetric product, so the update adds no asymmetry to P.
-        """
-        if y.shape[0] == 1:                 # a scalar measurement (depth): L = sqrt(S), the same numbers
-            s = float(S[0, 0])
-            if not s > 0.0:
-                raise np.linalg.LinAlgError("innovation variance is not positive")
-            X = np.concatenate((PHt.T, y), axis=1) * (1.0 / math.sqrt(s))
-        else:
-            L, info = dpotrf(S, lower=1)
-            if info != 0:
-                raise np.linalg.LinAlgError(f"innovation covariance is not positive definite (info {info})")
-            Linv, _ = dtrtri(L, lower=1)    # small and unblocked; a threaded triangular solve stalls
-            X = Linv @ np.concatenate((PHt.T, y), axis=1)
-        XtX = X.T @ X
-        if not self._passes_gate(y.shape[0], float(XtX[DIM_X, DIM_X])):
-            return False
-        self.x += XtX[:DIM_X, DIM_X:]
-        self.P -= XtX[:DIM_X, :DIM_X]
-        self.y, self.S = y, S
-        if y.shape[0] == 6:
-            self._wrap_landmark_angles()
-        self._count_step()
-        return True
+    def _applied(self, status: int, d2: float, y: Array, S: Array) -> bool:
+        """Book-keeping after a compiled update (:mod:`estimators.ekf_kernels`): the gate's counters, the
+        residual ``y`` and innovation covariance ``S`` of an applied update, the periodic check of P."""
+        if status == kernels.NOT_POSITIVE_DEFINITE:
+            raise np.linalg.LinAlgError("innovation covariance is not positive definite")
+        accepted = status == kernels.APPLIED
+        self._count_gate(y.shape[0], d2, accepted)
+        if accepted:
+            self.y, self.S = y, S
+            self._count_step()
+        return accepted
 
     def _count_step(self) -> None:
         self._steps_since_check += 1
@@ -633,13 +586,15 @@ class EkfSlam(ExtendedKalmanFilter):
             self._ensure_positive_definite()
 
     def _ensure_positive_definite(self) -> None:
-        """Symmetrise P (predictions leave roundoff asymmetry) and floor its eigenvalues if it is not PD."""
+        """Symmetrise P (the reference path's products leave roundoff asymmetry; the kernels keep it exactly
+        symmetric) and floor its eigenvalues if it is not PD."""
         self.P = 0.5 * (self.P + self.P.T)
         try:
             np.linalg.cholesky(self.P)
         except np.linalg.LinAlgError:
             w, V = np.linalg.eigh(self.P)
-            self.P[:] = (V * np.maximum(w, self.config.min_eigenvalue)) @ V.T
+            repaired = (V * np.maximum(w, self.config.min_eigenvalue)) @ V.T
+            self.P = 0.5 * (repaired + repaired.T)
             self.covariance_repairs += 1
 
     # -----------------------------------------------------------------------------------------------------

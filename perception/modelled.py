@@ -42,12 +42,12 @@ from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array, inv_T, make_T, transform_points, wrap_angle
 from iauv.yamlsrc import load_yaml
+from perception import modelled_kernels as kernels
 from perception.markers import T_panel_marker, marker_corners_m
 from perception.valve import T_panel_valve, snap_quarter_turn, valve_mark_points
 from vehicles.hal import Detection, DetectionKind
@@ -103,7 +103,8 @@ class ModelledPerception:
         With q = K (R p + t) a point's homogeneous pixel, "in front and inside the image" is five linear
         conditions on q: ``q_z > 0`` (taken as > 1 mm) and ``lo q_z <= q_x <= hi q_z`` and the same for
         ``q_y``, with the image bounds ``lo``, ``hi`` of each axis. They are the columns of one (3 x 5)
-        matrix ``B`` (cached per camera and margin), so the test is one product and one comparison."""
+        matrix ``B`` (cached per camera and margin), so the test is one product and one comparison per point
+        (:func:`perception.modelled_kernels.fraction_in_image`)."""
         key = (id(intrinsics), margin_px)
         cached = self._bounds.get(key)
         if cached is None or cached[0] is not intrinsics:
@@ -114,10 +115,9 @@ class ModelledPerception:
                            1.0]])
             cached = (intrinsics, intrinsics.K.T @ B)
             self._bounds[key] = cached
-        KB = cached[1]
         P = np.asarray(points, dtype=float).reshape(-1, 3)
-        V = P @ (T_camera_frame[:3, :3].T @ KB) + T_camera_frame[:3, 3] @ KB
-        return int(np.count_nonzero((V >= _IN_IMAGE_LOWER).all(axis=1))) / len(P)
+        return kernels.fraction_in_image(cached[1], np.asarray(T_camera_frame, dtype=float), P,
+                                         _IN_IMAGE_LOWER)
 
     def image_coverage(self, T_world_camera: ArrayLike, T_world_panel: ArrayLike) -> float:
         """Fraction of the front image (a 16 x 12 grid of pixels) whose rays meet the panel's texture."""
@@ -195,11 +195,7 @@ class ModelledPerception:
         d = math.sqrt(sum(v * v for v in T_camera_object[:3, 3].tolist()))
         std = cached[1] * (d / params.reference_distance_m) ** params.distance_exponent
         noise = rng.standard_normal(6) * std            # position along the camera axes, then rotation
-        dR, _ = cv2.Rodrigues(noise[3:])
-        T = np.empty((4, 4))
-        T[:3, :3] = dR @ T_camera_object[:3, :3]
-        T[:3, 3] = T_camera_object[:3, 3] + noise[:3]
-        T[3] = (0.0, 0.0, 0.0, 1.0)
+        T = kernels.perturbed_pose(T_camera_object, noise)
         ex = {"modelled": 1.0, "visible_fraction": fraction}
         if extras:
             ex.update(extras)
@@ -213,8 +209,8 @@ class ModelledPerception:
         at least ``min_visible_fraction`` of the texture is in the image, or, close up, when the texture
         covers at least ``min_image_coverage`` of the image (the image detector needs enough texture in
         view, not the whole panel)."""
-        T_world_camera = np.asarray(T_world_body, dtype=float) @ self.T_body_front
-        T_camera_panel = inv_T(T_world_camera) @ np.asarray(T_world_panel, dtype=float)
+        T_camera_panel = kernels.relative_pose(np.asarray(T_world_body, dtype=float), self.T_body_front,
+                                               np.asarray(T_world_panel, dtype=float))
         p = self.cfg.panel
         fraction = self._fraction_in_image(self.front, T_camera_panel, self._panel_points, p.edge_margin_px)
         if fraction < p.min_visible_fraction and self._coverage(T_camera_panel) < p.min_image_coverage:

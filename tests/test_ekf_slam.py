@@ -337,9 +337,13 @@ def test_structured_filter_matches_the_filterpy_reference_step_for_step():
     ref = EkfSlam(STUB_AHRS_CONFIG, [1.0, -1.0, 3.0], 0.3, 0.0, structured=False)
     position = np.array([1.0, -1.0, 3.0])
     velocity = np.array([0.3, -0.1, 0.05])
+    T_body_camera = make_T(rpy_to_R([0.0, 0.1, 0.05]), [0.6, 0.0, 0.3])
+    C_detection = np.diag([0.004, 0.003, 0.01, 0.01, 0.008, 0.006]) ** 2
     for k in range(1, 401):
         t = 0.05 * k
         rpy = np.array([0.02, -0.01, 0.4 + 0.2 * math.sin(0.3 * t)])
+        if k == 300:
+            velocity = velocity + np.array([0.3, 0.0, 0.0])   # a real jump: the DVL must relock (forced)
         position = position + rpy_to_R(rpy) @ velocity * 0.05
         for ekf in (fast, ref):
             ekf.predict_to(t, rpy)
@@ -350,10 +354,16 @@ def test_structured_filter_matches_the_filterpy_reference_step_for_step():
         if k % 20 == 0:
             readings.append(("gps", GpsReading(t, position[:2] + rng.normal(0.0, 0.5, 2), 0.5)))
         if k % 4 == 2:
-            z = landmark_observation(inv_T(pose_to_T(position, rpy)) @ PANEL_T, rpy) + rng.normal(0, 0.01, 6)
+            T_body_panel = inv_T(pose_to_T(position, rpy)) @ PANEL_T
+            if k % 8 == 2:                           # the configured default noise
+                z, R = landmark_observation(T_body_panel, rpy) + rng.normal(0, 0.01, 6), None
+            else:                                    # a detection's own covariance
+                z, R = landmark_measurement(T_body_camera, inv_T(T_body_camera) @ T_body_panel, C_detection,
+                                            rpy)
+                z = z + rng.normal(0.0, 0.005, 6)
             if k == 202:
                 z[0] += 2.0                          # one outlier: both must reject it
-            readings.append(("landmark", z))
+            readings.append(("landmark", (z, R)))
         for kind, reading in readings:
             applied = []
             for ekf in (fast, ref):
@@ -364,11 +374,13 @@ def test_structured_filter_matches_the_filterpy_reference_step_for_step():
                 elif kind == "gps":
                     applied.append(ekf.update_gps(reading))
                 else:
-                    applied.append(ekf.update_landmark(t, reading, None, rpy))
+                    applied.append(ekf.update_landmark(t, reading[0], reading[1], rpy))
             assert applied[0] == applied[1]
         np.testing.assert_allclose(fast.x, ref.x, rtol=0, atol=1e-9)
         np.testing.assert_allclose(fast.P, ref.P, rtol=0, atol=1e-11)
-    assert fast.rejected_outliers == ref.rejected_outliers >= 1
+        assert np.array_equal(fast.P, fast.P.T)      # the fast path keeps P exactly symmetric
+    assert fast.rejected_outliers == ref.rejected_outliers >= 2
+    assert fast.forced_updates == ref.forced_updates >= 1
 
 
 def _f(x: np.ndarray, rpy: np.ndarray, t: float, n: np.ndarray | None = None) -> np.ndarray:

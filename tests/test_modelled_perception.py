@@ -204,3 +204,58 @@ def test_jaw_marker_facing_the_camera_is_seen_and_facing_away_is_not(perception)
     assert perception.jaw_marker(T_left, T_left @ backwards, 0.0, rng) is None
     outside = make_T(rot_x(math.pi), [0.6, 0.0, 0.45])        # off the side of the image
     assert perception.jaw_marker(T_left, T_left @ outside, 0.0, rng) is None
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The compiled kernels against the plain numpy and OpenCV expressions they replace
+
+
+def _random_T(rng: np.random.Generator) -> np.ndarray:
+    import cv2
+
+    R, _ = cv2.Rodrigues(rng.normal(0.0, 1.0, 3))
+    return make_T(R, rng.normal(0.0, 2.0, 3))
+
+
+def test_relative_pose_kernel_is_the_inverse_product():
+    from perception.modelled_kernels import relative_pose
+
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        T_wa, T_ab, T_wc = (_random_T(rng) for _ in range(3))
+        np.testing.assert_allclose(relative_pose(T_wa, T_ab, T_wc), inv_T(T_wa @ T_ab) @ T_wc, atol=1e-12)
+
+
+def test_perturbed_pose_kernel_turns_by_the_rodrigues_rotation_about_the_camera_axes():
+    import cv2
+
+    from perception.modelled_kernels import perturbed_pose
+
+    rng = np.random.default_rng(12)
+    for scale in (0.0, 1e-9, 0.01, 1.0):
+        T = _random_T(rng)
+        noise = np.concatenate([rng.normal(0.0, 0.01, 3), rng.normal(0.0, scale, 3)])
+        dR, _ = cv2.Rodrigues(noise[3:])
+        out = perturbed_pose(T, noise)
+        np.testing.assert_allclose(out[:3, :3], dR @ T[:3, :3], atol=1e-12)
+        np.testing.assert_allclose(out[:3, 3], T[:3, 3] + noise[:3], atol=1e-15)
+        np.testing.assert_array_equal(out[3], [0.0, 0.0, 0.0, 1.0])
+
+
+def test_visible_fraction_counts_the_points_that_project_inside_the_image(perception):
+    rng = np.random.default_rng(13)
+    K, width, height = perception.front.K, perception.front.width, perception.front.height
+    points = rng.uniform(-1.0, 1.0, (200, 3)) + [0.0, 0.0, 2.0]
+    fractions = []
+    for margin in (0.0, 15.0):
+        for _ in range(10):
+            T_cam_frame = make_T(rot_x(rng.normal(0.0, 0.3)), rng.normal(0.0, 0.5, 3))
+            q = (points @ T_cam_frame[:3, :3].T + T_cam_frame[:3, 3]) @ K.T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                u, v = q[:, 0] / q[:, 2], q[:, 1] / q[:, 2]
+            inside = (q[:, 2] > 1e-3) & (u >= -0.5 + margin) & (u <= width - 0.5 - margin) \
+                & (v >= -0.5 + margin) & (v <= height - 0.5 - margin)
+            got = perception.visible_fraction(perception.front, inv_T(T_cam_frame), points, margin)
+            assert got == pytest.approx(inside.mean(), abs=1e-12)
+            fractions.append(got)
+    assert len(set(fractions)) > 10      # the poses cover many different partial views
