@@ -26,6 +26,8 @@ moment (0.02 N m per N); a wrench asking for sway with exactly zero roll moment 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -55,23 +57,39 @@ class ThrusterAllocator:
         self.max_thrust_n = np.array([t.max_thrust_n for t in params.thrusters], dtype=float)
         self.n_thrusters = self.B.shape[1]
         self.last_scale = 1.0
+        # The same on Python floats for the per-update path (a handful of products: cheaper than numpy
+        # calls): the non-zero entries of each row of pinv(B), and the limits.
+        self._pinv_rows = [tuple((j, float(c)) for j, c in enumerate(row) if c != 0.0) for row in self.B_pinv]
+        self._max = self.max_thrust_n.tolist()
+
+    def _thrusts(self, wrench_n: ArrayLike) -> list[float]:
+        tau = wrench_n if type(wrench_n) is list else np.asarray(wrench_n, dtype=float).reshape(6).tolist()
+        f = []
+        ratio = 0.0
+        for row, limit in zip(self._pinv_rows, self._max, strict=True):
+            fi = 0.0
+            for j, c in row:
+                fi += c * tau[j]
+            f.append(fi)
+            ratio = max(ratio, abs(fi) / limit)
+        # A thruster exactly at its limit (up to rounding) is feasible, not saturated.
+        self.last_scale = 1.0 / ratio if ratio > 1.0 + 1e-9 else 1.0
+        if self.last_scale != 1.0:
+            f = [fi * self.last_scale for fi in f]
+        return f
 
     def thrusts(self, wrench_n: ArrayLike) -> Array:
         """Thrust per thruster (N) after saturation by scaling."""
-        tau = np.asarray(wrench_n, dtype=float).reshape(6)
-        f = self.B_pinv @ tau
-        ratio = (np.abs(f) / self.max_thrust_n).max() if f.size else 0.0
-        # A thruster exactly at its limit (up to rounding) is feasible, not saturated.
-        self.last_scale = 1.0 / ratio if ratio > 1.0 + 1e-9 else 1.0
-        return f * self.last_scale
+        return np.array(self._thrusts(wrench_n))
 
     def allocate(self, wrench_n: ArrayLike) -> Array:
         """Setpoints in [-1, 1] that produce ``wrench_n`` (or, if infeasible, the largest wrench in its
         direction that the thrusters can give)."""
-        f = self.thrusts(wrench_n)
-        u = np.copysign(np.sqrt(np.abs(f) / self.max_thrust_n), f)    # thrust_to_setpoint, in one call less
-        # Clip to [-1, 1]: only rounding can take |u| past 1 after scaling.
-        return np.minimum(np.maximum(u, -1.0, out=u), 1.0, out=u)
+        u = []
+        for fi, limit in zip(self._thrusts(wrench_n), self._max, strict=True):
+            ui = math.copysign(math.sqrt(abs(fi) / limit), fi)    # thrust_to_setpoint
+            u.append(1.0 if ui > 1.0 else (-1.0 if ui < -1.0 else ui))   # only rounding passes |u| = 1
+        return np.array(u)
 
     def wrench(self, setpoints: ArrayLike) -> Array:
         """The body wrench the setpoints produce in steady state (forward model, for checks)."""

@@ -284,7 +284,7 @@ class CascadeController:
         if command.idle() or not any(tau):
             self.last_setpoints = np.zeros(self.allocator.n_thrusters)
         else:
-            self.last_setpoints = self.allocator.allocate(self.last_wrench_n)
+            self.last_setpoints = self.allocator.allocate(tau)
         return self.last_setpoints.copy()
 
     def _merge(self, now_s: float) -> MergedCommand:
