@@ -177,6 +177,7 @@ class Intervention:
         self._reading: Any = self.arm.read_encoders()
         self._last_reading: Any = self._reading   # kept when the arm moves; what truth() reports from
         self.servo_updates = 0
+        self._T_panel_world: tuple[Array, Array] | None = None   # (T_world_panel, its inverse), cached
         self._stereo_camera: Any = None
         self._valve_detector: Any = None
         self._marker_detector: Any = None
@@ -193,8 +194,12 @@ class Intervention:
 
     def T_panel_body(self) -> Array:
         """The vehicle's true pose in P."""
-        eta = self._v.world.state.eta
-        return inv_T(self._v.world.T_world_panel) @ pose_to_T(eta[:3], eta[3:])
+        world = self._v.world
+        T_world_panel = world.T_world_panel          # a new array whenever the panel moves (a fault)
+        cached = self._T_panel_world
+        if cached is None or cached[0] is not T_world_panel:
+            cached = self._T_panel_world = (T_world_panel, inv_T(T_world_panel))
+        return cached[1] @ world.T_world_body()
 
     def T_panel_tool(self, T_P_body: Array | None = None) -> Array:
         """The tool point's true pose in P (z along the forearm)."""
@@ -339,12 +344,10 @@ class Intervention:
     # Stereo detections
 
     def _T_world_left(self) -> Array:
-        eta = self._v.world.state.eta
-        return pose_to_T(eta[:3], eta[3:]) @ self.T_body_left
+        return self._v.world.T_world_body() @ self.T_body_left
 
     def _T_world_jaw_marker(self) -> Array:
-        eta = self._v.world.state.eta
-        return pose_to_T(eta[:3], eta[3:]) @ self.T_body_base @ self.arm.T_base_jaw_marker()
+        return self._v.world.T_world_body() @ self.T_body_base @ self.arm.T_base_jaw_marker()
 
     def detect(self, t_s: float, enabled_kinds: set[DetectionKind], blackout: bool) -> list[Detection]:
         """Detections of the enabled stereo kinds in the current frame (none in a blackout). A jaw-marker
