@@ -8,6 +8,11 @@ took, so the worker pool's start-up is left out. (A spawned worker spends a few 
 the second one may start producing rows a second or two after the first: with a docking run now taking
 about 0.1 s of one core, timing from the first completed run would count that ramp against the 2-worker
 rate.) A campaign of N runs takes about that start-up plus N / rate.
+
+``campaign_scaling`` is the best of three 2-worker rates over the best of three 1-worker rates, measured
+alternately: the least disturbed campaign of each kind, as in the recorder benchmark. (From single
+campaigns it read anywhere from 1.9 to 3.3 on this 2-core machine, whose speed varies by a quarter from one
+campaign to the next; above 2 is impossible and only says that the 1-worker campaign was slowed down.)
 """
 
 from __future__ import annotations
@@ -39,8 +44,15 @@ def campaign_runs_per_min() -> float:
     return runs_per_min(2)
 
 
+SCALING_REPEATS = 3
+
+
 def campaign_scaling() -> float:
-    return runs_per_min(2) / runs_per_min(1)
+    two, one = [], []
+    for _ in range(SCALING_REPEATS):
+        two.append(runs_per_min(2))
+        one.append(runs_per_min(1))
+    return max(two) / max(one)
 
 
 METRICS = {"campaign_runs_per_min": campaign_runs_per_min, "campaign_scaling": campaign_scaling}
