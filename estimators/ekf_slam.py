@@ -354,7 +354,7 @@ class EkfSlam(ExtendedKalmanFilter):
         if reading.std_mps != self._R_dvl_std:
             self._R_dvl_std = reading.std_mps
             self._R_dvl = _I3 * (reading.std_mps * reading.std_mps)
-        return self._update(z, z - self.x[VEL], H_DVL, self._R_dvl, cols=VEL)
+        return self._update(z, H_DVL, self._R_dvl, cols=VEL)
 
     def update_depth(self, reading: DepthReading) -> bool:
         """Pressure depth [z]: H = [0 0 1 0 ...]. Predicted with the last attitude given (no AHRS here)."""
@@ -363,7 +363,7 @@ class EkfSlam(ExtendedKalmanFilter):
             return False
         self.predict_to(reading.t_s, self._last_rpy)
         R = np.array([[float(reading.std_m) ** 2]])
-        return self._update(z, z - self.x[2:3], H_DEPTH, R, cols=slice(2, 3))
+        return self._update(z, H_DEPTH, R, cols=slice(2, 3))
 
     def update_gps(self, reading: GpsReading) -> bool:
         """GPS north-east [x y]: H = [I2 0 ...] (only at the surface). Predicted with the last attitude."""
@@ -372,7 +372,7 @@ class EkfSlam(ExtendedKalmanFilter):
             return False
         self.predict_to(reading.t_s, self._last_rpy)
         R = np.eye(2) * float(reading.std_m) ** 2
-        return self._update(z, z - self.x[0:2], H_GPS, R, cols=slice(0, 2))
+        return self._update(z, H_GPS, R, cols=slice(0, 2))
 
     @property
     def mapped(self) -> bool:
@@ -455,7 +455,7 @@ class EkfSlam(ExtendedKalmanFilter):
         if not self.structured:
             R_eff = self.landmark_noise(z, rpy_rad, R)
             y = _landmark_residual(z, self.landmark_prediction(rpy_rad))
-            return self._update(z, y, self.landmark_jacobian(rpy_rad), R_eff)
+            return self._update(z, self.landmark_jacobian(rpy_rad), R_eff, y=y)
         roll, pitch, yaw = rpy_rad
         status, d2, y, S = kernels.update_landmark(
             self.P, self.x, roll, pitch, yaw, z, self.R_landmark if R is None else R, self._sigma_a2,
@@ -491,10 +491,12 @@ class EkfSlam(ExtendedKalmanFilter):
         P[6:12, 6:12] = P_ll
         self._mapped = True
 
-    def _update(self, z: Array, y: Array, H: Array, R: Array, *, cols: slice | None = None) -> bool:
-        """One gated EKF update with residual ``y = z - h(x)`` and observation matrix ``H``.
+    def _update(self, z: Array, H: Array, R: Array, *, cols: slice | None = None,
+                y: Array | None = None) -> bool:
+        """One gated EKF update with observation matrix ``H``: of the state block ``cols`` that H selects
+        (residual ``z - x[cols]``), or of the landmark with its residual ``y = z - h(x)`` (reference path).
 
-        Structured: ``cols`` names the state components H selects, so ``P H^T`` is a column block of P.
+        Structured: the block update kernel (``P H^T`` is a column block of P).
         Reference: filterpy's ``update()`` with the dense H (Joseph form).
         """
         if self.structured:
@@ -502,6 +504,9 @@ class EkfSlam(ExtendedKalmanFilter):
             status, d2, y, S = kernels.update_block(self.P, self.x, cols.start, z, R,
                                                     self._threshold(z.shape[0]))
             return self._applied(status, d2, y, S)
+        if y is None:
+            assert cols is not None
+            y = z - self.x[cols]
         PHt = self.P @ H.T
         S = H @ PHt + R
         if not self._gate_accepts(y, S):

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
 from iauv.geometry import inv_T, make_T, pose_to_T, rot_x, transform_points
 from perception.markers import T_panel_marker
 from perception.modelled import ModelledPerception
+from perception.modelled_kernels import perturbed_pose, relative_pose
 from perception.panel import PanelDetector
 from perception.valve import T_panel_valve, valve_mark_points
 from vehicles.hal import DetectionKind
@@ -211,15 +213,11 @@ def test_jaw_marker_facing_the_camera_is_seen_and_facing_away_is_not(perception)
 
 
 def _random_T(rng: np.random.Generator) -> np.ndarray:
-    import cv2
-
     R, _ = cv2.Rodrigues(rng.normal(0.0, 1.0, 3))
     return make_T(R, rng.normal(0.0, 2.0, 3))
 
 
 def test_relative_pose_kernel_is_the_inverse_product():
-    from perception.modelled_kernels import relative_pose
-
     rng = np.random.default_rng(11)
     for _ in range(20):
         T_wa, T_ab, T_wc = (_random_T(rng) for _ in range(3))
@@ -227,10 +225,6 @@ def test_relative_pose_kernel_is_the_inverse_product():
 
 
 def test_perturbed_pose_kernel_turns_by_the_rodrigues_rotation_about_the_camera_axes():
-    import cv2
-
-    from perception.modelled_kernels import perturbed_pose
-
     rng = np.random.default_rng(12)
     for scale in (0.0, 1e-9, 0.01, 1.0):
         T = _random_T(rng)
