@@ -173,6 +173,13 @@ def _R_and_W(rpy_rad: ArrayLike) -> tuple[Array, Array, tuple[float, ...]]:
     return RW[0], RW[1], (cr, sr, cp, sp, cy, sy)
 
 
+def _angles(rpy_rad: ArrayLike) -> tuple[float, float, float]:
+    """Roll, pitch, yaw as Python floats for the kernels (whatever the caller's sequence holds, so that
+    integer angles do not make numba compile another version)."""
+    roll, pitch, yaw = rpy_rad
+    return float(roll), float(pitch), float(yaw)
+
+
 def _wrap(a: Array) -> Array:
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
@@ -223,7 +230,7 @@ def landmark_measurement(T_body_camera: Array, T_camera_panel: Array, covariance
     vehicle's path for every panel detection, by the compiled kernel
     :func:`estimators.ekf_kernels.landmark_measurement`). ``covariance`` None gives R None (the filter's
     default)."""
-    roll, pitch, yaw = rpy_vehicle_rad
+    roll, pitch, yaw = _angles(rpy_vehicle_rad)
     C = _ZERO6 if covariance is None else np.asarray(covariance, dtype=float)
     z, R = kernels.landmark_measurement(np.asarray(T_body_camera, dtype=float),
                                         np.asarray(T_camera_panel, dtype=float), C, roll, pitch, yaw)
@@ -332,7 +339,7 @@ class EkfSlam(ExtendedKalmanFilter):
         Q is nonzero only on the vehicle block: Q[0:6, 0:6] = G diag(Sigma_n, Sigma_a) G^T with
         G = [[Rot t^2/2, Ja], [I t, 0]] and Ja = d p_k / d rpy = -[Rot v t]x W (zero if the AHRS is exact).
         """
-        roll, pitch, yaw = rpy_rad
+        roll, pitch, yaw = _angles(rpy_rad)
         kernels.predict(self.P, self.x, roll, pitch, yaw, t, self._sigma_na2, self._ahrs_noise)
         self._count_step()
 
@@ -456,7 +463,7 @@ class EkfSlam(ExtendedKalmanFilter):
             R_eff = self.landmark_noise(z, rpy_rad, R)
             y = _landmark_residual(z, self.landmark_prediction(rpy_rad))
             return self._update(z, self.landmark_jacobian(rpy_rad), R_eff, y=y)
-        roll, pitch, yaw = rpy_rad
+        roll, pitch, yaw = _angles(rpy_rad)
         status, d2, y, S = kernels.update_landmark(
             self.P, self.x, roll, pitch, yaw, z, self.R_landmark if R is None else R, self._sigma_a2,
             self._ahrs_noise, self._threshold(6))

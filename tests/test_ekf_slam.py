@@ -646,3 +646,15 @@ def test_landmark_measurement_is_the_observation_and_its_noise_together():
         J = _numeric_jacobian(z_of, np.zeros(6))      # R is the detection's noise carried through z
         np.testing.assert_allclose(R, J @ C @ J.T, atol=1e-11)
         assert landmark_measurement(T_body_camera, T_camera_panel, None, rpy)[1] is None
+
+
+def test_attitude_given_as_a_list_of_integers_gives_the_same_filter_as_floats():
+    runs = []
+    for rpy in ([0, 0, 1], np.array([0.0, 0.0, 1.0])):
+        ekf = EkfSlam(STUB_AHRS_CONFIG, [1.0, 2.0, 3.0], 0.2, 0.0)
+        ekf.update_dvl(DvlReading(0.2, np.array([0.3, 0.0, 0.0]), 0.003), rpy)
+        ekf.predict_to(1.0, rpy)
+        runs.append((ekf.x.copy(), ekf.P.copy()))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert runs[0][0][0, 0] > 1.0 + 0.1       # it moved: 0.3 m/s along a heading of 1 rad
