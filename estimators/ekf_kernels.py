@@ -211,12 +211,12 @@ def update_landmark(P, x, roll, pitch, yaw, z, R, sigma_a2, ahrs_noise, gate):  
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
     # h_p = Rot^T (l_p - p), the predicted panel position in the body frame.
-    d0 = x[6, 0] - x[0, 0]
-    d1 = x[7, 0] - x[1, 0]
-    d2_ = x[8, 0] - x[2, 0]
+    dx = x[6, 0] - x[0, 0]
+    dy = x[7, 0] - x[1, 0]
+    dz = x[8, 0] - x[2, 0]
     hp = np.empty(3)
     for r in range(3):
-        hp[r] = Rot[0, r] * d0 + Rot[1, r] * d1 + Rot[2, r] * d2_
+        hp[r] = Rot[0, r] * dx + Rot[1, r] * dy + Rot[2, r] * dz
     y = np.empty((6, 1))
     for r in range(3):
         y[r, 0] = z[r, 0] - hp[r]
