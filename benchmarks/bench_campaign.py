@@ -10,9 +10,11 @@ about 0.1 s of one core, timing from the first completed run would count that ra
 rate.) A campaign of N runs takes about that start-up plus N / rate.
 
 ``campaign_scaling`` is the best of three 2-worker rates over the best of three 1-worker rates, measured
-alternately: the least disturbed campaign of each kind, as in the recorder benchmark. (From single
-campaigns it read anywhere from 1.9 to 3.3 on this 2-core machine, whose speed varies by a quarter from one
-campaign to the next; above 2 is impossible and only says that the 1-worker campaign was slowed down.)
+alternately: the least disturbed campaign of each kind, as in the recorder benchmark (from single
+campaigns it read anywhere from 1.9 to 3.3 on a 2-core machine whose speed varies by a quarter from one
+campaign to the next). It can exceed 2 for a reason of its own: a 1-worker campaign runs its trials in the
+calling process (no pool), where they took 10-24 % longer than the same trials in a spawned worker, and
+where the handling of each row (about 6 ms) is not overlapped with the next trial.
 """
 
 from __future__ import annotations
