@@ -177,7 +177,6 @@ class Intervention:
         self._reading: Any = self.arm.read_encoders()
         self._last_reading: Any = self._reading   # kept when the arm moves; what truth() reports from
         self.servo_updates = 0
-        self._T_panel_world: tuple[Array, Array] | None = None   # (T_world_panel, its inverse), cached
         self._stereo_camera: Any = None
         self._valve_detector: Any = None
         self._marker_detector: Any = None
@@ -195,11 +194,7 @@ class Intervention:
     def T_panel_body(self) -> Array:
         """The vehicle's true pose in P."""
         world = self._v.world
-        T_world_panel = world.T_world_panel          # a new array whenever the panel moves (a fault)
-        cached = self._T_panel_world
-        if cached is None or cached[0] is not T_world_panel:
-            cached = self._T_panel_world = (T_world_panel, inv_T(T_world_panel))
-        return cached[1] @ world.T_world_body()
+        return world.T_panel_world @ world.T_world_body()
 
     def T_panel_tool(self, T_P_body: Array | None = None) -> Array:
         """The tool point's true pose in P (z along the forearm)."""
@@ -209,7 +204,7 @@ class Intervention:
     def T_P_connector(self) -> Array:
         """The hot stab's true pose in P (origin at the receptacle's mouth when plugged, x along its axis)."""
         if self.connector_state == DROPPED and self._T_world_dropped is not None:
-            return inv_T(self._v.world.T_world_panel) @ self._T_world_dropped
+            return self._v.world.T_panel_world @ self._T_world_dropped
         if self.connector_held and self.connector_state == FREE and self._T_tool_conn is not None:
             return self.T_panel_tool() @ self._T_tool_conn
         return self._T_P_conn

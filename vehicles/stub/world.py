@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.errors import ScenarioError
-from iauv.geometry import Array, pose_to_T
+from iauv.geometry import Array, inv_T, pose_to_T
 from vehicles.hal import AhrsReading, DepthReading, DvlReading, GpsReading
 from vehicles.layout import T_world_panel as panel_T
 from vehicles.stub.config import StubConfig
@@ -87,6 +87,7 @@ class StubWorld:
         self._T_panel_base: Array = scenario.T_world_panel(panel_T(config.panel))
         self._panel = _panel_tuple(self._T_panel_base)
         self._T_panel = self._T_panel_base.copy()
+        self._T_panel_inv = inv_T(self._T_panel)
 
         self.params = config.params
         self._coef = coefficients(config.params)
@@ -150,6 +151,11 @@ class StubWorld:
     def T_world_panel(self) -> Array:
         """The true panel pose (changes while a ``panel_moved`` fault is active)."""
         return self._T_panel
+
+    @property
+    def T_panel_world(self) -> Array:
+        """The inverse of :attr:`T_world_panel` (world poses into the panel frame P), kept with it."""
+        return self._T_panel_inv
 
     @property
     def contact_wrench(self) -> Array:
@@ -294,6 +300,7 @@ class StubWorld:
         base = self._T_panel_base
         yaw0 = math.atan2(base[1, 0], base[0, 0])
         self._T_panel = pose_to_T(base[:3, 3] + dpos, [0.0, 0.0, yaw0 + dyaw])
+        self._T_panel_inv = inv_T(self._T_panel)
         self._panel = _panel_tuple(self._T_panel)
 
     def _run_schedule(self) -> None:
