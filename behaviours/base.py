@@ -42,11 +42,11 @@ import py_trees
 import pydantic
 from py_trees.common import Status
 
-from vehicles.hal import Event
+from iauv.vehicles.hal import Event
 
 if TYPE_CHECKING:
-    from executive.report import RunReport
-    from vehicles.hal import Vehicle
+    from iauv.executive.report import RunReport
+    from iauv.vehicles.hal import Vehicle
 
 _RUN_IDS = itertools.count(1)
 

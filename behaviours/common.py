@@ -27,8 +27,8 @@ from typing import Any
 from py_trees.common import Access, Status
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from behaviours.base import IauvBehaviour, MissionContext
-from executive.registry import register_behaviour
+from iauv.behaviours.base import IauvBehaviour, MissionContext
+from iauv.executive.registry import register_behaviour
 
 LOG = logging.getLogger("iauv.mission")
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")

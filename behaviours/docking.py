@@ -41,14 +41,14 @@ import numpy as np
 from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
-from behaviours.base import IauvBehaviour
-from controllers.approach import approach_command
-from controllers.config import ApproachParams, load_gains
-from executive.registry import register_behaviour
-from executive.report import Docking, HomingError
+from iauv.behaviours.base import IauvBehaviour
+from iauv.controllers.approach import approach_command
+from iauv.controllers.config import ApproachParams, load_gains
+from iauv.executive.registry import register_behaviour
+from iauv.executive.report import Docking, HomingError
 from iauv.geometry import Array, wrap_angle
-from vehicles.hal import DetectionKind, MotionRequest, Priority, RequestKind, axes_mask
-from vehicles.layout import load_layout
+from iauv.vehicles.hal import DetectionKind, MotionRequest, Priority, RequestKind, axes_mask
+from iauv.vehicles.layout import load_layout
 
 _LAYOUT = load_layout()
 _APPROACH = load_gains().approach

@@ -65,17 +65,16 @@ import numpy as np
 from py_trees.common import Access, Status
 from pydantic import BaseModel, ConfigDict, Field
 
-from behaviours.base import IauvBehaviour, MissionContext
-from behaviours.docking import VehicleBehaviour
-from controllers.resolved_rate import ResolvedRateController
-from executive.registry import register_behaviour
+from iauv.behaviours.base import IauvBehaviour, MissionContext
+from iauv.behaviours.docking import VehicleBehaviour
+from iauv.controllers.resolved_rate import ResolvedRateController
 from iauv.errors import ConfigError
+from iauv.executive.registry import register_behaviour
 from iauv.geometry import Array, inv_T
-from iauv.yamlsrc import load_yaml, validate
-from perception.markers import T_marker_connector, connector_from_marker
-from vehicles.arm_kinematics import N_JOINTS, ArmKinematics, UnreachableError, load_arm_config
-from vehicles.hal import DetectionKind, Priority, RequestKind
-from vehicles.layout import (
+from iauv.perception.markers import T_marker_connector, connector_from_marker
+from iauv.vehicles.arm_kinematics import N_JOINTS, ArmKinematics, UnreachableError, load_arm_config
+from iauv.vehicles.hal import DetectionKind, Priority, RequestKind
+from iauv.vehicles.layout import (
     CONFIG_DIR,
     Positive,
     Strict,
@@ -84,6 +83,7 @@ from vehicles.layout import (
     load_layout,
     load_panel,
 )
+from iauv.yamlsrc import load_yaml, validate
 
 LOG = logging.getLogger("iauv.mission")
 

@@ -16,12 +16,12 @@ import time
 
 import numpy as np
 
-from controllers.resolved_rate import ResolvedRateController
-from estimators.visual_servo import VisualServoJointEstimator, calibrate_T_base_camera
+from iauv.controllers.resolved_rate import ResolvedRateController
+from iauv.estimators.visual_servo import VisualServoJointEstimator, calibrate_T_base_camera
 from iauv.geometry import inv_T, pose_to_T, transform_points
-from vehicles.arm_kinematics import ArmKinematics, load_arm_config
-from vehicles.layout import T_body_arm_base, T_body_stereo, load_layout, load_panel
-from vehicles.stub.arm import StubArm
+from iauv.vehicles.arm_kinematics import ArmKinematics, load_arm_config
+from iauv.vehicles.layout import T_body_arm_base, T_body_stereo, load_layout, load_panel
+from iauv.vehicles.stub.arm import StubArm
 
 DT_S = 0.05
 MARKER_EVERY = 4

@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from executive.campaign import CampaignSpec, run_campaign
+from iauv.tools.campaign import CampaignSpec, run_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = CampaignSpec(mission=str(ROOT / "missions/dock.yaml"),

@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 
-from controllers.cascade import CascadeController
-from controllers.config import load_gains
-from vehicles.hal import MotionRequest, RequestKind, axes_mask
-from vehicles.params import load_vehicle_params
+from iauv.controllers.cascade import CascadeController
+from iauv.controllers.config import load_gains
+from iauv.vehicles.hal import MotionRequest, RequestKind, axes_mask
+from iauv.vehicles.params import load_vehicle_params
 
 N_UPDATES = 3000
 

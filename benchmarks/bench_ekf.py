@@ -14,10 +14,10 @@ import time
 
 import numpy as np
 
-from estimators.config import load_ekf_config
-from estimators.ekf_slam import EkfSlam, landmark_observation
+from iauv.estimators.config import load_ekf_config
+from iauv.estimators.ekf_slam import EkfSlam, landmark_observation
 from iauv.geometry import inv_T, pose_to_T
-from vehicles.hal import DvlReading
+from iauv.vehicles.hal import DvlReading
 
 CYCLES = 3000
 REPEATS = 5

@@ -23,14 +23,14 @@ import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import OneShotPolicy, ParallelPolicy, Status
 
-from behaviours.base import MissionContext
-from executive import registry
-from executive.builder import build_tree
-from executive.conditions import StateReader
-from executive.loader import load_mission
-from executive.model import NodeSpec
-from executive.report import RunReport
-from vehicles.hal import ArmState, NavigationEstimate
+from iauv.behaviours.base import MissionContext
+from iauv.executive import registry
+from iauv.executive.builder import build_tree
+from iauv.executive.conditions import StateReader
+from iauv.executive.loader import load_mission
+from iauv.executive.model import NodeSpec
+from iauv.executive.report import RunReport
+from iauv.vehicles.hal import ArmState, NavigationEstimate
 
 ROOT = Path(__file__).resolve().parent.parent
 TEST_MISSION = ROOT / "tests" / "data" / "missions" / "intervention.yaml"
@@ -165,7 +165,7 @@ def _setup():
     dock = ROOT / "missions" / "dock.yaml"
     if dock.is_file():
         try:
-            from vehicles.stub.vehicle import make_stub_vehicle
+            from iauv.vehicles.stub.vehicle import make_stub_vehicle
         except ModuleNotFoundError:
             make_stub_vehicle = None
         if make_stub_vehicle is not None:

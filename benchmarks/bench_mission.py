@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-import behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
-from executive.loader import load_mission
-from executive.runner import MissionRunner
-from vehicles.stub.vehicle import make_stub_vehicle
+import iauv.behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
+from iauv.executive.loader import load_mission
+from iauv.executive.runner import MissionRunner
+from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 TRITON = ROOT / "missions" / "triton.yaml"

@@ -20,10 +20,10 @@ import cv2
 import numpy as np
 
 from iauv.geometry import make_T, pose_to_T
-from perception.panel import PanelDetector, panel_roi
-from vehicles.layout import T_world_panel, load_layout, load_panel
-from vehicles.stub.camera_config import load_camera_config
-from vehicles.stub.front_camera import FrontCamera
+from iauv.perception.panel import PanelDetector, panel_roi
+from iauv.vehicles.layout import T_world_panel, load_layout, load_panel
+from iauv.vehicles.stub.camera_config import load_camera_config
+from iauv.vehicles.stub.front_camera import FrontCamera
 
 _N_VIEWS = 20
 _MIN_SECONDS = 1.5

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from executive.loader import load_mission
-from executive.recorder import RecordedRun
-from executive.replay import replay
-from executive.runner import MissionRunner
-from vehicles.stub.vehicle import make_stub_vehicle
+from iauv.executive.loader import load_mission
+from iauv.executive.runner import MissionRunner
+from iauv.tools.recorder import RecordedRun
+from iauv.tools.replay import replay
+from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSION = ROOT / "missions" / "dock.yaml"

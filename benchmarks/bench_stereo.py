@@ -15,12 +15,12 @@ import time
 import cv2
 import numpy as np
 
-from perception.markers import MarkerDetector
-from perception.valve import ValveDetector
-from vehicles.hal import DetectionKind
-from vehicles.layout import T_world_panel, docking_pose_in_panel, load_layout, load_panel
-from vehicles.stub.camera_config import load_camera_config
-from vehicles.stub.stereo_camera import StereoCamera, StereoScene, repeatability_mm, static_test
+from iauv.perception.markers import MarkerDetector
+from iauv.perception.valve import ValveDetector
+from iauv.vehicles.hal import DetectionKind
+from iauv.vehicles.layout import T_world_panel, docking_pose_in_panel, load_layout, load_panel
+from iauv.vehicles.stub.camera_config import load_camera_config
+from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene, repeatability_mm, static_test
 
 SEED = 2014
 N_IMAGES = 8          # distinct noisy renders cycled through while timing

@@ -13,10 +13,10 @@ import time
 
 import numpy as np
 
-from vehicles.stub.config import load_stub_config
-from vehicles.stub.dynamics import RigidBodyState
-from vehicles.stub.scenario import parse_scenario
-from vehicles.stub.world import StubWorld
+from iauv.vehicles.stub.config import load_stub_config
+from iauv.vehicles.stub.dynamics import RigidBodyState
+from iauv.vehicles.stub.scenario import parse_scenario
+from iauv.vehicles.stub.world import StubWorld
 
 STEPS = 5000
 REPEATS = 3

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array
-from vehicles.params import VehicleParams
+from iauv.vehicles.params import VehicleParams
 
 
 def thrust_to_setpoint(thrust_n: ArrayLike, max_thrust_n: ArrayLike) -> Array:

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from controllers.config import ApproachParams, load_gains
+from iauv.controllers.config import ApproachParams, load_gains
 from iauv.geometry import wrap_angle
 
 

@@ -58,9 +58,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from controllers.allocation import ThrusterAllocator
-from controllers.config import ControllerGains, PidGains, load_gains
-from controllers.merge import (
+from iauv.controllers.allocation import ThrusterAllocator
+from iauv.controllers.config import ControllerGains, PidGains, load_gains
+from iauv.controllers.merge import (
     ControlMode,
     MergedCommand,
     RequestConflictError,
@@ -68,10 +68,10 @@ from controllers.merge import (
     find_conflicts,
     merge_requests,
 )
-from controllers.pid import PID
+from iauv.controllers.pid import PID
 from iauv.geometry import Array, rotation_rows, wrap_angle
-from vehicles.hal import MotionRequest, NavigationEstimate, RequestKind
-from vehicles.params import VehicleParams, load_vehicle_params
+from iauv.vehicles.hal import MotionRequest, NavigationEstimate, RequestKind
+from iauv.vehicles.params import VehicleParams, load_vehicle_params
 
 CONTROLLED_DOFS = (0, 1, 2, 5)     # x/u, y/v, z/w, yaw/r; roll and pitch are passive
 LINEAR_DOFS = (0, 1, 2)

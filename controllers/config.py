@@ -21,8 +21,8 @@ import numpy as np
 from pydantic import Field
 
 from iauv.geometry import Array
+from iauv.vehicles.layout import Positive, Strict
 from iauv.yamlsrc import config_loader
-from vehicles.layout import Positive, Strict
 
 DEFAULT_GAINS_PATH = Path(__file__).parent / "gains.yaml"
 

@@ -39,9 +39,9 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from controllers.config import load_gains
+from iauv.controllers.config import load_gains
 from iauv.geometry import wrap_angle
-from vehicles.hal import DOF_NAMES, MotionRequest, Priority, RequestKind, axes_mask
+from iauv.vehicles.hal import DOF_NAMES, MotionRequest, Priority, RequestKind, axes_mask
 
 ANGULAR_DOFS = (3, 4, 5)
 

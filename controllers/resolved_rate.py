@@ -44,7 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array
-from vehicles.arm_kinematics import N_JOINTS, ArmKinematics, ResolvedRateConfig
+from iauv.vehicles.arm_kinematics import N_JOINTS, ArmKinematics, ResolvedRateConfig
 
 POSITION_JOINTS = 3   # joints 1-3 place the tool point; joint 4 turns about the forearm axis
 

@@ -15,8 +15,8 @@ from typing import Annotated
 
 from pydantic import Field
 
+from iauv.vehicles.layout import Positive, Strict
 from iauv.yamlsrc import config_loader
-from vehicles.layout import Positive, Strict
 
 EKF_CONFIG_PATH = Path(__file__).parent / "ekf.yaml"
 

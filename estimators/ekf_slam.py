@@ -94,10 +94,10 @@ from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike
 from scipy.stats import chi2
 
-from estimators import ekf_kernels as kernels
-from estimators.config import EkfConfig
+from iauv.estimators import ekf_kernels as kernels
+from iauv.estimators.config import EkfConfig
 from iauv.geometry import Array, R_to_rpy, rpy_to_R, wrap_angle
-from vehicles.hal import (
+from iauv.vehicles.hal import (
     DepthReading,
     DvlReading,
     GpsReading,

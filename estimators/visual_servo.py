@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array, inv_T, wrap_angle
-from vehicles.arm_kinematics import N_JOINTS, ArmKinematics, UnreachableError
+from iauv.vehicles.arm_kinematics import N_JOINTS, ArmKinematics, UnreachableError
 
 
 def calibrate_T_base_camera(T_camera_marker: ArrayLike, q: ArrayLike, kin: ArmKinematics,

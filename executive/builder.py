@@ -30,10 +30,10 @@ from py_trees import composites, decorators
 from py_trees.behaviour import Behaviour
 from py_trees.common import OneShotPolicy, ParallelPolicy
 
-from behaviours.base import BehaviourFactory, MissionContext
-from executive import registry
-from executive.model import Mission, NodeSpec
-from executive.nodes import (
+from iauv.behaviours.base import BehaviourFactory, MissionContext
+from iauv.executive import registry
+from iauv.executive.model import Mission, NodeSpec
+from iauv.executive.nodes import (
     ConditionNode,
     FailureGate,
     GuardNode,

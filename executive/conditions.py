@@ -43,10 +43,10 @@ from typing import TYPE_CHECKING, Any
 
 from py_trees.common import Access, Status
 
-from vehicles.hal import DetectionKind
+from iauv.vehicles.hal import DetectionKind
 
 if TYPE_CHECKING:
-    from behaviours.base import MissionContext
+    from iauv.behaviours.base import MissionContext
 
 OPS: dict[str, Callable[[Any, Any], bool]] = {
     "==": operator.eq, "!=": operator.ne, "<": operator.lt, "<=": operator.le, ">": operator.gt,

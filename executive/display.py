@@ -14,10 +14,10 @@ import numpy as np
 import py_trees
 from py_trees.behaviour import Behaviour
 
-from behaviours.base import MissionContext
-from executive.builder import BuiltTree, build_tree
-from executive.model import Mission
-from executive.report import RunReport
+from iauv.behaviours.base import MissionContext
+from iauv.executive.builder import BuiltTree, build_tree
+from iauv.executive.model import Mission
+from iauv.executive.report import RunReport
 
 FORMATS = ("ascii", "unicode", "dot", "svg")
 

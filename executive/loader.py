@@ -28,9 +28,10 @@ from typing import Any
 
 import pydantic
 
-from executive import registry
-from executive.conditions import AllOf, AnyOf, Comparison, Condition, Not, check_comparison
-from executive.model import (
+from iauv.errors import MissionError
+from iauv.executive import registry
+from iauv.executive.conditions import AllOf, AnyOf, Comparison, Condition, Not, check_comparison
+from iauv.executive.model import (
     BODY_MODELS,
     COMMON_KEYS,
     CONSTRUCTS,
@@ -44,7 +45,6 @@ from executive.model import (
     describe_validation_error,
     first_error,
 )
-from iauv.errors import MissionError
 from iauv.yamlsrc import SourcedYaml, load_yaml, parse_yaml
 
 _REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)$")

@@ -35,7 +35,7 @@ from typing import Annotated, Any, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
-from executive.conditions import Condition
+from iauv.executive.conditions import Condition
 
 NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*$"
 REASON_PATTERN = r"^[A-Z][A-Z0-9_]*$"
@@ -186,7 +186,7 @@ def _node_ref() -> dict:
 
 def mission_json_schema() -> dict:
     """A JSON Schema (2020-12) of mission and library files, with every registered behaviour's parameters."""
-    from executive import registry
+    from iauv.executive import registry
 
     defs: dict[str, Any] = {}
     kinds: dict[str, dict] = {}

@@ -32,8 +32,8 @@ from py_trees.common import Access, Status
 from py_trees.composites import Composite, Selector
 from py_trees.decorators import Decorator, Retry
 
-from behaviours.base import MissionContext
-from executive.conditions import Condition, StateReader, describe
+from iauv.behaviours.base import MissionContext
+from iauv.executive.conditions import Condition, StateReader, describe
 
 
 class RetryNode(Retry):

@@ -21,10 +21,12 @@ from typing import TypeVar
 
 import pydantic
 
-from behaviours.base import IauvBehaviour
+from iauv.behaviours.base import IauvBehaviour
 
 #: Modules whose behaviours are registered by importing them.
-BUILTIN_MODULES: tuple[str, ...] = ("behaviours.common", "behaviours.docking", "behaviours.manipulation")
+BUILTIN_MODULES: tuple[str, ...] = (
+    "iauv.behaviours.common", "iauv.behaviours.docking", "iauv.behaviours.manipulation",
+)
 
 #: Keys a behaviour may not be called because the mission language uses them.
 RESERVED_NAMES = frozenset({

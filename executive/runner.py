@@ -34,15 +34,15 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 from pydantic import Field
 
-from behaviours.base import BehaviourFactory, MissionContext
-from executive.builder import BuiltTree, build_tree
-from executive.model import Mission
-from executive.nodes import halt
-from executive.report import Phase, RunReport, json_safe
+from iauv.behaviours.base import BehaviourFactory, MissionContext
 from iauv.errors import ConfigError
+from iauv.executive.builder import BuiltTree, build_tree
+from iauv.executive.model import Mission
+from iauv.executive.nodes import halt
+from iauv.executive.report import Phase, RunReport, json_safe
+from iauv.vehicles.hal import VehicleEvent
+from iauv.vehicles.layout import Strict
 from iauv.yamlsrc import load_model
-from vehicles.hal import VehicleEvent
-from vehicles.layout import Strict
 
 CONFIG_FILE = Path(__file__).parent / "config" / "runner.yaml"
 

@@ -35,10 +35,10 @@ from numpy.typing import ArrayLike
 from pydantic import Field
 
 from iauv.geometry import Array, inv_T, make_T
-from perception.stereo import project
-from perception.valve import T_panel_valve
-from vehicles.hal import Detection, DetectionKind
-from vehicles.layout import PanelConfig, Positive, Strict
+from iauv.perception.stereo import project
+from iauv.perception.valve import T_panel_valve
+from iauv.vehicles.hal import Detection, DetectionKind
+from iauv.vehicles.layout import PanelConfig, Positive, Strict
 
 # Rotation of the panel marker's frame in P: x = P y, y = -P z, z = -P x (facing the vehicle).
 R_PANEL_MARKER: Array = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])

@@ -59,11 +59,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 from pydantic import Field
 
-from estimators.rigid_transform import DegeneratePointsError, rigid_transform
+from iauv.estimators.rigid_transform import DegeneratePointsError, rigid_transform
 from iauv.geometry import Array, inv_T, make_T, rot_x, wrap_angle
-from perception.stereo import disparity_range_px, stereo_pairs_ok, triangulate
-from vehicles.hal import Detection, DetectionKind
-from vehicles.layout import PanelConfig, Positive, Strict, T_body_stereo, Valve, load_layout
+from iauv.perception.stereo import disparity_range_px, stereo_pairs_ok, triangulate
+from iauv.vehicles.hal import Detection, DetectionKind
+from iauv.vehicles.layout import PanelConfig, Positive, Strict, T_body_stereo, Valve, load_layout
 
 # The three painted ends, as angles about the valve axis from the handle's 0 direction (P y at angle 0).
 MARK_ANGLES_RAD = (0.0, math.pi / 2, math.pi)

@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 
 from iauv.errors import ConfigError
 from iauv.geometry import inv_T, transform_points
-from vehicles.arm_kinematics import ArmKinematics, UnreachableError, load_arm_config
-from vehicles.layout import CONFIG_DIR, T_body_arm_base, load_layout, load_panel
+from iauv.vehicles.arm_kinematics import ArmKinematics, UnreachableError, load_arm_config
+from iauv.vehicles.layout import CONFIG_DIR, T_body_arm_base, load_layout, load_panel
 
 CFG = load_arm_config()
 KIN = ArmKinematics(CFG)

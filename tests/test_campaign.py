@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from executive import cli
-from executive.campaign import (
+from iauv.tools import cli
+from iauv.tools.campaign import (
     COLUMNS,
     CampaignSpec,
     campaign_statistics,
@@ -169,7 +169,7 @@ def test_a_directory_in_use_by_a_running_campaign_is_refused(tmp_path, capsys) -
 
 
 def test_panel_in_view_needs_the_whole_textured_panel_inside_the_front_image() -> None:
-    from executive.campaign import panel_in_view
+    from iauv.tools.campaign import panel_in_view
 
     def start(x, y=0.0, z=0.0, yaw=0.0):
         return {"start_x_m": x, "start_y_m": y, "start_z_m": z, "start_yaw_rad": yaw}

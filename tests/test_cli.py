@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from test_runner import FakeVehicle
 
-from executive import cli
-from executive.registry import behaviours
+from iauv.executive.registry import behaviours
+from iauv.tools import cli
 
 DATA = Path(__file__).parent / "data" / "missions"
 BASIC = str(DATA / "basic.yaml")
@@ -156,11 +156,11 @@ def test_schema_prints_a_json_schema(capsys):
 
 def test_python_dash_m_executive_is_the_command_line():
     done = subprocess.run(
-        [sys.executable, "-m", "executive", "check", BASIC], capture_output=True, text=True, check=False
+        [sys.executable, "-m", "iauv", "check", BASIC], capture_output=True, text=True, check=False
     )
     assert done.returncode == 0 and "ok" in done.stdout
     done = subprocess.run(
-        [sys.executable, "-m", "executive", "check", "missing.yaml"],
+        [sys.executable, "-m", "iauv", "check", "missing.yaml"],
         capture_output=True,
         text=True,
         check=False,
@@ -176,7 +176,7 @@ def test_default_mission_prefers_triton_then_dock(tmp_path, monkeypatch):
 
 
 def test_run_on_the_stub_vehicle_stops_at_the_timeout_and_leaves_the_vehicle_safe(capsys):
-    pytest.importorskip("vehicles.stub.vehicle")
+    pytest.importorskip("iauv.vehicles.stub.vehicle")
     code = cli.main(
         [
             "run",
@@ -199,7 +199,7 @@ def test_run_on_the_stub_vehicle_stops_at_the_timeout_and_leaves_the_vehicle_saf
 
 
 def test_run_with_a_malformed_scenario_exits_2_with_one_line(tmp_path, capsys):
-    pytest.importorskip("vehicles.stub.vehicle")
+    pytest.importorskip("iauv.vehicles.stub.vehicle")
     scenario = tmp_path / "s.yaml"
     scenario.write_text("no_such_key: 1\n")
     assert cli.main(["run", BASIC, "--scenario", str(scenario), "--quiet"]) == 2

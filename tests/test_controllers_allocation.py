@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers.allocation import ThrusterAllocator, setpoint_to_thrust, thrust_to_setpoint
-from vehicles.params import load_vehicle_params
+from iauv.controllers.allocation import ThrusterAllocator, setpoint_to_thrust, thrust_to_setpoint
+from iauv.vehicles.params import load_vehicle_params
 
 
 @pytest.fixture(scope="module")

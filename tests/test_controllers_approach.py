@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from controllers.approach import (
+from iauv.controllers.approach import (
     approach_command,
     approach_surge,
     heading_error,
@@ -14,7 +14,7 @@ from controllers.approach import (
     horizontal_distance,
     waypoint_reached,
 )
-from controllers.config import load_gains
+from iauv.controllers.config import load_gains
 
 
 @pytest.mark.parametrize("waypoint, bearing", [

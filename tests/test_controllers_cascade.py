@@ -10,13 +10,13 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from controllers.cascade import CascadeController
-from controllers.config import DEFAULT_GAINS_PATH, load_gains
-from controllers.merge import ControlMode, RequestConflictError
-from controllers.pid import PID
+from iauv.controllers.cascade import CascadeController
+from iauv.controllers.config import DEFAULT_GAINS_PATH, load_gains
+from iauv.controllers.merge import ControlMode, RequestConflictError
+from iauv.controllers.pid import PID
 from iauv.errors import ConfigError
-from vehicles.hal import MotionRequest, Priority, RequestKind, axes_mask
-from vehicles.params import load_vehicle_params
+from iauv.vehicles.hal import MotionRequest, Priority, RequestKind, axes_mask
+from iauv.vehicles.params import load_vehicle_params
 
 X, Y, Z, ROLL, PITCH, YAW = range(6)
 AT_REST = ([0.0, 0.0, 5.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
@@ -166,7 +166,7 @@ def test_a_renewal_with_a_new_goal_replaces_the_old_request_instead_of_conflicti
 def test_the_command_in_force_is_always_the_merge_of_the_active_requests(ctl):
     # The controller reuses its last merge while renewals ask for the same thing; whatever the sequence of
     # renewals, changes and expiries, what it acts on must equal a fresh merge of the requests in force.
-    from controllers.merge import merge_requests
+    from iauv.controllers.merge import merge_requests
 
     rng = np.random.default_rng(3)
     kinds = [(RequestKind.POSE, ("z", "yaw")), (RequestKind.TWIST, ("x",)), (RequestKind.WRENCH, ("y",))]
@@ -276,7 +276,8 @@ def test_going_idle_resets_the_loops(ctl):
 
 # ---- closed loop on the stub's dynamics ------------------------------------------------------------------
 
-dynamics = pytest.importorskip("vehicles.stub.dynamics", reason="the stub's dynamics module is not available")
+dynamics = pytest.importorskip("iauv.vehicles.stub.dynamics",
+                               reason="the stub's dynamics module is not available")
 
 CONTROL_DT_S = 0.1
 PHYSICS_DT_S = 0.02
@@ -420,7 +421,7 @@ def test_loops_stay_calm_with_navigation_latency_and_sensor_noise():
 
 
 def test_paper_approach_law_drives_the_vehicle_to_the_approach_waypoint():
-    from controllers.approach import approach_command, waypoint_reached
+    from iauv.controllers.approach import approach_command, waypoint_reached
 
     params = load_vehicle_params()
     ctl = CascadeController(load_gains(), params)
@@ -447,7 +448,7 @@ def test_paper_approach_law_drives_the_vehicle_to_the_approach_waypoint():
 
 
 def test_update_from_a_navigation_estimate_matches_update_with_its_fields():
-    from vehicles.hal import NavigationEstimate
+    from iauv.vehicles.hal import NavigationEstimate
 
     nav = NavigationEstimate(t_s=2.0, position_m=np.array([0.0, 0.0, 4.0]), rpy_rad=np.zeros(3),
                              velocity_mps=np.array([0.1, 0.0, 0.0]), angular_velocity_radps=np.zeros(3),

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controllers.merge import ControlMode, RequestConflictError, find_conflicts, merge_requests
-from vehicles.hal import MotionRequest, Priority, RequestKind, axes_mask
+from iauv.controllers.merge import ControlMode, RequestConflictError, find_conflicts, merge_requests
+from iauv.vehicles.hal import MotionRequest, Priority, RequestKind, axes_mask
 
 X, Y, Z, ROLL, PITCH, YAW = range(6)
 
@@ -191,8 +191,8 @@ def test_merging_does_not_depend_on_the_order_requests_arrived_in(requests, rnd)
 
 
 def test_make_request_stamps_now_and_takes_the_configured_expiry():
-    from controllers.config import load_gains
-    from controllers.merge import make_request
+    from iauv.controllers.config import load_gains
+    from iauv.controllers.merge import make_request
 
     r = make_request(RequestKind.POSE, (1, 2, 3, 0, 0, 0.5), ["z", "yaw"], "approach", now_s=7.5,
                      priority=Priority.SAFETY)

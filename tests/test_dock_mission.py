@@ -11,7 +11,7 @@ import math
 
 import pytest
 
-from executive.cli import main
+from iauv.tools.cli import main
 
 DOCK = "missions/dock.yaml"
 TANK_CURRENT = "vehicles/stub/scenarios/tank_current.yaml"

@@ -16,8 +16,9 @@ import pytest
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
-from estimators.config import EKF_CONFIG_PATH, EkfConfig, load_ekf_config
-from estimators.ekf_slam import (
+from iauv.errors import ConfigError
+from iauv.estimators.config import EKF_CONFIG_PATH, EkfConfig, load_ekf_config
+from iauv.estimators.ekf_slam import (
     EkfSlam,
     landmark_measurement,
     landmark_observation,
@@ -25,13 +26,12 @@ from estimators.ekf_slam import (
     rpy_rates_to_world,
     world_to_rpy_rates,
 )
-from iauv.errors import ConfigError
 from iauv.geometry import R_to_rpy, inv_T, make_T, pose_to_T, rpy_to_R, wrap_angle
-from vehicles.hal import DepthReading, DvlReading, GpsReading, LandmarkEstimate, NavigationEstimate
-from vehicles.stub.config import load_stub_config
-from vehicles.stub.dynamics import RigidBodyState
-from vehicles.stub.scenario import Scenario
-from vehicles.stub.world import StubWorld
+from iauv.vehicles.hal import DepthReading, DvlReading, GpsReading, LandmarkEstimate, NavigationEstimate
+from iauv.vehicles.stub.config import load_stub_config
+from iauv.vehicles.stub.dynamics import RigidBodyState
+from iauv.vehicles.stub.scenario import Scenario
+from iauv.vehicles.stub.world import StubWorld
 
 CONFIG = load_ekf_config()
 # The filter's AHRS noise set to the stub's (roll/pitch 0.1 deg, yaw 0.5 deg; vehicles/config/sensors.yaml).

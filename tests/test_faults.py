@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from py_trees.common import Status
 
-from executive.faults import ALIASES, FaultInjector, make_fault
-from executive.loader import parse_mission
-from executive.recorder import RecordedRun
 from iauv.errors import ScenarioError
-from vehicles.stub.scenario import FAULT_KINDS, load_scenario
-from vehicles.stub.vehicle import make_stub_vehicle
+from iauv.executive.loader import parse_mission
+from iauv.tools.faults import ALIASES, FaultInjector, make_fault
+from iauv.tools.recorder import RecordedRun
+from iauv.vehicles.stub.scenario import FAULT_KINDS, load_scenario
+from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 WAITS = """\
 mission: waits
@@ -188,7 +188,7 @@ def test_iauv_run_fires_the_scenarios_node_triggered_faults_without_a_log(tmp_pa
     import json
     from pathlib import Path
 
-    from executive import cli
+    from iauv.tools import cli
 
     root = Path(__file__).resolve().parents[1]
     summary = tmp_path / "summary.json"

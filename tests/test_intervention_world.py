@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from behaviours.manipulation import joint_rates
+from iauv.behaviours.manipulation import joint_rates
 from iauv.geometry import inv_T
-from vehicles.hal import DetectionKind, MotionRequest, RequestKind, axes_mask
-from vehicles.layout import load_panel
-from vehicles.stub.arm import ArmNotAtLimitsError
-from vehicles.stub.scenario import Fault
-from vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
+from iauv.vehicles.hal import DetectionKind, MotionRequest, RequestKind, axes_mask
+from iauv.vehicles.layout import load_panel
+from iauv.vehicles.stub.arm import ArmNotAtLimitsError
+from iauv.vehicles.stub.scenario import Fault
+from iauv.vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
 
 DATA = Path(__file__).parent / "data" / "scenarios"
 DOCKED = DATA / "docked.yaml"
@@ -312,7 +312,7 @@ def test_modelled_valve_detection_reports_the_turned_angle():
 
 
 def test_images_mode_finds_the_valve_the_panel_marker_and_the_jaw_marker():
-    from perception.markers import T_panel_marker
+    from iauv.perception.markers import T_panel_marker
 
     vehicle = make_stub_vehicle(1, DOCKED, perception="images")
     vehicle.perception.enable(DetectionKind.PANEL, False)     # no front-camera rendering: faster

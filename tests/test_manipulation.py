@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import behaviours.manipulation as manipulation  # registers the behaviours
-from executive import registry
-from executive.loader import load_mission
-from executive.runner import MissionRunner, RunResult
-from vehicles.arm_kinematics import load_arm_config
-from vehicles.hal import DetectionKind
-from vehicles.stub.scenario import Fault
-from vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
+import iauv.behaviours.manipulation as manipulation  # registers the behaviours
+from iauv.executive import registry
+from iauv.executive.loader import load_mission
+from iauv.executive.runner import MissionRunner, RunResult
+from iauv.vehicles.arm_kinematics import load_arm_config
+from iauv.vehicles.hal import DetectionKind
+from iauv.vehicles.stub.scenario import Fault
+from iauv.vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
 
 DATA = Path(__file__).parent / "data"
 DOCKED = DATA / "scenarios" / "docked.yaml"

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from iauv.geometry import Array, inv_T, make_T, pose_to_T, rot_x, rot_y
-from perception.markers import (
+from iauv.perception.markers import (
     MarkerDetector,
     T_marker_connector,
     T_panel_connector,
@@ -17,12 +17,12 @@ from perception.markers import (
     connector_from_valve,
     valve_from_connector,
 )
-from perception.valve import T_panel_valve, ValveDetector
-from vehicles.hal import DetectionKind
-from vehicles.layout import T_world_panel as panel_in_world
-from vehicles.layout import docking_pose_in_panel, load_layout, load_panel
-from vehicles.stub.camera_config import load_camera_config
-from vehicles.stub.stereo_camera import StereoCamera, StereoScene
+from iauv.perception.valve import T_panel_valve, ValveDetector
+from iauv.vehicles.hal import DetectionKind
+from iauv.vehicles.layout import T_world_panel as panel_in_world
+from iauv.vehicles.layout import docking_pose_in_panel, load_layout, load_panel
+from iauv.vehicles.stub.camera_config import load_camera_config
+from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene
 
 PANEL = load_panel()
 LAYOUT = load_layout()

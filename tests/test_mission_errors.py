@@ -11,9 +11,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from executive.cli import main
-from executive.loader import load_mission, parse_mission
 from iauv.errors import MissionError
+from iauv.executive.loader import load_mission, parse_mission
+from iauv.tools.cli import main
 
 SUB = "subtrees:\n  s:\n    parameters: {a: {type: int}}\n    tree: {succeed: }\n"
 

@@ -11,9 +11,9 @@ import importlib.metadata
 
 import numpy as np
 
-_ENTRY_POINT = any(ep.value == "executive.pytest_plugin"
+_ENTRY_POINT = any(ep.value == "iauv.tools.pytest_plugin"
                    for ep in importlib.metadata.entry_points(group="pytest11"))
-pytest_plugins = [] if _ENTRY_POINT else ["executive.pytest_plugin"]
+pytest_plugins = [] if _ENTRY_POINT else ["iauv.tools.pytest_plugin"]
 
 DOCK = "missions/dock.yaml"
 

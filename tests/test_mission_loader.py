@@ -12,12 +12,12 @@ import pytest
 import yaml
 from test_runner import FakeVehicle
 
-from executive import registry
-from executive.cli import bundled_missions_dir
-from executive.loader import load_mission, parse_mission
-from executive.model import mission_json_schema
-from executive.runner import MissionRunner
 from iauv.errors import MissionError
+from iauv.executive import registry
+from iauv.executive.loader import load_mission, parse_mission
+from iauv.executive.model import mission_json_schema
+from iauv.executive.runner import MissionRunner
+from iauv.tools.cli import bundled_missions_dir
 
 DATA = Path(__file__).parent / "data" / "missions"
 
@@ -175,7 +175,7 @@ def test_register_behaviour_makes_a_class_usable_in_missions(fresh_registry):
     from py_trees.common import Status
     from pydantic import BaseModel, ConfigDict, Field
 
-    from behaviours.base import IauvBehaviour
+    from iauv.behaviours.base import IauvBehaviour
 
     @fresh_registry.register_behaviour("count_up")
     class CountUp(IauvBehaviour):
@@ -210,7 +210,7 @@ def test_register_behaviour_makes_a_class_usable_in_missions(fresh_registry):
     ],
 )
 def test_register_behaviour_rejects_bad_registrations(fresh_registry, name, make, error):
-    from behaviours.base import IauvBehaviour
+    from iauv.behaviours.base import IauvBehaviour
 
     classes = {
         "good": type("Good", (IauvBehaviour,), {}),
@@ -225,7 +225,8 @@ def test_builtin_module_not_written_yet_is_skipped_but_a_broken_one_raises(
     fresh_registry, monkeypatch, tmp_path
 ):
     monkeypatch.setattr(registry, "_loaded", False)
-    monkeypatch.setattr(registry, "BUILTIN_MODULES", ("behaviours.common", "behaviours.not_written_yet"))
+    monkeypatch.setattr(registry, "BUILTIN_MODULES",
+                        ("iauv.behaviours.common", "iauv.behaviours.not_written_yet"))
     assert "wait" in registry.behaviours()
     (tmp_path / "iauv_test_broken_behaviours.py").write_text("import iauv_test_missing_dependency\n")
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -236,9 +237,9 @@ def test_builtin_module_not_written_yet_is_skipped_but_a_broken_one_raises(
 
 
 def test_a_behaviour_ticked_without_a_vehicle_is_a_clear_error():
-    from behaviours.base import MissionContext
-    from behaviours.common import StopVehicle
-    from executive.report import RunReport
+    from iauv.behaviours.base import MissionContext
+    from iauv.behaviours.common import StopVehicle
+    from iauv.executive.report import RunReport
 
     node = StopVehicle(
         "stop", StopVehicle.Params(), MissionContext(None, np.random.default_rng(0), RunReport())

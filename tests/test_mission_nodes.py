@@ -8,10 +8,10 @@ import pytest
 from py_trees.common import Access, Status
 from test_runner import FakeVehicle
 
-from behaviours.base import MissionContext
-from executive.builder import build_tree
-from executive.loader import parse_mission
-from executive.report import RunReport
+from iauv.behaviours.base import MissionContext
+from iauv.executive.builder import build_tree
+from iauv.executive.loader import parse_mission
+from iauv.executive.report import RunReport
 
 S, F, R = Status.SUCCESS, Status.FAILURE, Status.RUNNING
 LEAF = {S: "{succeed: }", F: "{fail: {reason: BROKEN}}", R: "{idle: }"}

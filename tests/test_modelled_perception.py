@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 
 from iauv.geometry import inv_T, make_T, pose_to_T, rot_x, transform_points
-from perception.markers import T_panel_marker
-from perception.modelled import ModelledPerception
-from perception.modelled_kernels import perturbed_pose, relative_pose
-from perception.panel import PanelDetector
-from perception.valve import T_panel_valve, valve_mark_points
-from vehicles.hal import DetectionKind
-from vehicles.layout import T_body_stereo, T_world_panel, docking_pose_in_panel, load_layout, load_panel
-from vehicles.stub.camera_config import load_camera_config
-from vehicles.stub.front_camera import FrontCamera
+from iauv.perception.markers import T_panel_marker
+from iauv.perception.modelled import ModelledPerception
+from iauv.perception.modelled_kernels import perturbed_pose, relative_pose
+from iauv.perception.panel import PanelDetector
+from iauv.perception.valve import T_panel_valve, valve_mark_points
+from iauv.vehicles.hal import DetectionKind
+from iauv.vehicles.layout import T_body_stereo, T_world_panel, docking_pose_in_panel, load_layout, load_panel
+from iauv.vehicles.stub.camera_config import load_camera_config
+from iauv.vehicles.stub.front_camera import FrontCamera
 
 CFG = load_camera_config()
 PANEL = load_panel()

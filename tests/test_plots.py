@@ -10,10 +10,11 @@ import pytest
 
 pytest.importorskip("matplotlib", reason="matplotlib (optional extra) not installed")
 
-from executive import cli  # noqa: E402
-from executive.campaign import COLUMNS  # noqa: E402
-from executive.loader import load_mission  # noqa: E402
-from executive.plots import (  # noqa: E402
+from iauv.executive.loader import load_mission  # noqa: E402
+from iauv.executive.runner import MissionRunner  # noqa: E402
+from iauv.tools import cli  # noqa: E402
+from iauv.tools.campaign import COLUMNS  # noqa: E402
+from iauv.tools.plots import (  # noqa: E402
     Trajectory,
     TrajectoryObserver,
     campaign_figures,
@@ -23,8 +24,7 @@ from executive.plots import (  # noqa: E402
     static_test_figure,
     trajectory_from_log,
 )
-from executive.runner import MissionRunner  # noqa: E402
-from vehicles.stub.vehicle import make_stub_vehicle  # noqa: E402
+from iauv.vehicles.stub.vehicle import make_stub_vehicle  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "missions" / "dock.yaml"
@@ -125,7 +125,7 @@ def test_end_effector_figure_is_drawn_when_the_arm_moved(tmp_path: Path) -> None
 
 
 def test_static_test_figure_from_the_stereo_static_test(tmp_path: Path) -> None:
-    from vehicles.stub.stereo_camera import static_test
+    from iauv.vehicles.stub.stereo_camera import static_test
 
     result = static_test(np.random.default_rng(0), duration_s=1.0)
     assert result["valve"].shape[0] > 0 and result["marker"].shape[0] > 0
@@ -133,7 +133,7 @@ def test_static_test_figure_from_the_stereo_static_test(tmp_path: Path) -> None:
 
 
 def test_log_trajectory_equals_the_observer_trajectory_of_the_same_run(observed_run, tmp_path) -> None:
-    recorder = pytest.importorskip("executive.recorder", reason="the run recorder is not installed")
+    recorder = pytest.importorskip("iauv.tools.recorder", reason="the run recorder is not installed")
     seed = 3
     log = tmp_path / "dock.mcap"
     run = recorder.RecordedRun(load_mission(MISSION), make_stub_vehicle(seed, str(SCENARIO)),

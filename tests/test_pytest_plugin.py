@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-_ENTRY_POINT = any(ep.value == "executive.pytest_plugin"
+_ENTRY_POINT = any(ep.value == "iauv.tools.pytest_plugin"
                    for ep in importlib.metadata.entry_points(group="pytest11"))
-pytest_plugins = ["pytester"] + ([] if _ENTRY_POINT else ["executive.pytest_plugin"])
-PLUGIN_ARGS = [] if _ENTRY_POINT else ["-p", "executive.pytest_plugin"]
+pytest_plugins = ["pytester"] + ([] if _ENTRY_POINT else ["iauv.tools.pytest_plugin"])
+PLUGIN_ARGS = [] if _ENTRY_POINT else ["-p", "iauv.tools.pytest_plugin"]
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKED_IN = ROOT / "tests" / "data" / "logs" / "dock_homing_blackout.mcap"
@@ -102,8 +102,8 @@ def test_without_the_option_there_is_no_coverage_report(pytester):
 
 @pytest.fixture(scope="module")
 def short_trace(tmp_path_factory):
-    from executive.loader import load_mission
-    from executive.pytest_plugin import MissionTrial
+    from iauv.executive.loader import load_mission
+    from iauv.tools.pytest_plugin import MissionTrial
 
     path = tmp_path_factory.mktemp("demo") / "demo.yaml"
     path.write_text(DEMO, encoding="utf-8")
@@ -130,7 +130,7 @@ def test_trace_assertions_fail_with_what_happened(short_trace):
 
 
 def test_a_name_shared_by_several_nodes_must_be_given_as_a_path(short_trace):
-    from executive.recorder import Trace
+    from iauv.tools.recorder import Trace
 
     tree = [dict(n) for n in short_trace.tree]
     tree[-1]["name"] = "try"                  # a second node called 'try'
@@ -141,7 +141,7 @@ def test_a_name_shared_by_several_nodes_must_be_given_as_a_path(short_trace):
 
 
 def test_coverage_merges_outcomes_over_runs_of_a_mission(short_trace):
-    from executive.pytest_plugin import Coverage
+    from iauv.tools.pytest_plugin import Coverage
 
     coverage = Coverage()
     coverage.add("demo", short_trace)

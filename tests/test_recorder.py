@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from slow_run import start_slow_run, wait_for_tick
 
-from executive.loader import load_mission, parse_mission
-from executive.recorder import (
+from iauv.executive.loader import load_mission, parse_mission
+from iauv.executive.runner import MissionRunner
+from iauv.tools.recorder import (
     TOPIC_TICK,
     TOPIC_TREE,
     TOPIC_TRUTH,
@@ -27,9 +28,8 @@ from executive.recorder import (
     encode_request,
     read_log,
 )
-from executive.replay import replay
-from executive.runner import MissionRunner
-from vehicles.hal import (
+from iauv.tools.replay import replay
+from iauv.vehicles.hal import (
     ArmState,
     Detection,
     DetectionKind,
@@ -39,7 +39,7 @@ from vehicles.hal import (
     Priority,
     RequestKind,
 )
-from vehicles.stub.vehicle import make_stub_vehicle
+from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCK = ROOT / "missions" / "dock.yaml"
@@ -121,7 +121,7 @@ def test_the_log_opens_as_plain_mcap_with_json_channels(tmp_path):
 def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
     from mcap.writer import CompressionType, Writer
 
-    from executive.recorder import TOPICS, McapSink
+    from iauv.tools.recorder import TOPICS, McapSink
 
     messages = [(TOPIC_TREE, 0.0, b'{"nodes":[]}'), (TOPIC_TRUTH, 0.0, b'{"truth":1}'),
                 (TOPIC_TICK, 0.1, b'{"tick":1}'), (TOPIC_TICK, 0.2, b'{"tick":2}'),
@@ -205,7 +205,7 @@ def test_encodings_round_trip_exactly_through_json():
 
 
 def test_the_fast_json_encoding_reads_back_as_the_standard_one_nan_and_all():
-    from executive.recorder import _json
+    from iauv.tools.recorder import _json
 
     nav = NavigationEstimate(t_s=float("nan"), position_m=np.array([np.nan, np.inf, -np.inf]),
                              rpy_rad=np.zeros(3), velocity_mps=np.array([1e-300, -0.0, 1 / 3]),
@@ -260,7 +260,7 @@ def test_reading_something_that_is_not_a_log_is_a_located_input_error(tmp_path, 
 
 
 def test_the_record_command_runs_records_and_reports_like_iauv_run(tmp_path, capsys):
-    from executive.recorder import main
+    from iauv.tools.recorder import main
 
     log, summary = tmp_path / "cmd.mcap", tmp_path / "summary.json"
     scenario = ROOT / "tests" / "data" / "logs" / "homing_blackout.yaml"
@@ -281,7 +281,7 @@ def test_the_record_command_runs_records_and_reports_like_iauv_run(tmp_path, cap
 
 
 def test_iauv_run_with_log_records_a_log_that_iauv_replay_verifies(tmp_path, capsys):
-    from executive import cli
+    from iauv.tools import cli
 
     path = tmp_path / "cli.mcap"
     args = ["run", str(DOCK), "--seed", "2", "--perception", "model", "--quiet", "--log", str(path)]

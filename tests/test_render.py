@@ -10,11 +10,11 @@ import pytest
 
 from iauv.errors import ConfigError
 from iauv.geometry import make_T, pose_to_T
-from perception.texture import load_panel_texture
-from vehicles.layout import CONFIG_DIR, T_world_panel, load_layout, load_panel
-from vehicles.stub.camera_config import CameraIntrinsics, load_camera_config
-from vehicles.stub.front_camera import FrontCamera
-from vehicles.stub.render import (
+from iauv.perception.texture import load_panel_texture
+from iauv.vehicles.layout import CONFIG_DIR, T_world_panel, load_layout, load_panel
+from iauv.vehicles.stub.camera_config import CameraIntrinsics, load_camera_config
+from iauv.vehicles.stub.front_camera import FrontCamera
+from iauv.vehicles.stub.render import (
     clip_polygon_near,
     draw_disk,
     draw_polygon,

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from slow_run import kill_after_tick
 
-from executive import replay as replay_module
-from executive.loader import load_mission
-from executive.recorder import RecordedRun, RecordingVehicle, read_log
-from executive.replay import ReplayVehicle, replay, timeline
-from vehicles.hal import ArmState, DetectionKind
-from vehicles.stub.vehicle import make_stub_vehicle
+from iauv.executive.loader import load_mission
+from iauv.tools import replay as replay_module
+from iauv.tools.recorder import RecordedRun, RecordingVehicle, read_log
+from iauv.tools.replay import ReplayVehicle, replay, timeline
+from iauv.vehicles.hal import ArmState, DetectionKind
+from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCK = ROOT / "missions" / "dock.yaml"
@@ -212,8 +212,8 @@ def test_a_key_not_read_in_a_segment_is_served_its_last_recorded_value():
 
 
 def test_a_run_with_substituted_behaviours_replays_only_with_the_same_substitutions(tmp_path):
-    from executive import registry
     from iauv.errors import InputError
+    from iauv.executive import registry
 
     text = "mission: subst\ntree:\n  name: root\n  sequence:\n    - wait: {duration_s: 5.0}\n" \
            "    - wait: {duration_s: 0.2}\n"
@@ -231,7 +231,7 @@ def test_a_run_with_substituted_behaviours_replays_only_with_the_same_substituti
 
 
 def test_the_timeline_shows_the_worlds_own_timed_faults_at_the_truths_sampling(tmp_path):
-    from vehicles.stub.scenario import load_scenario
+    from iauv.vehicles.stub.scenario import load_scenario
 
     text = "mission: waits\ntree:\n  name: root\n  sequence:\n    - wait: {duration_s: 3.0}\n"
     mission_path, scenario_path = tmp_path / "waits.yaml", tmp_path / "spike.yaml"
@@ -251,7 +251,7 @@ def test_the_timeline_shows_the_worlds_own_timed_faults_at_the_truths_sampling(t
 def test_compare_reports_the_first_changed_segment_whatever_was_changed():
     import copy
 
-    from executive.replay import compare
+    from iauv.tools.replay import compare
 
     log = read_log(CHECKED_IN)
     assert compare(log.tree, log.ticks, log.tree, log.ticks) is None
@@ -272,7 +272,7 @@ def test_compare_reports_the_first_changed_segment_whatever_was_changed():
 
 
 def test_iauv_replay_reads_a_killed_runs_log_and_rejects_a_missing_one(tmp_path, capsys):
-    from executive import cli
+    from iauv.tools import cli
 
     path = tmp_path / "killed.mcap"
     assert kill_after_tick(path, 20) == -signal.SIGKILL

@@ -7,12 +7,12 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from controllers.resolved_rate import ResolvedRateController, damped_pinv
-from estimators.visual_servo import VisualServoJointEstimator, calibrate_T_base_camera
+from iauv.controllers.resolved_rate import ResolvedRateController, damped_pinv
+from iauv.estimators.visual_servo import VisualServoJointEstimator, calibrate_T_base_camera
 from iauv.geometry import inv_T, pose_to_T, transform_points
-from vehicles.arm_kinematics import ArmKinematics, load_arm_config
-from vehicles.layout import T_body_arm_base, T_body_stereo, load_layout, load_panel
-from vehicles.stub.arm import StubArm
+from iauv.vehicles.arm_kinematics import ArmKinematics, load_arm_config
+from iauv.vehicles.layout import T_body_arm_base, T_body_stereo, load_layout, load_panel
+from iauv.vehicles.stub.arm import StubArm
 
 CFG = load_arm_config()
 KIN = ArmKinematics(CFG)

@@ -10,7 +10,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from estimators.rigid_transform import DegeneratePointsError, rigid_transform
+from iauv.estimators.rigid_transform import DegeneratePointsError, rigid_transform
 
 finite = st.floats(min_value=-1.0, max_value=1.0, allow_nan=False, allow_infinity=False)
 

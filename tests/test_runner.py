@@ -8,9 +8,9 @@ import pytest
 from py_trees.blackboard import Blackboard
 from py_trees.common import Access
 
-from executive.loader import parse_mission
-from executive.runner import MissionRunner
-from vehicles.hal import ArmState, Event, MotionRequest, NavigationEstimate, RequestKind, VehicleEvent
+from iauv.executive.loader import parse_mission
+from iauv.executive.runner import MissionRunner
+from iauv.vehicles.hal import ArmState, Event, MotionRequest, NavigationEstimate, RequestKind, VehicleEvent
 
 
 class FakeClock:
@@ -315,7 +315,7 @@ def test_wall_clock_mode_paces_ticks_and_still_advances_a_simulated_vehicle():
 
 
 def test_substitutions_replace_a_behaviour_by_a_test_double_without_editing_the_mission():
-    from behaviours.common import Fail
+    from iauv.behaviours.common import Fail
 
     mission = parse_mission(
         "mission: m\ntree: {sequence: [{succeed: }, {wait: {duration_s: 100}}]}\n", "m.yaml"

@@ -5,8 +5,8 @@ estimate. The paper measured 0.57 +- 0.53 mm for the valve and 0.9 +- 0.79 mm fo
 import numpy as np
 import pytest
 
-from vehicles.stub.camera_config import load_camera_config
-from vehicles.stub.stereo_camera import repeatability_mm, static_test
+from iauv.vehicles.stub.camera_config import load_camera_config
+from iauv.vehicles.stub.stereo_camera import repeatability_mm, static_test
 
 DURATION_S = 30.0
 # Bounds asserted on our simulation; they sit at the paper's figures, which include effects the stub does
@@ -48,8 +48,8 @@ def test_repeatability_of_identical_estimates_is_zero_and_of_a_spread_is_its_dis
 
 
 def test_still_scene_frames_differ_only_by_fresh_sensor_noise_and_a_seed_reproduces_them():
-    from vehicles.layout import T_world_panel, docking_pose_in_panel, load_layout, load_panel
-    from vehicles.stub.stereo_camera import StereoCamera, StereoScene
+    from iauv.vehicles.layout import T_world_panel, docking_pose_in_panel, load_layout, load_panel
+    from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene
 
     panel, layout, cameras = load_panel(), load_layout(), load_camera_config()
     camera = StereoCamera(cameras, panel, layout)

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from vehicles.arm_kinematics import ArmKinematics, load_arm_config
-from vehicles.stub.arm import ArmNotAtLimitsError, PistonTransmission, StubArm, shape_joint_speeds
+from iauv.vehicles.arm_kinematics import ArmKinematics, load_arm_config
+from iauv.vehicles.stub.arm import ArmNotAtLimitsError, PistonTransmission, StubArm, shape_joint_speeds
 
 CFG = load_arm_config()
 NOMINAL = ArmKinematics(CFG)

@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from vehicles.layout import T_world_panel, load_layout, load_panel
-from vehicles.stub.config import load_stub_config
-from vehicles.stub.contact import ContactModel
-from vehicles.stub.dynamics import RigidBodyState
-from vehicles.stub.scenario import parse_scenario
-from vehicles.stub.world import StubWorld
+from iauv.vehicles.layout import T_world_panel, load_layout, load_panel
+from iauv.vehicles.stub.config import load_stub_config
+from iauv.vehicles.stub.contact import ContactModel
+from iauv.vehicles.stub.dynamics import RigidBodyState
+from iauv.vehicles.stub.scenario import parse_scenario
+from iauv.vehicles.stub.world import StubWorld
 
 CONFIG = load_stub_config()
 PANEL = load_panel()

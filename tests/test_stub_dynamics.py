@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from vehicles.params import load_vehicle_params
-from vehicles.stub.config import load_stub_config
-from vehicles.stub.dynamics import RigidBodyState, ThrusterBank, dynamics_step
-from vehicles.stub.scenario import load_scenario
-from vehicles.stub.world import StubWorld
+from iauv.vehicles.params import load_vehicle_params
+from iauv.vehicles.stub.config import load_stub_config
+from iauv.vehicles.stub.dynamics import RigidBodyState, ThrusterBank, dynamics_step
+from iauv.vehicles.stub.scenario import load_scenario
+from iauv.vehicles.stub.world import StubWorld
 
 PARAMS = load_vehicle_params()
 DT = load_stub_config().tank.physics.dt_s         # the stub's physics step (tank.yaml)

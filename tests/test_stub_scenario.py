@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from iauv.errors import ConfigError, ScenarioError
-from vehicles.layout import T_world_panel, load_panel
-from vehicles.stub.config import load_stub_config
-from vehicles.stub.scenario import SCENARIO_DIR, Fault, load_scenario, parse_scenario
+from iauv.vehicles.layout import T_world_panel, load_panel
+from iauv.vehicles.stub.config import load_stub_config
+from iauv.vehicles.stub.scenario import SCENARIO_DIR, Fault, load_scenario, parse_scenario
 
 PANEL_T = T_world_panel(load_panel())
 

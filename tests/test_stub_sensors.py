@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from vehicles.stub.config import load_sensors_config, load_stub_config
-from vehicles.stub.dynamics import RigidBodyState
-from vehicles.stub.scenario import Fault, Scenario, parse_scenario
-from vehicles.stub.sensors import NavigationSensors
-from vehicles.stub.world import StubWorld
+from iauv.vehicles.stub.config import load_sensors_config, load_stub_config
+from iauv.vehicles.stub.dynamics import RigidBodyState
+from iauv.vehicles.stub.scenario import Fault, Scenario, parse_scenario
+from iauv.vehicles.stub.sensors import NavigationSensors
+from iauv.vehicles.stub.world import StubWorld
 
 CFG = load_sensors_config()
 DT = 0.02

@@ -12,13 +12,13 @@ import math
 import numpy as np
 import pytest
 
-from controllers.approach import approach_command
+from iauv.controllers.approach import approach_command
 from iauv.geometry import wrap_angle
-from vehicles.hal import DetectionKind, MotionRequest, RequestKind, axes_mask
-from vehicles.layout import load_layout
-from vehicles.stub.dynamics import RigidBodyState
-from vehicles.stub.scenario import load_scenario
-from vehicles.stub.vehicle import StubOptions, StubVehicle, make_stub_vehicle
+from iauv.vehicles.hal import DetectionKind, MotionRequest, RequestKind, axes_mask
+from iauv.vehicles.layout import load_layout
+from iauv.vehicles.stub.dynamics import RigidBodyState
+from iauv.vehicles.stub.scenario import load_scenario
+from iauv.vehicles.stub.vehicle import StubOptions, StubVehicle, make_stub_vehicle
 
 TANK_CURRENT = "vehicles/stub/scenarios/tank_current.yaml"
 LAYOUT = load_layout()

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from iauv.errors import ScenarioError
-from vehicles.stub.config import load_stub_config
-from vehicles.stub.dynamics import RigidBodyState
-from vehicles.stub.scenario import SCENARIO_DIR, Fault, Scenario, load_scenario, parse_scenario
-from vehicles.stub.world import StubWorld
+from iauv.vehicles.stub.config import load_stub_config
+from iauv.vehicles.stub.dynamics import RigidBodyState
+from iauv.vehicles.stub.scenario import SCENARIO_DIR, Fault, Scenario, load_scenario, parse_scenario
+from iauv.vehicles.stub.world import StubWorld
 
 CONFIG = load_stub_config()
 IDLE = np.zeros(5)

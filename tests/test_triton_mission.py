@@ -12,14 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
-from executive import cli
-from executive.loader import load_mission
-from executive.runner import MissionRunner, RunResult
-from vehicles.arm_kinematics import load_arm_config
-from vehicles.layout import load_layout
-from vehicles.stub.scenario import Fault
-from vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
+import iauv.behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
+from iauv.executive.loader import load_mission
+from iauv.executive.runner import MissionRunner, RunResult
+from iauv.tools import cli
+from iauv.vehicles.arm_kinematics import load_arm_config
+from iauv.vehicles.layout import load_layout
+from iauv.vehicles.stub.scenario import Fault
+from iauv.vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 TRITON = ROOT / "missions" / "triton.yaml"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from estimators.visual_servo import (
+from iauv.estimators.visual_servo import (
     VisualServoJointEstimator,
     calibrate_T_base_camera,
     ee_from_marker,
@@ -13,9 +13,9 @@ from estimators.visual_servo import (
     joints_from_marker,
 )
 from iauv.geometry import inv_T, pose_to_T
-from vehicles.arm_kinematics import ArmKinematics, UnreachableError, load_arm_config
-from vehicles.layout import T_body_arm_base, T_body_stereo, load_layout
-from vehicles.stub.arm import StubArm
+from iauv.vehicles.arm_kinematics import ArmKinematics, UnreachableError, load_arm_config
+from iauv.vehicles.layout import T_body_arm_base, T_body_stereo, load_layout
+from iauv.vehicles.stub.arm import StubArm
 
 CFG = load_arm_config()
 KIN = ArmKinematics(CFG)

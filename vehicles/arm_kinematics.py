@@ -37,8 +37,8 @@ from pydantic import Field, model_validator
 
 from iauv.errors import ConfigError
 from iauv.geometry import Array, inv_T, make_T, pose_to_T, wrap_angle
+from iauv.vehicles.layout import CONFIG_DIR, Positive, Strict, Vec3
 from iauv.yamlsrc import config_loader
-from vehicles.layout import CONFIG_DIR, Positive, Strict, Vec3
 
 N_JOINTS = 4
 NonNeg = Annotated[float, Field(ge=0)]

@@ -15,8 +15,8 @@ import numpy as np
 from pydantic import Field
 
 from iauv.geometry import Array
+from iauv.vehicles.layout import CONFIG_DIR, Positive, Strict, Vec3
 from iauv.yamlsrc import config_loader
-from vehicles.layout import CONFIG_DIR, Positive, Strict, Vec3
 
 Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
 NonNegVec6 = Annotated[list[Annotated[float, Field(ge=0)]], Field(min_length=6, max_length=6)]

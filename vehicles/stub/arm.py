@@ -60,8 +60,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array
-from vehicles.arm_kinematics import N_JOINTS, ArmConfig, ArmKinematics
-from vehicles.hal import JointEncoderReading
+from iauv.vehicles.arm_kinematics import N_JOINTS, ArmConfig, ArmKinematics
+from iauv.vehicles.hal import JointEncoderReading
 
 LIMIT_EPS_RAD = 1e-9
 

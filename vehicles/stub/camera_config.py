@@ -21,8 +21,8 @@ import numpy as np
 from pydantic import Field
 
 from iauv.geometry import Array
+from iauv.vehicles.layout import CONFIG_DIR, Strict
 from iauv.yamlsrc import config_loader
-from vehicles.layout import CONFIG_DIR, Strict
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]

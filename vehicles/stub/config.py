@@ -22,8 +22,7 @@ from typing import Annotated
 
 from pydantic import Field, model_validator
 
-from iauv.yamlsrc import config_loader
-from vehicles.layout import (
+from iauv.vehicles.layout import (
     CONFIG_DIR,
     LayoutConfig,
     PanelConfig,
@@ -34,7 +33,8 @@ from vehicles.layout import (
     load_layout,
     load_panel,
 )
-from vehicles.params import VehicleParams, load_vehicle_params
+from iauv.vehicles.params import VehicleParams, load_vehicle_params
+from iauv.yamlsrc import config_loader
 
 NonNegative = Annotated[float, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, le=1)]

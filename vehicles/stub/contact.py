@@ -55,9 +55,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array
-from vehicles.layout import LayoutConfig, PanelConfig
-from vehicles.stub.config import ContactConfig, TankConfig, WallsConfig, load_tank_config
-from vehicles.stub.dynamics import RigidBodyState
+from iauv.vehicles.layout import LayoutConfig, PanelConfig
+from iauv.vehicles.stub.config import ContactConfig, TankConfig, WallsConfig, load_tank_config
+from iauv.vehicles.stub.dynamics import RigidBodyState
 
 
 class ContactModel:

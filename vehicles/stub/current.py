@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array
-from vehicles.stub.config import TankThrusterConfig
+from iauv.vehicles.stub.config import TankThrusterConfig
 
 
 def jet_force_ned(cfg: TankThrusterConfig, origin_ned_m: ArrayLike, yaw_rad: float, thrust_n: float,

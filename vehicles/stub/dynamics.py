@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array
-from vehicles.params import VehicleParams
+from iauv.vehicles.params import VehicleParams
 
 
 def _vec6(values: ArrayLike | None) -> Array:

@@ -29,10 +29,16 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array, inv_T
-from perception.texture import load_panel_texture, texture_to_panel_homography
-from vehicles.layout import LayoutConfig, PanelConfig, T_body_front_camera
-from vehicles.stub.camera_config import CameraConfig, CameraIntrinsics
-from vehicles.stub.render import draw_polygon, plane_homography, project_polygon, underwater, warp_texture
+from iauv.perception.texture import load_panel_texture, texture_to_panel_homography
+from iauv.vehicles.layout import LayoutConfig, PanelConfig, T_body_front_camera
+from iauv.vehicles.stub.camera_config import CameraConfig, CameraIntrinsics
+from iauv.vehicles.stub.render import (
+    draw_polygon,
+    plane_homography,
+    project_polygon,
+    underwater,
+    warp_texture,
+)
 
 STRUCTURE_BGR = (105, 110, 110)        # painted steel of the structure, plain (no features)
 LOWER_PANEL_BGR = (95, 100, 100)

@@ -57,18 +57,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from estimators.visual_servo import VisualServoJointEstimator
 from iauv.errors import ConfigError
+from iauv.estimators.visual_servo import VisualServoJointEstimator
 from iauv.geometry import Array, inv_T, pose_to_T
+from iauv.perception.markers import T_panel_connector, marker_corners_m
+from iauv.vehicles.arm_kinematics import N_JOINTS, ArmKinematics, load_arm_config
+from iauv.vehicles.hal import ArmState, Detection, DetectionKind
+from iauv.vehicles.layout import CONFIG_DIR, Positive, Strict, T_body_arm_base, T_body_stereo
+from iauv.vehicles.stub.arm import StubArm
 from iauv.yamlsrc import load_yaml, validate
-from perception.markers import T_panel_connector, marker_corners_m
-from vehicles.arm_kinematics import N_JOINTS, ArmKinematics, load_arm_config
-from vehicles.hal import ArmState, Detection, DetectionKind
-from vehicles.layout import CONFIG_DIR, Positive, Strict, T_body_arm_base, T_body_stereo
-from vehicles.stub.arm import StubArm
 
 if TYPE_CHECKING:
-    from vehicles.stub.vehicle import StubVehicle
+    from iauv.vehicles.stub.vehicle import StubVehicle
 
 VALVE_STUCK = "valve_stuck"
 FACE_HALF_SIZE_M = 0.3     # the lower panels' extent around the receptacle (stereo_camera.py draws ~0.3 m)
@@ -398,16 +398,16 @@ class Intervention:
 
     def _detect_images(self, t_s: float, kinds: list[DetectionKind]) -> list[Detection | None]:
         if self._stereo_camera is None:
-            from perception.markers import MarkerDetector
-            from perception.valve import ValveDetector
-            from vehicles.stub.stereo_camera import StereoCamera
+            from iauv.perception.markers import MarkerDetector
+            from iauv.perception.valve import ValveDetector
+            from iauv.vehicles.stub.stereo_camera import StereoCamera
 
             cams = self._v.cameras
             self._stereo_camera = StereoCamera(cams, self.panel, self.layout)
             self._valve_detector = ValveDetector(self.panel.valve, cams.stereo.intrinsics(),
                                                  self.layout.stereo_camera.baseline_m)
             self._marker_detector = MarkerDetector(self.panel.marker.dictionary, cams.stereo.intrinsics())
-        from vehicles.stub.stereo_camera import StereoScene
+        from iauv.vehicles.stub.stereo_camera import StereoScene
 
         if kinds == [DetectionKind.JAW_MARKER] and not self._jaw_marker_in_view():
             return []                    # nothing to find: skip rendering (a shortcut, not a detection)

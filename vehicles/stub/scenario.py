@@ -27,10 +27,10 @@ from pydantic import Field, field_validator, model_validator
 
 from iauv.errors import ScenarioError
 from iauv.geometry import Array, pose_to_T
+from iauv.vehicles.layout import Positive, Strict, Vec2, Vec3, WorldPose, load_panel
+from iauv.vehicles.layout import T_world_panel as _panel_T
+from iauv.vehicles.stub.dynamics import RigidBodyState
 from iauv.yamlsrc import SourcedYaml, load_yaml, parse_yaml, validate
-from vehicles.layout import Positive, Strict, Vec2, Vec3, WorldPose, load_panel
-from vehicles.layout import T_world_panel as _panel_T
-from vehicles.stub.dynamics import RigidBodyState
 
 NonNegative = Annotated[float, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, le=1)]

@@ -36,8 +36,8 @@ from collections.abc import Collection, Sequence
 
 import numpy as np
 
-from vehicles.hal import AhrsReading, DepthReading, DvlReading, GpsReading
-from vehicles.stub.config import SensorsConfig
+from iauv.vehicles.hal import AhrsReading, DepthReading, DvlReading, GpsReading
+from iauv.vehicles.stub.config import SensorsConfig
 
 SENSOR_NAMES = ("dvl", "ahrs", "depth", "gps")
 _BUFFER = 10_000          # readings kept per sensor when nobody reads them (oldest dropped)

@@ -47,11 +47,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array, inv_T, make_T, pose_to_T, transform_points
-from iauv.yamlsrc import load_yaml
-from perception.markers import MarkerDetector, T_panel_connector, T_panel_marker, aruco_dictionary
-from perception.valve import ValveDetector, valve_mark_points
-from vehicles.hal import DetectionKind
-from vehicles.layout import (
+from iauv.perception.markers import MarkerDetector, T_panel_connector, T_panel_marker, aruco_dictionary
+from iauv.perception.valve import ValveDetector, valve_mark_points
+from iauv.vehicles.hal import DetectionKind
+from iauv.vehicles.layout import (
     CONFIG_DIR,
     LayoutConfig,
     PanelConfig,
@@ -61,8 +60,9 @@ from vehicles.layout import (
     load_layout,
     load_panel,
 )
-from vehicles.stub import render
-from vehicles.stub.camera_config import CameraConfig, CameraIntrinsics, load_camera_config
+from iauv.vehicles.stub import render
+from iauv.vehicles.stub.camera_config import CameraConfig, CameraIntrinsics, load_camera_config
+from iauv.yamlsrc import load_yaml
 
 # Appearance: this project's choices (the paper gives none). BGR, 0..255.
 FACE_BGR = (150.0, 150.0, 150.0)          # grey painted panel

@@ -36,13 +36,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from controllers.cascade import CascadeController
-from estimators.config import load_ekf_config
-from estimators.ekf_slam import EkfSlam, landmark_measurement
+from iauv.controllers.cascade import CascadeController
 from iauv.errors import CommandLineError
+from iauv.estimators.config import load_ekf_config
+from iauv.estimators.ekf_slam import EkfSlam, landmark_measurement
 from iauv.geometry import Array, inv_T, pose_to_T
-from perception.modelled import ModelledPerception
-from vehicles.hal import (
+from iauv.perception.modelled import ModelledPerception
+from iauv.vehicles.hal import (
     ArmState,
     Detection,
     DetectionKind,
@@ -51,13 +51,13 @@ from vehicles.hal import (
     NavigationEstimate,
     VehicleEvent,
 )
-from vehicles.layout import T_body_front_camera
-from vehicles.stub.camera_config import load_camera_config
-from vehicles.stub.config import StubConfig, load_stub_config
-from vehicles.stub.dynamics import RigidBodyState
-from vehicles.stub.intervention import Intervention
-from vehicles.stub.scenario import Scenario, load_scenario
-from vehicles.stub.world import StubWorld
+from iauv.vehicles.layout import T_body_front_camera
+from iauv.vehicles.stub.camera_config import load_camera_config
+from iauv.vehicles.stub.config import StubConfig, load_stub_config
+from iauv.vehicles.stub.dynamics import RigidBodyState
+from iauv.vehicles.stub.intervention import Intervention
+from iauv.vehicles.stub.scenario import Scenario, load_scenario
+from iauv.vehicles.stub.world import StubWorld
 
 PerceptionMode = Literal["images", "model"]
 PERCEPTION_MODES: tuple[str, ...] = ("images", "model")
@@ -220,8 +220,8 @@ class StubVehicle:
         self._panel_detector: Any = None
         self._front_camera: Any = None
         if self.options.perception == "images":
-            from perception.panel import PanelDetector
-            from vehicles.stub.front_camera import FrontCamera
+            from iauv.perception.panel import PanelDetector
+            from iauv.vehicles.stub.front_camera import FrontCamera
 
             self._front_camera = FrontCamera(self.cameras, self.config.panel, self.config.layout)
             self._panel_detector = PanelDetector.from_config(self.config.panel,
@@ -274,7 +274,7 @@ class StubVehicle:
     def surface(self) -> None:
         """Ask for an ascent: a twist request w = -0.3 m/s at safety priority, renewed by the runner's
         final ticks (or expiring, leaving the vehicle idle: the Girona 500 floats up slowly when idle)."""
-        from vehicles.hal import Priority, RequestKind, axes_mask
+        from iauv.vehicles.hal import Priority, RequestKind, axes_mask
 
         self.controller.request(MotionRequest(
             kind=RequestKind.TWIST, values=(0.0, 0.0, -0.3, 0.0, 0.0, 0.0), disable_axis=axes_mask("z"),
@@ -399,7 +399,7 @@ class StubVehicle:
         """Where the filter expects the panel in the front image (None before it is mapped)."""
         if not self.ekf.mapped:
             return None
-        from perception.panel import panel_roi
+        from iauv.perception.panel import panel_roi
 
         est = self._estimate()
         lm = est.landmark

@@ -37,14 +37,14 @@ from numpy.typing import ArrayLike
 
 from iauv.errors import ScenarioError
 from iauv.geometry import Array, inv_T, pose_to_T
-from vehicles.hal import AhrsReading, DepthReading, DvlReading, GpsReading
-from vehicles.layout import T_world_panel as panel_T
-from vehicles.stub.config import StubConfig
-from vehicles.stub.contact import ContactModel, TankWalls
-from vehicles.stub.current import TankThruster
-from vehicles.stub.dynamics import RigidBodyState, ThrusterBank, coefficients, step_lists
-from vehicles.stub.scenario import Fault, Scenario
-from vehicles.stub.sensors import NavigationSensors
+from iauv.vehicles.hal import AhrsReading, DepthReading, DvlReading, GpsReading
+from iauv.vehicles.layout import T_world_panel as panel_T
+from iauv.vehicles.stub.config import StubConfig
+from iauv.vehicles.stub.contact import ContactModel, TankWalls
+from iauv.vehicles.stub.current import TankThruster
+from iauv.vehicles.stub.dynamics import RigidBodyState, ThrusterBank, coefficients, step_lists
+from iauv.vehicles.stub.scenario import Fault, Scenario
+from iauv.vehicles.stub.sensors import NavigationSensors
 
 
 @dataclass

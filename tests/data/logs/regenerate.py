@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from executive.loader import load_mission
-from executive.recorder import RecordedRun
-from vehicles.stub.vehicle import make_stub_vehicle
+from iauv.executive.loader import load_mission
+from iauv.tools.recorder import RecordedRun
+from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]

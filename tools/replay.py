@@ -34,7 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from executive.recorder import (
+from iauv.errors import CommandLineError, InputError
+from iauv.tools.recorder import (
     OUTCOMES,
     RecordedLog,
     Recorder,
@@ -50,8 +51,7 @@ from executive.recorder import (
     interrupted_result,
     read_log,
 )
-from iauv.errors import CommandLineError, InputError
-from vehicles.hal import ArmState, Detection, DetectionKind, Event, MotionRequest, NavigationEstimate
+from iauv.vehicles.hal import ArmState, Detection, DetectionKind, Event, MotionRequest, NavigationEstimate
 
 
 class ReplayExhausted(Exception):  # noqa: N818 - the end of the recorded inputs, not an error
@@ -271,7 +271,7 @@ def _short(value: Any, limit: int = 240) -> str:
 
 def load_recorded_mission(log: RecordedLog, folder: str | Path) -> Any:
     """Write the mission texts stored in ``log`` under ``folder`` and load the mission from there."""
-    from executive.loader import load_mission
+    from iauv.executive.loader import load_mission
 
     texts = log.metadata.get("mission_texts") or {}
     name = log.metadata.get("mission_file")
@@ -294,8 +294,8 @@ def replay(log: RecordedLog | str | Path, mission: Any = None,
     ``substitutions``: the behaviour substitutions the recorded run used (a log names them in its
     metadata but cannot hold the code); without them such a log is refused.
     """
-    from executive.loader import load_mission
-    from executive.runner import MissionRunner, RunnerConfig
+    from iauv.executive.loader import load_mission
+    from iauv.executive.runner import MissionRunner, RunnerConfig
 
     if not isinstance(log, RecordedLog):
         log = read_log(log)
@@ -358,7 +358,7 @@ def replay(log: RecordedLog | str | Path, mission: Any = None,
 def _recorded_overrides(log: RecordedLog, folder: str | Path) -> dict[str, Any]:
     """The mission parameters the recorded run set away from its mission's defaults (an edited mission
     replays with the same ones; its own edited defaults apply to the rest)."""
-    from executive.loader import load_mission
+    from iauv.executive.loader import load_mission
 
     recorded = log.metadata.get("mission_parameters") or {}
     texts, name = log.metadata.get("mission_texts") or {}, log.metadata.get("mission_file")
@@ -608,8 +608,8 @@ def _as_json(result: ReplayResult) -> dict[str, Any]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m executive.replay LOG ...`` (the same as ``iauv replay``)."""
-    from executive.cli import _Parser
+    """``python -m iauv.tools.replay LOG ...`` (the same as ``iauv replay``)."""
+    from iauv.tools.cli import _Parser
 
     parser = _Parser(prog="iauv replay", description="Replay a recorded run without the simulator.")
     add_arguments(parser)

@@ -1,6 +1,6 @@
 """A pytest plugin for testing missions on the stub vehicle.
 
-Load it with ``-p executive.pytest_plugin`` (or ``pytest_plugins = ["executive.pytest_plugin"]`` in a test
+Load it with ``-p iauv.tools.pytest_plugin`` (or ``pytest_plugins = ["iauv.tools.pytest_plugin"]`` in a test
 module; installed packages register it as the ``iauv`` pytest11 entry point). Fixtures:
 
 - ``iauv_mission(path, **overrides)``: load a mission file (relative to the current directory or to the
@@ -35,8 +35,8 @@ from typing import TYPE_CHECKING, Any
 import pytest
 
 if TYPE_CHECKING:
-    from executive.recorder import Trace
-    from executive.replay import ReplayResult
+    from iauv.tools.recorder import Trace
+    from iauv.tools.replay import ReplayResult
 
 OUTCOME_WORDS = {"SUCCESS": "success", "FAILURE": "failure", "HALTED": "halted"}
 
@@ -130,8 +130,8 @@ class MissionTrial:
                  **vehicle_options: Any) -> None:
         import numpy as np
 
-        from executive.recorder import RecordedRun
-        from vehicles.stub.vehicle import make_stub_vehicle
+        from iauv.tools.recorder import RecordedRun
+        from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
         if vehicle is None:
             vehicle = make_stub_vehicle(seed, scenario, perception=perception, **vehicle_options)
@@ -186,7 +186,7 @@ class MissionTrial:
 @pytest.fixture
 def iauv_mission(request: pytest.FixtureRequest) -> Callable[..., Any]:
     """``iauv_mission("missions/dock.yaml", attempts=2)``: a loaded mission with parameter overrides."""
-    from executive.loader import load_mission
+    from iauv.executive.loader import load_mission
 
     root = Path(request.config.rootpath)
 
@@ -221,7 +221,7 @@ def iauv_trial(request: pytest.FixtureRequest,
 def iauv_replay(request: pytest.FixtureRequest) -> Callable[..., ReplayResult]:
     """``iauv_replay(log_path, mission=None, substitutions=None)``: replay a log; ``.identical``,
     ``.divergence``, ``.differences``, ``.trace``."""
-    from executive.replay import replay
+    from iauv.tools.replay import replay
 
     coverage = request.config.stash.get(_COVERAGE, None)
     root = Path(request.config.rootpath)

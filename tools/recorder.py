@@ -63,7 +63,7 @@ import orjson
 import py_trees
 from py_trees.behaviour import Behaviour
 
-from vehicles.hal import (
+from iauv.vehicles.hal import (
     ArmState,
     Detection,
     DetectionKind,
@@ -952,8 +952,8 @@ class RecordedRun:
                  log_path: str | Path | None = None, scenario_path: str | Path | None = None,
                  faults: Sequence[Any] = (), keep: bool = True, options: Mapping[str, Any] | None = None,
                  **runner_kwargs: Any) -> None:
-        from executive.faults import FaultInjector
-        from executive.runner import MissionRunner
+        from iauv.executive.runner import MissionRunner
+        from iauv.tools.faults import FaultInjector
 
         state = generator_state(rng)
         self.vehicle = RecordingVehicle(vehicle)
@@ -1292,9 +1292,9 @@ def run_logged(args: Any, vehicle_factory: Callable[..., Any] | None = None,
     """Run like ``iauv run`` with ``args`` (mission, scenario, seed, perception, timeout_s, log), recording
     to ``args.log`` (or not, when it is None) and firing the scenario's node-triggered faults; SIGINT and
     SIGTERM stop the run cleanly. Returns (exit status, result): 0 success, 1 failure, 130 interrupted."""
-    from executive.cli import _stub_factory, default_mission
-    from executive.loader import load_mission
     from iauv.errors import CommandLineError
+    from iauv.executive.loader import load_mission
+    from iauv.tools.cli import _stub_factory, default_mission
 
     mission = load_mission(Path(args.mission) if args.mission else default_mission())
     if args.scenario is not None and not Path(args.scenario).is_file():
@@ -1318,8 +1318,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     [--timeout-s S] [--json PATH|-] [--quiet]``: the same as ``iauv run ... --log PATH``."""
     import sys
 
-    from executive.cli import _Parser, _positive_s, _seed
     from iauv.errors import InputError
+    from iauv.tools.cli import _Parser, _positive_s, _seed
 
     parser = _Parser(prog="iauv-record", description="Run a mission on the stub vehicle and record it.")
     parser.add_argument("mission", nargs="?")

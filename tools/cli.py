@@ -26,11 +26,11 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from executive import registry
-from executive.display import FORMATS, render
-from executive.loader import check_file, load_mission
-from executive.model import mission_json_schema
 from iauv.errors import CommandLineError, InputError
+from iauv.executive import registry
+from iauv.executive.display import FORMATS, render
+from iauv.executive.loader import check_file, load_mission
+from iauv.executive.model import mission_json_schema
 
 VehicleFactory = Callable[..., Any]
 
@@ -41,7 +41,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def bundled_missions_dir() -> Path:
-    import missions
+    from iauv import missions
 
     return Path(missions.__file__).resolve().parent
 
@@ -91,7 +91,7 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     run.add_argument("--log", metavar="PATH",
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
-    from executive.replay import add_arguments as add_replay_arguments
+    from iauv.tools.replay import add_arguments as add_replay_arguments
 
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
     check = sub.add_parser("check", help="validate mission files")
@@ -102,7 +102,7 @@ def make_parser() -> argparse.ArgumentParser:
     behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
     behaviours.add_argument("--json", action="store_true", help="as JSON")
     sub.add_parser("schema", help="print the JSON Schema of mission files")
-    from executive import campaign, plots  # campaign and plot sub-commands live in their own modules
+    from iauv.tools import campaign, plots  # campaign and plot sub-commands live in their own modules
 
     campaign.add_arguments(sub.add_parser("campaign", help="run a Monte Carlo campaign of seeded runs"))
     plots.add_arguments(sub.add_parser("plot", help="draw the figures of a recorded run"))
@@ -115,7 +115,7 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         if args.command == "run":
             return _run(args, vehicle_factory)
         if args.command == "replay":
-            from executive.replay import run_command
+            from iauv.tools.replay import run_command
 
             return run_command(args)
         if args.command == "check":
@@ -126,7 +126,7 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         if args.command == "behaviours":
             return _behaviours(args.json)
         if args.command in ("campaign", "plot"):
-            from executive import campaign, plots
+            from iauv.tools import campaign, plots
 
             return (campaign if args.command == "campaign" else plots).main(args)
         print(json.dumps(mission_json_schema(), indent=2))
@@ -171,16 +171,16 @@ def _behaviours(as_json: bool) -> int:
 
 def _stub_factory() -> VehicleFactory:
     try:
-        from vehicles.stub.vehicle import make_stub_vehicle
+        from iauv.vehicles.stub.vehicle import make_stub_vehicle
     except ModuleNotFoundError as exc:
-        if exc.name != "vehicles.stub.vehicle":
+        if exc.name != "iauv.vehicles.stub.vehicle":
             raise
         raise CommandLineError("the stub vehicle (vehicles.stub.vehicle) is not installed") from None
     return make_stub_vehicle
 
 
 def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> int:
-    from executive.runner import MissionRunner
+    from iauv.executive.runner import MissionRunner
 
     mission_path = Path(args.mission) if args.mission else default_mission()
     mission = load_mission(mission_path)
@@ -200,7 +200,7 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     if log is not None:
         # Recorded: the vehicle behind a recording proxy, the scenario's node-triggered faults fired,
         # SIGINT/SIGTERM stop the run at a tick boundary (executive/recorder.py).
-        from executive.recorder import RecordedRun
+        from iauv.tools.recorder import RecordedRun
 
         if not Path(log).parent.is_dir():
             raise CommandLineError(f"--log: no such directory '{Path(log).parent}'")
@@ -210,7 +210,7 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
                                progress=progress)
         result = recorded.run(handle_signals=True)
     else:
-        from executive.faults import FaultInjector
+        from iauv.tools.faults import FaultInjector
 
         runner = MissionRunner(mission, vehicle, rng, seed=args.seed, timeout_s=args.timeout_s,
                                progress=progress)

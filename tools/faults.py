@@ -32,7 +32,7 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from iauv.errors import ScenarioError
-from vehicles.stub.scenario import FAULT_KINDS, Fault
+from iauv.vehicles.stub.scenario import FAULT_KINDS, Fault
 
 #: Short names accepted by :meth:`FaultInjector.inject`: kind and the parameters they imply.
 ALIASES: dict[str, tuple[str, dict[str, Any]]] = {

@@ -69,7 +69,7 @@ def campaign_figures(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> 
 
 def start_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     """The runs' true start positions in the panel frame P (top and side views), by outcome."""
-    from executive.campaign import panel_in_view
+    from iauv.tools.campaign import panel_in_view
 
     plt = _pyplot()
     fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.8))
@@ -278,7 +278,7 @@ def trajectory_from_log(path: str | Path) -> Trajectory:
     recorder writes the simulator's truth every ``truth_period_s``, not every tick: the true pose and tool
     point are NaN at the other ticks (the navigation estimate the tree read is there at every tick)."""
     try:
-        from executive.recorder import read_log
+        from iauv.tools.recorder import read_log
     except ImportError:
         raise CommandLineError("reading logs needs executive.recorder and the mcap package") from None
     log = read_log(path)
@@ -455,7 +455,7 @@ def run_figures(traj: Trajectory, out_dir: str | Path) -> list[Path]:
 def static_test_figure(result: Mapping[str, Any], path: str | Path, duration_s: float = 30.0) -> Path:
     """Fig. 7: valve (top) and ARMarker (bottom) position estimates in the camera's x-y plane (mm, about
     their mean), with the paper's repeatability beside this test's."""
-    from vehicles.stub.stereo_camera import repeatability_mm
+    from iauv.vehicles.stub.stereo_camera import repeatability_mm
 
     plt = _pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(6, 9))
@@ -520,7 +520,7 @@ def main(args: Any) -> int:
     if args.log is not None:
         figures += run_figures(trajectory_from_log(args.log), out)
     if args.static_test:
-        from vehicles.stub.stereo_camera import static_test
+        from iauv.vehicles.stub.stereo_camera import static_test
 
         result = static_test(np.random.default_rng(args.seed), args.duration_s)
         figures.append(static_test_figure(result, out / "static_test.png", args.duration_s))

@@ -128,14 +128,14 @@ class CampaignResult:
 
 @lru_cache(maxsize=8)
 def _mission(path: str) -> Any:
-    from executive.loader import load_mission
+    from iauv.executive.loader import load_mission
 
     return load_mission(path)
 
 
 @lru_cache(maxsize=8)
 def _scenario(path: str) -> Any:
-    from vehicles.stub.scenario import load_scenario
+    from iauv.vehicles.stub.scenario import load_scenario
 
     return load_scenario(path)
 
@@ -145,8 +145,8 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
     """One run, as ``iauv run`` does it; returns its ``runs.csv`` row. An exception inside the run is a row
     with status ``ERROR`` and the exception's type as failure reason, so one broken run does not end a
     campaign."""
-    from executive.runner import MissionRunner
-    from vehicles.stub.vehicle import make_stub_vehicle
+    from iauv.executive.runner import MissionRunner
+    from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
     wall_start = time.perf_counter()
     scenario_name = ""
@@ -344,8 +344,8 @@ def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 @lru_cache(maxsize=1)
 def _front_camera() -> tuple[np.ndarray, Any, np.ndarray]:
-    from vehicles.layout import T_body_front_camera, load_layout, load_panel
-    from vehicles.stub.camera_config import load_camera_config
+    from iauv.vehicles.layout import T_body_front_camera, load_layout, load_panel
+    from iauv.vehicles.stub.camera_config import load_camera_config
 
     texture = load_panel().texture
     w, h = texture.width_m / 2.0, texture.height_m / 2.0
@@ -669,7 +669,7 @@ def finish_campaign(out: Path, seeds: Sequence[int], *, ran: int = 0, interrupte
     figures: list[Path] = []
     if plots and rows:
         try:
-            from executive.plots import campaign_figures
+            from iauv.tools.plots import campaign_figures
         except ImportError:   # matplotlib is an optional extra
             pass
         else:
@@ -679,7 +679,7 @@ def finish_campaign(out: Path, seeds: Sequence[int], *, ran: int = 0, interrupte
 
 
 def _check_inputs(spec: CampaignSpec) -> None:
-    from executive.loader import load_mission
+    from iauv.executive.loader import load_mission
 
     if spec.perception not in ("images", "model"):
         raise CommandLineError(f"--perception: expected images or model, got '{spec.perception}'")
