@@ -12,12 +12,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
-
 import iauv.behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
 from iauv.executive.loader import load_mission
-from iauv.executive.runner import MissionRunner
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
+from iauv.tools.assembly import RunSpec, assemble
 
 ROOT = Path(__file__).resolve().parent.parent
 TRITON = ROOT / "missions" / "triton.yaml"
@@ -25,8 +22,7 @@ SEED = 1
 
 
 def _rtf(perception: str) -> float:
-    vehicle = make_stub_vehicle(SEED, None, perception=perception)
-    runner = MissionRunner(load_mission(TRITON), vehicle, np.random.default_rng([SEED, 1]), seed=SEED)
+    runner = assemble(RunSpec(load_mission(TRITON), seed=SEED, perception=perception)).runner
     start = time.perf_counter()
     result = runner.run()
     wall_s = time.perf_counter() - start

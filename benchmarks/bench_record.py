@@ -15,13 +15,9 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 from iauv.executive.loader import load_mission
-from iauv.executive.runner import MissionRunner
-from iauv.tools.recorder import RecordedRun
+from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.replay import replay
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSION = ROOT / "missions" / "dock.yaml"
@@ -30,15 +26,14 @@ REPEATS = 7
 
 
 def _plain_s(mission) -> float:
-    runner = MissionRunner(mission, make_stub_vehicle(SEED), np.random.default_rng([SEED, 1]), seed=SEED)
+    runner = assemble(RunSpec(mission, seed=SEED, perception="model")).runner
     start = time.perf_counter()
     runner.run()
     return time.perf_counter() - start
 
 
 def _logged_s(mission, path: Path) -> float:
-    run = RecordedRun(mission, make_stub_vehicle(SEED), np.random.default_rng([SEED, 1]), seed=SEED,
-                      log_path=path, keep=False)
+    run = assemble(RunSpec(mission, seed=SEED, perception="model", log_path=path))
     start = time.perf_counter()
     run.run()
     return time.perf_counter() - start

@@ -48,14 +48,9 @@ def kill_after_tick(log_path: Path, tick: int) -> int:
 
 
 def main(mission: str, log_path: str) -> int:
-    import numpy as np
+    from iauv.tools.assembly import RunSpec, assemble
 
-    from iauv.executive.loader import load_mission
-    from iauv.tools.recorder import RecordedRun
-    from iauv.vehicles.stub.vehicle import make_stub_vehicle
-
-    run = RecordedRun(load_mission(mission), make_stub_vehicle(1), np.random.default_rng([1, 1]), seed=1,
-                      log_path=log_path, keep=False)
+    run = assemble(RunSpec(mission, seed=1, perception="model", log_path=log_path))
 
     def paced(info):   # a run paced like a slow real-time one, announcing each written tick
         print(info.tick, flush=True)

@@ -223,7 +223,7 @@ def test_check_accepts_library_files_and_checks_their_subtrees(tmp_path, capsys)
 
 def test_run_hands_the_seed_scenario_and_perception_mode_to_the_vehicle_factory(tmp_path, capsys):
     scenario = tmp_path / "s.yaml"
-    scenario.write_text("{}\n")
+    scenario.write_text("name: still water\n")
     calls = []
     assert (
         cli.main(
@@ -232,4 +232,5 @@ def test_run_hands_the_seed_scenario_and_perception_mode_to_the_vehicle_factory(
         )
         == 0
     )
-    assert calls == [(11, str(scenario), "images")]   # image perception is the default
+    [(seed, loaded, perception)] = calls
+    assert (seed, loaded.name, perception) == (11, "still water", "images")  # images: the default

@@ -4,16 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import pytest
 from py_trees.common import Status
 
 from iauv.errors import ScenarioError
 from iauv.executive.loader import parse_mission
+from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.faults import ALIASES, FaultInjector, make_fault
-from iauv.tools.recorder import RecordedRun
 from iauv.vehicles.stub.scenario import FAULT_KINDS, load_scenario
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 WAITS = """\
 mission: waits
@@ -34,8 +32,8 @@ def waits_mission(tmp_path):
 
 
 def recorded(mission, seed=0, scenario=None, **kwargs):
-    vehicle = make_stub_vehicle(seed, scenario)
-    return RecordedRun(mission, vehicle, np.random.default_rng([seed, 1]), seed=seed, **kwargs)
+    return assemble(RunSpec(mission, scenario=scenario, seed=seed, perception="model", keep_trace=True,
+                            **kwargs))
 
 
 # -- building faults -----------------------------------------------------------------------------------
@@ -87,7 +85,7 @@ def test_a_node_triggered_fault_fires_after_s_after_the_node_starts(tmp_path):
     assert started_s == pytest.approx(1.0, abs=0.11)
     assert t_s == pytest.approx(started_s + 0.5, abs=1e-6)
     # The world applied and then cleared it after its duration.
-    log = [(action, f.kind) for _, action, f in run.vehicle.inner.world.fault_log]
+    log = [(action, f.kind) for _, action, f in run.vehicle.world.fault_log]
     assert log == [("injected", "depth_spike"), ("cleared", "depth_spike")]
 
 
@@ -169,7 +167,7 @@ def test_a_scenario_files_node_triggered_faults_are_fired_by_the_run(tmp_path):
     run.run()
     # The triggered one is the executive's; the timed one the world fired by itself.
     assert [f.kind for _, f in run.injector.fired] == ["detection_dropout"]
-    world_log = [(action, f.kind) for _, action, f in run.vehicle.inner.world.fault_log]
+    world_log = [(action, f.kind) for _, action, f in run.vehicle.world.fault_log]
     assert ("injected", "depth_spike") in world_log and ("injected", "detection_dropout") in world_log
     # The injection is in the trace, at the tick it fired.
     (t_s, fault), = run.trace.faults

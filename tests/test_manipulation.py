@@ -13,12 +13,12 @@ import pytest
 
 import iauv.behaviours.manipulation as manipulation  # registers the behaviours
 from iauv.executive import registry
-from iauv.executive.loader import load_mission
-from iauv.executive.runner import MissionRunner, RunResult
+from iauv.executive.runner import RunResult
+from iauv.tools.assembly import RunSpec, assemble
 from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.stub.scenario import Fault
-from iauv.vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
+from iauv.vehicles.stub.vehicle import StubVehicle
 
 DATA = Path(__file__).parent / "data"
 DOCKED = DATA / "scenarios" / "docked.yaml"
@@ -30,11 +30,11 @@ def run_mission(path: Path, seed: int = 1, overrides: dict | None = None, faults
                 waypoints: list | None = None) -> tuple[RunResult, StubVehicle]:
     """Run a mission from the docked start. ``waypoints`` collects, for every waypoint an arm behaviour
     reaches, the true tool point's distance to the commanded waypoint (m)."""
-    vehicle = make_stub_vehicle(seed, DOCKED)
+    run = assemble(RunSpec(path, scenario=DOCKED, seed=seed, perception="model", overrides=overrides,
+                           timeout_s=300.0))
+    vehicle, runner = run.vehicle, run.runner
     for fault in faults:
         vehicle.inject(fault)
-    runner = MissionRunner(load_mission(path, overrides=overrides), vehicle, np.random.default_rng([seed, 1]),
-                           seed=seed, timeout_s=300.0)
     if waypoints is not None:
         seen: dict[int, int] = {}
 

@@ -10,9 +10,8 @@ import pytest
 
 pytest.importorskip("matplotlib", reason="matplotlib (optional extra) not installed")
 
-from iauv.executive.loader import load_mission  # noqa: E402
-from iauv.executive.runner import MissionRunner  # noqa: E402
 from iauv.tools import cli  # noqa: E402
+from iauv.tools.assembly import RunSpec, assemble  # noqa: E402
 from iauv.tools.campaign import COLUMNS  # noqa: E402
 from iauv.tools.plots import (  # noqa: E402
     Trajectory,
@@ -24,7 +23,6 @@ from iauv.tools.plots import (  # noqa: E402
     static_test_figure,
     trajectory_from_log,
 )
-from iauv.vehicles.stub.vehicle import make_stub_vehicle  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "missions" / "dock.yaml"
@@ -68,8 +66,8 @@ def test_campaign_figures_survive_runs_without_homing_or_docking(tmp_path: Path)
 @pytest.fixture(scope="module")
 def observed_run() -> Trajectory:
     seed = 3
-    vehicle = make_stub_vehicle(seed, str(SCENARIO), perception="model")
-    runner = MissionRunner(load_mission(MISSION), vehicle, np.random.default_rng([seed, 1]), seed=seed)
+    run = assemble(RunSpec(MISSION, scenario=SCENARIO, seed=seed, perception="model"))
+    vehicle, runner = run.vehicle, run.runner
     observer = TrajectoryObserver(vehicle, title="dock, seed 3")
     runner.add_observer(observer)
     result = runner.run()
@@ -133,12 +131,9 @@ def test_static_test_figure_from_the_stereo_static_test(tmp_path: Path) -> None:
 
 
 def test_log_trajectory_equals_the_observer_trajectory_of_the_same_run(observed_run, tmp_path) -> None:
-    recorder = pytest.importorskip("iauv.tools.recorder", reason="the run recorder is not installed")
     seed = 3
     log = tmp_path / "dock.mcap"
-    run = recorder.RecordedRun(load_mission(MISSION), make_stub_vehicle(seed, str(SCENARIO)),
-                               np.random.default_rng([seed, 1]), seed=seed, log_path=log,
-                               scenario_path=SCENARIO, keep=False)
+    run = assemble(RunSpec(MISSION, scenario=SCENARIO, seed=seed, perception="model", log_path=log))
     assert run.run().succeeded
     traj = trajectory_from_log(log)
     # One sample per tick; the recorder writes the truth every truth_period_s, NaN at the other ticks.

@@ -11,13 +11,12 @@ import numpy as np
 import pytest
 from slow_run import start_slow_run, wait_for_tick
 
-from iauv.executive.loader import load_mission, parse_mission
-from iauv.executive.runner import MissionRunner
+from iauv.executive.loader import parse_mission
+from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.recorder import (
     TOPIC_TICK,
     TOPIC_TREE,
     TOPIC_TRUTH,
-    RecordedRun,
     decode_arm,
     decode_detection,
     decode_navigation,
@@ -39,7 +38,6 @@ from iauv.vehicles.hal import (
     Priority,
     RequestKind,
 )
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCK = ROOT / "missions" / "dock.yaml"
@@ -57,14 +55,13 @@ tree:
 
 
 def recorded_dock(seed, log_path=None, **kwargs):
-    run = RecordedRun(load_mission(DOCK), make_stub_vehicle(seed), np.random.default_rng([seed, 1]),
-                      seed=seed, log_path=log_path, **kwargs)
+    run = assemble(RunSpec(DOCK, seed=seed, perception="model", log_path=log_path, keep_trace=True,
+                           **kwargs))
     return run, run.run()
 
 
 def test_recording_leaves_the_run_unchanged():
-    plain = MissionRunner(load_mission(DOCK), make_stub_vehicle(4), np.random.default_rng([4, 1]),
-                          seed=4).run()
+    plain = assemble(RunSpec(DOCK, seed=4, perception="model")).run()
     _, logged = recorded_dock(4)
     for key in ("status", "ticks", "sim_time_s", "failures", "phases", "dockings"):
         assert logged.summary[key] == plain.summary[key], key
@@ -73,7 +70,7 @@ def test_recording_leaves_the_run_unchanged():
 
 def test_a_log_holds_the_mission_texts_the_options_and_one_segment_per_tick(tmp_path):
     path = tmp_path / "dock.mcap"
-    _, result = recorded_dock(2, path, options={"perception": "model"})
+    _, result = recorded_dock(2, path)
     log = read_log(path)
     meta = log.metadata
     assert log.complete
@@ -151,8 +148,7 @@ def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
 
 def test_the_log_is_readable_after_every_tick_while_the_run_goes_on(tmp_path):
     path = tmp_path / "live.mcap"
-    run = RecordedRun(load_mission(DOCK), make_stub_vehicle(1), np.random.default_rng([1, 1]), seed=1,
-                      log_path=path, timeout_s=4.0)
+    run = assemble(RunSpec(DOCK, seed=1, perception="model", log_path=path, timeout_s=4.0))
     seen = []
 
     def peek(info):
@@ -168,12 +164,11 @@ def test_the_log_is_readable_after_every_tick_while_the_run_goes_on(tmp_path):
 def test_blackboard_writes_and_failures_are_recorded_when_they_happen(tmp_path):
     path = tmp_path / "bb.yaml"
     path.write_text(BLACKBOARD, encoding="utf-8")
-    run = RecordedRun(parse_mission(BLACKBOARD, path), make_stub_vehicle(0), np.random.default_rng(0))
+    run = assemble(RunSpec(parse_mission(BLACKBOARD, path), perception="model", keep_trace=True))
     run.run()
     writes = [(m["tick"], m["blackboard"]) for m in run.trace.ticks if m["blackboard"]]
     assert writes == [(1, {"plan/step": 1}), (4, {"plan/step": 2})]
-    timeout = RecordedRun(load_mission(DOCK), make_stub_vehicle(1), np.random.default_rng([1, 1]),
-                          timeout_s=2.0)
+    timeout = assemble(RunSpec(DOCK, seed=1, perception="model", keep_trace=True, timeout_s=2.0))
     timeout.run()
     failures = [(m["kind"], f["reason"]) for m in timeout.trace.ticks for f in m["failures"]]
     assert failures == [("end", "MISSION_TIMEOUT")]
@@ -259,13 +254,13 @@ def test_reading_something_that_is_not_a_log_is_a_located_input_error(tmp_path, 
         read_log(path)
 
 
-def test_the_record_command_runs_records_and_reports_like_iauv_run(tmp_path, capsys):
-    from iauv.tools.recorder import main
+def test_a_logged_run_with_a_scenario_records_its_faults_and_reports_like_the_log(tmp_path, capsys):
+    from iauv.tools.cli import main
 
     log, summary = tmp_path / "cmd.mcap", tmp_path / "summary.json"
     scenario = ROOT / "tests" / "data" / "logs" / "homing_blackout.yaml"
-    code = main([str(DOCK), "--log", str(log), "--seed", "1", "--scenario", str(scenario), "--quiet",
-                 "--json", str(summary), "--timeout-s", "40"])
+    code = main(["run", str(DOCK), "--log", str(log), "--seed", "1", "--scenario", str(scenario), "--quiet",
+                 "--json", str(summary), "--timeout-s", "40", "--perception", "model"])
     assert code == 1                                  # the homing blackout and the timeout: a failure
     data = json.loads(summary.read_text(encoding="utf-8"))
     trace = read_log(log).trace
@@ -276,8 +271,6 @@ def test_the_record_command_runs_records_and_reports_like_iauv_run(tmp_path, cap
     # The scenario's node-triggered blackout was fired by the run.
     (_, fault), = trace.faults
     assert fault["kind"] == "camera_blackout" and fault["when"]["node_started"] == "Homing"
-    assert main([str(DOCK), "--log", str(tmp_path / "no" / "such" / "dir.mcap"), "--quiet"]) == 2
-    assert "--log: no such directory" in capsys.readouterr().err
 
 
 def test_iauv_run_with_log_records_a_log_that_iauv_replay_verifies(tmp_path, capsys):

@@ -14,10 +14,10 @@ from slow_run import kill_after_tick
 
 from iauv.executive.loader import load_mission
 from iauv.tools import replay as replay_module
-from iauv.tools.recorder import RecordedRun, RecordingVehicle, read_log
+from iauv.tools.assembly import RunSpec, assemble
+from iauv.tools.recorder import RecordingVehicle, read_log
 from iauv.tools.replay import ReplayVehicle, replay, timeline
 from iauv.vehicles.hal import ArmState, DetectionKind
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCK = ROOT / "missions" / "dock.yaml"
@@ -27,8 +27,7 @@ CHECKED_IN = ROOT / "tests" / "data" / "logs" / "dock_homing_blackout.mcap"
 def record(tmp_path, seed, *, name="run.mcap", faults=(), **overrides):
     path = tmp_path / name
     mission = load_mission(DOCK, overrides or None)
-    run = RecordedRun(mission, make_stub_vehicle(seed), np.random.default_rng([seed, 1]), seed=seed,
-                      log_path=path)
+    run = assemble(RunSpec(mission, seed=seed, perception="model", log_path=path, keep_trace=True))
     for kind, params, when in faults:
         run.inject(kind, params, **when)
     run.run()
@@ -222,8 +221,8 @@ def test_a_run_with_substituted_behaviours_replays_only_with_the_same_substituti
     succeed = registry.behaviours()["succeed"]
     substitutions = {"wait": lambda name, params, ctx: succeed(name, params, ctx)}
     log_path = tmp_path / "subst.mcap"
-    run = RecordedRun(load_mission(path), make_stub_vehicle(0), np.random.default_rng(0), log_path=log_path,
-                      substitutions=substitutions)
+    run = assemble(RunSpec(path, perception="model", log_path=log_path, keep_trace=True,
+                           substitutions=substitutions))
     assert run.run().status == "SUCCESS" and run.runner.ticks == 1
     with pytest.raises(InputError, match="substituted behaviours wait"):
         replay(log_path)
@@ -239,8 +238,8 @@ def test_the_timeline_shows_the_worlds_own_timed_faults_at_the_truths_sampling(t
     scenario_path.write_text("name: spike\nfaults:\n  - kind: depth_spike\n    at_s: 0.5\n"
                              "    duration_s: 1.2\n    params: {offset_m: 0.2}\n", encoding="utf-8")
     log_path = tmp_path / "spike.mcap"
-    vehicle = make_stub_vehicle(0, load_scenario(scenario_path))
-    RecordedRun(load_mission(mission_path), vehicle, np.random.default_rng(0), log_path=log_path).run()
+    assemble(RunSpec(mission_path, scenario=load_scenario(scenario_path), perception="model",
+                     log_path=log_path)).run()
     lines = timeline(read_log(log_path))
     active = [line for line in lines if "fault active: depth_spike(offset_m=0.2)" in line]
     ended = [line for line in lines if "fault ended: depth_spike(offset_m=0.2)" in line]

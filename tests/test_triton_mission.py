@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 import iauv.behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
-from iauv.executive.loader import load_mission
-from iauv.executive.runner import MissionRunner, RunResult
+from iauv.executive.runner import RunResult
 from iauv.tools import cli
+from iauv.tools.assembly import RunSpec, assemble
 from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.layout import load_layout
 from iauv.vehicles.stub.scenario import Fault
@@ -58,9 +58,8 @@ class Recorder:
 
 def run_triton(seed: int, scenario: Path | None = None, perception: str = "model",
                overrides: dict | None = None, hooks: tuple = ()) -> tuple[RunResult, StubVehicle, Recorder]:
-    vehicle = make_stub_vehicle(seed, scenario, perception=perception)
-    mission = load_mission(TRITON, overrides=overrides)
-    runner = MissionRunner(mission, vehicle, np.random.default_rng([seed, 1]), seed=seed)
+    run = assemble(RunSpec(TRITON, scenario=scenario, seed=seed, perception=perception, overrides=overrides))
+    vehicle, runner = run.vehicle, run.runner
     recorder = Recorder(vehicle)
     recorder.hooks.extend(hooks)
     runner.add_observer(recorder)

@@ -21,7 +21,7 @@ the tank current) give the paper's "half of the dockings with the current".
   the last ones and are the only ones that differ between two such campaigns.
 - ``summary.json``: :func:`campaign_statistics` of the rows of ``runs.csv`` (exactly: the rows are read
   back from the file, floats written with ``repr``, before the statistics are computed).
-- the campaign plots (:func:`executive.plots.campaign_figures`) when matplotlib is installed.
+- the campaign plots (:func:`iauv.tools.plots.campaign_figures`) when matplotlib is installed.
 
 Resuming: when ``DIR`` already holds a ``campaign.json`` for the same mission file, scenario files,
 perception, first seed and timeout, the campaign resumes by default: runs already in ``runs.csv`` are not
@@ -63,6 +63,12 @@ from typing import Any
 import numpy as np
 
 from iauv.errors import CommandLineError
+from iauv.executive.loader import load_mission
+from iauv.executive.model import Mission
+from iauv.tools.assembly import RunSpec, assemble
+from iauv.tools.plots import campaign_figures, plotting_available
+from iauv.tools.start_pose import panel_in_view, start_in_panel
+from iauv.vehicles.stub.scenario import Scenario, load_scenario
 
 # The paper's tank results (Palomeras et al., IROS 2014, sec. VIII; PARAMETERS.md).
 PAPER = {
@@ -127,36 +133,30 @@ class CampaignResult:
 
 
 @lru_cache(maxsize=8)
-def _mission(path: str) -> Any:
-    from iauv.executive.loader import load_mission
-
+def _mission(path: str) -> Mission:
     return load_mission(path)
 
 
 @lru_cache(maxsize=8)
-def _scenario(path: str) -> Any:
-    from iauv.vehicles.stub.scenario import load_scenario
-
+def _scenario(path: str) -> Scenario:
     return load_scenario(path)
 
 
 def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "model",
               timeout_s: float | None = None) -> dict[str, Any]:
-    """One run, as ``iauv run`` does it; returns its ``runs.csv`` row. An exception inside the run is a row
-    with status ``ERROR`` and the exception's type as failure reason, so one broken run does not end a
-    campaign."""
-    from iauv.executive.runner import MissionRunner
-    from iauv.vehicles.stub.vehicle import make_stub_vehicle
-
+    """One run, assembled exactly as ``iauv run`` assembles it (:func:`iauv.tools.assembly.assemble`:
+    the scenario's node-triggered faults included); returns its ``runs.csv`` row. An exception inside the
+    run is a row with status ``ERROR`` and the exception's type as failure reason, so one broken run does
+    not end a campaign."""
     wall_start = time.perf_counter()
     scenario_name = ""
     try:
         loaded = _scenario(scenario) if scenario is not None else None
         scenario_name = getattr(loaded, "name", "") or ""
-        vehicle = make_stub_vehicle(seed, loaded, perception=perception)
-        start = start_in_panel(vehicle)
-        rng = np.random.default_rng([seed, 1])
-        result = MissionRunner(_mission(mission), vehicle, rng, seed=seed, timeout_s=timeout_s).run()
+        run = assemble(RunSpec(_mission(mission), scenario=loaded, seed=seed, perception=perception,
+                               timeout_s=timeout_s))
+        start = start_in_panel(run.vehicle)
+        result = run.run()
         row = row_from_summary(result.summary)
         row.update(start)
     except Exception as exc:  # noqa: BLE001 - recorded in the row, the campaign goes on
@@ -167,17 +167,6 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
     row["scenario"] = scenario_name
     row["wall_time_s"] = time.perf_counter() - wall_start
     return row
-
-
-def start_in_panel(vehicle: Any) -> dict[str, float | None]:
-    """The vehicle's true start pose in the panel frame P (``start_*`` columns), from ``truth()``."""
-    truth = getattr(vehicle, "truth", None)
-    in_panel = ((truth() if callable(truth) else {}).get("vehicle") or {}).get("in_panel") or {}
-    position = in_panel.get("position_m")
-    if position is None:
-        return {"start_x_m": None, "start_y_m": None, "start_z_m": None, "start_yaw_rad": None}
-    return {"start_x_m": float(position[0]), "start_y_m": float(position[1]), "start_z_m": float(position[2]),
-            "start_yaw_rad": float(in_panel["yaw_rad"])}
 
 
 def row_from_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
@@ -340,36 +329,6 @@ def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "failure_reasons": dict(sorted(every.items())),
         "final_failure_reasons": dict(sorted(final.items())),
     }
-
-
-@lru_cache(maxsize=1)
-def _front_camera() -> tuple[np.ndarray, Any, np.ndarray]:
-    from iauv.vehicles.layout import T_body_front_camera, load_layout, load_panel
-    from iauv.vehicles.stub.camera_config import load_camera_config
-
-    texture = load_panel().texture
-    w, h = texture.width_m / 2.0, texture.height_m / 2.0
-    corners = np.array([[0.0, -w, -h, 1.0], [0.0, w, -h, 1.0], [0.0, w, h, 1.0], [0.0, -w, h, 1.0]]).T
-    return T_body_front_camera(load_layout()), load_camera_config().front.intrinsics(), corners
-
-
-def panel_in_view(row: Mapping[str, Any]) -> bool | None:
-    """Whether the textured panel (its four corners, ``panel.yaml`` ``texture``) is wholly inside the front
-    camera's image at the run's true start pose (level, as the vehicle starts): the paper's start condition
-    "with the panel in the field of view" (sec. I). None for a row without a start pose."""
-    from iauv.geometry import inv_T, pose_to_T
-
-    if row.get("start_x_m") is None:
-        return None
-    T_body_camera, intrinsics, corners = _front_camera()
-    T_panel_body = pose_to_T([row["start_x_m"], row["start_y_m"], row["start_z_m"]],
-                             [0.0, 0.0, row["start_yaw_rad"]])
-    p = (inv_T(T_panel_body @ T_body_camera) @ corners)[:3]
-    if np.any(p[2] <= 0):
-        return False
-    uv = (intrinsics.K @ (p / p[2]))[:2]
-    return bool(np.all(uv >= 0) and np.all(uv[0] <= intrinsics.width - 1)
-                and np.all(uv[1] <= intrinsics.height - 1))
 
 
 def _rate(subset: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -667,20 +626,13 @@ def finish_campaign(out: Path, seeds: Sequence[int], *, ran: int = 0, interrupte
                "paper": PAPER, "statistics": stats}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     figures: list[Path] = []
-    if plots and rows:
-        try:
-            from iauv.tools.plots import campaign_figures
-        except ImportError:   # matplotlib is an optional extra
-            pass
-        else:
-            figures = campaign_figures(rows, out)
+    if plots and rows and plotting_available():   # matplotlib is an optional extra
+        figures = campaign_figures(rows, out)
     return CampaignResult(out_dir=out, rows=rows, summary=summary, ran=ran, interrupted=interrupted,
                           figures=figures)
 
 
 def _check_inputs(spec: CampaignSpec) -> None:
-    from iauv.executive.loader import load_mission
-
     if spec.perception not in ("images", "model"):
         raise CommandLineError(f"--perception: expected images or model, got '{spec.perception}'")
     if not Path(spec.mission).is_file():
@@ -695,7 +647,7 @@ def _check_inputs(spec: CampaignSpec) -> None:
 
 
 # ---------------------------------------------------------------------------------------------------------
-# Command line (registered by executive/cli.py)
+# Command line (registered by tools/cli.py)
 
 
 def add_arguments(parser: Any) -> None:

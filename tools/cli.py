@@ -20,29 +20,23 @@ import argparse
 import json
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
 
-import numpy as np
-
+from iauv import missions
 from iauv.errors import CommandLineError, InputError
 from iauv.executive import registry
 from iauv.executive.display import FORMATS, render
 from iauv.executive.loader import check_file, load_mission
 from iauv.executive.model import mission_json_schema
-
-VehicleFactory = Callable[..., Any]
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        raise CommandLineError(f"{self.prog}: {message}")
+from iauv.tools import campaign, plots
+from iauv.tools.arguments import Parser, positive_seconds, seed
+from iauv.tools.assembly import RunSpec, VehicleFactory, assemble
+from iauv.tools.replay import add_arguments as add_replay_arguments
+from iauv.tools.replay import run_command as replay_command
 
 
 def bundled_missions_dir() -> Path:
-    from iauv import missions
-
     return Path(missions.__file__).resolve().parent
 
 
@@ -53,33 +47,13 @@ def default_mission() -> Path:
     return triton if triton.is_file() else folder / "dock.yaml"
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text, 10)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid seed '{text}': expected a whole number >= 0") from None
-    if value < 0 or value >= 2**63:
-        raise argparse.ArgumentTypeError(f"invalid seed '{text}': expected a whole number in [0, 2^63)")
-    return value
-
-
-def _positive_s(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0") from None
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0")
-    return value
-
-
 def make_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="iauv", description="Behaviour-tree missions for intervention AUVs.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = Parser(prog="iauv", description="Behaviour-tree missions for intervention AUVs.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     run = sub.add_parser("run", help="run a mission on the simulated Girona 500")
     run.add_argument("mission", nargs="?", help="mission file (default: the bundled TRITON or dock mission)")
     run.add_argument("--scenario", help="scenario file (start pose, currents, noise, faults)")
-    run.add_argument("--seed", type=_seed, default=0, help="seed of the run's random generator (default 0)")
+    run.add_argument("--seed", type=seed, default=0, help="seed of the run's random generator (default 0)")
     run.add_argument(
         "--perception",
         choices=("images", "model"),
@@ -87,12 +61,11 @@ def make_parser() -> argparse.ArgumentParser:
         help="render camera images and run the detectors (default), or use the detection error model",
     )
     run.add_argument("--json", metavar="PATH|-", help="write the JSON summary to PATH, or to stdout with -")
-    run.add_argument("--timeout-s", type=_positive_s, default=None, help="mission timeout (s, default 3600)")
+    run.add_argument("--timeout-s", type=positive_seconds, default=None,
+                     help="mission timeout (s, default 3600)")
     run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     run.add_argument("--log", metavar="PATH",
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
-    from iauv.tools.replay import add_arguments as add_replay_arguments
-
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
     check = sub.add_parser("check", help="validate mission files")
     check.add_argument("missions", nargs="+", metavar="MISSION")
@@ -102,8 +75,6 @@ def make_parser() -> argparse.ArgumentParser:
     behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
     behaviours.add_argument("--json", action="store_true", help="as JSON")
     sub.add_parser("schema", help="print the JSON Schema of mission files")
-    from iauv.tools import campaign, plots  # campaign and plot sub-commands live in their own modules
-
     campaign.add_arguments(sub.add_parser("campaign", help="run a Monte Carlo campaign of seeded runs"))
     plots.add_arguments(sub.add_parser("plot", help="draw the figures of a recorded run"))
     return parser
@@ -115,9 +86,7 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         if args.command == "run":
             return _run(args, vehicle_factory)
         if args.command == "replay":
-            from iauv.tools.replay import run_command
-
-            return run_command(args)
+            return replay_command(args)
         if args.command == "check":
             return _check(args.missions)
         if args.command == "show":
@@ -126,8 +95,6 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         if args.command == "behaviours":
             return _behaviours(args.json)
         if args.command in ("campaign", "plot"):
-            from iauv.tools import campaign, plots
-
             return (campaign if args.command == "campaign" else plots).main(args)
         print(json.dumps(mission_json_schema(), indent=2))
         return 0
@@ -169,54 +136,18 @@ def _behaviours(as_json: bool) -> int:
     return 0
 
 
-def _stub_factory() -> VehicleFactory:
-    try:
-        from iauv.vehicles.stub.vehicle import make_stub_vehicle
-    except ModuleNotFoundError as exc:
-        if exc.name != "iauv.vehicles.stub.vehicle":
-            raise
-        raise CommandLineError("the stub vehicle (vehicles.stub.vehicle) is not installed") from None
-    return make_stub_vehicle
-
-
 def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> int:
-    from iauv.executive.runner import MissionRunner
-
-    mission_path = Path(args.mission) if args.mission else default_mission()
-    mission = load_mission(mission_path)
-    if args.scenario is not None and not Path(args.scenario).is_file():
-        raise CommandLineError(f"--scenario: no such file '{args.scenario}'")
     json_out = None
     if args.json not in (None, "-"):
         json_out = Path(args.json)
         if not json_out.parent.is_dir():
             raise CommandLineError(f"--json: no such directory '{json_out.parent}'")
-    factory = vehicle_factory or _stub_factory()
-    vehicle = factory(args.seed, args.scenario, perception=args.perception)
-    # The run's generator is derived from the seed but independent of the vehicle's own streams.
-    rng = np.random.default_rng([args.seed, 1])
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-    log = getattr(args, "log", None)
-    if log is not None:
-        # Recorded: the vehicle behind a recording proxy, the scenario's node-triggered faults fired,
-        # SIGINT/SIGTERM stop the run at a tick boundary (executive/recorder.py).
-        from iauv.tools.recorder import RecordedRun
-
-        if not Path(log).parent.is_dir():
-            raise CommandLineError(f"--log: no such directory '{Path(log).parent}'")
-        recorded = RecordedRun(mission, vehicle, rng, seed=args.seed, log_path=log,
-                               scenario_path=args.scenario, keep=False,
-                               options={"perception": args.perception}, timeout_s=args.timeout_s,
-                               progress=progress)
-        result = recorded.run(handle_signals=True)
-    else:
-        from iauv.tools.faults import FaultInjector
-
-        runner = MissionRunner(mission, vehicle, rng, seed=args.seed, timeout_s=args.timeout_s,
-                               progress=progress)
-        scenario = getattr(vehicle, "scenario", None)
-        runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))
-        result = runner.run()
+    spec = RunSpec(Path(args.mission) if args.mission else default_mission(), scenario=args.scenario,
+                   seed=args.seed, perception=args.perception, log_path=args.log, timeout_s=args.timeout_s,
+                   progress=progress)
+    # Recorded runs stop cleanly on SIGINT/SIGTERM at a tick boundary (tools/recorder.py).
+    result = assemble(spec, vehicle_factory=vehicle_factory).run(handle_signals=args.log is not None)
     text = json.dumps(result.summary, indent=2)
     if args.json == "-":
         print(text)

@@ -27,6 +27,7 @@ matplotlib is an optional extra (``pip install matplotlib``); this module import
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import sys
 from collections.abc import Mapping, Sequence
@@ -37,11 +38,19 @@ from typing import Any
 import numpy as np
 
 from iauv.errors import CommandLineError
+from iauv.tools.recorder import read_log
+from iauv.tools.start_pose import panel_in_view
+from iauv.vehicles.stub.stereo_camera import repeatability_mm, static_test
 
 PAPER_SIGMA = {"x": 0.0207, "y": 0.0376, "z": 0.019, "yaw": math.radians(0.76)}   # sec. VIII
 PAPER_MEAN_DOCKING_S = 115.0
 PHASE_COLOURS = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860", "#da8bc3", "#8c8c8c",
                  "#ccb974", "#64b5cd")
+
+
+def plotting_available() -> bool:
+    """Whether matplotlib (the ``plots`` extra) is installed."""
+    return importlib.util.find_spec("matplotlib") is not None
 
 
 def _pyplot() -> Any:
@@ -69,8 +78,6 @@ def campaign_figures(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> 
 
 def start_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
     """The runs' true start positions in the panel frame P (top and side views), by outcome."""
-    from iauv.tools.campaign import panel_in_view
-
     plt = _pyplot()
     fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.8))
     placed = [r for r in rows if r.get("start_x_m") is not None]
@@ -277,10 +284,6 @@ def trajectory_from_log(path: str | Path) -> Trajectory:
     """The trajectory of a run recorded by ``executive/recorder.py`` (MCAP), one sample per tick. The
     recorder writes the simulator's truth every ``truth_period_s``, not every tick: the true pose and tool
     point are NaN at the other ticks (the navigation estimate the tree read is there at every tick)."""
-    try:
-        from iauv.tools.recorder import read_log
-    except ImportError:
-        raise CommandLineError("reading logs needs executive.recorder and the mcap package") from None
     log = read_log(path)
     t, phases, truths, navs = [], [], [], []
     nav = None
@@ -455,8 +458,6 @@ def run_figures(traj: Trajectory, out_dir: str | Path) -> list[Path]:
 def static_test_figure(result: Mapping[str, Any], path: str | Path, duration_s: float = 30.0) -> Path:
     """Fig. 7: valve (top) and ARMarker (bottom) position estimates in the camera's x-y plane (mm, about
     their mean), with the paper's repeatability beside this test's."""
-    from iauv.vehicles.stub.stereo_camera import repeatability_mm
-
     plt = _pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(6, 9))
     paper = {"valve": (0.57, 0.53), "marker": (0.9, 0.79)}
@@ -520,8 +521,6 @@ def main(args: Any) -> int:
     if args.log is not None:
         figures += run_figures(trajectory_from_log(args.log), out)
     if args.static_test:
-        from iauv.vehicles.stub.stereo_camera import static_test
-
         result = static_test(np.random.default_rng(args.seed), args.duration_s)
         figures.append(static_test_figure(result, out / "static_test.png", args.duration_s))
     for figure in figures:

@@ -34,6 +34,10 @@ from typing import TYPE_CHECKING, Any
 
 import pytest
 
+# pytest loads this plugin (by its entry point) in every test session of an environment where iauv is
+# installed, so the mission machinery (numba kernels, OpenCV) is imported inside the fixtures that use it
+# (marked "lazy": deliberate, not a hidden cycle).
+
 if TYPE_CHECKING:
     from iauv.tools.recorder import Trace
     from iauv.tools.replay import ReplayResult
@@ -128,20 +132,14 @@ class MissionTrial:
                  log_path: str | Path | None = None, substitutions: Mapping[str, Any] | None = None,
                  vehicle: Any = None, on_trace: Callable[[Any, Trace], None] | None = None,
                  **vehicle_options: Any) -> None:
-        import numpy as np
+        from iauv.tools.assembly import RunSpec, assemble  # see _LAZY
 
-        from iauv.tools.recorder import RecordedRun
-        from iauv.vehicles.stub.vehicle import make_stub_vehicle
-
-        if vehicle is None:
-            vehicle = make_stub_vehicle(seed, scenario, perception=perception, **vehicle_options)
-        self.vehicle = vehicle
-        self.mission = mission
-        scenario_path = scenario if isinstance(scenario, (str, Path)) else None
-        self.recorded = RecordedRun(mission, vehicle, np.random.default_rng([seed, 1]), seed=seed,
-                                    log_path=log_path, scenario_path=scenario_path,
-                                    options={"perception": perception}, timeout_s=timeout_s,
-                                    on_failure=on_failure, substitutions=substitutions)
+        spec = RunSpec(mission, scenario=scenario, seed=seed, perception=perception, log_path=log_path,
+                       keep_trace=True, timeout_s=timeout_s, on_failure=on_failure,
+                       substitutions=substitutions, vehicle_options=vehicle_options)
+        self.recorded = assemble(spec, vehicle=vehicle)
+        self.vehicle = self.recorded.vehicle
+        self.mission = self.recorded.mission
         self._on_trace = on_trace
         self.result: Any = None
         self.trace: Trace | None = None
@@ -186,7 +184,7 @@ class MissionTrial:
 @pytest.fixture
 def iauv_mission(request: pytest.FixtureRequest) -> Callable[..., Any]:
     """``iauv_mission("missions/dock.yaml", attempts=2)``: a loaded mission with parameter overrides."""
-    from iauv.executive.loader import load_mission
+    from iauv.executive.loader import load_mission  # lazy
 
     root = Path(request.config.rootpath)
 
@@ -221,7 +219,7 @@ def iauv_trial(request: pytest.FixtureRequest,
 def iauv_replay(request: pytest.FixtureRequest) -> Callable[..., ReplayResult]:
     """``iauv_replay(log_path, mission=None, substitutions=None)``: replay a log; ``.identical``,
     ``.divergence``, ``.differences``, ``.trace``."""
-    from iauv.tools.replay import replay
+    from iauv.tools.replay import replay  # lazy
 
     coverage = request.config.stash.get(_COVERAGE, None)
     root = Path(request.config.rootpath)

@@ -2,10 +2,11 @@
 
 ::
 
-    run = RecordedRun(mission, make_stub_vehicle(seed, scenario), np.random.default_rng([seed, 1]),
-                      seed=seed, log_path="dock.mcap", scenario_path=scenario)
+    run = assemble(RunSpec("missions/dock.yaml", seed=3, log_path="dock.mcap", keep_trace=True))
     result = run.run(handle_signals=True)       # SIGINT / SIGTERM end the run cleanly
     trace = run.trace                           # or read_log("dock.mcap").trace
+
+(:func:`iauv.tools.assembly.assemble` builds recorded runs; this module holds the pieces.)
 
 What is recorded. The behaviours' view of the vehicle is wrapped in a recording proxy
 (:class:`RecordingVehicle`): every read the tree makes (``clock.now_s``, ``navigation.estimate``,
@@ -940,76 +941,33 @@ def interrupted_result(runner: Any, vehicle: Any, signame: str) -> InterruptedRe
     return InterruptedResult(status="INTERRUPTED", summary=summary, report=runner.report)
 
 
-class RecordedRun:
-    """A :class:`executive.runner.MissionRunner` on a recording proxy of ``vehicle``, with the faults of
-    ``faults`` fired by an :class:`executive.faults.FaultInjector`, recorded to ``log_path`` (MCAP) and kept
-    in memory (``trace``) when ``keep``.
-
-    The run generator's state is captured before the tree is built, so a replay restores it exactly.
-    """
-
-    def __init__(self, mission: Any, vehicle: Any, rng: np.random.Generator, *, seed: int | None = None,
-                 log_path: str | Path | None = None, scenario_path: str | Path | None = None,
-                 faults: Sequence[Any] = (), keep: bool = True, options: Mapping[str, Any] | None = None,
-                 **runner_kwargs: Any) -> None:
-        from iauv.executive.runner import MissionRunner
-        from iauv.tools.faults import FaultInjector
-
-        state = generator_state(rng)
-        self.vehicle = RecordingVehicle(vehicle)
-        self.runner = MissionRunner(mission, self.vehicle, rng, seed=seed, **runner_kwargs)
-        scenario = getattr(vehicle, "scenario", None)
-        scenario_faults = tuple(getattr(scenario, "triggered_faults", ()) or ())
-        self.injector = FaultInjector(self.vehicle, [*scenario_faults, *faults], runner=self.runner)
-        self.runner.add_observer(self.injector)
-        scenario_text = None
-        if scenario_path is not None:
-            scenario_text = Path(scenario_path).read_text(encoding="utf-8")
-        metadata = {
-            "format_version": str(LOG_FORMAT_VERSION),
-            "mission_name": mission.name,
-            "mission_file": Path(mission.file).name,
-            "mission_texts": _mission_texts(mission),
-            "mission_parameters": _plain(mission.parameters),
-            "seed": seed,
-            "scenario_file": None if scenario_path is None else str(scenario_path),
-            "scenario_text": scenario_text,
-            "scenario_name": getattr(scenario, "name", None),
-            "options": _plain(dict(options or {})),
-            "rng_state": _plain(state),
-            "runner": {"tick_rate_hz": self.runner.tick_rate_hz, "timeout_s": self.runner.timeout_s,
-                       "on_failure": self.runner.on_failure, "config": self.runner.config.model_dump()},
-            "faults": [],
-            "substitutions": sorted(runner_kwargs.get("substitutions") or ()),
-        }
-        sink = McapSink(log_path) if log_path is not None else None
-        self.recorder = Recorder(self.runner, self.vehicle, sink=sink, metadata=metadata, keep=keep)
-        self.runner.add_observer(self.recorder)
-        self.result: Any = None
-
-    def inject(self, kind: str, params: Mapping[str, Any] | None = None, **when: Any) -> Any:
-        """Schedule a fault (see :meth:`executive.faults.FaultInjector.inject`) before :meth:`run`."""
-        return self.injector.inject(kind, params, **when)
-
-    def run(self, *, handle_signals: bool = False) -> Any:
-        self.recorder.metadata["faults"] = [f.describe() for f in self.injector.pending]
-        self.recorder.write_header()
-        ctx = stop_on_signals(self.recorder) if handle_signals else contextlib.nullcontext()
-        result: Any = None
-        try:
-            with ctx:
-                try:
-                    result = self.runner.run()
-                except RunInterrupted as exc:
-                    result = interrupted_result(self.runner, self.vehicle.inner, str(exc))
-        finally:
-            self.recorder.close(result, status=None if result is not None else "ERROR")
-        self.result = result
-        return result
-
-    @property
-    def trace(self) -> Trace:
-        return self.recorder.trace
+def run_metadata(mission: Any, runner: Any, *, seed: int | None, rng_state: Mapping[str, Any],
+                 scenario_path: str | Path | None = None, scenario: Any = None,
+                 options: Mapping[str, Any] | None = None,
+                 substitutions: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The ``iauv`` metadata record of a log: what a replay needs to rebuild the run (the mission's texts,
+    the seed and the run generator's state before the tree was built, the scenario, the runner's
+    configuration); ``faults`` is filled in when the run starts."""
+    scenario_text = None
+    if scenario_path is not None:
+        scenario_text = Path(scenario_path).read_text(encoding="utf-8")
+    return {
+        "format_version": str(LOG_FORMAT_VERSION),
+        "mission_name": mission.name,
+        "mission_file": Path(mission.file).name,
+        "mission_texts": _mission_texts(mission),
+        "mission_parameters": _plain(mission.parameters),
+        "seed": seed,
+        "scenario_file": None if scenario_path is None else str(scenario_path),
+        "scenario_text": scenario_text,
+        "scenario_name": getattr(scenario, "name", None),
+        "options": _plain(dict(options or {})),
+        "rng_state": _plain(dict(rng_state)),
+        "runner": {"tick_rate_hz": runner.tick_rate_hz, "timeout_s": runner.timeout_s,
+                   "on_failure": runner.on_failure, "config": runner.config.model_dump()},
+        "faults": [],
+        "substitutions": sorted(substitutions or ()),
+    }
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -1281,69 +1239,3 @@ class Trace:
         got = self.starts(node)
         if got != count:
             raise AssertionError(f"node '{node}' started {got} times, expected {count}")
-
-
-# ---------------------------------------------------------------------------------------------------------
-# The command line: ``iauv run ... --log PATH`` (and ``python -m executive.recorder``)
-
-
-def run_logged(args: Any, vehicle_factory: Callable[..., Any] | None = None,
-               progress: Callable[[str], None] | None = None) -> tuple[int, Any]:
-    """Run like ``iauv run`` with ``args`` (mission, scenario, seed, perception, timeout_s, log), recording
-    to ``args.log`` (or not, when it is None) and firing the scenario's node-triggered faults; SIGINT and
-    SIGTERM stop the run cleanly. Returns (exit status, result): 0 success, 1 failure, 130 interrupted."""
-    from iauv.errors import CommandLineError
-    from iauv.executive.loader import load_mission
-    from iauv.tools.cli import _stub_factory, default_mission
-
-    mission = load_mission(Path(args.mission) if args.mission else default_mission())
-    if args.scenario is not None and not Path(args.scenario).is_file():
-        raise CommandLineError(f"--scenario: no such file '{args.scenario}'")
-    log = getattr(args, "log", None)
-    if log is not None and not Path(log).parent.is_dir():
-        raise CommandLineError(f"--log: no such directory '{Path(log).parent}'")
-    factory = vehicle_factory or _stub_factory()
-    vehicle = factory(args.seed, args.scenario, perception=args.perception)
-    rng = np.random.default_rng([args.seed, 1])
-    run = RecordedRun(mission, vehicle, rng, seed=args.seed, log_path=log, scenario_path=args.scenario,
-                      keep=False, options={"perception": args.perception}, timeout_s=args.timeout_s,
-                      progress=progress)
-    result = run.run(handle_signals=True)
-    code = 0 if result.succeeded else (130 if result.status == "INTERRUPTED" else 1)
-    return code, result
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m executive.recorder MISSION --log PATH [--scenario FILE] [--seed N] [--perception M]
-    [--timeout-s S] [--json PATH|-] [--quiet]``: the same as ``iauv run ... --log PATH``."""
-    import sys
-
-    from iauv.errors import InputError
-    from iauv.tools.cli import _Parser, _positive_s, _seed
-
-    parser = _Parser(prog="iauv-record", description="Run a mission on the stub vehicle and record it.")
-    parser.add_argument("mission", nargs="?")
-    parser.add_argument("--log", required=True, metavar="PATH", help="the MCAP log to write")
-    parser.add_argument("--scenario")
-    parser.add_argument("--seed", type=_seed, default=0)
-    parser.add_argument("--perception", choices=("images", "model"), default="model")
-    parser.add_argument("--timeout-s", type=_positive_s, default=None)
-    parser.add_argument("--json", metavar="PATH|-")
-    parser.add_argument("--quiet", action="store_true")
-    try:
-        args = parser.parse_args(argv)
-        progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-        code, result = run_logged(args, progress=progress)
-    except InputError as exc:
-        print(str(exc), file=sys.stderr)
-        return 2
-    text = json.dumps(result.summary, indent=2)
-    if args.json == "-":
-        print(text)
-    elif args.json is not None:
-        Path(args.json).write_text(text + "\n", encoding="utf-8")
-    return code
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

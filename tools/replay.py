@@ -35,11 +35,13 @@ from pathlib import Path
 from typing import Any
 
 from iauv.errors import CommandLineError, InputError
+from iauv.executive.loader import load_mission
+from iauv.executive.runner import RunnerConfig
+from iauv.tools.arguments import Parser
+from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.recorder import (
     OUTCOMES,
     RecordedLog,
-    Recorder,
-    RecordingVehicle,
     RunInterrupted,
     Trace,
     decode_arm,
@@ -271,8 +273,6 @@ def _short(value: Any, limit: int = 240) -> str:
 
 def load_recorded_mission(log: RecordedLog, folder: str | Path) -> Any:
     """Write the mission texts stored in ``log`` under ``folder`` and load the mission from there."""
-    from iauv.executive.loader import load_mission
-
     texts = log.metadata.get("mission_texts") or {}
     name = log.metadata.get("mission_file")
     if not texts or name not in texts:
@@ -294,9 +294,6 @@ def replay(log: RecordedLog | str | Path, mission: Any = None,
     ``substitutions``: the behaviour substitutions the recorded run used (a log names them in its
     metadata but cannot hold the code); without them such a log is refused.
     """
-    from iauv.executive.loader import load_mission
-    from iauv.executive.runner import MissionRunner, RunnerConfig
-
     if not isinstance(log, RecordedLog):
         log = read_log(log)
     if not log.inputs:
@@ -318,31 +315,29 @@ def replay(log: RecordedLog | str | Path, mission: Any = None,
                 mission = load_mission(mission.file, usable or None)
         meta = log.metadata
         runner_meta = meta.get("runner") or {}
-        rng = generator_from_state(meta["rng_state"])
-        served = ReplayVehicle(log.inputs)
-        vehicle = RecordingVehicle(served)
         config = RunnerConfig.model_validate(runner_meta["config"]) if "config" in runner_meta else None
-        runner = MissionRunner(mission, vehicle, rng, seed=meta.get("seed"),
-                               tick_rate_hz=runner_meta.get("tick_rate_hz"),
-                               timeout_s=runner_meta.get("timeout_s"),
-                               on_failure=runner_meta.get("on_failure"), config=config,
-                               substitutions=substitutions)
-        recorder = Recorder(runner, vehicle, sink=None, metadata=meta, keep=True,
-                            on_segment=served.next_segment)
+        served = ReplayVehicle(log.inputs)
+        spec = RunSpec(mission, seed=meta.get("seed"), keep_trace=True,
+                       tick_rate_hz=runner_meta.get("tick_rate_hz"), timeout_s=runner_meta.get("timeout_s"),
+                       on_failure=runner_meta.get("on_failure"), runner_config=config,
+                       substitutions=substitutions)
+        run = assemble(spec, vehicle=served, rng=generator_from_state(meta["rng_state"]), metadata=meta,
+                       on_segment=served.next_segment)
+        runner, recorder = run.runner, run.recorder
+        assert recorder is not None
         stop_tick, signame = _interruption(log)
         if stop_tick is not None:
             def stopper(info: Any) -> None:
                 if info.tick >= stop_tick:
                     recorder.stop_requested = signame
-            runner.add_observer(stopper)
-        runner.add_observer(recorder)
+            runner.observers.insert(len(runner.observers) - 1, stopper)   # before the recorder, as recorded
         status: str | None = None
         result: Any = None
         try:
             result = runner.run()
             status = result.status
         except RunInterrupted as exc:
-            result = interrupted_result(runner, vehicle.inner, str(exc))
+            result = interrupted_result(runner, served, str(exc))
             status = result.status
         except ReplayExhausted:
             status = None
@@ -358,8 +353,6 @@ def replay(log: RecordedLog | str | Path, mission: Any = None,
 def _recorded_overrides(log: RecordedLog, folder: str | Path) -> dict[str, Any]:
     """The mission parameters the recorded run set away from its mission's defaults (an edited mission
     replays with the same ones; its own edited defaults apply to the rest)."""
-    from iauv.executive.loader import load_mission
-
     recorded = log.metadata.get("mission_parameters") or {}
     texts, name = log.metadata.get("mission_texts") or {}, log.metadata.get("mission_file")
     if not recorded or name not in texts:
@@ -609,9 +602,7 @@ def _as_json(result: ReplayResult) -> dict[str, Any]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m iauv.tools.replay LOG ...`` (the same as ``iauv replay``)."""
-    from iauv.tools.cli import _Parser
-
-    parser = _Parser(prog="iauv replay", description="Replay a recorded run without the simulator.")
+    parser = Parser(prog="iauv replay", description="Replay a recorded run without the simulator.")
     add_arguments(parser)
     try:
         return run_command(parser.parse_args(argv))

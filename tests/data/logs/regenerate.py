@@ -10,13 +10,11 @@ executive changes what the tree decides on the same inputs (and say so in the co
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-import numpy as np
-
 from iauv.executive.loader import load_mission
-from iauv.tools.recorder import RecordedRun
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
+from iauv.tools.assembly import RunSpec, assemble
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
@@ -26,9 +24,9 @@ def dock_homing_blackout(path: Path = HERE / "dock_homing_blackout.mcap") -> str
     seed = 1
     scenario = HERE / "homing_blackout.yaml"
     mission = load_mission(ROOT / "missions" / "dock.yaml", {"attempts": 1})
-    run = RecordedRun(mission, make_stub_vehicle(seed, scenario), np.random.default_rng([seed, 1]), seed=seed,
-                      log_path=path, scenario_path=scenario.relative_to(ROOT), keep=False,
-                      options={"perception": "model"})
+    os.chdir(ROOT)   # the log stores the scenario's path as given: relative to the repository
+    run = assemble(RunSpec(mission, scenario=scenario.relative_to(ROOT), seed=seed, perception="model",
+                           log_path=path))
     return run.run().status
 
 

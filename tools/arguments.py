@@ -1,0 +1,38 @@
+"""Command-line argument parsing shared by the ``iauv`` sub-commands: a parser whose errors are the
+project's one-line input errors (exit 2, no traceback), and the value types of seeds and durations."""
+
+from __future__ import annotations
+
+import argparse
+from typing import NoReturn
+
+from iauv.errors import CommandLineError
+
+
+class Parser(argparse.ArgumentParser):
+    """An ``argparse`` parser that raises :class:`iauv.errors.CommandLineError` instead of exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        raise CommandLineError(f"{self.prog}: {message}")
+
+
+def seed(text: str) -> int:
+    """A run seed: a whole number in [0, 2^63)."""
+    try:
+        value = int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid seed '{text}': expected a whole number >= 0") from None
+    if value < 0 or value >= 2**63:
+        raise argparse.ArgumentTypeError(f"invalid seed '{text}': expected a whole number in [0, 2^63)")
+    return value
+
+
+def positive_seconds(text: str) -> float:
+    """A duration in seconds: finite and > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0")
+    return value

@@ -1,0 +1,196 @@
+"""Run assembly: the one place where a run is built from what a user asks for.
+
+A run is a mission, a scenario, a seed, a perception mode, mission-parameter overrides and whether it is
+recorded. Every command and test that runs a mission builds it here (``iauv run``, the recorder, replay,
+campaigns in local processes or on Dask, the pytest plugin, the tests' helpers), so they cannot drift
+apart::
+
+    run = assemble(RunSpec("missions/dock.yaml", scenario="tank_current.yaml", seed=3,
+                           perception="model", log_path="dock.mcap"))
+    result = run.run(handle_signals=True)
+    print(result.status, result.summary["failures"])
+
+What :func:`assemble` does, in this order:
+
+1. loads the mission (with the overrides) and the scenario, unless already loaded objects are given;
+2. builds the vehicle from ``(seed, scenario, perception, **vehicle_options)`` with the stub vehicle's
+   factory (or the one given: tests, another vehicle), unless a ready vehicle is handed in (replay);
+3. derives the run's generator ``numpy.random.default_rng([seed, 1])`` (independent of the vehicle's
+   own streams), unless one is handed in (replay restores the recorded one);
+4. when recorded, wraps the vehicle in the recording proxy, so everything the tree reads and sends is
+   captured at the interface;
+5. builds the :class:`iauv.executive.runner.MissionRunner`;
+6. attaches a :class:`iauv.tools.faults.FaultInjector` with every node-triggered fault of the scenario
+   (``when: {node_started: ...}``) and the faults given in code; time-triggered faults (``at_s``) are
+   fired by the simulation itself;
+7. when recorded, attaches the :class:`iauv.tools.recorder.Recorder` (to ``log_path`` if given, and in
+   memory when ``keep_trace``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from iauv.behaviours.base import BehaviourFactory
+from iauv.errors import CommandLineError
+from iauv.executive.loader import load_mission
+from iauv.executive.model import Mission
+from iauv.executive.runner import MissionRunner, RunnerConfig
+from iauv.tools.faults import FaultInjector
+from iauv.tools.recorder import (
+    McapSink,
+    Recorder,
+    RecordingVehicle,
+    RunInterrupted,
+    generator_state,
+    interrupted_result,
+    run_metadata,
+    stop_on_signals,
+)
+from iauv.vehicles.stub.scenario import Fault, Scenario, load_scenario
+from iauv.vehicles.stub.vehicle import make_stub_vehicle
+
+#: ``factory(seed, scenario, perception=..., **vehicle_options)`` -> a vehicle (the stub's by default).
+VehicleFactory = Callable[..., Any]
+
+PERCEPTION_MODES = ("images", "model")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What a user asks for. ``mission`` and ``scenario`` are files or already loaded objects."""
+
+    mission: str | Path | Mission
+    scenario: str | Path | Scenario | None = None
+    seed: int = 0
+    perception: str = "images"
+    overrides: Mapping[str, Any] | None = None
+    log_path: str | Path | None = None       # write an MCAP log here (recording on)
+    keep_trace: bool = False                  # keep the recorded trace in memory (recording on)
+    timeout_s: float | None = None
+    on_failure: str | None = None
+    tick_rate_hz: float | None = None
+    runner_config: RunnerConfig | None = None
+    substitutions: Mapping[str, BehaviourFactory] | None = None
+    faults: Sequence[Fault] = ()              # faults added from code, on top of the scenario's
+    vehicle_options: Mapping[str, Any] = field(default_factory=dict)
+    progress: Callable[[str], None] | None = None
+
+    @property
+    def recorded(self) -> bool:
+        return self.log_path is not None or self.keep_trace
+
+
+@dataclass
+class Run:
+    """An assembled run, ready for :meth:`run`. ``vehicle`` is the vehicle as built (the stub: also the
+    simulation control, for truth in reports and tests); ``runner.vehicle`` is what the tree sees (the
+    recording proxy when recorded)."""
+
+    spec: RunSpec
+    mission: Mission
+    scenario: Scenario | None
+    vehicle: Any
+    runner: MissionRunner
+    injector: FaultInjector
+    recorder: Recorder | None = None
+    result: Any = None
+
+    def inject(self, kind: str, params: Mapping[str, Any] | None = None, **when: Any) -> Fault:
+        """Schedule a fault before :meth:`run` (see :meth:`iauv.tools.faults.FaultInjector.inject`)."""
+        return self.injector.inject(kind, params, **when)
+
+    def run(self, *, handle_signals: bool = False) -> Any:
+        """Run to the end. Recorded runs stop cleanly on SIGINT/SIGTERM when ``handle_signals`` (the result
+        is then ``INTERRUPTED``) and always close their log, also when the run raises."""
+        recorder = self.recorder
+        if recorder is None:
+            self.result = self.runner.run()
+            return self.result
+        recorder.metadata["faults"] = [f.describe() for f in self.injector.pending]
+        recorder.write_header()
+        ctx = stop_on_signals(recorder) if handle_signals else contextlib.nullcontext()
+        result: Any = None
+        try:
+            with ctx:
+                try:
+                    result = self.runner.run()
+                except RunInterrupted as exc:
+                    result = interrupted_result(self.runner, self.vehicle, str(exc))
+        finally:
+            recorder.close(result, status=None if result is not None else "ERROR")
+        self.result = result
+        return result
+
+    @property
+    def trace(self) -> Any:
+        """The recorded trace (kept in memory with ``keep_trace``)."""
+        if self.recorder is None:
+            raise RuntimeError("the run is not recorded (give RunSpec a log_path or keep_trace=True)")
+        return self.recorder.trace
+
+
+def load_run_scenario(scenario: str | Path | Scenario | None) -> Scenario | None:
+    """The scenario of a run: loaded from its file, or as given."""
+    if scenario is None or isinstance(scenario, Scenario):
+        return scenario
+    if not Path(scenario).is_file():
+        raise CommandLineError(f"--scenario: no such file '{scenario}'")
+    return load_scenario(scenario)
+
+
+def assemble(spec: RunSpec, *, vehicle: Any = None, vehicle_factory: VehicleFactory | None = None,
+             rng: np.random.Generator | None = None, metadata: Mapping[str, Any] | None = None,
+             on_segment: Callable[[], None] | None = None) -> Run:
+    """Build the run ``spec`` describes (see the module docstring).
+
+    ``vehicle``: a ready vehicle (replay serves recorded inputs); ``vehicle_factory``: how to build one
+    (default: the stub vehicle). ``rng``: the run generator (default ``default_rng([seed, 1])``).
+    ``metadata``, ``on_segment``: the recorder's header and per-segment hook, for replay.
+    """
+    if spec.perception not in PERCEPTION_MODES:
+        raise CommandLineError(f"perception mode must be one of {', '.join(PERCEPTION_MODES)}, "
+                               f"got '{spec.perception}'")
+    if spec.log_path is not None and not Path(spec.log_path).parent.is_dir():
+        raise CommandLineError(f"--log: no such directory '{Path(spec.log_path).parent}'")
+    mission = spec.mission
+    if not isinstance(mission, Mission):
+        mission = load_mission(mission, overrides=dict(spec.overrides) if spec.overrides else None)
+    elif spec.overrides:
+        mission = load_mission(mission.file, overrides={**mission.parameters, **spec.overrides})
+    scenario = load_run_scenario(spec.scenario)
+    if vehicle is None:
+        factory = vehicle_factory or make_stub_vehicle
+        vehicle = factory(spec.seed, scenario if scenario is not None else spec.scenario,
+                          perception=spec.perception, **dict(spec.vehicle_options))
+    if rng is None:
+        rng = np.random.default_rng([spec.seed, 1])
+    rng_state = generator_state(rng)
+    seen = RecordingVehicle(vehicle) if spec.recorded else vehicle
+    runner = MissionRunner(mission, seen, rng, seed=spec.seed, tick_rate_hz=spec.tick_rate_hz,
+                           timeout_s=spec.timeout_s, on_failure=spec.on_failure,  # type: ignore[arg-type]
+                           config=spec.runner_config, substitutions=spec.substitutions,
+                           progress=spec.progress)
+    triggered = tuple(scenario.triggered_faults) if scenario is not None else ()
+    injector = FaultInjector(seen, [*triggered, *spec.faults], runner=runner)
+    runner.add_observer(injector)
+    recorder = None
+    if spec.recorded:
+        if metadata is None:
+            scenario_path = spec.scenario if isinstance(spec.scenario, (str, Path)) else None
+            metadata = run_metadata(mission, runner, seed=spec.seed, rng_state=rng_state,
+                                    scenario_path=scenario_path, scenario=scenario,
+                                    options={"perception": spec.perception},
+                                    substitutions=spec.substitutions)
+        sink = McapSink(spec.log_path) if spec.log_path is not None else None
+        recorder = Recorder(runner, seen, sink=sink, metadata=metadata, keep=spec.keep_trace,
+                            on_segment=on_segment)
+        runner.add_observer(recorder)
+    return Run(spec=spec, mission=mission, scenario=scenario, vehicle=vehicle, runner=runner,
+               injector=injector, recorder=recorder)
