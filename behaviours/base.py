@@ -6,7 +6,6 @@ as structured data with a reason code, and reads the simulated (or wall) clock t
 
     from pydantic import BaseModel, ConfigDict, Field
 
-    @register_behaviour("hold_depth")
     class HoldDepth(IauvBehaviour):
         '''Hold a depth with a pose request on z until the child's time is up.'''
 
@@ -19,6 +18,8 @@ as structured data with a reason code, and reads the simulated (or wall) clock t
                 return self.fail("TOO_DEEP", "the vehicle sank below 25 m")
             ...
             return Status.RUNNING
+
+    registry.register("hold_depth", HoldDepth)    # an iauv.executive.registry.BehaviourRegistry
 
 Rules for behaviour authors:
 
@@ -35,18 +36,15 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import py_trees
 import pydantic
 from py_trees.common import Status
 
-from iauv.vehicles.hal import Event
-
-if TYPE_CHECKING:
-    from iauv.executive.report import RunReport
-    from iauv.vehicles.hal import Vehicle
+from iauv.behaviours.record import RunReport
+from iauv.vehicles.hal import Event, Vehicle
 
 _RUN_IDS = itertools.count(1)
 

@@ -28,7 +28,6 @@ from py_trees.common import Access, Status
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from iauv.behaviours.base import IauvBehaviour, MissionContext
-from iauv.executive.registry import register_behaviour
 
 LOG = logging.getLogger("iauv.mission")
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
@@ -38,7 +37,6 @@ class _Params(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-@register_behaviour("wait")
 class Wait(IauvBehaviour):
     """Wait for a duration of mission time (simulated time with the stub vehicle)."""
 
@@ -56,7 +54,6 @@ class Wait(IauvBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("set_blackboard")
 class SetBlackboard(IauvBehaviour):
     """Write a value to the run's blackboard; conditions read it as ``blackboard.<key>``."""
 
@@ -82,7 +79,6 @@ class SetBlackboard(IauvBehaviour):
         return Status.SUCCESS
 
 
-@register_behaviour("log")
 class Log(IauvBehaviour):
     """Log a message at mission time (to the ``iauv.mission`` logger)."""
 
@@ -96,7 +92,6 @@ class Log(IauvBehaviour):
         return Status.SUCCESS
 
 
-@register_behaviour("succeed")
 class Succeed(IauvBehaviour):
     """Succeed at once."""
 
@@ -104,7 +99,6 @@ class Succeed(IauvBehaviour):
         return Status.SUCCESS
 
 
-@register_behaviour("fail")
 class Fail(IauvBehaviour):
     """Fail at once with a reason code (for tests of recovery branches, or to end a mission on purpose)."""
 
@@ -117,7 +111,6 @@ class Fail(IauvBehaviour):
         return self.fail(self.params.reason, self.params.message)
 
 
-@register_behaviour("idle")
 class Idle(IauvBehaviour):
     """Stay RUNNING for ever; only a decorator (timeout, guard) or a parallel sibling ends it."""
 
@@ -125,7 +118,6 @@ class Idle(IauvBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("stop_vehicle")
 class StopVehicle(IauvBehaviour):
     """Cancel every motion and arm request: zero thrust, arm still (the vehicle then drifts)."""
 

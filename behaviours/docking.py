@@ -42,10 +42,9 @@ from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field
 
 from iauv.behaviours.base import IauvBehaviour
+from iauv.behaviours.record import Docking, HomingError
 from iauv.controllers.approach import approach_command
 from iauv.controllers.config import ApproachParams, load_gains
-from iauv.executive.registry import register_behaviour
-from iauv.executive.report import Docking, HomingError
 from iauv.geometry import Array, wrap_angle
 from iauv.vehicles.hal import DetectionKind, MotionRequest, Priority, RequestKind, axes_mask
 from iauv.vehicles.layout import load_layout
@@ -104,7 +103,6 @@ class VehicleBehaviour(IauvBehaviour):
         return docking
 
 
-@register_behaviour("map_panel")
 class MapPanel(VehicleBehaviour):
     """Step i: hold station with the front camera on until the EKF-SLAM has mapped the panel."""
 
@@ -137,7 +135,6 @@ class MapPanel(VehicleBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("go_to_approach_waypoint")
 class GoToApproachWaypoint(VehicleBehaviour):
     """Step ii: the approach laws of eqs. (5)-(6) towards the waypoint in front of the mapped panel.
 
@@ -181,7 +178,6 @@ class GoToApproachWaypoint(VehicleBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("face_panel")
 class FacePanel(VehicleBehaviour):
     """Between approach and homing: hold the approach waypoint and turn to the panel's heading until the
     front camera sees the panel again (the approach heads for the waypoint, not the panel, so the panel can
@@ -217,7 +213,6 @@ class FacePanel(VehicleBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("home")
 class Home(VehicleBehaviour):
     """Step iii: pose control on [x, y, z, yaw] to the docking waypoint (probes nearly in the funnels).
 
@@ -277,7 +272,6 @@ class Home(VehicleBehaviour):
                                            yaw_rad=float(truth["vehicle"]["in_panel"]["yaw_rad"]))
 
 
-@register_behaviour("push")
 class Push(VehicleBehaviour):
     """Step iv: push forward (X = ``force_n`` on the wrench controller) with w = 0 and yaw rate = 0 on the
     velocity controller until all probes are seated."""
@@ -313,7 +307,6 @@ class Push(VehicleBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("hold_docked")
 class HoldDocked(Push):
     """Keep pushing while docked (the panel has no latch); FAILURE ``PUSHED_OUT`` if the probes leave the
     funnels for longer than ``grace_s``. Run it in a parallel beside the manipulation."""
@@ -340,7 +333,6 @@ class HoldDocked(Push):
         return Status.RUNNING
 
 
-@register_behaviour("undock")
 class Undock(VehicleBehaviour):
     """Stop pushing and back away from the panel along its axis, holding depth and the panel's heading."""
 
@@ -369,7 +361,6 @@ class Undock(VehicleBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("move_away")
 class MoveAway(VehicleBehaviour):
     """Go to a position relative to the mapped panel: ``x_m``/``y_m``/``z_m`` in the panel frame, or, with
     ``random: true``, a point drawn from the run's Generator in the given ranges."""
@@ -410,7 +401,6 @@ class MoveAway(VehicleBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("back_away")
 class BackAway(Undock):
     """Back away ``distance_m`` along the heading, holding depth and heading (the panel's once it is
     mapped). The same motion as ``undock``, for a vehicle that is not docked: a wider view of a panel that

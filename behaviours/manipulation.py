@@ -69,7 +69,6 @@ from iauv.behaviours.base import IauvBehaviour, MissionContext
 from iauv.behaviours.docking import VehicleBehaviour
 from iauv.controllers.resolved_rate import ResolvedRateController
 from iauv.errors import ConfigError
-from iauv.executive.registry import register_behaviour
 from iauv.geometry import Array, inv_T
 from iauv.perception.markers import T_marker_connector, connector_from_marker
 from iauv.vehicles.arm_kinematics import N_JOINTS, ArmKinematics, UnreachableError, load_arm_config
@@ -537,7 +536,6 @@ class _NotAvailable(Exception):
 # The behaviours
 
 
-@register_behaviour("initialise_arm")
 class InitialiseArm(ArmBehaviour):
     """Arm initialisation (sec. VI): drive every joint against its mechanical limit, zero the relative hall
     encoders there, then go to the ready pose. FAILURE ``ARM_INIT_FAILED``."""
@@ -593,7 +591,6 @@ class InitialiseArm(ArmBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("detect_objects")
 class DetectObjects(ArmBehaviour):
     """Switch the stereo detectors on (valve, connector marker, jaw marker) and wait for ``samples`` fresh
     detections of each requested object; their poses in the arm base (eq. 15, averaged) are kept for the
@@ -638,7 +635,6 @@ class DetectObjects(ArmBehaviour):
         return Status.RUNNING
 
 
-@register_behaviour("set_detectors")
 class SetDetectors(IauvBehaviour):
     """Switch detectors on or off (each costs time; the mission runs only those it needs). A detector not
     named is left as it is. Docked, the front camera is too close to the panel to detect it, so the
@@ -658,7 +654,6 @@ class SetDetectors(IauvBehaviour):
         return Status.SUCCESS
 
 
-@register_behaviour("move_arm_to")
 class MoveArmTo(ArmBehaviour):
     """Drive the tool point to the point ``offset_m`` along a detected object's axis (eq. 15 for the
     object, eq. 16 for the motion). FAILURE ``WAYPOINT_NOT_REACHED`` on timeout, ``NOT_DETECTED`` if the
@@ -688,7 +683,6 @@ class MoveArmTo(ArmBehaviour):
         return out
 
 
-@register_behaviour("turn_valve")
 class TurnValve(ArmBehaviour):
     """Turn the quarter-turn valve (sec. VII): pre-manipulation waypoint in front of the valve, manipulation
     waypoint on it (the V-shaped tool takes the handle), rotate the jaw by ``turn_angle_rad`` (asking for
@@ -754,7 +748,6 @@ class TurnValve(ArmBehaviour):
         raise _Waiting
 
 
-@register_behaviour("unplug")
 class Unplug(ArmBehaviour):
     """Unplug the hot stab (sec. VII): jaw open, pre-manipulation waypoint in front of the handle,
     manipulation waypoint on it, close the jaw, pull back along the stab's axis by the receptacle's
@@ -792,7 +785,6 @@ class Unplug(ArmBehaviour):
         return [Stage("retreat", "cartesian", self.params.move_timeout_s, target=lambda: pre)]
 
 
-@register_behaviour("plug")
 class Plug(ArmBehaviour):
     """Plug the hot stab back (sec. VII), holding it: approach in front of the receptacle (the stab's tip
     clear of the mouth), insert along the axis aiming ``overshoot_m`` past the seat, open the jaw, retreat.
@@ -840,7 +832,6 @@ class Plug(ArmBehaviour):
         return [Stage("back out", "cartesian", self.params.move_timeout_s, target=lambda: pre)]
 
 
-@register_behaviour("stow_arm")
 class StowArm(ArmBehaviour):
     """Back the tool away from the panel along the arm base's z axis (the panel's normal when docked), then
     fold the arm to its stowed pose. With ``keep_docked`` it also pushes as ``hold_docked`` does while the

@@ -24,12 +24,12 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import OneShotPolicy, ParallelPolicy, Status
 
 from iauv.behaviours.base import MissionContext
+from iauv.behaviours.record import RunReport
 from iauv.executive import registry
 from iauv.executive.builder import build_tree
 from iauv.executive.conditions import StateReader
 from iauv.executive.loader import load_mission
 from iauv.executive.model import NodeSpec
-from iauv.executive.report import RunReport
 from iauv.vehicles.hal import ArmState, NavigationEstimate
 
 ROOT = Path(__file__).resolve().parent.parent

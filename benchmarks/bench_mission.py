@@ -12,7 +12,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import iauv.behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
 from iauv.executive.loader import load_mission
 from iauv.tools.assembly import RunSpec, assemble
 

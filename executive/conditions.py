@@ -39,14 +39,12 @@ import math
 import operator
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from py_trees.common import Access, Status
 
+from iauv.behaviours.base import MissionContext
 from iauv.vehicles.hal import DetectionKind
-
-if TYPE_CHECKING:
-    from iauv.behaviours.base import MissionContext
 
 OPS: dict[str, Callable[[Any, Any], bool]] = {
     "==": operator.eq, "!=": operator.ne, "<": operator.lt, "<=": operator.le, ">": operator.gt,

@@ -15,9 +15,9 @@ import py_trees
 from py_trees.behaviour import Behaviour
 
 from iauv.behaviours.base import MissionContext
+from iauv.behaviours.record import RunReport
 from iauv.executive.builder import BuiltTree, build_tree
 from iauv.executive.model import Mission
-from iauv.executive.report import RunReport
 
 FORMATS = ("ascii", "unicode", "dot", "svg")
 

@@ -35,6 +35,7 @@ from typing import Annotated, Any, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
+from iauv.executive import registry
 from iauv.executive.conditions import Condition
 
 NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*$"
@@ -186,8 +187,6 @@ def _node_ref() -> dict:
 
 def mission_json_schema() -> dict:
     """A JSON Schema (2020-12) of mission and library files, with every registered behaviour's parameters."""
-    from iauv.executive import registry
-
     defs: dict[str, Any] = {}
     kinds: dict[str, dict] = {}
     children = {"type": "array", "items": _node_ref(), "minItems": 1}

@@ -1,32 +1,29 @@
-"""The behaviour registry: the one place where a behaviour gets its mission-file name.
+"""The behaviour registry: the mission-file names of behaviours and their classes.
 
-A behaviour class derives from :class:`behaviours.base.IauvBehaviour`, carries a pydantic ``Params`` model
-and is registered under the name mission files use::
+A :class:`BehaviourRegistry` is an object filled by explicit calls (as BehaviorTree.CPP's factory is): the
+built-in behaviours by :func:`iauv.behaviours.catalogue.register_builtin`, a user's own by
+:meth:`BehaviourRegistry.register`. A behaviour class derives from
+:class:`iauv.behaviours.base.IauvBehaviour` and carries a pydantic ``Params`` model::
 
-    @register_behaviour("wait")
     class Wait(IauvBehaviour):
         class Params(BaseModel):
             duration_s: float = Field(gt=0, description="How long to wait (s).")
 
-The built-in behaviour modules are listed in :data:`BUILTIN_MODULES` and imported on first use of the
-registry. A listed module that does not exist yet is skipped; any other import error in it is raised.
+    default_registry().register("wait", Wait)
+
+Mission files are checked and built against :func:`default_registry` (the built-in behaviours, and what a
+user registered there); the module functions :func:`behaviours`, :func:`get` and :func:`describe` read it.
 """
 
 from __future__ import annotations
 
-import importlib
 import re
-from collections.abc import Callable
-from typing import TypeVar
+from functools import lru_cache
 
 import pydantic
 
 from iauv.behaviours.base import IauvBehaviour
-
-#: Modules whose behaviours are registered by importing them.
-BUILTIN_MODULES: tuple[str, ...] = (
-    "iauv.behaviours.common", "iauv.behaviours.docking", "iauv.behaviours.manipulation",
-)
+from iauv.behaviours.catalogue import register_builtin
 
 #: Keys a behaviour may not be called because the mission language uses them.
 RESERVED_NAMES = frozenset({
@@ -36,18 +33,20 @@ RESERVED_NAMES = frozenset({
 })
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-_REGISTRY: dict[str, type[IauvBehaviour]] = {}
-_loaded = False
-
-B = TypeVar("B", bound=type[IauvBehaviour])
 
 
-def register_behaviour(name: str) -> Callable[[B], B]:
-    """Class decorator: make ``cls`` available to mission files as ``name``."""
+class BehaviourRegistry:
+    """Mission-file names to behaviour classes."""
 
-    def decorate(cls: B) -> B:
+    def __init__(self) -> None:
+        self._classes: dict[str, type[IauvBehaviour]] = {}
+
+    def register(self, name: str, cls: type[IauvBehaviour]) -> type[IauvBehaviour]:
+        """Make ``cls`` available to mission files as ``name``; returns ``cls``. Raises TypeError or
+        ValueError for a class that is not a behaviour, a bad or reserved name, or a name already taken by
+        another class."""
         if not (isinstance(cls, type) and issubclass(cls, IauvBehaviour)):
-            raise TypeError(f"@register_behaviour('{name}'): {cls!r} does not derive from IauvBehaviour")
+            raise TypeError(f"register('{name}'): {cls!r} does not derive from IauvBehaviour")
         if not _NAME.match(name):
             raise ValueError(f"behaviour name '{name}' must be lower_snake_case")
         if name in RESERVED_NAMES:
@@ -55,58 +54,60 @@ def register_behaviour(name: str) -> Callable[[B], B]:
         params = getattr(cls, "Params", None)
         if not (isinstance(params, type) and issubclass(params, pydantic.BaseModel)):
             raise TypeError(f"behaviour '{name}' needs a pydantic 'Params' model")
-        existing = _REGISTRY.get(name)
-        if existing is not None and existing.__qualname__ != cls.__qualname__:
+        existing = self._classes.get(name)
+        if existing is not None and existing is not cls:
             raise ValueError(f"behaviour name '{name}' is already taken by {existing.__qualname__}")
         cls.registered_name = name
-        _REGISTRY[name] = cls
+        self._classes[name] = cls
         return cls
 
-    return decorate
+    def behaviours(self) -> dict[str, type[IauvBehaviour]]:
+        """Every registered behaviour, by mission-file name, sorted by name."""
+        return dict(sorted(self._classes.items()))
+
+    def get(self, name: str) -> type[IauvBehaviour] | None:
+        return self._classes.get(name)
+
+    def describe(self, name: str) -> dict:
+        """Name, summary and parameters (type, default, description) of one behaviour, as JSON-able data."""
+        cls = self._classes[name]
+        doc = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
+        params = {}
+        for field_name, info in cls.Params.model_fields.items():
+            entry = {
+                "type": _type_name(info.annotation),
+                "required": info.is_required(),
+                "description": info.description or "",
+            }
+            if not info.is_required():
+                default = info.get_default(call_default_factory=True)
+                entry["default"] = default if isinstance(default, (int, float, str, bool, list, type(None))) \
+                    else repr(default)
+            params[field_name] = entry
+        return {"name": name, "summary": doc, "module": cls.__module__, "parameters": params}
 
 
-def load_builtin_modules() -> None:
-    """Import every module of :data:`BUILTIN_MODULES` once (a module not yet written is skipped)."""
-    global _loaded
-    if _loaded:
-        return
-    for module in BUILTIN_MODULES:
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:  # the module exists but something it imports does not: a real error
-                raise
-    _loaded = True
+@lru_cache(maxsize=1)
+def default_registry() -> BehaviourRegistry:
+    """The registry mission files are checked and built against: the built-in behaviours, and whatever a
+    user registers in it."""
+    registry = BehaviourRegistry()
+    register_builtin(registry)
+    return registry
 
 
 def behaviours() -> dict[str, type[IauvBehaviour]]:
-    """Every registered behaviour, by mission-file name, sorted by name."""
-    load_builtin_modules()
-    return dict(sorted(_REGISTRY.items()))
+    """Every behaviour of the default registry, by mission-file name, sorted by name."""
+    return default_registry().behaviours()
 
 
 def get(name: str) -> type[IauvBehaviour] | None:
-    load_builtin_modules()
-    return _REGISTRY.get(name)
+    return default_registry().get(name)
 
 
 def describe(name: str) -> dict:
-    """Name, summary and parameters (type, default, description) of one behaviour, as JSON-able data."""
-    cls = behaviours()[name]
-    doc = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split())
-    params = {}
-    for field_name, info in cls.Params.model_fields.items():
-        entry = {
-            "type": _type_name(info.annotation),
-            "required": info.is_required(),
-            "description": info.description or "",
-        }
-        if not info.is_required():
-            default = info.get_default(call_default_factory=True)
-            entry["default"] = default if isinstance(default, (int, float, str, bool, list, type(None))) \
-                else repr(default)
-        params[field_name] = entry
-    return {"name": name, "summary": doc, "module": cls.__module__, "parameters": params}
+    """:meth:`BehaviourRegistry.describe` of the default registry."""
+    return default_registry().describe(name)
 
 
 def _type_name(annotation: object) -> str:

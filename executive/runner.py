@@ -35,11 +35,12 @@ from py_trees.common import Status
 from pydantic import Field
 
 from iauv.behaviours.base import BehaviourFactory, MissionContext
+from iauv.behaviours.record import Phase, RunReport
 from iauv.errors import ConfigError
 from iauv.executive.builder import BuiltTree, build_tree
 from iauv.executive.model import Mission
 from iauv.executive.nodes import halt
-from iauv.executive.report import Phase, RunReport, json_safe
+from iauv.executive.report import json_safe
 from iauv.vehicles.hal import VehicleEvent
 from iauv.vehicles.layout import Strict
 from iauv.yamlsrc import load_model

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import iauv.behaviours.manipulation as manipulation  # registers the behaviours
+import iauv.behaviours.manipulation as manipulation
 from iauv.executive import registry
 from iauv.executive.runner import RunResult
 from iauv.tools.assembly import RunSpec, assemble

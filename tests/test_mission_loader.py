@@ -12,6 +12,7 @@ import pytest
 import yaml
 from test_runner import FakeVehicle
 
+from iauv.behaviours.catalogue import BUILTIN, register_builtin
 from iauv.errors import MissionError
 from iauv.executive import registry
 from iauv.executive.loader import load_mission, parse_mission
@@ -167,8 +168,11 @@ def test_json_schema_lists_every_registered_behaviour_with_its_parameters():
 
 @pytest.fixture
 def fresh_registry(monkeypatch):
-    monkeypatch.setattr(registry, "_REGISTRY", dict(registry.behaviours()))
-    return registry
+    """A default registry of the built-in behaviours that the test may add to."""
+    fresh = registry.BehaviourRegistry()
+    register_builtin(fresh)
+    monkeypatch.setattr(registry, "default_registry", lambda: fresh)
+    return fresh
 
 
 def test_register_behaviour_makes_a_class_usable_in_missions(fresh_registry):
@@ -177,7 +181,6 @@ def test_register_behaviour_makes_a_class_usable_in_missions(fresh_registry):
 
     from iauv.behaviours.base import IauvBehaviour
 
-    @fresh_registry.register_behaviour("count_up")
     class CountUp(IauvBehaviour):
         """Succeed after n ticks."""
 
@@ -192,6 +195,9 @@ def test_register_behaviour_makes_a_class_usable_in_missions(fresh_registry):
             self.count += 1
             return Status.SUCCESS if self.count >= self.params.n else Status.RUNNING
 
+    with pytest.raises(MissionError, match="unknown behaviour 'count_up'|count_up"):
+        parse_mission("mission: m\ntree: {count_up: {n: 3}}\n", "m.yaml")   # not registered yet
+    assert fresh_registry.register("count_up", CountUp) is CountUp
     mission = parse_mission("mission: m\ntree: {count_up: {n: 3}}\n", "m.yaml")
     assert MissionRunner(mission, FakeVehicle(), np.random.default_rng(0)).run().summary["ticks"] == 3
     assert fresh_registry.describe("count_up")["parameters"]["n"]["description"] == "ticks to count"
@@ -218,28 +224,25 @@ def test_register_behaviour_rejects_bad_registrations(fresh_registry, name, make
         "no_params": type("NoParams", (IauvBehaviour,), {"Params": dict}),
     }
     with pytest.raises((TypeError, ValueError), match=error):
-        fresh_registry.register_behaviour(name)(classes[make])
+        fresh_registry.register(name, classes[make])
 
 
-def test_builtin_module_not_written_yet_is_skipped_but_a_broken_one_raises(
-    fresh_registry, monkeypatch, tmp_path
-):
-    monkeypatch.setattr(registry, "_loaded", False)
-    monkeypatch.setattr(registry, "BUILTIN_MODULES",
-                        ("iauv.behaviours.common", "iauv.behaviours.not_written_yet"))
-    assert "wait" in registry.behaviours()
-    (tmp_path / "iauv_test_broken_behaviours.py").write_text("import iauv_test_missing_dependency\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(registry, "_loaded", False)
-    monkeypatch.setattr(registry, "BUILTIN_MODULES", ("iauv_test_broken_behaviours",))
-    with pytest.raises(ModuleNotFoundError, match="iauv_test_missing_dependency"):
-        registry.behaviours()
+def test_importing_behaviour_modules_registers_nothing_and_the_catalogue_names_every_builtin():
+    import iauv.behaviours.common
+    import iauv.behaviours.docking
+    import iauv.behaviours.manipulation  # noqa: F401
+
+    empty = registry.BehaviourRegistry()
+    assert empty.behaviours() == {}
+    register_builtin(empty)
+    assert list(empty.behaviours()) == sorted(name for name, _ in BUILTIN)
+    assert empty.get("wait") is iauv.behaviours.common.Wait and empty.get("home").registered_name == "home"
 
 
 def test_a_behaviour_ticked_without_a_vehicle_is_a_clear_error():
     from iauv.behaviours.base import MissionContext
     from iauv.behaviours.common import StopVehicle
-    from iauv.executive.report import RunReport
+    from iauv.behaviours.record import RunReport
 
     node = StopVehicle(
         "stop", StopVehicle.Params(), MissionContext(None, np.random.default_rng(0), RunReport())

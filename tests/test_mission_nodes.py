@@ -9,9 +9,9 @@ from py_trees.common import Access, Status
 from test_runner import FakeVehicle
 
 from iauv.behaviours.base import MissionContext
+from iauv.behaviours.record import RunReport
 from iauv.executive.builder import build_tree
 from iauv.executive.loader import parse_mission
-from iauv.executive.report import RunReport
 
 S, F, R = Status.SUCCESS, Status.FAILURE, Status.RUNNING
 LEAF = {S: "{succeed: }", F: "{fail: {reason: BROKEN}}", R: "{idle: }"}

@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import iauv.behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
 from iauv.executive.runner import RunResult
 from iauv.tools import cli
 from iauv.tools.assembly import RunSpec, assemble

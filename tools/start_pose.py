@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from iauv.geometry import inv_T, pose_to_T
+from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.layout import T_body_front_camera, load_layout, load_panel
-from iauv.vehicles.stub.camera_config import load_camera_config
 
 
 def start_in_panel(vehicle: Any) -> dict[str, float | None]:

@@ -42,6 +42,7 @@ from iauv.estimators.config import load_ekf_config
 from iauv.estimators.ekf_slam import EkfSlam, landmark_measurement
 from iauv.geometry import Array, inv_T, pose_to_T
 from iauv.perception.modelled import ModelledPerception
+from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.hal import (
     ArmState,
     Detection,
@@ -52,7 +53,6 @@ from iauv.vehicles.hal import (
     VehicleEvent,
 )
 from iauv.vehicles.layout import T_body_front_camera
-from iauv.vehicles.stub.camera_config import load_camera_config
 from iauv.vehicles.stub.config import StubConfig, load_stub_config
 from iauv.vehicles.stub.dynamics import RigidBodyState
 from iauv.vehicles.stub.intervention import Intervention
