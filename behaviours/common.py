@@ -130,11 +130,5 @@ class StopVehicle(IauvBehaviour):
     """Cancel every motion and arm request: zero thrust, arm still (the vehicle then drifts)."""
 
     def update(self) -> Status:
-        vehicle = self.vehicle
-        safe_stop = getattr(vehicle, "safe_stop", None)
-        if callable(safe_stop):
-            safe_stop()
-        else:
-            for requester in {r.requester for r in vehicle.motion.active_requests()}:
-                vehicle.motion.cancel(requester)
+        self.vehicle.safe_stop()
         return Status.SUCCESS

@@ -165,7 +165,7 @@ def _setup():
     dock = ROOT / "missions" / "dock.yaml"
     if dock.is_file():
         try:
-            from iauv.vehicles.stub.vehicle import make_stub_vehicle
+            from iauv.tools.simulated import make_stub_vehicle
         except ModuleNotFoundError:
             make_stub_vehicle = None
         if make_stub_vehicle is not None:

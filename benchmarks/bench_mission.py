@@ -17,7 +17,7 @@ import numpy as np
 import iauv.behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
 from iauv.executive.loader import load_mission
 from iauv.executive.runner import MissionRunner
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
+from iauv.tools.simulated import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 TRITON = ROOT / "missions" / "triton.yaml"
@@ -26,7 +26,8 @@ SEED = 1
 
 def _rtf(perception: str) -> float:
     vehicle = make_stub_vehicle(SEED, None, perception=perception)
-    runner = MissionRunner(load_mission(TRITON), vehicle, np.random.default_rng([SEED, 1]), seed=SEED)
+    runner = MissionRunner(load_mission(TRITON), vehicle, np.random.default_rng([SEED, 1]), seed=SEED,
+                           simulation=vehicle)
     start = time.perf_counter()
     result = runner.run()
     wall_s = time.perf_counter() - start

@@ -21,8 +21,8 @@ import numpy as np
 
 from iauv.geometry import make_T, pose_to_T
 from iauv.perception.panel import PanelDetector, panel_roi
+from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.layout import T_world_panel, load_layout, load_panel
-from iauv.vehicles.stub.camera_config import load_camera_config
 from iauv.vehicles.stub.front_camera import FrontCamera
 
 _N_VIEWS = 20

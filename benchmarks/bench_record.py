@@ -21,7 +21,7 @@ from iauv.executive.loader import load_mission
 from iauv.executive.runner import MissionRunner
 from iauv.tools.recorder import RecordedRun
 from iauv.tools.replay import replay
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
+from iauv.tools.simulated import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSION = ROOT / "missions" / "dock.yaml"
@@ -30,7 +30,8 @@ REPEATS = 7
 
 
 def _plain_s(mission) -> float:
-    runner = MissionRunner(mission, make_stub_vehicle(SEED), np.random.default_rng([SEED, 1]), seed=SEED)
+    vehicle = make_stub_vehicle(SEED)
+    runner = MissionRunner(mission, vehicle, np.random.default_rng([SEED, 1]), seed=SEED, simulation=vehicle)
     start = time.perf_counter()
     runner.run()
     return time.perf_counter() - start

@@ -17,9 +17,9 @@ import numpy as np
 
 from iauv.perception.markers import MarkerDetector
 from iauv.perception.valve import ValveDetector
+from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.layout import T_world_panel, docking_pose_in_panel, load_layout, load_panel
-from iauv.vehicles.stub.camera_config import load_camera_config
 from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene, repeatability_mm, static_test
 
 SEED = 2014

@@ -14,9 +14,9 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from iauv.tools.simulated import make_stub_vehicle
 from iauv.vehicles.hal import MotionRequest, RequestKind, axes_mask
 from iauv.vehicles.stub.scenario import load_scenario
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 SCENARIO = "vehicles/stub/scenarios/tank_current.yaml"
 

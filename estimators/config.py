@@ -11,7 +11,7 @@ is given in the YAML file's comments.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field
 
@@ -28,6 +28,7 @@ PositiveVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3)]
 class EkfConfig(Strict):
     """Noises and tuning of :class:`estimators.ekf_slam.EkfSlam` (see ``ekf.yaml`` for sources)."""
 
+    implementation: Literal["kernels", "filterpy"] = "kernels"   # which path of EkfSlam runs
     acceleration_noise_std_mps2: PositiveVec3      # n in eq. (2), body axes u, v, w
     ahrs_std_rad: NonNegVec3 = [0.0, 0.0, 0.0]       # roll, pitch, yaw; 0 = the paper's noise-free input
     initial_velocity_std_mps: Positive = 0.2

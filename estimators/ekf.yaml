@@ -1,6 +1,15 @@
 # EKF-SLAM navigation filter (Palomeras et al., IROS 2014, sec. III): noises, gate and initial covariances.
 # All values SI; angles in rad. Loaded by estimators/config.py (load_ekf_config).
 
+# Which implementation of the same equations runs (estimators/ekf_slam.py):
+#   filterpy: filterpy's ExtendedKalmanFilter predict()/update() on the dense F, Q and H (Joseph form):
+#             the library the filter is specified on, the reference;
+#   kernels:  compiled numba kernels that use the structure of F and H (estimators/ekf_kernels.py),
+#             checked against the filterpy path step by step in tests/test_ekf_slam.py.
+# Why kernels by default: same results within rounding, several times faster (benchmarks/bench_ekf.py),
+# which keeps whole missions and campaigns fast on the stub.
+implementation: kernels
+
 # Process noise: the zero-mean white acceleration noise n = [n_u n_v n_w] of the constant-velocity model,
 # eq. (2), in the body frame. Source: this project's choice; the paper gives no value. 0.3 m/s^2 (1 sigma)
 # covers the accelerations of the Girona 500 under the cascade controller, which can reach a good part of

@@ -58,12 +58,15 @@ What this filter adds to the paper, all of it standard EKF practice:
   the caller to :meth:`~EkfSlam.forget_landmark` and re-map.
 - **Angles** are wrapped in residuals and in the state.
 
-Two implementations of the same equations are selectable with ``structured``:
+Two implementations of the same equations are selectable, by ``implementation`` in ``ekf.yaml``
+(``filterpy`` or ``kernels``) or, overriding it, by the constructor's ``structured``:
 
-- ``structured=False`` runs filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter` ``predict()`` and
-  ``update()`` with the dense F, Q and H above (Joseph-form covariance update). It is the reference.
-- ``structured=True`` (default) computes the same thing in compiled kernels (numba,
-  :mod:`estimators.ekf_kernels`) that use the structure of F and H instead of multiplying by them: the
+- ``structured=False`` (``implementation: filterpy``) runs filterpy's
+  :class:`~filterpy.kalman.ExtendedKalmanFilter` ``predict()`` and ``update()`` with the dense F, Q and H
+  above (Joseph-form covariance update). It is the reference.
+- ``structured=True`` (``implementation: kernels``, the default) computes the same thing in compiled
+  kernels (numba, :mod:`estimators.ekf_kernels`) that use the structure of F and H instead of multiplying
+  by them: the
   prediction changes only the position rows and columns of P; DVL, depth and GPS take blocks of P; the
   landmark's H is applied as its blocks. Every update goes through the Cholesky factor of S (``d^2``,
   ``K y`` and ``K S K^T`` from ``L^-1 [H P, y]``), the optimal-gain form of the covariance update (equal
@@ -259,10 +262,10 @@ class EkfSlam(ExtendedKalmanFilter):
     """
 
     def __init__(self, config: EkfConfig, initial_position_m: ArrayLike, initial_position_std_m: ArrayLike,
-                 t0_s: float, *, structured: bool = True) -> None:
+                 t0_s: float, *, structured: bool | None = None) -> None:
         super().__init__(dim_x=DIM_X, dim_z=6)
         self.config = config
-        self.structured = structured
+        self.structured = config.implementation == "kernels" if structured is None else bool(structured)
         self.t_s = float(t0_s)
         position = np.asarray(initial_position_m, dtype=float).reshape(3)
         std_p = np.broadcast_to(np.asarray(initial_position_std_m, dtype=float), (3,))

@@ -3,7 +3,7 @@
 ::
 
     mission = load_mission("missions/dock.yaml")
-    runner = MissionRunner(mission, vehicle, np.random.default_rng(seed), seed=seed)
+    runner = MissionRunner(mission, vehicle, np.random.default_rng(seed), seed=seed, simulation=vehicle)
     runner.add_observer(lambda tick: recorder.write(tick))     # optional, from outside
     result = runner.run()
     print(result.status, result.summary["sim_time_s"])
@@ -12,8 +12,15 @@ Each cycle, at mission time t: read the vehicle events of the tick (``context.ev
 watchdogs (navigation older than ``nav_max_age_s``, depth beyond ``max_depth_m``, FAULT events) — any of
 them aborts with a reason; stop at the mission timeout (reason ``MISSION_TIMEOUT``); tick the tree once;
 tick the cleanup branches handed over by halted ``try`` nodes; track the phases; call the observers; then,
-with the simulated clock, ``vehicle.advance(1 / tick_rate_hz)``. With the wall clock the runner paces the
-ticks in real time instead (and still advances a vehicle that has ``advance``).
+with the simulated clock, ``simulation.advance(1 / tick_rate_hz)``. With the wall clock the runner paces
+the ticks in real time instead (and still advances the simulation, if it was given one).
+
+The runner is typed against the interfaces of :mod:`iauv.vehicles.hal`: ``vehicle`` is a
+:class:`~iauv.vehicles.hal.Vehicle` (what the tree acts on, ``safe_stop()`` and ``surface()`` included);
+``simulation`` an optional :class:`~iauv.vehicles.hal.SimulationControl` that it advances (required with
+the simulated clock) and whose ``truth()`` goes into the summary's ``world`` when ``report_truth`` is
+True (the default; for reports only, no decision uses it). The stub's simulated vehicle is both, so it is
+passed twice; a real vehicle has no simulation and runs on the wall clock.
 
 At the end, whatever happened (an exception too): a still-running tree is halted; pending cleanups are
 finished for at most ``cleanup_timeout_s`` (not after a watchdog abort: the vehicle is stopped at once);
@@ -40,7 +47,7 @@ from iauv.executive.builder import BuiltTree, build_tree
 from iauv.executive.model import Mission
 from iauv.executive.nodes import halt
 from iauv.executive.report import Phase, RunReport, json_safe
-from iauv.vehicles.hal import VehicleEvent
+from iauv.vehicles.hal import SimulationControl, Vehicle, VehicleEvent
 from iauv.vehicles.layout import Strict
 from iauv.yamlsrc import load_model
 
@@ -144,7 +151,9 @@ def active_branch(root: Behaviour, depth: int = 4) -> str:
 class MissionRunner:
     """Runs one mission on one vehicle. One runner, one run."""
 
-    def __init__(self, mission: Mission, vehicle: Any, rng: np.random.Generator, *, seed: int | None = None,
+    def __init__(self, mission: Mission, vehicle: Vehicle, rng: np.random.Generator, *,
+                 seed: int | None = None, simulation: SimulationControl | None = None,
+                 report_truth: bool = True,
                  tick_rate_hz: float | None = None, timeout_s: float | None = None,
                  on_failure: Literal["stop", "surface"] | None = None, clock: Literal["sim", "wall"] = "sim",
                  config: RunnerConfig | None = None,
@@ -158,8 +167,12 @@ class MissionRunner:
             raise ValueError("tick_rate_hz and timeout_s must be positive")
         if self.on_failure not in ("stop", "surface") or clock not in ("sim", "wall"):
             raise ValueError("on_failure must be 'stop' or 'surface', clock 'sim' or 'wall'")
+        if clock == "sim" and simulation is None:
+            raise ValueError("the simulated clock needs a simulation to advance (simulation=...)")
         self.mission = mission
         self.vehicle = vehicle
+        self.simulation = simulation
+        self.report_truth = report_truth
         self.rng = rng
         self.seed = seed
         self.clock = clock
@@ -241,14 +254,11 @@ class MissionRunner:
         return RunResult(status=status.name, summary=summary, report=self.report)
 
     def _advance(self, dt_s: float, next_wall: float) -> float:
-        advance = getattr(self.vehicle, "advance", None)
         if self.clock == "wall":
             next_wall += dt_s
             time.sleep(max(0.0, next_wall - time.perf_counter()))
-        if callable(advance):
-            advance(dt_s)
-        elif self.clock == "sim":
-            raise RuntimeError("the simulated clock needs a vehicle with advance(dt_s)")
+        if self.simulation is not None:
+            self.simulation.advance(dt_s)
         return next_wall
 
     def _tick_cleanups(self) -> None:
@@ -295,13 +305,9 @@ class MissionRunner:
         finally:
             end_s = self.context.now_s()
             try:
-                safe_stop = getattr(self.vehicle, "safe_stop", None)
-                if callable(safe_stop):
-                    safe_stop()
+                self.vehicle.safe_stop()
                 if status != Status.SUCCESS and self.on_failure == "surface":
-                    surface = getattr(self.vehicle, "surface", None)
-                    if callable(surface):
-                        surface()
+                    self.vehicle.surface()
             finally:
                 self.context.release_blackboard()
         return end_s
@@ -324,8 +330,7 @@ class MissionRunner:
         return next_s
 
     def _summary(self, status: Status, start_s: float, end_s: float, wall_start: float) -> dict[str, Any]:
-        truth = getattr(self.vehicle, "truth", None)
-        world = truth() if callable(truth) else {}
+        world = self.simulation.truth() if self.simulation is not None and self.report_truth else {}
         report = self.report.as_dict()
         return json_safe({
             "mission": self.mission.name,

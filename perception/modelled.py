@@ -49,9 +49,9 @@ from iauv.geometry import Array, inv_T, make_T, transform_points, wrap_angle
 from iauv.perception import modelled_kernels as kernels
 from iauv.perception.markers import T_panel_marker, marker_corners_m
 from iauv.perception.valve import T_panel_valve, snap_quarter_turn, valve_mark_points
+from iauv.vehicles.cameras import CameraConfig, CameraIntrinsics, ModelledConfig, ModelledObject
 from iauv.vehicles.hal import Detection, DetectionKind
 from iauv.vehicles.layout import CONFIG_DIR, LayoutConfig, PanelConfig, T_body_front_camera
-from iauv.vehicles.stub.camera_config import CameraConfig, CameraIntrinsics, ModelledConfig, ModelledObject
 from iauv.yamlsrc import load_yaml
 
 _PANEL_GRID = (9, 7)     # points across the texture used for the visible fraction

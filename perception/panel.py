@@ -61,9 +61,9 @@ from numpy.typing import ArrayLike
 
 from iauv.geometry import Array, make_T
 from iauv.perception.texture import load_panel_texture, texture_px_to_panel, texture_to_panel_homography
+from iauv.vehicles.cameras import CameraIntrinsics, PanelDetectorConfig, load_camera_config
 from iauv.vehicles.hal import Detection, DetectionKind
 from iauv.vehicles.layout import PanelConfig, load_panel
-from iauv.vehicles.stub.camera_config import CameraIntrinsics, PanelDetectorConfig, load_camera_config
 
 RoiHint = Sequence[float]   # (x0, y0, x1, y1) in pixels
 _RANSAC_SEED = 20140914

@@ -52,7 +52,7 @@ def main(mission: str, log_path: str) -> int:
 
     from iauv.executive.loader import load_mission
     from iauv.tools.recorder import RecordedRun
-    from iauv.vehicles.stub.vehicle import make_stub_vehicle
+    from iauv.tools.simulated import make_stub_vehicle
 
     run = RecordedRun(load_mission(mission), make_stub_vehicle(1), np.random.default_rng([1, 1]), seed=1,
                       log_path=log_path, keep=False)

@@ -176,7 +176,7 @@ def test_default_mission_prefers_triton_then_dock(tmp_path, monkeypatch):
 
 
 def test_run_on_the_stub_vehicle_stops_at_the_timeout_and_leaves_the_vehicle_safe(capsys):
-    pytest.importorskip("iauv.vehicles.stub.vehicle")
+    pytest.importorskip("iauv.tools.simulated")
     code = cli.main(
         [
             "run",
@@ -199,7 +199,7 @@ def test_run_on_the_stub_vehicle_stops_at_the_timeout_and_leaves_the_vehicle_saf
 
 
 def test_run_with_a_malformed_scenario_exits_2_with_one_line(tmp_path, capsys):
-    pytest.importorskip("iauv.vehicles.stub.vehicle")
+    pytest.importorskip("iauv.tools.simulated")
     scenario = tmp_path / "s.yaml"
     scenario.write_text("no_such_key: 1\n")
     assert cli.main(["run", BASIC, "--scenario", str(scenario), "--quiet"]) == 2

@@ -12,8 +12,8 @@ from iauv.errors import ScenarioError
 from iauv.executive.loader import parse_mission
 from iauv.tools.faults import ALIASES, FaultInjector, make_fault
 from iauv.tools.recorder import RecordedRun
+from iauv.tools.simulated import make_stub_vehicle
 from iauv.vehicles.stub.scenario import FAULT_KINDS, load_scenario
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 WAITS = """\
 mission: waits

@@ -11,11 +11,11 @@ import pytest
 
 from iauv.behaviours.manipulation import joint_rates
 from iauv.geometry import inv_T
+from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.hal import DetectionKind, MotionRequest, RequestKind, axes_mask
 from iauv.vehicles.layout import load_panel
 from iauv.vehicles.stub.arm import ArmNotAtLimitsError
 from iauv.vehicles.stub.scenario import Fault
-from iauv.vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
 
 DATA = Path(__file__).parent / "data" / "scenarios"
 DOCKED = DATA / "docked.yaml"
@@ -27,14 +27,14 @@ GRASP_P = SEAT_P - 0.05 * X_P                  # intervention.yaml world.grasp_o
 DT_S = 0.1
 
 
-def docked_vehicle(seed: int = 1, perception: str = "model") -> StubVehicle:
+def docked_vehicle(seed: int = 1, perception: str = "model") -> SimulatedVehicle:
     vehicle = make_stub_vehicle(seed, DOCKED, perception=perception)
     run(vehicle, 0.5)
     assert vehicle.docked()
     return vehicle
 
 
-def run(vehicle: StubVehicle, seconds: float, qdot: list[float] | None = None) -> None:
+def run(vehicle: SimulatedVehicle, seconds: float, qdot: list[float] | None = None) -> None:
     """Advance while pushing into the dock (as hold_docked does), optionally commanding the joints."""
     for _ in range(round(seconds / DT_S)):
         vehicle.motion.request(MotionRequest(RequestKind.WRENCH, (35.0, 0.0, 0.0, 0.0, 0.0, 0.0),
@@ -45,11 +45,11 @@ def run(vehicle: StubVehicle, seconds: float, qdot: list[float] | None = None) -
         vehicle.advance(DT_S)
 
 
-def tool_P(vehicle: StubVehicle) -> np.ndarray:
+def tool_P(vehicle: SimulatedVehicle) -> np.ndarray:
     return vehicle.intervention.T_panel_tool()[:3, 3]
 
 
-def drive_tool(vehicle: StubVehicle, point_P, max_s: float = 40.0, jaw_rad: float | None = None,
+def drive_tool(vehicle: SimulatedVehicle, point_P, max_s: float = 40.0, jaw_rad: float | None = None,
                check: bool = True) -> None:
     """Move the tool point to ``point_P`` (panel frame) with the true kinematics and joint angles (the jaw
     rotation to ``jaw_rad`` if given); ``check``: assert that it got there."""
@@ -67,12 +67,12 @@ def drive_tool(vehicle: StubVehicle, point_P, max_s: float = 40.0, jaw_rad: floa
         assert np.linalg.norm(tool_P(vehicle) - point_P) < 0.005
 
 
-def set_jaw(vehicle: StubVehicle, closed: bool) -> None:
+def set_jaw(vehicle: SimulatedVehicle, closed: bool) -> None:
     vehicle.arm.set_jaw(closed)
     run(vehicle, 2.0)
 
 
-def rotate_jaw(vehicle: StubVehicle, radps: float, seconds: float) -> float:
+def rotate_jaw(vehicle: SimulatedVehicle, radps: float, seconds: float) -> float:
     """Turn the jaw; returns how far the true joint 4 turned."""
     q4 = vehicle.intervention.arm.q_true_rad[3]
     run(vehicle, seconds, [0.0, 0.0, 0.0, radps])
@@ -80,7 +80,7 @@ def rotate_jaw(vehicle: StubVehicle, radps: float, seconds: float) -> float:
     return float(vehicle.intervention.arm.q_true_rad[3] - q4)
 
 
-def grasp_and_unplug(vehicle: StubVehicle) -> None:
+def grasp_and_unplug(vehicle: SimulatedVehicle) -> None:
     drive_tool(vehicle, GRASP_P)
     set_jaw(vehicle, True)
     drive_tool(vehicle, GRASP_P - 0.12 * X_P)
@@ -224,7 +224,7 @@ def test_a_held_stab_travels_with_the_vehicle():
 # The arm as the vehicle's software sees it
 
 
-def initialise(vehicle: StubVehicle) -> None:
+def initialise(vehicle: SimulatedVehicle) -> None:
     """Drive every joint against its initialisation limit and zero the encoders."""
     cfg = vehicle.intervention.arm_cfg
     direction = [-1.0 if j.init_limit == "lower" else 1.0 for j in cfg.joints]
@@ -249,13 +249,14 @@ def test_hall_readings_are_meaningless_until_initialised_then_near_the_truth():
     assert np.max(np.abs(state.joint_positions_rad - vehicle.intervention.arm.q_true_rad)) < math.radians(3)
 
 
-def _servo_errors(vehicle: StubVehicle) -> tuple[float, float]:
+def _servo_errors(vehicle: SimulatedVehicle) -> tuple[float, float]:
     """Tool position error (m) of the corrected estimate and of the hall readings alone."""
     iv = vehicle.intervention
     state = vehicle.arm.state()
     true = iv.arm.T_base_tool()[:3, 3]
-    return (float(np.linalg.norm(iv.kin.fk(state.joint_positions_rad)[:3, 3] - true)),
-            float(np.linalg.norm(iv.kin.fk(state.hall_positions_rad)[:3, 3] - true)))
+    kin = vehicle.stack.arm.kin
+    return (float(np.linalg.norm(kin.fk(state.joint_positions_rad)[:3, 3] - true)),
+            float(np.linalg.norm(kin.fk(state.hall_positions_rad)[:3, 3] - true)))
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -265,7 +266,7 @@ def test_jaw_marker_detections_correct_the_hall_readings(seed):
     drive_tool(vehicle, VALVE_P - 0.10 * X_P, jaw_rad=0.0)   # jaw marker facing the camera
     vehicle.perception.enable(DetectionKind.JAW_MARKER, True)
     run(vehicle, 2.0)
-    assert vehicle.intervention.servo_updates >= 3
+    assert vehicle.stack.arm.servo_updates >= 3
     servo, hall = _servo_errors(vehicle)
     assert servo < 0.003
     assert servo < hall
@@ -278,7 +279,7 @@ def test_a_dropped_out_jaw_marker_detector_leaves_the_hall_readings_uncorrected(
     drive_tool(vehicle, VALVE_P - 0.10 * X_P, jaw_rad=0.0)
     vehicle.perception.enable(DetectionKind.JAW_MARKER, True)
     run(vehicle, 2.0)
-    assert vehicle.intervention.servo_updates == 0
+    assert vehicle.stack.arm.servo_updates == 0
     assert vehicle.perception.latest(DetectionKind.JAW_MARKER) is None
     state = vehicle.arm.state()
     assert np.array_equal(state.joint_positions_rad, state.hall_positions_rad)
@@ -320,15 +321,20 @@ def test_images_mode_finds_the_valve_the_panel_marker_and_the_jaw_marker():
     iv = vehicle.intervention
     drive_tool(vehicle, np.array([0.16, 0.0, 0.88]))   # the ready pose: between valve and connector
     kinds = {DetectionKind.VALVE, DetectionKind.CONNECTOR, DetectionKind.JAW_MARKER}
-    found = {d.kind: d for d in iv.detect(vehicle.now_s(), kinds, blackout=False)}
-    assert set(found) == kinds
+    for kind in kinds:
+        vehicle.perception.enable(kind, True)
+    t0 = vehicle.now_s()
+    run(vehicle, 0.5)                                   # one stereo frame at least (3 Hz)
+    found = {k: vehicle.perception.latest(k) for k in kinds}
+    assert all(d is not None and d.t_s > t0 for d in found.values())
     assert found[DetectionKind.VALVE].extras["valve_angle_rad"] == 0.0
     T_P_left = iv.T_panel_body() @ iv.T_body_left
     marker_P = (T_P_left @ found[DetectionKind.CONNECTOR].T_camera_object)[:3, 3]
     assert np.linalg.norm(marker_P - T_panel_marker(PANEL)[:3, 3]) < 0.005
     valve_P = (T_P_left @ found[DetectionKind.VALVE].T_camera_object)[:3, 3]
     assert np.linalg.norm(valve_P - VALVE_P) < 0.005
-    assert iv.detect(vehicle.now_s(), kinds, blackout=True) == []
+    vehicle.inject(Fault.make("camera_blackout", {"camera": "stereo"}))
+    assert vehicle.devices.capture("stereo", sorted(kinds, key=lambda k: k.value)) == []
 
 
 def test_truth_reports_the_valve_the_connector_and_the_arm():

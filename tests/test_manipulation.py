@@ -15,10 +15,10 @@ import iauv.behaviours.manipulation as manipulation  # registers the behaviours
 from iauv.executive import registry
 from iauv.executive.loader import load_mission
 from iauv.executive.runner import MissionRunner, RunResult
+from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.stub.scenario import Fault
-from iauv.vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
 
 DATA = Path(__file__).parent / "data"
 DOCKED = DATA / "scenarios" / "docked.yaml"
@@ -27,14 +27,14 @@ STOWED = np.array(load_arm_config().stowed_q_rad)
 
 
 def run_mission(path: Path, seed: int = 1, overrides: dict | None = None, faults: tuple = (),
-                waypoints: list | None = None) -> tuple[RunResult, StubVehicle]:
+                waypoints: list | None = None) -> tuple[RunResult, SimulatedVehicle]:
     """Run a mission from the docked start. ``waypoints`` collects, for every waypoint an arm behaviour
     reaches, the true tool point's distance to the commanded waypoint (m)."""
     vehicle = make_stub_vehicle(seed, DOCKED)
     for fault in faults:
         vehicle.inject(fault)
     runner = MissionRunner(load_mission(path, overrides=overrides), vehicle, np.random.default_rng([seed, 1]),
-                           seed=seed, timeout_s=300.0)
+                           seed=seed, simulation=vehicle, timeout_s=300.0)
     if waypoints is not None:
         seen: dict[int, int] = {}
 

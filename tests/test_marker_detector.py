@@ -18,10 +18,10 @@ from iauv.perception.markers import (
     valve_from_connector,
 )
 from iauv.perception.valve import T_panel_valve, ValveDetector
+from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.layout import T_world_panel as panel_in_world
 from iauv.vehicles.layout import docking_pose_in_panel, load_layout, load_panel
-from iauv.vehicles.stub.camera_config import load_camera_config
 from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene
 
 PANEL = load_panel()

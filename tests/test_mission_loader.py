@@ -81,7 +81,8 @@ def test_subtree_parameters_are_not_visible_outside_and_mission_parameters_not_i
 
 def test_intervention_mission_runs_docks_twice_and_records_its_phases():
     mission = load_mission(DATA / "intervention.yaml")
-    result = MissionRunner(mission, FakeVehicle(), np.random.default_rng(0)).run()
+    vehicle = FakeVehicle()
+    result = MissionRunner(mission, vehicle, np.random.default_rng(0), simulation=vehicle).run()
     assert result.status == "SUCCESS"
     names = [p["name"] for p in result.summary["phases"]]
     assert names == [
@@ -105,20 +106,21 @@ def test_docking_stand_in_backs_off_and_retries_when_the_guard_fails():
         "tag: t}}\n"
     )
     mission = parse_mission(text, DATA / "m.yaml")
-    config = MissionRunner(mission, vehicle, np.random.default_rng(0)).config
+    config = MissionRunner(mission, vehicle, np.random.default_rng(0), simulation=vehicle).config
     unwatched = config.model_copy(
         update={"watchdogs": config.watchdogs.model_copy(update={"max_depth_m": 50})}
     )
-    result = MissionRunner(mission, vehicle, np.random.default_rng(0), config=unwatched).run()
+    result = MissionRunner(mission, vehicle, np.random.default_rng(0), simulation=vehicle,
+                           config=unwatched).run()
     assert result.status == "FAILURE"
     assert [f["reason"] for f in result.summary["failures"]] == ["PANEL_LOST", "PANEL_LOST"]
     assert vehicle.safe_stops == 3  # two back-offs and the final safe stop
 
 
 def test_recovery_mission_takes_the_branch_for_the_recorded_reason():
-    result = MissionRunner(
-        load_mission(DATA / "recovery.yaml"), FakeVehicle(), np.random.default_rng(0)
-    ).run()
+    vehicle = FakeVehicle()
+    result = MissionRunner(load_mission(DATA / "recovery.yaml"), vehicle, np.random.default_rng(0),
+                           simulation=vehicle).run()
     assert result.status == "SUCCESS"
     assert [f["reason"] for f in result.summary["failures"]] == ["TIMEOUT"]
 
@@ -193,7 +195,9 @@ def test_register_behaviour_makes_a_class_usable_in_missions(fresh_registry):
             return Status.SUCCESS if self.count >= self.params.n else Status.RUNNING
 
     mission = parse_mission("mission: m\ntree: {count_up: {n: 3}}\n", "m.yaml")
-    assert MissionRunner(mission, FakeVehicle(), np.random.default_rng(0)).run().summary["ticks"] == 3
+    vehicle = FakeVehicle()
+    assert MissionRunner(mission, vehicle, np.random.default_rng(0),
+                         simulation=vehicle).run().summary["ticks"] == 3
     assert fresh_registry.describe("count_up")["parameters"]["n"]["description"] == "ticks to count"
     with pytest.raises(MissionError, match=r"m\.yaml:2:22: count_up: 'n' must be >= 1"):
         parse_mission("mission: m\ntree: {count_up: {n: 0}}\n", "m.yaml")

@@ -15,9 +15,9 @@ from iauv.perception.modelled import ModelledPerception
 from iauv.perception.modelled_kernels import perturbed_pose, relative_pose
 from iauv.perception.panel import PanelDetector
 from iauv.perception.valve import T_panel_valve, valve_mark_points
+from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.layout import T_body_stereo, T_world_panel, docking_pose_in_panel, load_layout, load_panel
-from iauv.vehicles.stub.camera_config import load_camera_config
 from iauv.vehicles.stub.front_camera import FrontCamera
 
 CFG = load_camera_config()

@@ -12,9 +12,9 @@ import pytest
 from iauv.geometry import pose_to_T
 from iauv.perception.panel import PanelDetector, panel_roi
 from iauv.perception.texture import generate_panel_texture, load_panel_texture
+from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.layout import T_world_panel, load_layout, load_panel
-from iauv.vehicles.stub.camera_config import load_camera_config
 from iauv.vehicles.stub.front_camera import FrontCamera
 from iauv.vehicles.stub.render import draw_polygon, underwater
 
@@ -282,8 +282,8 @@ def test_close_up_views_with_the_texture_cut_by_the_border_report_a_tilt_uncerta
     import cv2
 
     from iauv.geometry import pose_to_T
+    from iauv.vehicles.cameras import load_camera_config
     from iauv.vehicles.layout import T_world_panel, load_layout, load_panel
-    from iauv.vehicles.stub.camera_config import load_camera_config
     from iauv.vehicles.stub.front_camera import FrontCamera
 
     cameras, panel = load_camera_config(), load_panel()

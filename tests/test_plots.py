@@ -24,7 +24,7 @@ from iauv.tools.plots import (  # noqa: E402
     static_test_figure,
     trajectory_from_log,
 )
-from iauv.vehicles.stub.vehicle import make_stub_vehicle  # noqa: E402
+from iauv.tools.simulated import make_stub_vehicle  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "missions" / "dock.yaml"
@@ -69,7 +69,8 @@ def test_campaign_figures_survive_runs_without_homing_or_docking(tmp_path: Path)
 def observed_run() -> Trajectory:
     seed = 3
     vehicle = make_stub_vehicle(seed, str(SCENARIO), perception="model")
-    runner = MissionRunner(load_mission(MISSION), vehicle, np.random.default_rng([seed, 1]), seed=seed)
+    runner = MissionRunner(load_mission(MISSION), vehicle, np.random.default_rng([seed, 1]), seed=seed,
+                           simulation=vehicle)
     observer = TrajectoryObserver(vehicle, title="dock, seed 3")
     runner.add_observer(observer)
     result = runner.run()

@@ -29,6 +29,7 @@ from iauv.tools.recorder import (
     read_log,
 )
 from iauv.tools.replay import replay
+from iauv.tools.simulated import make_stub_vehicle
 from iauv.vehicles.hal import (
     ArmState,
     Detection,
@@ -39,7 +40,6 @@ from iauv.vehicles.hal import (
     Priority,
     RequestKind,
 )
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCK = ROOT / "missions" / "dock.yaml"
@@ -63,8 +63,9 @@ def recorded_dock(seed, log_path=None, **kwargs):
 
 
 def test_recording_leaves_the_run_unchanged():
-    plain = MissionRunner(load_mission(DOCK), make_stub_vehicle(4), np.random.default_rng([4, 1]),
-                          seed=4).run()
+    vehicle = make_stub_vehicle(4)
+    plain = MissionRunner(load_mission(DOCK), vehicle, np.random.default_rng([4, 1]), seed=4,
+                          simulation=vehicle).run()
     _, logged = recorded_dock(4)
     for key in ("status", "ticks", "sim_time_s", "failures", "phases", "dockings"):
         assert logged.summary[key] == plain.summary[key], key

@@ -11,8 +11,8 @@ import pytest
 from iauv.errors import ConfigError
 from iauv.geometry import make_T, pose_to_T
 from iauv.perception.texture import load_panel_texture
+from iauv.vehicles.cameras import CameraIntrinsics, load_camera_config
 from iauv.vehicles.layout import CONFIG_DIR, T_world_panel, load_layout, load_panel
-from iauv.vehicles.stub.camera_config import CameraIntrinsics, load_camera_config
 from iauv.vehicles.stub.front_camera import FrontCamera
 from iauv.vehicles.stub.render import (
     clip_polygon_near,

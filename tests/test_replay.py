@@ -16,8 +16,8 @@ from iauv.executive.loader import load_mission
 from iauv.tools import replay as replay_module
 from iauv.tools.recorder import RecordedRun, RecordingVehicle, read_log
 from iauv.tools.replay import ReplayVehicle, replay, timeline
+from iauv.tools.simulated import make_stub_vehicle
 from iauv.vehicles.hal import ArmState, DetectionKind
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCK = ROOT / "missions" / "dock.yaml"

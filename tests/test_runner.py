@@ -134,7 +134,7 @@ class FakeVehicle:
 def run(text: str, vehicle: FakeVehicle | None = None, **kwargs):
     vehicle = vehicle or FakeVehicle()
     mission = parse_mission(text, "m.yaml")
-    runner = MissionRunner(mission, vehicle, np.random.default_rng(0), seed=7, **kwargs)
+    runner = MissionRunner(mission, vehicle, np.random.default_rng(0), seed=7, simulation=vehicle, **kwargs)
     return runner, runner.run(), vehicle
 
 
@@ -217,7 +217,7 @@ def test_cleanup_of_a_halted_try_is_finished_before_the_vehicle_is_stopped():
     seen = []
     vehicle = FakeVehicle()
     mission = parse_mission(text, "m.yaml")
-    runner = MissionRunner(mission, vehicle, np.random.default_rng(0), timeout_s=1.0)
+    runner = MissionRunner(mission, vehicle, np.random.default_rng(0), simulation=vehicle, timeout_s=1.0)
     cleanup = runner.root.children[1]
     runner.add_observer(lambda tick: seen.append(tick.t_s))
     result = runner.run()
@@ -232,7 +232,7 @@ def test_observers_are_called_after_every_tick_with_time_and_phase():
     seen = []
     vehicle = FakeVehicle()
     mission = parse_mission("mission: m\ntree: {phase: Waiting, wait: {duration_s: 0.5}}\n", "m.yaml")
-    runner = MissionRunner(mission, vehicle, np.random.default_rng(0))
+    runner = MissionRunner(mission, vehicle, np.random.default_rng(0), simulation=vehicle)
     runner.add_observer(lambda tick: seen.append((tick.tick, round(tick.t_s, 6), tick.phase)))
     runner.run()
     assert seen[0] == (1, 0.0, "Waiting")
@@ -254,8 +254,9 @@ tree:
 def test_two_runs_in_one_process_do_not_share_blackboard_state():
     m1 = parse_mission(BLACKBOARD_MISSION, "m.yaml", overrides={"value": 1})
     m2 = parse_mission(BLACKBOARD_MISSION, "m.yaml", overrides={"value": 2})
-    r1 = MissionRunner(m1, FakeVehicle(), np.random.default_rng(1))
-    r2 = MissionRunner(m2, FakeVehicle(), np.random.default_rng(2))
+    v1, v2 = FakeVehicle(), FakeVehicle()
+    r1 = MissionRunner(m1, v1, np.random.default_rng(1), simulation=v1)
+    r2 = MissionRunner(m2, v2, np.random.default_rng(2), simulation=v2)
     r1.root.tick_once()  # run 1 has written its mark...
     assert r1.root.status.name == "SUCCESS"
     assert r2.run().succeeded  # ...which run 2 does not see
@@ -321,7 +322,9 @@ def test_substitutions_replace_a_behaviour_by_a_test_double_without_editing_the_
         "mission: m\ntree: {sequence: [{succeed: }, {wait: {duration_s: 100}}]}\n", "m.yaml"
     )
     double = {"wait": lambda name, params, ctx: Fail(name, Fail.Params(reason="DOUBLE"), ctx)}
-    result = MissionRunner(mission, FakeVehicle(), np.random.default_rng(0), substitutions=double).run()
+    vehicle = FakeVehicle()
+    result = MissionRunner(mission, vehicle, np.random.default_rng(0), simulation=vehicle,
+                           substitutions=double).run()
     assert result.summary["failures"][0]["reason"] == "DOUBLE"
     assert result.summary["ticks"] == 1
 

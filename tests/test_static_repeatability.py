@@ -5,7 +5,7 @@ estimate. The paper measured 0.57 +- 0.53 mm for the valve and 0.9 +- 0.79 mm fo
 import numpy as np
 import pytest
 
-from iauv.vehicles.stub.camera_config import load_camera_config
+from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.stub.stereo_camera import repeatability_mm, static_test
 
 DURATION_S = 30.0

@@ -14,11 +14,11 @@ import pytest
 
 from iauv.controllers.approach import approach_command
 from iauv.geometry import wrap_angle
+from iauv.tools.simulated import SimulatedOptions, SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.hal import DetectionKind, MotionRequest, RequestKind, axes_mask
 from iauv.vehicles.layout import load_layout
 from iauv.vehicles.stub.dynamics import RigidBodyState
 from iauv.vehicles.stub.scenario import load_scenario
-from iauv.vehicles.stub.vehicle import StubOptions, StubVehicle, make_stub_vehicle
 
 TANK_CURRENT = "vehicles/stub/scenarios/tank_current.yaml"
 LAYOUT = load_layout()
@@ -111,7 +111,7 @@ def vehicle_at_docking_waypoint(seed, scenario=None, offset_m=(0.0, 0.0, 0.0)):
     p = T[:3, 3] + T[:3, :3] @ (np.array([LAYOUT.docking_waypoint_x_m, 0.0, 0.0]) + np.asarray(offset_m))
     yaw = math.atan2(T[1, 0], T[0, 0])
     sc = load_scenario(scenario) if scenario else None
-    vehicle = StubVehicle(seed, sc, StubOptions(), start=RigidBodyState.at(p, yaw))
+    vehicle = SimulatedVehicle(seed, sc, SimulatedOptions(), start=RigidBodyState.at(p, yaw))
     assert run_until(vehicle, lambda: None, lambda: vehicle.navigation.estimate().landmark is not None, 5.0)
     return vehicle
 

@@ -16,10 +16,10 @@ import iauv.behaviours.manipulation  # noqa: F401  (registers the manipulation b
 from iauv.executive.loader import load_mission
 from iauv.executive.runner import MissionRunner, RunResult
 from iauv.tools import cli
+from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.layout import load_layout
 from iauv.vehicles.stub.scenario import Fault
-from iauv.vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 TRITON = ROOT / "missions" / "triton.yaml"
@@ -35,7 +35,7 @@ PAPER_TOTAL_S = 481.0      # sec. VIII: the whole intervention, from the first d
 class Recorder:
     """Runner observer: when each named node first runs, and every arm request."""
 
-    def __init__(self, vehicle: StubVehicle) -> None:
+    def __init__(self, vehicle: SimulatedVehicle) -> None:
         self.vehicle = vehicle
         self.first_running: dict[str, float] = {}
         self.arm_requests: list[tuple[float, str, float]] = []     # (stamp, requester, |qdot|)
@@ -49,7 +49,7 @@ class Recorder:
             for node in cleanup.iterate():
                 if node.status.name == "RUNNING":
                     self.first_running.setdefault(node.name, info.t_s)
-        req = self.vehicle._arm_request
+        req = self.vehicle.stack.arm.request
         if req is not None and (not self.arm_requests or self.arm_requests[-1][0] != req.stamp_s):
             self.arm_requests.append((req.stamp_s, req.requester, float(np.linalg.norm(req.qdot_radps))))
         for hook in self.hooks:
@@ -57,10 +57,11 @@ class Recorder:
 
 
 def run_triton(seed: int, scenario: Path | None = None, perception: str = "model",
-               overrides: dict | None = None, hooks: tuple = ()) -> tuple[RunResult, StubVehicle, Recorder]:
+               overrides: dict | None = None,
+               hooks: tuple = ()) -> tuple[RunResult, SimulatedVehicle, Recorder]:
     vehicle = make_stub_vehicle(seed, scenario, perception=perception)
     mission = load_mission(TRITON, overrides=overrides)
-    runner = MissionRunner(mission, vehicle, np.random.default_rng([seed, 1]), seed=seed)
+    runner = MissionRunner(mission, vehicle, np.random.default_rng([seed, 1]), seed=seed, simulation=vehicle)
     recorder = Recorder(vehicle)
     recorder.hooks.extend(hooks)
     runner.add_observer(recorder)
@@ -75,7 +76,7 @@ def reasons(result: RunResult) -> list[str]:
     return [f["reason"] for f in result.summary["failures"]]
 
 
-def assert_retreated_and_backed_out(vehicle: StubVehicle, recorder: Recorder) -> None:
+def assert_retreated_and_backed_out(vehicle: SimulatedVehicle, recorder: Recorder) -> None:
     """The failure's cleanup: the arm retreated and stowed before the vehicle backed out of the dock."""
     truth = vehicle.truth()
     assert np.max(np.abs(np.asarray(truth["arm"]["q_true_rad"]) - STOWED)) < 0.05
@@ -91,7 +92,7 @@ def assert_retreated_and_backed_out(vehicle: StubVehicle, recorder: Recorder) ->
 
 
 def test_iauv_run_defaults_to_triton_and_leaves_the_valve_turned_and_the_stab_plugged(tmp_path):
-    vehicles: list[StubVehicle] = []
+    vehicles: list[SimulatedVehicle] = []
 
     def factory(seed, scenario, perception="model"):
         vehicles.append(make_stub_vehicle(seed, scenario, perception=perception))
@@ -165,7 +166,7 @@ def test_jaw_marker_never_seen_goes_on_on_the_hall_sensors_with_a_warning(caplog
     with caplog.at_level(logging.WARNING, logger="iauv.mission"):
         result, vehicle, _ = run_triton(1, SCENARIOS / "jaw_marker_unseen.yaml")
     assert result.succeeded, result.summary["failures"]
-    assert vehicle.intervention.servo_updates == 0
+    assert vehicle.stack.arm.servo_updates == 0
     assert any("jaw marker not seen" in r.getMessage() for r in caplog.records)
     assert vehicle.truth()["valve"]["turned"] and vehicle.truth()["connector"]["plugged"]
 

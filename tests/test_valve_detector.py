@@ -11,10 +11,10 @@ from hypothesis import given, settings
 from iauv.geometry import Array, inv_T, pose_to_T, transform_points, wrap_angle
 from iauv.perception.stereo import StereoGeometryError, project, projection_matrices, triangulate
 from iauv.perception.valve import Mark, T_panel_valve, ValveDetector, valve_mark_points
+from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.layout import T_world_panel as panel_in_world
 from iauv.vehicles.layout import docking_pose_in_panel, load_layout, load_panel
-from iauv.vehicles.stub.camera_config import load_camera_config
 from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene
 
 PANEL = load_panel()

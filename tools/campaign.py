@@ -146,7 +146,7 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
     with status ``ERROR`` and the exception's type as failure reason, so one broken run does not end a
     campaign."""
     from iauv.executive.runner import MissionRunner
-    from iauv.vehicles.stub.vehicle import make_stub_vehicle
+    from iauv.tools.simulated import make_stub_vehicle
 
     wall_start = time.perf_counter()
     scenario_name = ""
@@ -156,7 +156,8 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
         vehicle = make_stub_vehicle(seed, loaded, perception=perception)
         start = start_in_panel(vehicle)
         rng = np.random.default_rng([seed, 1])
-        result = MissionRunner(_mission(mission), vehicle, rng, seed=seed, timeout_s=timeout_s).run()
+        result = MissionRunner(_mission(mission), vehicle, rng, seed=seed, simulation=vehicle,
+                               timeout_s=timeout_s).run()
         row = row_from_summary(result.summary)
         row.update(start)
     except Exception as exc:  # noqa: BLE001 - recorded in the row, the campaign goes on
@@ -344,8 +345,8 @@ def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 @lru_cache(maxsize=1)
 def _front_camera() -> tuple[np.ndarray, Any, np.ndarray]:
+    from iauv.vehicles.cameras import load_camera_config
     from iauv.vehicles.layout import T_body_front_camera, load_layout, load_panel
-    from iauv.vehicles.stub.camera_config import load_camera_config
 
     texture = load_panel().texture
     w, h = texture.width_m / 2.0, texture.height_m / 2.0

@@ -171,11 +171,11 @@ def _behaviours(as_json: bool) -> int:
 
 def _stub_factory() -> VehicleFactory:
     try:
-        from iauv.vehicles.stub.vehicle import make_stub_vehicle
+        from iauv.tools.simulated import make_stub_vehicle
     except ModuleNotFoundError as exc:
-        if exc.name != "iauv.vehicles.stub.vehicle":
+        if exc.name != "iauv.tools.simulated":
             raise
-        raise CommandLineError("the stub vehicle (vehicles.stub.vehicle) is not installed") from None
+        raise CommandLineError("the stub vehicle (iauv.tools.simulated) is not installed") from None
     return make_stub_vehicle
 
 
@@ -212,8 +212,8 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     else:
         from iauv.tools.faults import FaultInjector
 
-        runner = MissionRunner(mission, vehicle, rng, seed=args.seed, timeout_s=args.timeout_s,
-                               progress=progress)
+        runner = MissionRunner(mission, vehicle, rng, seed=args.seed, simulation=vehicle,
+                               timeout_s=args.timeout_s, progress=progress)
         scenario = getattr(vehicle, "scenario", None)
         runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))
         result = runner.run()

@@ -131,7 +131,7 @@ class MissionTrial:
         import numpy as np
 
         from iauv.tools.recorder import RecordedRun
-        from iauv.vehicles.stub.vehicle import make_stub_vehicle
+        from iauv.tools.simulated import make_stub_vehicle
 
         if vehicle is None:
             vehicle = make_stub_vehicle(seed, scenario, perception=perception, **vehicle_options)

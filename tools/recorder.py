@@ -957,7 +957,8 @@ class RecordedRun:
 
         state = generator_state(rng)
         self.vehicle = RecordingVehicle(vehicle)
-        self.runner = MissionRunner(mission, self.vehicle, rng, seed=seed, **runner_kwargs)
+        self.runner = MissionRunner(mission, self.vehicle, rng, seed=seed, simulation=self.vehicle,
+                                    **runner_kwargs)
         scenario = getattr(vehicle, "scenario", None)
         scenario_faults = tuple(getattr(scenario, "triggered_faults", ()) or ())
         self.injector = FaultInjector(self.vehicle, [*scenario_faults, *faults], runner=self.runner)

@@ -322,7 +322,8 @@ def replay(log: RecordedLog | str | Path, mission: Any = None,
         served = ReplayVehicle(log.inputs)
         vehicle = RecordingVehicle(served)
         config = RunnerConfig.model_validate(runner_meta["config"]) if "config" in runner_meta else None
-        runner = MissionRunner(mission, vehicle, rng, seed=meta.get("seed"),
+        runner = MissionRunner(mission, vehicle, rng, seed=meta.get("seed"), simulation=vehicle,
+                               report_truth=False,
                                tick_rate_hz=runner_meta.get("tick_rate_hz"),
                                timeout_s=runner_meta.get("timeout_s"),
                                on_failure=runner_meta.get("on_failure"), config=config,

@@ -6,8 +6,16 @@ one:
 - **The behaviour side** (:class:`Vehicle`): navigation estimate, detections, motion requests in the cola2
   style, the arm, the clock and vehicle events. Behaviours see nothing else.
 - **The device side** (:class:`RawDevices`): thruster setpoints out; DVL, AHRS, depth, GPS, camera images
-  and joint encoders in, each stamped with the time it was taken. The stub vehicle implements it by
-  simulation; an adapter to a real Girona 500 would implement it over ROS topics (``docs/architecture.md``).
+  and joint encoders in, each stamped with the time it was taken. The stub (:mod:`iauv.vehicles.stub`)
+  implements it by simulation; an adapter to a real Girona 500 would implement it over ROS topics
+  (``docs/architecture.md``).
+
+The vehicle stack (:class:`iauv.stack.vehicle.VehicleStack`) turns any :class:`RawDevices` into a
+:class:`Vehicle`: the navigation filter, the controllers, the detectors and the arm's control run there,
+once, for the stub and for a real vehicle alike.
+
+A third, separate interface, :class:`SimulationControl`, belongs to simulations only: advancing time, the
+true world state for reports and tests, and fault injection. No decision may use it.
 
 Motion requests follow cola2's conventions (``shared/reference/PARAMETERS.md``): each carries a 6-DoF
 disable-axis mask ``[x, y, z, roll, pitch, yaw]`` (True = this request leaves that axis alone), a requester
@@ -18,8 +26,9 @@ expires, so a silent executive leaves the vehicle with zero thrust.
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -223,7 +232,16 @@ class Vehicle(Protocol):
     def events(self) -> list[Event]: ...
 
     def docked(self) -> bool:
-        """Contact sensing: all probes seated (the stub knows it; a real vehicle infers it)."""
+        """Whether the vehicle is docked (all probes seated), as the vehicle estimates it from what it
+        senses."""
+        ...
+
+    def safe_stop(self) -> None:
+        """Cancel every motion and arm request at once: zero thrust, arm still."""
+        ...
+
+    def surface(self) -> None:
+        """Request an ascent to the surface (the safe action on failure when configured)."""
         ...
 
 
@@ -276,18 +294,52 @@ class JointEncoderReading:
 
 @runtime_checkable
 class RawDevices(Protocol):
-    """Raw sensors and actuators. Each ``read_*`` returns the readings taken since the last call."""
+    """Raw sensors and actuators of one vehicle, as its drivers give them.
+
+    Each ``read_dvl/ahrs/depth/gps`` returns the readings taken since the last call, oldest first.
+    Cameras are pulled: :meth:`capture` gives the camera's current frame(s) when the stack's detectors
+    want one. A simulated device may instead deliver the detections themselves as a sensor
+    (:meth:`read_detections`, the stub's ``--perception model``); a real vehicle returns none there.
+    """
 
     def now_s(self) -> float: ...
 
+    # -- actuators
     def set_thruster_setpoints(self, setpoints: Array) -> None:
-        """One setpoint per thruster in [-1, 1]."""
+        """One setpoint per thruster in [-1, 1], held until the next call."""
         ...
 
-    def set_joint_velocities(self, qdot_radps: Array) -> None: ...
+    def thruster_failures(self) -> tuple[bool, ...]:
+        """The thruster drivers' fault flags, one per thruster (True = failed)."""
+        ...
+
+    def thruster_names(self) -> tuple[str, ...]: ...
+
+    def set_joint_velocities(self, qdot_radps: Array) -> None:
+        """Joint velocities for the arm's drivers (rad/s; zeros stop the arm)."""
+        ...
 
     def set_jaw(self, closed: bool) -> None: ...
 
+    # -- the arm's sensors
+    def read_joint_encoders(self) -> JointEncoderReading:
+        """The arm's hall-effect encoders now (a driver's latest reading)."""
+        ...
+
+    def zero_joint_encoders(self) -> None:
+        """The drivers' initialisation: the current counts become each joint's initialisation-limit value
+        (right only when every joint is pressed against that limit, as the paper's procedure ensures)."""
+        ...
+
+    def jaw_closed(self) -> bool:
+        """The jaw's end-of-travel switch: True once fully closed."""
+        ...
+
+    def probes_seated(self) -> bool:
+        """Contact switches on the docking probes: all seated in their funnels."""
+        ...
+
+    # -- navigation sensors
     def read_dvl(self) -> list[DvlReading]: ...
 
     def read_ahrs(self) -> list[AhrsReading]: ...
@@ -296,27 +348,41 @@ class RawDevices(Protocol):
 
     def read_gps(self) -> list[GpsReading]: ...
 
-    def read_cameras(self) -> list[CameraImage]: ...
+    def readings_taken(self) -> int:
+        """How many navigation readings the sensors have delivered so far: a cheap test for new ones (a
+        real adapter counts the messages it received)."""
+        ...
 
-    def read_joint_encoders(self) -> list[JointEncoderReading]: ...
+    # -- cameras
+    def capture(self, camera: str, looking_for: Sequence[DetectionKind]) -> list[CameraImage]:
+        """The current frame of ``camera`` (``"front"``; ``"stereo"`` gives ``stereo_left`` and, when a
+        valve is looked for, ``stereo_right``). ``looking_for`` says what the frame will be searched for:
+        a simulated device may skip a frame in which none of it can be found; a real one ignores it."""
+        ...
+
+    def read_detections(self, camera: str, kinds: Sequence[DetectionKind]) -> list[Detection | None]:
+        """Detections delivered by the device itself (a simulated detection sensor), one per kind asked
+        for (None: not detected), or none at all (an empty list) from a device without such a sensor."""
+        ...
 
 
 @runtime_checkable
-class SimulatedVehicle(Vehicle, Protocol):
-    """A vehicle whose time the runner advances (the stub). A real vehicle runs on the wall clock instead."""
+class SimulationControl(Protocol):
+    """What a simulation offers besides the vehicle: its time, its truth and its faults. Runners, reports
+    and tests use it; behaviours, the stack, controllers, estimators and detectors never do."""
 
     def advance(self, dt_s: float) -> None:
         """Advance the simulation by ``dt_s`` (several fixed physics steps)."""
         ...
 
     def truth(self) -> dict:
-        """The true world state (vehicle, panel objects, docked) as plain JSON-able data."""
+        """The true world state (vehicle, panel objects, contact) as plain JSON-able data."""
         ...
 
-    def safe_stop(self) -> None:
-        """Cancel every motion and arm request: zero thrust, arm still."""
+    def inject(self, fault: Any) -> None:
+        """Start a scenario fault now."""
         ...
 
-    def surface(self) -> None:
-        """Request an ascent to the surface (the safe action on failure when configured)."""
+    def clear(self, fault: Any) -> None:
+        """End a fault started by :meth:`inject` (a no-op if it is not active)."""
         ...

@@ -13,9 +13,6 @@ world:
   grasp_tolerance_m: 0.015      # the closing jaw catches the handle if the tool point is within this of
                                 #   the grasp point (the V shape centres a handle that is slightly off)
   seat_tolerance_m: 0.004       # a stab pushed to within this of the receptacle's seat is plugged
-  servo_max_jump_rad: 0.35      # a jaw-marker view whose joints differ from the current estimate by more
-                                #   than this is an outlier (the transmission errs by ~2 deg at most, the
-                                #   kinematic model by less; 0.35 rad leaves room for the first view)
   drop_depth_m: 1.0             # a released free stab falls this far (out of the cameras' view)
 
 manipulation:

@@ -30,8 +30,8 @@ from numpy.typing import ArrayLike
 
 from iauv.geometry import Array, inv_T
 from iauv.perception.texture import load_panel_texture, texture_to_panel_homography
+from iauv.vehicles.cameras import CameraConfig, CameraIntrinsics
 from iauv.vehicles.layout import LayoutConfig, PanelConfig, T_body_front_camera
-from iauv.vehicles.stub.camera_config import CameraConfig, CameraIntrinsics
 from iauv.vehicles.stub.render import (
     draw_polygon,
     plane_homography,

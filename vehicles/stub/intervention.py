@@ -1,20 +1,18 @@
-"""The stub's intervention world: the arm, its visual-servo joint estimate, the quarter-turn valve and the
-hot-stab connector on the panel's lower faces, and the stereo detections of them (paper secs. V-VII).
+"""The stub's intervention world: the arm, the quarter-turn valve and the hot-stab connector on the panel's
+lower faces, and what the stereo camera sees of them (paper secs. V-VII). Devices only: the arm's control,
+its visual-servo joint estimate and the valve and marker detectors belong to the vehicle stack
+(:mod:`iauv.stack`).
 
-:class:`Intervention` is built by :class:`vehicles.stub.vehicle.StubVehicle`, which calls, every physics
-step, ``command_arm(qdot or None)`` then ``step(dt_s)``, and at the stereo camera's rate ``detect(t_s,
-enabled_kinds, blackout)``. Behaviours reach it only through the vehicle's arm (``arm_state``,
-``set_jaw``, ``set_zero``) and its detections; ``truth()`` is for summaries and tests.
+:class:`Intervention` is built by :class:`iauv.vehicles.stub.devices.StubDevices`, which calls, every
+physics step, ``command_arm(qdot)`` (when a command changed) then ``step(dt_s)``, and offers the vehicle
+stack the arm's encoders (``read_encoders``, ``set_zero``), the jaw, and the stereo frames
+(``capture_stereo``) or the modelled stereo detections (``detect_modelled``); ``truth()`` is for
+summaries and tests.
 
 What it simulates:
 
 - **The arm** (:class:`vehicles.stub.arm.StubArm`: drivers' speed shaping, relative hall encoders through
   the piston transmission, a true kinematics that differs slightly from the nominal model).
-- **Visual servoing** (sec. VI): a :class:`estimators.visual_servo.VisualServoJointEstimator` whose
-  camera-to-base transform ``^bM_c`` comes from the layout (``inv(T_body_arm_base) T_body_stereo``; the
-  stub's mounts are exact, so this is the calibration of eq. 12 without its error). Every jaw-marker
-  detection refreshes the joint offsets (eqs. 13-14); ``arm_state().joint_positions_rad`` is the hall
-  readings plus the offsets.
 - **The valve**: it turns with the jaw rotation while the V-shaped tool point is within
   ``valve.engage_tolerance_m`` of the valve's centre and the vehicle is docked, between its stops at the
   initial angle and the initial angle plus ``turn_angle_rad``. A stuck valve (``valve.stuck`` or an active
@@ -29,13 +27,13 @@ What it simulates:
   ``seat_tolerance_m`` of the seat; brought back farther off the axis it hits the panel face and the arm
   stalls. Opening the jaw releases it: a plugged or half-inserted stab stays, a free one falls (it is
   lost).
-- **Stereo detections**: in ``images`` mode both images are rendered (:class:`StereoCamera`, with the
-  arm's capsules as occluders, the jaw marker, the valve's angle and the stab) and the valve and marker
-  detectors run on them; in ``model`` mode :class:`perception.modelled.ModelledPerception` gives them from
-  the true poses. The panel's marker is reported as the ``connector`` detection (the connector follows
-  from its static transform).
+- **The stereo camera**: ``capture_stereo`` renders the images (:class:`StereoCamera`, with the arm's
+  capsules as occluders, the jaw marker, the valve's angle and the stab) for the stack's valve and marker
+  detectors; ``detect_modelled`` gives the detections themselves from the true poses
+  (:class:`iauv.perception.modelled.ModelledPerception`, the ``model`` perception mode). The panel's marker
+  is reported as the ``connector`` detection (the connector follows from its static transform).
 
-Objects live in the panel frame P, which moves with ``vehicle.world.T_world_panel``; the tool's pose in P
+Objects live in the panel frame P, which moves with ``world.T_world_panel``; the tool's pose in P
 uses the vehicle's true pose. ``receptacle_offset_m`` (P frame, default zero) displaces the true
 receptacle from where the panel's marker and its measured static transform put it: a calibration error of
 that transform, used to test plugging failures.
@@ -52,23 +50,31 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.errors import ConfigError
-from iauv.estimators.visual_servo import VisualServoJointEstimator
 from iauv.geometry import Array, inv_T, pose_to_T
 from iauv.perception.markers import T_panel_connector, marker_corners_m
-from iauv.vehicles.arm_kinematics import N_JOINTS, ArmKinematics, load_arm_config
-from iauv.vehicles.hal import ArmState, Detection, DetectionKind
-from iauv.vehicles.layout import CONFIG_DIR, Positive, Strict, T_body_arm_base, T_body_stereo
+from iauv.perception.modelled import ModelledPerception
+from iauv.vehicles.arm_kinematics import N_JOINTS, load_arm_config
+from iauv.vehicles.cameras import CameraConfig
+from iauv.vehicles.hal import CameraImage, Detection, DetectionKind, JointEncoderReading
+from iauv.vehicles.layout import (
+    CONFIG_DIR,
+    LayoutConfig,
+    PanelConfig,
+    Positive,
+    Strict,
+    T_body_arm_base,
+    T_body_stereo,
+)
 from iauv.vehicles.stub.arm import StubArm
+from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene
+from iauv.vehicles.stub.world import StubWorld
 from iauv.yamlsrc import load_yaml, validate
-
-if TYPE_CHECKING:
-    from iauv.vehicles.stub.vehicle import StubVehicle
 
 VALVE_STUCK = "valve_stuck"
 FACE_HALF_SIZE_M = 0.3     # the lower panels' extent around the receptacle (stereo_camera.py draws ~0.3 m)
@@ -80,7 +86,6 @@ class InterventionWorldConfig(Strict):
     grasp_offset_m: Positive
     grasp_tolerance_m: Positive
     seat_tolerance_m: Positive
-    servo_max_jump_rad: Positive
     drop_depth_m: Positive
 
 
@@ -140,23 +145,22 @@ PLUGGED, IN_FUNNEL, FREE, DROPPED = "plugged", "in_funnel", "free", "dropped"
 
 
 class Intervention:
-    """The arm and the intervention objects of one stub vehicle (see the module docstring)."""
+    """The arm and the intervention objects of one stub (see the module docstring)."""
 
-    def __init__(self, vehicle: StubVehicle, rng: np.random.Generator,
+    def __init__(self, world: StubWorld, panel: PanelConfig, layout: LayoutConfig, cameras: CameraConfig,
+                 modelled: ModelledPerception, rng: np.random.Generator,
                  config: InterventionWorldConfig | None = None) -> None:
-        self._v = vehicle
+        self.world = world
         self.cfg = config or load_intervention_world_config()
         rng_arm, self._rng_stereo = rng.spawn(2)
         self.arm_cfg = load_arm_config()
         self.arm = _Arm(self.arm_cfg, rng_arm)
-        self.kin = ArmKinematics(self.arm_cfg)          # the nominal model, as the vehicle's software has
-        self.panel = vehicle.config.panel
-        self.layout = vehicle.config.layout
+        self.panel = panel
+        self.layout = layout
+        self.cameras = cameras
+        self._modelled = modelled
         self.T_body_base = T_body_arm_base(self.layout)
         self.T_body_left = T_body_stereo(self.layout, "left")
-        self.T_base_camera = inv_T(self.T_body_base) @ self.T_body_left     # ^bM_c from the layout
-        self.estimator = VisualServoJointEstimator(self.kin, self.T_base_camera, self.arm_cfg.T_marker_ee(),
-                                                   max_jump_rad=self.cfg.servo_max_jump_rad)
         # The valve.
         v = self.panel.valve
         self.valve_angle_rad = float(v.initial_angle_rad)
@@ -174,12 +178,9 @@ class Intervention:
         self._T_world_dropped: Array | None = None
         self._was_closed = self.arm.jaw_closed
         # Readings.
-        self._reading: Any = self.arm.read_encoders()
-        self._last_reading: Any = self._reading   # kept when the arm moves; what truth() reports from
-        self.servo_updates = 0
-        self._stereo_camera: Any = None
-        self._valve_detector: Any = None
-        self._marker_detector: Any = None
+        self._reading: JointEncoderReading | None = self.arm.read_encoders()
+        self.last_reading: JointEncoderReading = self._reading   # kept when the arm moves (for truth())
+        self._stereo_camera: StereoCamera | None = None
 
     # ------------------------------------------------------------------------------------------------------
     # Geometry
@@ -193,7 +194,7 @@ class Intervention:
 
     def T_panel_body(self) -> Array:
         """The vehicle's true pose in P."""
-        world = self._v.world
+        world = self.world
         return world.T_panel_world @ world.T_world_body()
 
     def T_panel_tool(self, T_P_body: Array | None = None) -> Array:
@@ -204,14 +205,14 @@ class Intervention:
     def T_P_connector(self) -> Array:
         """The hot stab's true pose in P (origin at the receptacle's mouth when plugged, x along its axis)."""
         if self.connector_state == DROPPED and self._T_world_dropped is not None:
-            return self._v.world.T_panel_world @ self._T_world_dropped
+            return self.world.T_panel_world @ self._T_world_dropped
         if self.connector_held and self.connector_state == FREE and self._T_tool_conn is not None:
             return self.T_panel_tool() @ self._T_tool_conn
         return self._T_P_conn
 
     @property
     def valve_stuck(self) -> bool:
-        return bool(self.panel.valve.stuck or self._stuck_faults or self._v.world.fault_active(VALVE_STUCK))
+        return bool(self.panel.valve.stuck or self._stuck_faults or self.world.fault_active(VALVE_STUCK))
 
     # ------------------------------------------------------------------------------------------------------
     # Called by the vehicle every physics step
@@ -221,7 +222,7 @@ class Intervention:
         self.arm.set_joint_velocities(np.zeros(N_JOINTS) if qdot_radps is None else qdot_radps)
 
     def step(self, dt_s: float) -> None:
-        docked = bool(self._v.world.docked)
+        docked = bool(self.world.docked)
         if not (self.connector_held and docked) and self.arm.idle_step(dt_s):
             return                       # the usual case: an idle arm, nothing to update
         q_prev = self.arm.q_true_rad
@@ -263,7 +264,7 @@ class Intervention:
         if not closed and self.connector_held:                       # released
             self.connector_held = False
             if self.connector_state == FREE and self._T_tool_conn is not None:
-                T_world_conn = self._v.world.T_world_panel @ T_P_tool @ self._T_tool_conn
+                T_world_conn = self.world.T_world_panel @ T_P_tool @ self._T_tool_conn
                 T_world_conn[2, 3] += w.drop_depth_m
                 self._T_world_dropped = T_world_conn
                 self.connector_state = DROPPED
@@ -307,69 +308,38 @@ class Intervention:
             self._T_P_conn = T_P_tool @ self._T_tool_conn
 
     # ------------------------------------------------------------------------------------------------------
-    # The arm as the vehicle's software sees it
+    # The arm's devices
 
-    def _encoders(self) -> Any:
+    def read_encoders(self) -> JointEncoderReading:
+        """The hall-effect readings now: a reading is taken when the arm has moved since the last one (it
+        draws encoder noise), else the last one is given again."""
         if self._reading is None:
-            self._reading = self._last_reading = self.arm.read_encoders()
+            self._reading = self.last_reading = self.arm.read_encoders()
         return self._reading
-
-    def arm_state(self) -> ArmState:
-        r = self._encoders()
-        hall = np.asarray(r.hall_counts_rad, dtype=float)
-        joints = self._joint_estimate(hall)
-        return ArmState(t_s=float(self._v.world.t_s), joint_positions_rad=joints,
-                        hall_positions_rad=hall.copy(), initialised=self.arm.initialised,
-                        jaw_closed=self.arm.jaw_closed, at_limits=tuple(r.at_limits))
-
-    def _joint_estimate(self, hall: Array) -> Array:
-        return self.estimator.joints(hall) if self.arm.initialised else hall.copy()
 
     def set_jaw(self, closed: bool) -> None:
         self.arm.set_jaw(bool(closed))
 
     def set_zero(self) -> None:
-        """Initialise the encoders (raises :class:`vehicles.stub.arm.ArmNotAtLimitsError` if a joint is not
-        against a limit); the visual-servo offsets are forgotten."""
+        """The drivers' initialisation of the encoders (see :meth:`StubArm.set_zero`)."""
         self.arm.set_zero()
-        self.estimator.reset()
-        self._reading = self._last_reading = self.arm.read_encoders()
+        self._reading = self.last_reading = self.arm.read_encoders()
 
     # ------------------------------------------------------------------------------------------------------
-    # Stereo detections
+    # The stereo camera
 
     def _T_world_left(self) -> Array:
-        return self._v.world.T_world_body() @ self.T_body_left
+        return self.world.T_world_body() @ self.T_body_left
 
     def _T_world_jaw_marker(self) -> Array:
-        return self._v.world.T_world_body() @ self.T_body_base @ self.arm.T_base_jaw_marker()
+        return self.world.T_world_body() @ self.T_body_base @ self.arm.T_base_jaw_marker()
 
-    def detect(self, t_s: float, enabled_kinds: set[DetectionKind], blackout: bool) -> list[Detection]:
-        """Detections of the enabled stereo kinds in the current frame (none in a blackout). A jaw-marker
-        detection also refreshes the visual-servo offsets, unless the jaw-marker detector is dropped out."""
-        if blackout:
-            return []
-        kinds = [k for k in (DetectionKind.VALVE, DetectionKind.CONNECTOR, DetectionKind.JAW_MARKER)
-                 if k in enabled_kinds]
-        if not kinds:
-            return []
-        if self._v.options.perception == "images":
-            found = self._detect_images(t_s, kinds)
-        else:
-            found = self._detect_modelled(t_s, kinds)
-        out = [d for d in found if d is not None]
-        for det in out:
-            if det.kind == DetectionKind.JAW_MARKER and self.arm.initialised \
-                    and not self._v.world.fault_active("detection_dropout", detector="jaw_marker"):
-                if self.estimator.update(det.T_camera_object, self._encoders().hall_counts_rad, t_s):
-                    self.servo_updates += 1
-        return out
-
-    def _detect_modelled(self, t_s: float, kinds: list[DetectionKind]) -> list[Detection | None]:
-        model = self._v._modelled
+    def detect_modelled(self, t_s: float, kinds: list[DetectionKind]) -> list[Detection | None]:
+        """The modelled detections of ``kinds`` (in that order) in the current stereo frame."""
+        model = self._modelled
         rng = self._rng_stereo
         T_left = self._T_world_left()
-        T_world_panel = self._v.world.T_world_panel
+        T_world_panel = self.world.T_world_panel
         out: list[Detection | None] = []
         for kind in kinds:
             if kind == DetectionKind.VALVE:
@@ -390,30 +360,23 @@ class Intervention:
             + T_camera_marker[:3, 3]
         if np.any(corners[:, 2] <= 0.05):
             return False
-        intr = self._v.cameras.stereo.intrinsics()
+        intr = self.cameras.stereo.intrinsics()
         uv = corners @ intr.K.T
         uv = uv[:, :2] / uv[:, 2:3]
         return bool(np.all((uv[:, 0] >= 0) & (uv[:, 0] <= intr.width - 1)
                            & (uv[:, 1] >= 0) & (uv[:, 1] <= intr.height - 1)))
 
-    def _detect_images(self, t_s: float, kinds: list[DetectionKind]) -> list[Detection | None]:
+    def capture_stereo(self, t_s: float, kinds: list[DetectionKind]) -> list[CameraImage]:
+        """The stereo frame to search for ``kinds``: the left image, and the right one when the valve is
+        looked for (only the valve detector uses it). When only the jaw marker is looked for and it cannot
+        be in the image, no frame is rendered (a shortcut of the simulation, not a detection)."""
         if self._stereo_camera is None:
-            from iauv.perception.markers import MarkerDetector
-            from iauv.perception.valve import ValveDetector
-            from iauv.vehicles.stub.stereo_camera import StereoCamera
-
-            cams = self._v.cameras
-            self._stereo_camera = StereoCamera(cams, self.panel, self.layout)
-            self._valve_detector = ValveDetector(self.panel.valve, cams.stereo.intrinsics(),
-                                                 self.layout.stereo_camera.baseline_m)
-            self._marker_detector = MarkerDetector(self.panel.marker.dictionary, cams.stereo.intrinsics())
-        from iauv.vehicles.stub.stereo_camera import StereoScene
-
+            self._stereo_camera = StereoCamera(self.cameras, self.panel, self.layout)
         if kinds == [DetectionKind.JAW_MARKER] and not self._jaw_marker_in_view():
-            return []                    # nothing to find: skip rendering (a shortcut, not a detection)
-        eta = self._v.world.state.eta
+            return []
+        eta = self.world.state.eta
         T_world_body = pose_to_T(eta[:3], eta[3:])
-        T_world_panel = self._v.world.T_world_panel
+        T_world_panel = self.world.T_world_panel
         T_world_base = T_world_body @ self.T_body_base
         plugged = self.connector_state == PLUGGED and not np.any(self.receptacle_offset_m)
         scene = StereoScene(
@@ -424,20 +387,11 @@ class Intervention:
                            + T_world_base[:3, 3], r) for p0, p1, r in self.arm.segments_base()])
         cam = self._stereo_camera
         left = cam._render_one(cam.T_world_camera(T_world_body, "left"), scene, self._rng_stereo)
-        # The right image only serves the valve detector.
-        right = (cam._render_one(cam.T_world_camera(T_world_body, "right"), scene, self._rng_stereo)
-                 if DetectionKind.VALVE in kinds else None)
-        out: list[Detection | None] = []
-        for kind in kinds:
-            if kind == DetectionKind.VALVE:
-                out.append(self._valve_detector.detect(left, right, t_s))
-            elif kind == DetectionKind.CONNECTOR:
-                m = self.panel.marker
-                out.append(self._marker_detector.detect(left, t_s, m.id, m.size_m, DetectionKind.CONNECTOR))
-            else:
-                m = self.arm_cfg.marker
-                out.append(self._marker_detector.detect(left, t_s, m.id, m.size_m, DetectionKind.JAW_MARKER))
-        return out
+        images = [CameraImage(t_s, "stereo_left", left)]
+        if DetectionKind.VALVE in kinds:
+            images.append(CameraImage(t_s, "stereo_right", cam._render_one(
+                cam.T_world_camera(T_world_body, "right"), scene, self._rng_stereo)))
+        return images
 
     # ------------------------------------------------------------------------------------------------------
     # Faults and truth
@@ -453,15 +407,13 @@ class Intervention:
         self._stuck_faults = [f for f in self._stuck_faults if f is not fault]
 
     def truth(self) -> dict[str, Any]:
+        """The true state of the valve, the hot stab and the arm (the arm's estimates are the stack's, so
+        they are not here)."""
         v = self.panel.valve
         T_P_conn = self.T_P_connector()
-        T_world_conn = self._v.world.T_world_panel @ T_P_conn
+        T_world_conn = self.world.T_world_panel @ T_P_conn
         seat = self.T_P_seat
         T_P_tool = self.T_panel_tool()
-        # The estimate from the last encoder reading taken: truth() must not take a reading itself, which
-        # would draw encoder noise and make a recorded run (truth sampled every second) differ from the
-        # same run unrecorded.
-        q_est = self._joint_estimate(np.asarray(self._last_reading.hall_counts_rad, dtype=float))
         turned = abs(self.valve_angle_rad - v.initial_angle_rad) >= abs(v.turn_angle_rad) - math.radians(2.0)
         return {
             "valve": {"angle_rad": self.valve_angle_rad, "turned": bool(turned), "stuck": self.valve_stuck},
@@ -474,13 +426,8 @@ class Intervention:
             },
             "arm": {
                 "q_true_rad": self.arm.q_true_rad.tolist(),
-                "q_estimated_rad": np.asarray(q_est).tolist(),
-                "initialised": self.arm.initialised,
                 "jaw_closed": self.arm.jaw_closed,
                 "tool_position_m": self.arm.T_base_tool()[:3, 3].tolist(),
                 "tool_in_panel_m": T_P_tool[:3, 3].tolist(),
-                "tool_estimated_m": self.kin.fk(q_est)[:3, 3].tolist(),
-                "servo_updates": self.servo_updates,
             },
         }
-

@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike
 from scipy.special import ndtri
 
 from iauv.geometry import Array, transform_points
-from iauv.vehicles.stub.camera_config import UnderwaterConfig
+from iauv.vehicles.cameras import UnderwaterConfig
 
 _SHIFT = 4                 # sub-pixel bits for cv2 drawing functions
 _SCALE = float(1 << _SHIFT)

@@ -49,6 +49,7 @@ from numpy.typing import ArrayLike
 from iauv.geometry import Array, inv_T, make_T, pose_to_T, transform_points
 from iauv.perception.markers import MarkerDetector, T_panel_connector, T_panel_marker, aruco_dictionary
 from iauv.perception.valve import ValveDetector, valve_mark_points
+from iauv.vehicles.cameras import CameraConfig, CameraIntrinsics, load_camera_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.layout import (
     CONFIG_DIR,
@@ -61,7 +62,6 @@ from iauv.vehicles.layout import (
     load_panel,
 )
 from iauv.vehicles.stub import render
-from iauv.vehicles.stub.camera_config import CameraConfig, CameraIntrinsics, load_camera_config
 from iauv.yamlsrc import load_yaml
 
 # Appearance: this project's choices (the paper gives none). BGR, 0..255.

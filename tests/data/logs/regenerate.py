@@ -16,7 +16,7 @@ import numpy as np
 
 from iauv.executive.loader import load_mission
 from iauv.tools.recorder import RecordedRun
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
+from iauv.tools.simulated import make_stub_vehicle
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
