@@ -15,10 +15,10 @@ import iauv.behaviours.manipulation as manipulation
 from iauv.executive import registry
 from iauv.executive.runner import RunResult
 from iauv.tools.assembly import RunSpec, assemble
+from iauv.tools.simulated import SimulatedVehicle
 from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.stub.scenario import Fault
-from iauv.vehicles.stub.vehicle import StubVehicle
 
 DATA = Path(__file__).parent / "data"
 DOCKED = DATA / "scenarios" / "docked.yaml"
@@ -27,7 +27,7 @@ STOWED = np.array(load_arm_config().stowed_q_rad)
 
 
 def run_mission(path: Path, seed: int = 1, overrides: dict | None = None, faults: tuple = (),
-                waypoints: list | None = None) -> tuple[RunResult, StubVehicle]:
+                waypoints: list | None = None) -> tuple[RunResult, SimulatedVehicle]:
     """Run a mission from the docked start. ``waypoints`` collects, for every waypoint an arm behaviour
     reaches, the true tool point's distance to the commanded waypoint (m)."""
     run = assemble(RunSpec(path, scenario=DOCKED, seed=seed, perception="model", overrides=overrides,

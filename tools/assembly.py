@@ -53,8 +53,8 @@ from iauv.tools.recorder import (
     run_metadata,
     stop_on_signals,
 )
+from iauv.tools.simulated import make_stub_vehicle
 from iauv.vehicles.stub.scenario import Fault, Scenario, load_scenario
-from iauv.vehicles.stub.vehicle import make_stub_vehicle
 
 #: ``factory(seed, scenario, perception=..., **vehicle_options)`` -> a vehicle (the stub's by default).
 VehicleFactory = Callable[..., Any]
@@ -146,13 +146,16 @@ def load_run_scenario(scenario: str | Path | Scenario | None) -> Scenario | None
 
 
 def assemble(spec: RunSpec, *, vehicle: Any = None, vehicle_factory: VehicleFactory | None = None,
-             rng: np.random.Generator | None = None, metadata: Mapping[str, Any] | None = None,
-             on_segment: Callable[[], None] | None = None) -> Run:
+             rng: np.random.Generator | None = None, simulated: bool = True, report_truth: bool = True,
+             metadata: Mapping[str, Any] | None = None, on_segment: Callable[[], None] | None = None) -> Run:
     """Build the run ``spec`` describes (see the module docstring).
 
     ``vehicle``: a ready vehicle (replay serves recorded inputs); ``vehicle_factory``: how to build one
     (default: the stub vehicle). ``rng``: the run generator (default ``default_rng([seed, 1])``).
-    ``metadata``, ``on_segment``: the recorder's header and per-segment hook, for replay.
+    ``simulated``: the vehicle is also the simulation the runner advances between ticks (the stub, a
+    replay); else the runner runs on the wall clock. ``report_truth``: the summary's ``world`` is the
+    simulation's truth (a replay has none). ``metadata``, ``on_segment``: the recorder's header and
+    per-segment hook, for replay.
     """
     if spec.perception not in PERCEPTION_MODES:
         raise CommandLineError(f"perception mode must be one of {', '.join(PERCEPTION_MODES)}, "
@@ -176,7 +179,8 @@ def assemble(spec: RunSpec, *, vehicle: Any = None, vehicle_factory: VehicleFact
     runner = MissionRunner(mission, seen, rng, seed=spec.seed, tick_rate_hz=spec.tick_rate_hz,
                            timeout_s=spec.timeout_s, on_failure=spec.on_failure,  # type: ignore[arg-type]
                            config=spec.runner_config, substitutions=spec.substitutions,
-                           progress=spec.progress)
+                           progress=spec.progress, simulation=seen if simulated else None,
+                           clock="sim" if simulated else "wall", report_truth=report_truth)
     triggered = tuple(scenario.triggered_faults) if scenario is not None else ()
     injector = FaultInjector(seen, [*triggered, *spec.faults], runner=runner)
     runner.add_observer(injector)

@@ -321,8 +321,8 @@ def replay(log: RecordedLog | str | Path, mission: Any = None,
                        tick_rate_hz=runner_meta.get("tick_rate_hz"), timeout_s=runner_meta.get("timeout_s"),
                        on_failure=runner_meta.get("on_failure"), runner_config=config,
                        substitutions=substitutions)
-        run = assemble(spec, vehicle=served, rng=generator_from_state(meta["rng_state"]), metadata=meta,
-                       on_segment=served.next_segment)
+        run = assemble(spec, vehicle=served, rng=generator_from_state(meta["rng_state"]), report_truth=False,
+                       metadata=meta, on_segment=served.next_segment)
         runner, recorder = run.runner, run.recorder
         assert recorder is not None
         stop_tick, signame = _interruption(log)
