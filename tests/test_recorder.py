@@ -121,12 +121,14 @@ def test_the_log_opens_as_plain_mcap_with_json_channels(tmp_path):
 def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
     from mcap.writer import CompressionType, Writer
 
+    from iauv.tools.log_schemas import SCHEMAS
     from iauv.tools.recorder import TOPICS, McapSink
 
     messages = [(TOPIC_TREE, 0.0, b'{"nodes":[]}'), (TOPIC_TRUTH, 0.0, b'{"truth":1}'),
-                (TOPIC_TICK, 0.1, b'{"tick":1}'), (TOPIC_TICK, 0.2, b'{"tick":2}'),
+                (TOPIC_TICK, 0.1, b'{"tick":1}'), ("/log", 0.1, b"\x08\x01"), (TOPIC_TICK, 0.2, b'{"tick":2}'),
                 (TOPIC_TRUTH, 0.2, b'{"truth":2}'), (TOPIC_TICK, 0.15, b"{}")]
     sink = McapSink(tmp_path / "ours.mcap")
+    sink.add_channel("/log", "foxglove.Log", "protobuf", b"descriptor", "protobuf")
     sink.metadata("iauv", {"seed": "1", "mission_name": "dock"})
     for topic, t_s, data in messages:
         sink.write(topic, t_s, data)
@@ -138,8 +140,10 @@ def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
         channels = {}
         for topic in TOPICS:
             schema = writer.register_schema(name=topic.strip("/").replace("/", "."), encoding="jsonschema",
-                                            data=json.dumps({"type": "object"}).encode())
+                                            data=json.dumps(SCHEMAS[topic]).encode())
             channels[topic] = writer.register_channel(topic=topic, message_encoding="json", schema_id=schema)
+        schema = writer.register_schema(name="foxglove.Log", encoding="protobuf", data=b"descriptor")
+        channels["/log"] = writer.register_channel(topic="/log", message_encoding="protobuf", schema_id=schema)
         writer.add_metadata("iauv", {"seed": "1", "mission_name": "dock"})
         for sequence, (topic, t_s, data) in enumerate(messages, 1):
             stamp = int(round(t_s * 1e9))

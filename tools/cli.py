@@ -3,7 +3,8 @@
 ::
 
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
-             [--timeout-s S] [--quiet] [--log PATH]
+             [--timeout-s S] [--quiet] [--log PATH] [--images-hz HZ]
+             [--live [PORT]] [--live-host HOST] [--rate R]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
     iauv check MISSION...
     iauv show MISSION [--format ascii|unicode|dot|svg]
@@ -31,6 +32,7 @@ from iauv.executive import registry
 from iauv.executive.display import FORMATS, render
 from iauv.executive.loader import check_file, load_mission
 from iauv.executive.model import mission_json_schema
+from iauv.tools import live
 
 VehicleFactory = Callable[..., Any]
 
@@ -91,6 +93,7 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     run.add_argument("--log", metavar="PATH",
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
+    live.add_arguments(run)
     from iauv.tools.replay import add_arguments as add_replay_arguments
 
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
@@ -179,6 +182,10 @@ def _stub_factory() -> VehicleFactory:
     return make_stub_vehicle
 
 
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> int:
     from iauv.executive.runner import MissionRunner
 
@@ -197,18 +204,21 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     rng = np.random.default_rng([args.seed, 1])
     progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     log = getattr(args, "log", None)
-    if log is not None:
-        # Recorded: the vehicle behind a recording proxy, the scenario's node-triggered faults fired,
-        # SIGINT/SIGTERM stop the run at a tick boundary (executive/recorder.py).
+    if log is not None or getattr(args, "live", None) is not None:
+        # Recorded (or served live, tools/live.py): the vehicle behind a recording proxy, the scenario's
+        # node-triggered faults fired, SIGINT/SIGTERM stop the run at a tick boundary (tools/recorder.py).
         from iauv.tools.recorder import RecordedRun
 
-        if not Path(log).parent.is_dir():
+        if log is not None and not Path(log).parent.is_dir():
             raise CommandLineError(f"--log: no such directory '{Path(log).parent}'")
-        recorded = RecordedRun(mission, vehicle, rng, seed=args.seed, log_path=log,
-                               scenario_path=args.scenario, keep=False,
-                               options={"perception": args.perception}, timeout_s=args.timeout_s,
-                               progress=progress)
-        result = recorded.run(handle_signals=True)
+        with live.serving(args.live, args.live_host, report=_stderr) as sinks:
+            recorded = RecordedRun(mission, vehicle, rng, seed=args.seed, log_path=log,
+                                   scenario_path=args.scenario, keep=False,
+                                   options={"perception": args.perception}, timeout_s=args.timeout_s,
+                                   progress=progress, foxglove=live.foxglove_options(args), live=sinks)
+            if sinks:
+                recorded.runner.add_observer(live.Pacer(args.rate))
+            result = recorded.run(handle_signals=True)
     else:
         from iauv.tools.faults import FaultInjector
 

@@ -63,6 +63,9 @@ import orjson
 import py_trees
 from py_trees.behaviour import Behaviour
 
+from iauv.tools.foxglove_channels import ChannelSink, FoxgloveChannels, FoxgloveOptions
+from iauv.tools.live import LogMirror
+from iauv.tools.log_schemas import SCHEMAS
 from iauv.vehicles.hal import (
     ArmState,
     Detection,
@@ -544,7 +547,7 @@ class McapSink:
 
     def __init__(self, path: str | Path) -> None:
         from mcap.data_stream import RecordBuilder
-        from mcap.records import Channel, Header, Schema
+        from mcap.records import Header
 
         self.path = Path(path)
         self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
@@ -552,20 +555,12 @@ class McapSink:
         # so a killed run loses at most the segment in progress (chunks would hold messages back).
         builder = RecordBuilder()
         Header(profile="", library="iauv").write(builder)
-        schema = json.dumps({"type": "object"}).encode()
         self._schemas: list[Any] = []
         self._channel_records: list[Any] = []
         self._channels: dict[str, int] = {}
         for topic in TOPICS:
-            record = Schema(id=len(self._schemas) + 1, name=topic.strip("/").replace("/", "."),
-                            encoding="jsonschema", data=schema)
-            record.write(builder)
-            self._schemas.append(record)
-            channel = Channel(id=len(self._channel_records) + 1, topic=topic, message_encoding="json",
-                              schema_id=record.id, metadata={})
-            channel.write(builder)
-            self._channel_records.append(channel)
-            self._channels[topic] = channel.id
+            self._add_channel(builder, topic, topic.strip("/").replace("/", "."), "jsonschema",
+                              json.dumps(SCHEMAS[topic]).encode(), "json")
         self._file.write(_MCAP_MAGIC)
         self._file.write(builder.end())
         self._metadata_index: list[Any] = []
@@ -574,6 +569,29 @@ class McapSink:
         self._end_ns = 0
         self._sequence = 0
         self.closed = False
+
+    def _add_channel(self, builder: Any, topic: str, schema_name: str, schema_encoding: str,
+                     schema_data: bytes, message_encoding: str) -> None:
+        from mcap.records import Channel, Schema
+
+        record = Schema(id=len(self._schemas) + 1, name=schema_name, encoding=schema_encoding,
+                        data=schema_data)
+        record.write(builder)
+        self._schemas.append(record)
+        channel = Channel(id=len(self._channel_records) + 1, topic=topic, message_encoding=message_encoding,
+                          schema_id=record.id, metadata={})
+        channel.write(builder)
+        self._channel_records.append(channel)
+        self._channels[topic] = channel.id
+
+    def add_channel(self, topic: str, schema_name: str, schema_encoding: str, schema_data: bytes,
+                    message_encoding: str) -> None:
+        """Add a channel (and its schema) for further messages: ``tools/foxglove_channels.py``'s."""
+        from mcap.data_stream import RecordBuilder
+
+        builder = RecordBuilder()
+        self._add_channel(builder, topic, schema_name, schema_encoding, schema_data, message_encoding)
+        self._file.write(builder.end())
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
         from mcap.data_stream import RecordBuilder
@@ -734,6 +752,9 @@ class Recorder:
                  metadata: Mapping[str, Any] | None = None, keep: bool = True,
                  on_segment: Callable[[], None] | None = None, truth_period_s: float = 1.0) -> None:
         self.runner = runner
+        # Called as listener(message, segment, truth) after each segment is written, before the flush
+        # (the Foxglove channels of tools/foxglove_channels.py).
+        self.listeners: list[Callable[[Mapping[str, Any], Segment, Any], None]] = []
         self.truth_period_s = float(truth_period_s)
         self._next_truth_s = -float("inf")
         self.on_segment = on_segment
@@ -844,6 +865,9 @@ class Recorder:
             msg["reads"] = seg.reads          # one message per segment: the inputs ride with the tick
             sink.write(TOPIC_TICK, t_s, _json(msg))
             del msg["reads"]
+        for listener in self.listeners:
+            listener(msg, seg, truth)
+        if sink is not None:
             sink.flush()
         if self.keep:
             self.segments.append({"inputs": {"segment": seg.index, "reads": seg.reads}, "truth": truth,
@@ -951,6 +975,7 @@ class RecordedRun:
     def __init__(self, mission: Any, vehicle: Any, rng: np.random.Generator, *, seed: int | None = None,
                  log_path: str | Path | None = None, scenario_path: str | Path | None = None,
                  faults: Sequence[Any] = (), keep: bool = True, options: Mapping[str, Any] | None = None,
+                 foxglove: FoxgloveOptions | None = None, live: Sequence[ChannelSink] = (),
                  **runner_kwargs: Any) -> None:
         from iauv.executive.runner import MissionRunner
         from iauv.tools.faults import FaultInjector
@@ -985,6 +1010,14 @@ class RecordedRun:
         sink = McapSink(log_path) if log_path is not None else None
         self.recorder = Recorder(self.runner, self.vehicle, sink=sink, metadata=metadata, keep=keep)
         self.runner.add_observer(self.recorder)
+        # The Foxglove channels (tools/foxglove_channels.py) go to the log and to the live server, if any.
+        if live:
+            self.recorder.listeners.append(LogMirror(self.recorder.tree, live))
+        sinks = [s for s in (sink, *live) if s is not None]
+        if sinks:
+            self.recorder.listeners.append(FoxgloveChannels(
+                self.recorder.tree, self.vehicle, sinks, foxglove, phases=lambda: self.runner.report.phases,
+                perception=(options or {}).get("perception")))
         self.result: Any = None
 
     def inject(self, kind: str, params: Mapping[str, Any] | None = None, **when: Any) -> Any:
@@ -1070,7 +1103,8 @@ def read_log(path: str | Path) -> RecordedLog:
         try:
             for record in reader.records:
                 if isinstance(record, Channel):
-                    channels[record.id] = record.topic
+                    if record.topic in TOPICS:     # (the Foxglove channels are for viewers, not replay)
+                        channels[record.id] = record.topic
                 elif isinstance(record, Metadata) and record.name == "iauv":
                     metadata = _decode_metadata(record.metadata)
                 elif isinstance(record, Message):

@@ -302,6 +302,14 @@ class RawDevices(Protocol):
 
 
 @runtime_checkable
+class CameraFeed(Protocol):
+    """Optional: the image each camera last took, as the detectors saw it. For displays and logs only; a
+    behaviour never reads images (it reads detections)."""
+
+    def latest_images(self) -> list[CameraImage]: ...
+
+
+@runtime_checkable
 class SimulatedVehicle(Vehicle, Protocol):
     """A vehicle whose time the runner advances (the stub). A real vehicle runs on the wall clock instead."""
 

@@ -62,7 +62,7 @@ from iauv.estimators.visual_servo import VisualServoJointEstimator
 from iauv.geometry import Array, inv_T, pose_to_T
 from iauv.perception.markers import T_panel_connector, marker_corners_m
 from iauv.vehicles.arm_kinematics import N_JOINTS, ArmKinematics, load_arm_config
-from iauv.vehicles.hal import ArmState, Detection, DetectionKind
+from iauv.vehicles.hal import ArmState, CameraImage, Detection, DetectionKind
 from iauv.vehicles.layout import CONFIG_DIR, Positive, Strict, T_body_arm_base, T_body_stereo
 from iauv.vehicles.stub.arm import StubArm
 from iauv.yamlsrc import load_yaml, validate
@@ -424,6 +424,7 @@ class Intervention:
                            + T_world_base[:3, 3], r) for p0, p1, r in self.arm.segments_base()])
         cam = self._stereo_camera
         left = cam._render_one(cam.T_world_camera(T_world_body, "left"), scene, self._rng_stereo)
+        self._v.images["stereo_left"] = CameraImage(t_s, "stereo_left", left)
         # The right image only serves the valve detector.
         right = (cam._render_one(cam.T_world_camera(T_world_body, "right"), scene, self._rng_stereo)
                  if DetectionKind.VALVE in kinds else None)

@@ -44,6 +44,7 @@ from iauv.geometry import Array, inv_T, pose_to_T
 from iauv.perception.modelled import ModelledPerception
 from iauv.vehicles.hal import (
     ArmState,
+    CameraImage,
     Detection,
     DetectionKind,
     Event,
@@ -215,6 +216,7 @@ class StubVehicle:
         self._stereo_stream = _Stream(self.cameras.stereo.period_s)
         self._enabled: set[DetectionKind] = {DetectionKind.PANEL}
         self._detections: dict[DetectionKind, Detection] = {}
+        self.images: dict[str, CameraImage] = {}    # the last image of each camera (images mode)
         self.perception_stats = _PerceptionStats()
         self._modelled = ModelledPerception(self.cameras, self.config.panel, self.config.layout)
         self._panel_detector: Any = None
@@ -264,6 +266,11 @@ class StubVehicle:
     def docked(self) -> bool:
         """Contact sensing: all three probes seated in their funnels."""
         return bool(self.world.docked)
+
+    def latest_images(self) -> list[CameraImage]:
+        """The image each camera last took (``images`` perception only; none with modelled perception),
+        for displays and logs (:class:`vehicles.hal.CameraFeed`)."""
+        return list(self.images.values())
 
     def safe_stop(self) -> None:
         for request in list(self.controller.active_requests(self.world.t_s)):
@@ -393,6 +400,7 @@ class StubVehicle:
         image = self._front_camera.render(T_world_body, T_world_panel, self._rng_perception)
         if self._blackout("front"):
             image = np.zeros_like(image)
+        self.images["front"] = CameraImage(t, "front", image)
         return self._panel_detector.detect(image, t, roi_hint=self._panel_roi())
 
     def _panel_roi(self) -> Any:
