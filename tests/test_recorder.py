@@ -125,8 +125,9 @@ def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
     from iauv.tools.recorder import TOPICS, McapSink
 
     messages = [(TOPIC_TREE, 0.0, b'{"nodes":[]}'), (TOPIC_TRUTH, 0.0, b'{"truth":1}'),
-                (TOPIC_TICK, 0.1, b'{"tick":1}'), ("/log", 0.1, b"\x08\x01"), (TOPIC_TICK, 0.2, b'{"tick":2}'),
-                (TOPIC_TRUTH, 0.2, b'{"truth":2}'), (TOPIC_TICK, 0.15, b"{}")]
+                (TOPIC_TICK, 0.1, b'{"tick":1}'), ("/log", 0.1, b"\x08\x01"),
+                (TOPIC_TICK, 0.2, b'{"tick":2}'), (TOPIC_TRUTH, 0.2, b'{"truth":2}'),
+                (TOPIC_TICK, 0.15, b"{}")]
     sink = McapSink(tmp_path / "ours.mcap")
     sink.add_channel("/log", "foxglove.Log", "protobuf", b"descriptor", "protobuf")
     sink.metadata("iauv", {"seed": "1", "mission_name": "dock"})
@@ -143,7 +144,8 @@ def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
                                             data=json.dumps(SCHEMAS[topic]).encode())
             channels[topic] = writer.register_channel(topic=topic, message_encoding="json", schema_id=schema)
         schema = writer.register_schema(name="foxglove.Log", encoding="protobuf", data=b"descriptor")
-        channels["/log"] = writer.register_channel(topic="/log", message_encoding="protobuf", schema_id=schema)
+        channels["/log"] = writer.register_channel(topic="/log", message_encoding="protobuf",
+                                                   schema_id=schema)
         writer.add_metadata("iauv", {"seed": "1", "mission_name": "dock"})
         for sequence, (topic, t_s, data) in enumerate(messages, 1):
             stamp = int(round(t_s * 1e9))

@@ -9,7 +9,8 @@
 Open Foxglove, "Open connection", Foxglove WebSocket, the printed address. The server is foxglove-sdk's
 (:func:`foxglove.start_server`) on a context of its own, and serves the channels a log holds: the log's
 own (``/iauv/tree``, ``/iauv/tick`` with the reads, ``/iauv/truth``), then the Foxglove channels of
-``tools/foxglove_channels.py``. Without ``--live`` nothing listens; with it the server binds to
+``tools/foxglove_channels.py``; what a log holds once (the tree, the scene) is sent again every second of
+mission time, for a client that connects late. Without ``--live`` nothing listens; with it the server binds to
 127.0.0.1 unless ``--live-host`` says otherwise, and stops when the run ends.
 
 The simulated clock runs far faster than real time; :class:`Pacer` (a runner observer) sleeps after each
@@ -34,6 +35,7 @@ from iauv.tools.log_schemas import SCHEMAS
 
 DEFAULT_PORT = 8765
 DEFAULT_HOST = "127.0.0.1"
+LATCHED = ("/iauv/tree", "/scene")   # written once in a log; served again every second of mission time
 
 
 class LiveServer:
@@ -47,10 +49,13 @@ class LiveServer:
             raise CommandLineError(f"--live: cannot serve on {host}:{port}: {exc}") from None
         self.host = host
         self.channels: dict[str, foxglove.Channel] = {}
+        self.repeat_period_s = 1.0
+        self._latched: dict[str, bytes] = {}
+        self._next_repeat_s = 0.0
 
     @property
     def port(self) -> int:
-        return int(self.server.port())
+        return int(self.server.port)
 
     def add_channel(
         self, topic: str, schema_name: str, schema_encoding: str, schema_data: bytes, message_encoding: str
@@ -65,6 +70,12 @@ class LiveServer:
     def write(self, topic: str, t_s: float, message: bytes) -> None:
         stamp_ns = int(round(t_s * 1e9)) if t_s > 0.0 else 0
         self.channels[topic].log(message, log_time=stamp_ns)
+        if topic in LATCHED:
+            self._latched[topic] = message
+        elif t_s >= self._next_repeat_s:       # the messages written once, again for clients that came later
+            self._next_repeat_s = t_s + self.repeat_period_s
+            for latched, data in self._latched.items():
+                self.channels[latched].log(data, log_time=stamp_ns)
 
     def stop(self) -> None:
         for channel in self.channels.values():
