@@ -6,6 +6,11 @@ every tick, the truth once a second) / wall time of the same run unrecorded. Tar
 alternate, seven of each after one of each to warm up, and the fastest of each kind is kept (the least
 disturbed by other work on the machine).
 
+The recorded runs carry the Foxglove channels (``tools/foxglove_channels.py``) as every ``--log`` does;
+with modelled perception there are no images. ``record_overhead_ratio_images`` is the same ratio for
+``--perception images`` (the cameras rendered, the detectors on the images) with the images written at
+the default rate (JPEG, 2 Hz per camera); three alternating runs of each, as such a run takes seconds.
+
 ``replay_ticks_per_s``: ticks per second of a replay of that log against the recorded inputs (no simulator).
 """
 
@@ -29,31 +34,44 @@ SEED = 1
 REPEATS = 7
 
 
-def _plain_s(mission) -> float:
-    runner = MissionRunner(mission, make_stub_vehicle(SEED), np.random.default_rng([SEED, 1]), seed=SEED)
+IMAGE_REPEATS = 3
+
+
+def _plain_s(mission, perception: str = "model") -> float:
+    runner = MissionRunner(mission, make_stub_vehicle(SEED, perception=perception),
+                           np.random.default_rng([SEED, 1]), seed=SEED)
     start = time.perf_counter()
     runner.run()
     return time.perf_counter() - start
 
 
-def _logged_s(mission, path: Path) -> float:
-    run = RecordedRun(mission, make_stub_vehicle(SEED), np.random.default_rng([SEED, 1]), seed=SEED,
-                      log_path=path, keep=False)
+def _logged_s(mission, path: Path, perception: str = "model") -> float:
+    vehicle = make_stub_vehicle(SEED, perception=perception)
+    run = RecordedRun(mission, vehicle, np.random.default_rng([SEED, 1]), seed=SEED, log_path=path,
+                      keep=False, options={"perception": perception})
     start = time.perf_counter()
     run.run()
     return time.perf_counter() - start
 
 
-def record_overhead_ratio() -> float:
+def _ratio(perception: str, repeats: int) -> float:
     mission = load_mission(MISSION)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "bench.mcap"
-        _plain_s(mission), _logged_s(mission, path)     # warm caches and imports
+        _plain_s(mission, perception), _logged_s(mission, path, perception)     # warm caches and imports
         plain, logged = [], []
-        for _ in range(REPEATS):
-            plain.append(_plain_s(mission))
-            logged.append(_logged_s(mission, path))
+        for _ in range(repeats):
+            plain.append(_plain_s(mission, perception))
+            logged.append(_logged_s(mission, path, perception))
     return min(logged) / min(plain)
+
+
+def record_overhead_ratio() -> float:
+    return _ratio("model", REPEATS)
+
+
+def record_overhead_ratio_images() -> float:
+    return _ratio("images", IMAGE_REPEATS)
 
 
 def replay_ticks_per_s() -> float:
@@ -71,4 +89,6 @@ def replay_ticks_per_s() -> float:
     return ticks / best
 
 
-METRICS = {"record_overhead_ratio": record_overhead_ratio, "replay_ticks_per_s": replay_ticks_per_s}
+METRICS = {"record_overhead_ratio": record_overhead_ratio,
+           "record_overhead_ratio_images": record_overhead_ratio_images,
+           "replay_ticks_per_s": replay_ticks_per_s}

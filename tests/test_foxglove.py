@@ -217,3 +217,25 @@ def test_modelled_perception_and_images_hz_0_write_no_images(tmp_path):
                      "--log", str(path), "--quiet"])
     assert code == 1                               # (timed out)
     assert not read_channels(path).get("/camera/front/image")
+
+
+def test_the_shipped_layout_is_what_the_layout_builder_makes_and_names_the_channels():
+    from iauv.tools.foxglove_layout import LAYOUT_PATH, layout_text
+
+    assert LAYOUT_PATH.read_text(encoding="utf-8") == layout_text()
+    layout = json.loads(layout_text())
+    panels = []
+
+    def walk(node):
+        if node.get("type") == "panel":
+            panels.append(node)
+        for item in node.get("items", ()):
+            walk(item["content"])
+
+    walk(layout["content"])
+    kinds = [p["panelType"] for p in panels]
+    assert sorted(kinds) == ["Image", "Image", "Log", "Plot", "Plot", "StateTransitions", "ThreeDee"]
+    text = json.dumps(layout)
+    for topic in ("/scene", "/camera/front/image", "/camera/front/annotations", "/iauv/homing_error",
+                  "/iauv/tree_state.phase", "/log", "/iauv/truth.truth.thrust_n[0]"):
+        assert topic in text

@@ -154,7 +154,7 @@ class ChannelSink(Protocol):
 class FoxgloveOptions:
     """Rates of the Foxglove channels. ``image_period_s`` None: no images."""
 
-    transform_period_s: float = 0.2  # the estimate's frames and pose (5 Hz: the tree ticks at 10 Hz)
+    transform_period_s: float = 0.5  # the estimate's frames (2 Hz; the tree ticks at 10 Hz)
     image_period_s: float | None = 0.5  # 2 Hz of the cameras' 5 Hz (front) and 3 Hz (stereo)
     jpeg_quality: int = 75  # OpenCV's JPEG quality, 0-100
 
@@ -602,6 +602,7 @@ class FoxgloveChannels:
         self._last_nav: Any = None
         self._last_arm: Any = None
         self._phase_seen: list[str] = []  # the status of each phase entry of the report, as logged
+        self._open_phases: list[int] = []  # the entries logged as started, not yet as ended
         self._started = False
         for sink in self.sinks:
             for spec in channel_schemas(self.tree):
@@ -648,19 +649,20 @@ class FoxgloveChannels:
         if self._phases is not None:
             phases = self._phases()
             seen = self._phase_seen
-            for i, entry in enumerate(phases):
-                status = entry.status
-                if i < len(seen) and seen[i] == status:
-                    continue
-                if i >= len(seen):
+            if len(phases) > len(seen):
+                for entry in phases[len(seen):]:
                     seen.append("RUNNING")
+                    self._open_phases.append(len(seen) - 1)
                     self._log(entry.start_s, fm.LogLevel.Info, "phase", f"phase {entry.name} started")
-                if status != "RUNNING":
-                    seen[i] = status
-                    at = entry.end_s if entry.end_s is not None else t_s
-                    self._log(
-                        at, _LEVEL.get(status, fm.LogLevel.Info), "phase", f"phase {entry.name} {status}"
-                    )
+            if self._open_phases:
+                for i in list(self._open_phases):
+                    entry = phases[i]
+                    if entry.status != "RUNNING":
+                        seen[i] = entry.status
+                        self._open_phases.remove(i)
+                        at = entry.end_s if entry.end_s is not None else t_s
+                        level = _LEVEL.get(entry.status, fm.LogLevel.Info)
+                        self._log(at, level, "phase", f"phase {entry.name} {entry.status}")
         for f in msg.get("failures") or ():
             self._log(
                 float(f.get("t_s", t_s)),
@@ -718,9 +720,6 @@ class FoxgloveChannels:
         if arm is not None and arm is not self._last_arm:
             self._last_arm = arm
             self._write(TOPIC_TF, t_s, self._arm_frames(t_s, arm.joint_positions_rad))
-        self._write(
-            TOPIC_POSE_ESTIMATE, t_s, fm.PoseInFrame(timestamp=ts, frame_id=WORLD, pose=pose(p, q)).encode()
-        )
         if lm is not None:
             self._write(TOPIC_HOMING_ERROR, t_s, orjson.dumps(homing))
 
@@ -783,16 +782,21 @@ class FoxgloveChannels:
             self._write(TOPIC_HOMING_ERROR, t_truth, orjson.dumps(homing))
         nav = seen.get("nav")
         if nav is not None:
-            self._write(TOPIC_ODOMETRY, t_truth, self._odometry(nav))
+            # The estimate's pose and odometry beside the truth's, at the truth's rate (its frame above).
+            rpy = nav.rpy_rad
+            q = quaternion_from_rpy(float(rpy[0]), float(rpy[1]), float(rpy[2]))
+            ts_nav = stamp(float(nav.t_s))
+            estimate = fm.PoseInFrame(timestamp=ts_nav, frame_id=WORLD, pose=pose(nav.position_m, q))
+            self._write(TOPIC_POSE_ESTIMATE, t_truth, estimate.encode())
+            self._write(TOPIC_ODOMETRY, t_truth, self._odometry(nav, ts_nav, q))
 
-    def _odometry(self, nav: Any) -> bytes:
-        rpy = nav.rpy_rad
+    def _odometry(self, nav: Any, ts: Timestamp, q: Sequence[float]) -> bytes:
         v, w = nav.velocity_mps, nav.angular_velocity_radps
         return fm.Odometry(
-            timestamp=stamp(float(nav.t_s)),
+            timestamp=ts,
             frame_id=WORLD,
             body_frame_id=BODY,
-            pose=pose(nav.position_m, quaternion_from_rpy(float(rpy[0]), float(rpy[1]), float(rpy[2]))),
+            pose=pose(nav.position_m, q),
             linear_velocity=fm.Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])),
             angular_velocity=fm.Vector3(x=float(w[0]), y=float(w[1]), z=float(w[2])),
             pose_covariance=_six_by_six(nav.position_covariance),
