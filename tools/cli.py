@@ -218,6 +218,7 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
                                    progress=progress, foxglove=live.foxglove_options(args), live=sinks)
             if sinks:
                 recorded.runner.add_observer(live.Pacer(args.rate))
+                live.announce(sinks)
             result = recorded.run(handle_signals=True)
     else:
         from iauv.tools.faults import FaultInjector

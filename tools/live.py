@@ -50,6 +50,8 @@ class LiveServer:
         self.host = host
         self.channels: dict[str, foxglove.Channel] = {}
         self.repeat_period_s = 1.0
+        self.linger_s = 0.5               # after the run, before the server stops
+        self.report: Callable[[str], None] | None = None
         self._latched: dict[str, bytes] = {}
         self._next_repeat_s = 0.0
 
@@ -146,12 +148,21 @@ def serving(
         yield []
         return
     server = LiveServer(host=host, port=port)
-    if report is not None:
-        report(f"serving the run to Foxglove on ws://{host}:{server.port}")
+    server.report = report
     try:
         yield [server]
     finally:
+        time.sleep(server.linger_s)      # the last messages still on their way to slow clients
         server.stop()
+
+
+def announce(sinks: Sequence[Any]) -> None:
+    """Report the live servers' addresses, once their channels exist (a client that connects then is
+    advertised every channel at once)."""
+    for sink in sinks:
+        report = getattr(sink, "report", None)
+        if report is not None:
+            report(f"serving the run to Foxglove on ws://{sink.host}:{sink.port}")
 
 
 def port_number(text: str) -> int:
