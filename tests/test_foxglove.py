@@ -239,3 +239,33 @@ def test_the_shipped_layout_is_what_the_layout_builder_makes_and_names_the_chann
     for topic in ("/scene", "/camera/front/image", "/camera/front/annotations", "/iauv/homing_error",
                   "/iauv/tree_state.phase", "/log", "/iauv/truth.truth.thrust_n[0]"):
         assert topic in text
+
+
+def test_detections_are_drawn_where_the_camera_sees_them():
+    from foxglove.messages import ImageAnnotations
+    from mcap.records import Schema
+
+    from iauv.tools.foxglove_channels import detection_annotations, stamp
+    from iauv.vehicles.arm_kinematics import load_arm_config
+    from iauv.vehicles.hal import Detection, DetectionKind
+    from iauv.vehicles.stub.camera_config import load_camera_config
+
+    intr = load_camera_config().stereo.intrinsics()
+    panel = load_panel()
+    ahead = np.eye(4)
+    ahead[2, 3] = 0.55                                   # 0.55 m along the optical axis
+    detections = [Detection(DetectionKind.VALVE, 1.0, "stereo_left", ahead, quality=0.9),
+                  Detection(DetectionKind.CONNECTOR, 1.0, "stereo_left", ahead, quality=1.0)]
+    data = detection_annotations(detections, intr, panel, load_arm_config().marker.size_m, stamp(1.0))
+    decoded = DecoderFactory().decoder_for("protobuf", Schema(
+        id=1, name="foxglove.ImageAnnotations", encoding="protobuf",
+        data=ImageAnnotations.get_schema().data))(data)
+    (circle,) = decoded.circles
+    assert (circle.position.x, circle.position.y) == pytest.approx((intr.cx, intr.cy))
+    assert circle.diameter == pytest.approx(2 * intr.fx * panel.valve.handle_radius_m / 0.55)
+    (square,) = decoded.points
+    half_px = intr.fx * 0.5 * panel.marker.size_m / 0.55
+    xs, ys = sorted({round(p.x, 6) for p in square.points}), sorted({round(p.y, 6) for p in square.points})
+    assert xs == pytest.approx([intr.cx - half_px, intr.cx + half_px])
+    assert ys == pytest.approx([intr.cy - half_px, intr.cy + half_px])
+    assert sorted(t.text for t in decoded.texts) == ["connector q=1.00", "valve q=0.90"]
