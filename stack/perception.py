@@ -87,6 +87,7 @@ class PerceptionService:
         self._stereo = FrameSchedule(cameras.stereo.period_s)
         self._enabled: set[DetectionKind] = {DetectionKind.PANEL}
         self._latest: dict[DetectionKind, Detection] = {}
+        self._images: dict[str, CameraImage] = {}    # each camera's last image, for displays and logs
         self.stats = PerceptionStats()
         self.dropped_detectors: frozenset[str] = frozenset()
         self._panel_detector: PanelDetector | None = None
@@ -110,6 +111,11 @@ class PerceptionService:
 
     def enabled(self, kind: DetectionKind) -> bool:
         return kind in self._enabled
+
+    def latest_images(self) -> list[CameraImage]:
+        """The image each camera last gave the detectors (none with modelled perception): for displays
+        and logs (:class:`iauv.vehicles.hal.CameraFeed`), never for decisions."""
+        return list(self._images.values())
 
     # -- the stack's side
     def run(self, t_s: float) -> None:
@@ -140,6 +146,7 @@ class PerceptionService:
         images = self._devices.capture("front", [DetectionKind.PANEL])
         if not images:
             return None
+        self._images[images[0].camera] = images[0]
         return self._panel_detector.detect(images[0].image, t_s, roi_hint=self._panel_roi())
 
     def _panel_roi(self) -> RoiHint | None:
@@ -161,7 +168,9 @@ class PerceptionService:
         if self.mode == "model":
             found = self._devices.read_detections("stereo", kinds)
         else:
-            found = self._detect_images(t_s, kinds, self._devices.capture("stereo", kinds))
+            images = self._devices.capture("stereo", kinds)
+            self._images.update((img.camera, img) for img in images)
+            found = self._detect_images(t_s, kinds, images)
         out = [d for d in found if d is not None]
         for det in out:
             if det.kind == DetectionKind.JAW_MARKER and "jaw_marker" not in self.dropped_detectors:

@@ -49,6 +49,7 @@ from iauv.stack.perception import PerceptionMode, PerceptionService
 from iauv.vehicles.arm_kinematics import ArmConfig, load_arm_config
 from iauv.vehicles.cameras import CameraConfig, load_camera_config
 from iauv.vehicles.hal import (
+    CameraImage,
     Event,
     MotionRequest,
     Priority,
@@ -149,6 +150,10 @@ class VehicleStack:
     def events(self) -> list[Event]:
         events, self._events = self._events, []
         return events
+
+    def latest_images(self) -> list[CameraImage]:
+        """Each camera's last image (:class:`iauv.vehicles.hal.CameraFeed`), for displays and logs."""
+        return self.perception.latest_images()
 
     def docked(self) -> bool:
         """All probes seated in their funnels."""

@@ -24,7 +24,8 @@ What :func:`assemble` does, in this order:
    (``when: {node_started: ...}``) and the faults given in code; time-triggered faults (``at_s``) are
    fired by the simulation itself;
 7. when recorded, attaches the :class:`iauv.tools.recorder.Recorder` (to ``log_path`` if given, and in
-   memory when ``keep_trace``).
+   memory when ``keep_trace``) and, when there is a log or a live server, the Foxglove channels
+   (:mod:`iauv.tools.foxglove_channels`, :mod:`iauv.tools.live`).
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ from iauv.executive.loader import load_mission
 from iauv.executive.model import Mission
 from iauv.executive.runner import MissionRunner, RunnerConfig
 from iauv.tools.faults import FaultInjector
+from iauv.tools.foxglove_channels import ChannelSink, FoxgloveChannels, FoxgloveOptions
+from iauv.tools.live import LogMirror
 from iauv.tools.recorder import (
     McapSink,
     Recorder,
@@ -79,12 +82,14 @@ class RunSpec:
     runner_config: RunnerConfig | None = None
     substitutions: Mapping[str, BehaviourFactory] | None = None
     faults: Sequence[Fault] = ()              # faults added from code, on top of the scenario's
+    foxglove: FoxgloveOptions | None = None   # the Foxglove channels' options (images, rates)
+    live: Sequence[ChannelSink] = ()          # live servers the recorded channels are streamed to
     vehicle_options: Mapping[str, Any] = field(default_factory=dict)
     progress: Callable[[str], None] | None = None
 
     @property
     def recorded(self) -> bool:
-        return self.log_path is not None or self.keep_trace
+        return self.log_path is not None or self.keep_trace or bool(self.live)
 
 
 @dataclass
@@ -196,5 +201,13 @@ def assemble(spec: RunSpec, *, vehicle: Any = None, vehicle_factory: VehicleFact
         recorder = Recorder(runner, seen, sink=sink, metadata=metadata, keep=spec.keep_trace,
                             on_segment=on_segment)
         runner.add_observer(recorder)
+        # The Foxglove channels (tools/foxglove_channels.py) go to the log and to the live servers, if any.
+        if spec.live:
+            recorder.listeners.append(LogMirror(recorder.tree, spec.live))
+        sinks = [s for s in (sink, *spec.live) if s is not None]
+        if sinks:
+            recorder.listeners.append(FoxgloveChannels(
+                recorder.tree, seen, sinks, spec.foxglove, phases=lambda: runner.report.phases,
+                perception=spec.perception))
     return Run(spec=spec, mission=mission, scenario=scenario, vehicle=vehicle, runner=runner,
                injector=injector, recorder=recorder)

@@ -3,7 +3,8 @@
 ::
 
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
-             [--timeout-s S] [--quiet] [--log PATH]
+             [--timeout-s S] [--quiet] [--log PATH] [--images-hz HZ]
+             [--live [PORT]] [--live-host HOST] [--rate R]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
     iauv check MISSION...
     iauv show MISSION [--format ascii|unicode|dot|svg]
@@ -29,7 +30,7 @@ from iauv.executive import registry
 from iauv.executive.display import FORMATS, render
 from iauv.executive.loader import check_file, load_mission
 from iauv.executive.model import mission_json_schema
-from iauv.tools import campaign, plots
+from iauv.tools import campaign, live, plots
 from iauv.tools.arguments import Parser, positive_seconds, seed
 from iauv.tools.assembly import RunSpec, VehicleFactory, assemble
 from iauv.tools.replay import add_arguments as add_replay_arguments
@@ -66,6 +67,7 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     run.add_argument("--log", metavar="PATH",
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
+    live.add_arguments(run)
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
     check = sub.add_parser("check", help="validate mission files")
     check.add_argument("missions", nargs="+", metavar="MISSION")
@@ -136,18 +138,28 @@ def _behaviours(as_json: bool) -> int:
     return 0
 
 
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> int:
     json_out = None
     if args.json not in (None, "-"):
         json_out = Path(args.json)
         if not json_out.parent.is_dir():
             raise CommandLineError(f"--json: no such directory '{json_out.parent}'")
-    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
-    spec = RunSpec(Path(args.mission) if args.mission else default_mission(), scenario=args.scenario,
-                   seed=args.seed, perception=args.perception, log_path=args.log, timeout_s=args.timeout_s,
-                   progress=progress)
-    # Recorded runs stop cleanly on SIGINT/SIGTERM at a tick boundary (tools/recorder.py).
-    result = assemble(spec, vehicle_factory=vehicle_factory).run(handle_signals=args.log is not None)
+    progress = None if args.quiet else _stderr
+    with live.serving(args.live, args.live_host, report=_stderr) as sinks:
+        spec = RunSpec(Path(args.mission) if args.mission else default_mission(), scenario=args.scenario,
+                       seed=args.seed, perception=args.perception, log_path=args.log,
+                       timeout_s=args.timeout_s, progress=progress, foxglove=live.foxglove_options(args),
+                       live=tuple(sinks))
+        run = assemble(spec, vehicle_factory=vehicle_factory)
+        if sinks:   # served live (tools/live.py): paced for a person to watch
+            run.runner.add_observer(live.Pacer(args.rate))
+            live.announce(sinks)
+        # Recorded runs stop cleanly on SIGINT/SIGTERM at a tick boundary (tools/recorder.py).
+        result = run.run(handle_signals=spec.recorded)
     text = json.dumps(result.summary, indent=2)
     if args.json == "-":
         print(text)

@@ -37,7 +37,7 @@ from iauv.stack.config import load_stack_config
 from iauv.stack.perception import PERCEPTION_MODES, PerceptionMode
 from iauv.stack.vehicle import VehicleDescription, VehicleStack
 from iauv.vehicles.arm_kinematics import load_arm_config
-from iauv.vehicles.hal import Event
+from iauv.vehicles.hal import CameraImage, Event
 from iauv.vehicles.stub.config import StubConfig
 from iauv.vehicles.stub.devices import StubDevices
 from iauv.vehicles.stub.dynamics import RigidBodyState
@@ -120,6 +120,9 @@ class SimulatedVehicle:
 
     def docked(self) -> bool:
         return self.stack.docked()
+
+    def latest_images(self) -> list[CameraImage]:
+        return self.stack.latest_images()
 
     def safe_stop(self) -> None:
         self.stack.safe_stop()

@@ -367,6 +367,14 @@ class RawDevices(Protocol):
 
 
 @runtime_checkable
+class CameraFeed(Protocol):
+    """Optional: the image each camera last took, as the detectors saw it. For displays and logs only; a
+    behaviour never reads images (it reads detections)."""
+
+    def latest_images(self) -> list[CameraImage]: ...
+
+
+@runtime_checkable
 class SimulationControl(Protocol):
     """What a simulation offers besides the vehicle: its time, its truth and its faults. Runners, reports
     and tests use it; behaviours, the stack, controllers, estimators and detectors never do."""
