@@ -84,7 +84,8 @@ class SetBlackboard(IauvBehaviour):
 
 @register_behaviour("log")
 class Log(IauvBehaviour):
-    """Log a message at mission time (to the ``iauv.mission`` logger)."""
+    """Log a message at mission time (to the ``iauv.mission`` logger, the time in the record's
+    ``mission_time_s``); ``iauv run`` prints it among the progress lines, ``--quiet`` silences it."""
 
     class Params(_Params):
         message: str = Field(description="The text to log.")
@@ -92,7 +93,7 @@ class Log(IauvBehaviour):
                            description="Log level: debug, info, warning or error.")
 
     def update(self) -> Status:
-        getattr(LOG, self.params.level)("[%.1f s] %s", self.now_s(), self.params.message)
+        getattr(LOG, self.params.level)("%s", self.params.message, extra={"mission_time_s": self.now_s()})
         return Status.SUCCESS
 
 

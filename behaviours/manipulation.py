@@ -483,8 +483,8 @@ class ArmBehaviour(VehicleBehaviour):
                                            f"{_CFG.servo_max_age_s:g} s")
                 if not self.servo_warned:
                     self.servo_warned = True
-                    LOG.warning("[%.1f s] %s: jaw marker not seen; going on with the hall sensors alone",
-                                self.now_s(), self.name)
+                    LOG.warning("%s: jaw marker not seen; going on with the hall sensors alone", self.name,
+                                extra={"mission_time_s": self.now_s()})
             return "done"
         self.send_qdot(qdot)
         return timeout if elapsed > stage.timeout_s else "running"

@@ -141,6 +141,11 @@ def active_branch(root: Behaviour, depth: int = 4) -> str:
     return " > ".join(names) if names else "-"
 
 
+def progress_line(t_s: float, text: str) -> str:
+    """A progress line: the mission time, then the text (``[   12.0 s] phase Approach``)."""
+    return f"[{t_s:7.1f} s] {text}"
+
+
 class MissionRunner:
     """Runs one mission on one vehicle. One runner, one run."""
 
@@ -237,7 +242,7 @@ class MissionRunner:
         if self.progress is not None:
             last = self.report.last_failure
             tail = f" ({last.reason}: {last.message})" if status == Status.FAILURE and last else ""
-            self.progress(f"[{end_s - start_s:7.1f} s] mission {self.mission.name}: {status.name}{tail}")
+            self.progress(progress_line(end_s - start_s, f"mission {self.mission.name}: {status.name}{tail}"))
         return RunResult(status=status.name, summary=summary, report=self.report)
 
     def _advance(self, dt_s: float, next_wall: float) -> float:
@@ -307,18 +312,17 @@ class MissionRunner:
         return end_s
 
     def _report_progress(self, now_s: float, start_s: float, next_s: float, tracker: _PhaseTracker) -> float:
-        stamp = f"[{now_s - start_s:7.1f} s]"
         periodic = now_s >= next_s - 1e-9
         if periodic:
             self._phase_lines = 0
         for event in tracker.events:  # at most three phase lines per progress interval
             if self._phase_lines < 3:
-                self.progress(f"{stamp} {event}")
+                self.progress(progress_line(now_s - start_s, event))
             self._phase_lines += 1
         tracker.events.clear()
         if periodic and self.root.status == Status.RUNNING:
             phase = tracker.current() or "-"
-            self.progress(f"{stamp} phase {phase} | {active_branch(self.root)}")
+            self.progress(progress_line(now_s - start_s, f"phase {phase} | {active_branch(self.root)}"))
             next_s += self.config.progress_interval_s * max(1, int((now_s - next_s)
                                                                    // self.config.progress_interval_s) + 1)
         return next_s

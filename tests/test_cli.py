@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
+import os
+import re
 import subprocess
 import sys
+import types
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -233,3 +237,82 @@ def test_run_hands_the_seed_scenario_and_perception_mode_to_the_vehicle_factory(
         == 0
     )
     assert calls == [(11, str(scenario), "images")]   # image perception is the default
+
+
+def test_version_prints_the_installed_package_version():
+    done = subprocess.run([sys.executable, "-m", "iauv", "--version"], capture_output=True, text=True,
+                          check=False)
+    assert done.returncode == 0
+    assert done.stdout == f"iauv {importlib.metadata.version('iauv')}\n"
+
+
+@pytest.mark.parametrize(("command", "argument", "words"), [
+    ("check", "MISSION", "mission or subtree library files"),
+    ("show", "mission", "mission file (YAML) whose tree to draw"),
+])
+def test_the_positional_arguments_are_described_in_help(command, argument, words, capsys):
+    with pytest.raises(SystemExit) as done:
+        cli.main([command, "--help"])
+    assert done.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())   # argparse wraps the help text
+    assert f"positional arguments: {argument} {words}" in out
+
+
+def test_the_readme_command_table_lists_every_command():
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    commands = set(cli.make_parser()._subparsers._group_actions[0].choices)
+    assert commands >= {"run", "replay", "check", "show", "behaviours", "schema", "campaign", "plot"}
+    for command in commands:
+        assert f"| `iauv {command}" in readme, command
+
+
+LOGGING = ("mission: talk\ntree:\n  sequence:\n    - wait: {duration_s: 0.5}\n"
+           "    - log: {message: half a second}\n    - log: {message: look out, level: warning}\n")
+
+
+def test_log_lines_are_progress_lines_and_quiet_silences_both(tmp_path, capsys):
+    mission = tmp_path / "talk.yaml"
+    mission.write_text(LOGGING)
+    assert cli.main(["run", str(mission)], vehicle_factory=fake_factory()) == 0
+    lines = capsys.readouterr().err.splitlines()
+    assert "[    0.5 s] log: half a second" in lines
+    assert "[    0.5 s] warning: look out" in lines
+    assert any(line.startswith("[    0.5 s] mission talk: SUCCESS") for line in lines)
+    assert all(re.match(r"^\[ *\d+\.\d s\] ", line) for line in lines), lines   # one format
+    assert cli.main(["run", str(mission), "--quiet"], vehicle_factory=fake_factory()) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_the_run_names_its_scenario_in_the_first_line_and_the_summary(tmp_path, capsys):
+    scenario = tmp_path / "calm.yaml"
+    scenario.write_text("name: calm\n")
+
+    def make(seed, scenario_path=None, perception="model"):
+        vehicle = FakeVehicle()
+        vehicle.scenario = types.SimpleNamespace(name="calm")
+        return vehicle
+
+    assert cli.main(["run", BASIC, "--scenario", str(scenario), "--json", "-"], vehicle_factory=make) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["scenario"] == {"name": "calm", "file": str(scenario)}
+    first = captured.err.splitlines()[0]
+    assert first == f"[    0.0 s] mission basic, scenario calm ({scenario}), seed 0, perception images"
+
+
+def _complete(line: str, tmp_path: Path) -> list[str]:
+    """What the shell gets for a Tab at the end of ``line`` (argcomplete's own protocol, as bash uses it)."""
+    out = tmp_path / "completions"
+    env = {**os.environ, "_ARGCOMPLETE": "1", "_ARGCOMPLETE_SHELL": "bash", "COMP_LINE": line,
+           "COMP_POINT": str(len(line)), "_ARGCOMPLETE_IFS": "\n", "_ARGCOMPLETE_STDOUT_FILENAME": str(out)}
+    done = subprocess.run([sys.executable, "-m", "iauv"], env=env, capture_output=True, text=True,
+                          check=False, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    return [word.rstrip() for word in out.read_text().split("\n")]   # a lone match ends with a space
+
+
+def test_shell_completion_offers_commands_options_and_yaml_files(tmp_path):
+    assert set(_complete("iauv c", tmp_path)) == {"campaign", "check"}
+    assert "--perception" in _complete("iauv run --p", tmp_path)
+    (tmp_path / "dock.yaml").write_text("mission: d\ntree: {succeed: }\n")
+    (tmp_path / "notes.txt").write_text("")
+    assert [w for w in _complete("iauv check ", tmp_path) if not w.startswith("-")] == ["dock.yaml"]

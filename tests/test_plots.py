@@ -148,7 +148,7 @@ def test_log_trajectory_equals_the_observer_trajectory_of_the_same_run(observed_
     np.testing.assert_allclose(traj.position_m[known], observed_run.position_m[known], rtol=0, atol=1e-12)
     np.testing.assert_allclose(traj.nav_position_m, observed_run.nav_position_m, rtol=0, atol=1e-12)
     assert traj.phase == observed_run.phase
-    out = tmp_path / "figs"
+    out = tmp_path / "plots" / "run1"   # neither folder exists yet: both are made
     assert cli.main(["plot", str(log), "--out", str(out)]) == 0
     assert _is_png(out / "vehicle_pose.png")
 
@@ -157,10 +157,12 @@ def test_log_trajectory_equals_the_observer_trajectory_of_the_same_run(observed_
     (["plot", "--out", "OUT"], "give a LOG"),
     (["plot", "missing.mcap", "--out", "OUT"], "no such log file"),
     (["plot", "--static-test", "--duration-s", "-1", "--out", "OUT"], "--duration-s"),
-    (["plot", "--static-test", "--out", "NOPARENT/deeper"], "--out"),
+    (["plot", "--static-test", "--out", "AFILE/deeper"], "--out: cannot create"),
+    (["plot", "--static-test", "--out", "AFILE"], "--out: "),
 ])
 def test_bad_plot_input_is_one_line_and_exit_2(argv, message, tmp_path, capsys) -> None:
-    argv = [a.replace("OUT", str(tmp_path / "o")).replace("NOPARENT", str(tmp_path / "none")) for a in argv]
+    (tmp_path / "file").write_text("not a folder")
+    argv = [a.replace("OUT", str(tmp_path / "o")).replace("AFILE", str(tmp_path / "file")) for a in argv]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and message in err

@@ -2,6 +2,7 @@
 
 ::
 
+    iauv --version
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
              [--timeout-s S] [--quiet] [--log PATH]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
@@ -9,14 +10,22 @@
     iauv show MISSION [--format ascii|unicode|dot|svg]
     iauv behaviours [--json]
     iauv schema
+    iauv campaign MISSION --runs N --out DIR ...    (tools/campaign.py)
+    iauv plot [LOG] --out DIR ...                   (tools/plots.py)
+
+Shell completion (bash, zsh) comes from ``argcomplete``, the completion library made for argparse, so the
+completions are read from this parser and cannot drift from it: ``eval "$(register-python-argcomplete
+iauv)"`` in ``~/.bashrc`` or ``~/.zshrc``.
 
 Exit status: 0 success, 1 the mission failed, 2 invalid input (a bad mission, scenario, file name, seed or
 option), reported as one line on stderr without a traceback.
 """
 
+# PYTHON_ARGCOMPLETE_OK
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import os
 import sys
@@ -24,15 +33,19 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+import argcomplete
 import numpy as np
+from argcomplete.completers import FilesCompleter
 
 from iauv.errors import CommandLineError, InputError
 from iauv.executive import registry
 from iauv.executive.display import FORMATS, render
 from iauv.executive.loader import check_file, load_mission
 from iauv.executive.model import mission_json_schema
+from iauv.tools.console import run_header, run_output, scenario_entry
 
 VehicleFactory = Callable[..., Any]
+YAML_FILES = FilesCompleter(allowednames=("yaml", "yml"))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -75,10 +88,13 @@ def _positive_s(text: str) -> float:
 
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="iauv", description="Behaviour-tree missions for intervention AUVs.")
+    parser.add_argument("--version", action="version", version=f"iauv {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="run a mission on the simulated Girona 500")
-    run.add_argument("mission", nargs="?", help="mission file (default: the bundled TRITON or dock mission)")
-    run.add_argument("--scenario", help="scenario file (start pose, currents, noise, faults)")
+    run.add_argument("mission", nargs="?", help="mission file (default: the bundled TRITON or dock mission)"
+                     ).completer = YAML_FILES
+    run.add_argument("--scenario", help="scenario file (start pose, currents, noise, faults)"
+                     ).completer = YAML_FILES
     run.add_argument("--seed", type=_seed, default=0, help="seed of the run's random generator (default 0)")
     run.add_argument(
         "--perception",
@@ -88,20 +104,28 @@ def make_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--json", metavar="PATH|-", help="write the JSON summary to PATH, or to stdout with -")
     run.add_argument("--timeout-s", type=_positive_s, default=None, help="mission timeout (s, default 3600)")
-    run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    run.add_argument("--quiet", action="store_true",
+                     help="no progress lines and no mission log lines on stderr")
     run.add_argument("--log", metavar="PATH",
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
     from iauv.tools.replay import add_arguments as add_replay_arguments
 
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
     check = sub.add_parser("check", help="validate mission files")
-    check.add_argument("missions", nargs="+", metavar="MISSION")
+    check.add_argument("missions", nargs="+", metavar="MISSION",
+                       help="mission or subtree library files (YAML); each is loaded with its includes and "
+                            "reported as 'FILE: description' or as 'file:line:col: message' lines"
+                       ).completer = YAML_FILES
     show = sub.add_parser("show", help="draw a mission tree")
-    show.add_argument("mission")
-    show.add_argument("--format", choices=FORMATS, default="unicode")
+    show.add_argument("mission", help="mission file (YAML) whose tree to draw, subtrees expanded"
+                      ).completer = YAML_FILES
+    show.add_argument("--format", choices=FORMATS, default="unicode", help="drawing (default unicode)")
     behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
     behaviours.add_argument("--json", action="store_true", help="as JSON")
-    sub.add_parser("schema", help="print the JSON Schema of mission files")
+    sub.add_parser("schema", help="print the JSON Schema of mission files",
+                   description="Print the JSON Schema (2020-12) of mission and subtree library files on "
+                               "stdout, for editor validation, completion and hover (docs/missions.md, "
+                               "'Editor support'). It takes no arguments.")
     from iauv.tools import campaign, plots  # campaign and plot sub-commands live in their own modules
 
     campaign.add_arguments(sub.add_parser("campaign", help="run a Monte Carlo campaign of seeded runs"))
@@ -109,9 +133,16 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def package_version() -> str:
+    """The installed ``iauv`` distribution's version (pyproject.toml)."""
+    return importlib.metadata.version("iauv")
+
+
 def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory | None = None) -> int:
     try:
-        args = make_parser().parse_args(argv)
+        parser = make_parser()
+        argcomplete.autocomplete(parser)   # answers a shell's completion request and exits; else nothing
+        args = parser.parse_args(argv)
         if args.command == "run":
             return _run(args, vehicle_factory)
         if args.command == "replay":
@@ -195,7 +226,9 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     vehicle = factory(args.seed, args.scenario, perception=args.perception)
     # The run's generator is derived from the seed but independent of the vehicle's own streams.
     rng = np.random.default_rng([args.seed, 1])
-    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    progress = run_output(args.quiet)   # progress lines and the mission's log lines: one format, one switch
+    if progress is not None:
+        progress(run_header(mission.name, scenario_entry(vehicle, args.scenario), args.seed, args.perception))
     log = getattr(args, "log", None)
     if log is not None:
         # Recorded: the vehicle behind a recording proxy, the scenario's node-triggered faults fired,
@@ -217,6 +250,7 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         scenario = getattr(vehicle, "scenario", None)
         runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))
         result = runner.run()
+    result.summary["scenario"] = scenario_entry(vehicle, args.scenario)
     text = json.dumps(result.summary, indent=2)
     if args.json == "-":
         print(text)

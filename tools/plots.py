@@ -495,7 +495,8 @@ def static_test_figure(result: Mapping[str, Any], path: str | Path, duration_s: 
 
 def add_arguments(parser: Any) -> None:
     parser.add_argument("log", nargs="?", help="a run log recorded with iauv run --log (MCAP)")
-    parser.add_argument("--out", required=True, metavar="DIR", help="output directory for the PNG files")
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help="output directory for the PNG files (created with its parents)")
     parser.add_argument("--static-test", action="store_true",
                         help="also (or, without LOG, only) draw the static test of Fig. 7")
     parser.add_argument("--seed", type=int, default=0, help="seed of the static test (default 0)")
@@ -508,14 +509,15 @@ def main(args: Any) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise CommandLineError(f"--out: '{out}' is not a directory")
-    if not out.parent.is_dir():
-        raise CommandLineError(f"--out: no such directory '{out.parent}'")
     if args.log is not None and not Path(args.log).is_file():
         raise CommandLineError(f"no such log file '{args.log}'")
     if args.seed < 0 or not args.duration_s > 0:
         raise CommandLineError("--seed must be >= 0 and --duration-s > 0")
     _pyplot()
-    out.mkdir(exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)   # plots/run1 with no plots/ yet: both are made
+    except OSError as exc:
+        raise CommandLineError(f"--out: cannot create '{out}': {exc.strerror}") from None
     figures: list[Path] = []
     if args.log is not None:
         figures += run_figures(trajectory_from_log(args.log), out)
