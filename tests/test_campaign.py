@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
+from collections import Counter
 from pathlib import Path
 
 import pytest
+import scipy.stats
 
 from iauv.tools import cli
 from iauv.tools.campaign import (
@@ -17,8 +20,8 @@ from iauv.tools.campaign import (
     deterministic_rows,
     format_row,
     read_rows,
+    recovered_reasons,
     run_campaign,
-    statistics_from_csv,
     summary_table,
     wilson_interval,
 )
@@ -43,13 +46,17 @@ def test_campaign_of_24_runs_writes_runs_csv_summary_and_plots(campaign) -> None
     assert [r["seed"] for r in rows] == list(range(40, 40 + RUNS))
     assert {r["scenario"] for r in rows} == {"default", "tank_current"}
     assert [r["scenario"] for r in rows[:2]] == ["default", "tank_current"]   # alternating by index
-    assert all(r["status"] in ("SUCCESS", "FAILURE", "ERROR") for r in rows)
+    # Every run ran to an outcome of the mission: no run crashed into an ERROR row.
+    assert [r["seed"] for r in rows if r["status"] not in ("SUCCESS", "FAILURE")] == []
+    assert not any("EXCEPTION" in r["failure_reasons"] for r in rows)
     assert all(r["sim_time_s"] > 0 and r["wall_time_s"] > 0 for r in rows)
     succeeded = [r for r in rows if r["status"] == "SUCCESS"]
     assert succeeded, "no docking succeeded"
     assert all(r["docking_time_s"] is not None and r["docking_attempts"] >= 1 for r in succeeded)
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["complete"] is True and summary["seeds"] == [40, 40 + RUNS - 1]
+    assert summary["complete"] is True
+    assert summary["seeds"] == {"first": 40, "last": 40 + RUNS - 1, "count": RUNS}   # one range
+    assert summary["docking"] is True and summary["paper"]["sigma_y_m"] == 0.0376
     assert summary["statistics"]["runs"] == RUNS
     for name in ("homing_errors.png", "docking_time.png", "starts.png"):
         data = (out / name).read_bytes()
@@ -57,22 +64,41 @@ def test_campaign_of_24_runs_writes_runs_csv_summary_and_plots(campaign) -> None
     assert sorted(p.name for p in campaign.figures) == ["docking_time.png", "homing_errors.png", "starts.png"]
 
 
-def test_summary_statistics_equal_those_recomputed_from_runs_csv(campaign) -> None:
+def test_summary_statistics_equal_values_computed_independently_from_runs_csv(campaign) -> None:
+    """Each number of summary.json against the same number computed here another way: Python's
+    statistics module, scipy's Wilson interval, counts by hand over the rows of runs.csv."""
     summary = json.loads((campaign.out_dir / "summary.json").read_text())
-    recomputed = json.loads(json.dumps(statistics_from_csv(campaign.out_dir / "runs.csv")))
-    assert summary["statistics"] == recomputed
     stats = summary["statistics"]
     rows = read_rows(campaign.out_dir / "runs.csv")
     ok = sum(r["status"] == "SUCCESS" for r in rows)
-    assert stats["successes"] == ok and stats["success_rate"] == ok / RUNS
-    low, high = stats["success_rate_ci95"]
-    assert low <= ok / RUNS <= high
-    homed = [r["homing_y_m"] for r in rows if r["homing_y_m"] is not None]
-    mean = sum(homed) / len(homed)
-    sigma = math.sqrt(sum((v - mean) ** 2 for v in homed) / (len(homed) - 1))
-    assert stats["homing"]["sigma_y_m"] == pytest.approx(sigma, rel=1e-12)
+    assert stats["runs"] == RUNS and stats["successes"] == ok and stats["success_rate"] == ok / RUNS
+    wilson = scipy.stats.binomtest(ok, RUNS).proportion_ci(confidence_level=0.95, method="wilson")
+    assert stats["success_rate_ci95"] == pytest.approx([wilson.low, wilson.high], rel=1e-9)
+    homed = [r for r in rows if r["homing_x_m"] is not None]
+    assert stats["homing"]["n"] == len(homed) >= 2
+    for axis in ("x", "y", "z"):
+        values = [r[f"homing_{axis}_m"] for r in homed]
+        assert stats["homing"][f"mean_{axis}_m"] == pytest.approx(statistics.fmean(values), rel=1e-9)
+        assert stats["homing"][f"sigma_{axis}_m"] == pytest.approx(statistics.stdev(values), rel=1e-9)
+    yaw = [r["homing_yaw_rad"] for r in homed]
+    assert stats["homing"]["sigma_yaw_deg"] == pytest.approx(math.degrees(statistics.stdev(yaw)), rel=1e-9)
+    times = [r["docking_time_s"] for r in rows if r["docking_time_s"] is not None]
+    cuts = statistics.quantiles(times, n=20, method="inclusive")   # 5 %, 10 %, ... 95 %
+    assert stats["docking_time_s"]["n"] == len(times)
+    assert stats["docking_time_s"]["mean"] == pytest.approx(statistics.fmean(times), rel=1e-9)
+    assert [stats["docking_time_s"][k] for k in ("p5", "p50", "p95")] == \
+        pytest.approx([cuts[0], cuts[9], cuts[18]], rel=1e-9)
+    assert stats["mission_time_s"]["mean"] == pytest.approx(statistics.fmean(r["sim_time_s"] for r in rows))
+    assert stats["docking_attempts_mean"] == pytest.approx(sum(r["docking_attempts"] for r in rows) / RUNS)
+    final = Counter(r["failure_reasons"].split(";")[-1] for r in rows if r["status"] != "SUCCESS")
+    assert stats["final_failure_reasons"] == dict(final)
+    for name in ("default", "tank_current"):
+        mine = [r for r in rows if r["scenario"] == name]
+        assert stats["by_scenario"][name]["runs"] == len(mine) == RUNS // 2
+        assert stats["by_scenario"][name]["successes"] == sum(r["status"] == "SUCCESS" for r in mine)
     table = summary_table(stats)
     assert "3.76 cm" in table and f"{ok} of {RUNS}" in table
+    assert f"{100 * statistics.stdev(r['homing_y_m'] for r in homed):.2f} cm" in table
 
 
 def test_rows_round_trip_exactly_through_runs_csv(campaign, tmp_path: Path) -> None:
@@ -153,8 +179,9 @@ def test_a_directory_holding_another_campaign_is_refused_unless_fresh(campaign, 
     assert "different campaign (first_seed differ)" in capsys.readouterr().err
     code = cli.main([*argv, "--fresh"])
     out = capsys.readouterr().out
-    assert code in (0, 1) and "paper (sec. VIII)" in out
-    assert [r["seed"] for r in read_rows(tmp_path / "runs.csv")] == [41]
+    rows = read_rows(tmp_path / "runs.csv")
+    assert [(r["seed"], r["status"]) for r in rows] == [(41, "SUCCESS")]   # seed 41 docks in still water
+    assert code == 0 and "paper (sec. VIII)" in out
 
 
 def test_a_directory_in_use_by_a_running_campaign_is_refused(tmp_path, capsys) -> None:
@@ -179,3 +206,61 @@ def test_panel_in_view_needs_the_whole_textured_panel_inside_the_front_image() -
     assert panel_in_view(start(-4.0, yaw=1.2)) is False      # looking away
     assert panel_in_view(start(2.0)) is False                # behind the panel's face
     assert panel_in_view({"start_x_m": None}) is None
+
+
+# A mission without docking whose runs all meet a failure and recover from it (the selector takes the
+# second branch); with the final fail, each run fails too, with another reason.
+RECOVERING = """mission: hover
+description: no docking; a failure each run recovers from
+tree:
+  sequence:
+    - selector:
+        - fail: {reason: TIMEOUT, message: the first way out timed out}
+        - wait: {duration_s: 0.5}
+"""
+
+
+def _recovering_campaign(tmp_path, capsys, tail: str = "") -> tuple[int, str, dict]:
+    mission = tmp_path / "hover.yaml"
+    mission.write_text(RECOVERING + tail)
+    code = cli.main(["campaign", str(mission), "--runs", "3", "--seed", "5", "--out", str(tmp_path / "out"),
+                     "--workers", "1", "--quiet"])
+    return code, capsys.readouterr().out, json.loads((tmp_path / "out" / "summary.json").read_text())
+
+
+def test_a_campaign_of_a_mission_without_docking_prints_no_paper_column(tmp_path, capsys) -> None:
+    code, out, summary = _recovering_campaign(tmp_path, capsys)
+    assert code == 0
+    assert "paper" not in out and "sec. VIII" not in out and "homing" not in out
+    assert out.splitlines()[0] == ("campaign of hover.yaml: 3 runs, seeds 5 to 7, perception model (the "
+                                   "default of iauv campaign), scenarios the stub's default")
+    assert summary["docking"] is False and summary["paper"] is None
+    assert sorted(p.name for p in (tmp_path / "out").glob("*.png")) == ["starts.png"]
+
+
+def test_recovered_failures_are_reported_apart_from_final_reasons(tmp_path, capsys) -> None:
+    code, out, summary = _recovering_campaign(tmp_path, capsys)
+    stats = summary["statistics"]
+    assert stats["successes"] == 3
+    assert stats["final_failure_reasons"] == {}                  # no run failed ...
+    assert stats["recovered_failure_reasons"] == {"TIMEOUT": 3}  # ... each recovered from a TIMEOUT
+    assert "recovered failures (runs) | TIMEOUT x3" in out and "final reason" not in out
+
+
+def test_the_final_reason_of_a_failed_run_is_not_counted_as_recovered(tmp_path, capsys) -> None:
+    code, out, summary = _recovering_campaign(tmp_path, capsys, "    - fail: {reason: NOT_SEATED}\n")
+    stats = summary["statistics"]
+    assert code == 1 and stats["successes"] == 0
+    assert stats["final_failure_reasons"] == {"NOT_SEATED": 3}
+    assert stats["recovered_failure_reasons"] == {"TIMEOUT": 3}
+    assert "failures (final reason)   | NOT_SEATED x3" in out
+    assert "recovered failures (runs) | TIMEOUT x3" in out
+
+
+def test_recovered_reasons_of_a_row() -> None:
+    assert recovered_reasons({"status": "SUCCESS", "failure_reasons": "PANEL_LOST;TIMEOUT"}) == \
+        ["PANEL_LOST", "TIMEOUT"]
+    assert recovered_reasons({"status": "FAILURE", "failure_reasons": "PANEL_LOST;PANEL_LOST"}) == \
+        ["PANEL_LOST"]
+    assert recovered_reasons({"status": "FAILURE", "failure_reasons": "NOT_SEATED"}) == []
+    assert recovered_reasons({"status": "SUCCESS", "failure_reasons": ""}) == []

@@ -20,7 +20,10 @@ the tank current) give the paper's "half of the dockings with the current".
   of runs give the same file whatever the worker count. The wall-clock columns (:data:`WALL_COLUMNS`) are
   the last ones and are the only ones that differ between two such campaigns.
 - ``summary.json``: :func:`campaign_statistics` of the rows of ``runs.csv`` (exactly: the rows are read
-  back from the file, floats written with ``repr``, before the statistics are computed).
+  back from the file, floats written with ``repr``, before the statistics are computed), the seed range
+  (``seeds: {first, last, count}``, both ends included), and the paper's numbers (``paper``) only when the
+  mission docks (:func:`mission_docks`); a mission without docking has no paper column in the printed
+  table and no docking plots.
 - the campaign plots (:func:`executive.plots.campaign_figures`) when matplotlib is installed.
 
 Resuming: when ``DIR`` already holds a ``campaign.json`` for the same mission file, scenario files,
@@ -35,7 +38,10 @@ Statistics (:func:`campaign_statistics`): success rate with its 95 % Wilson scor
 mean and sample standard deviation (``ddof=1``) in x, y, z (m, in the docking waypoint's frame) and yaw, over
 the runs with a homing error; mean and 5/50/95th percentiles of the docking time (first docking, start of
 the docking to seated, successful dockings only) and of the mission (simulated) time; failure reasons
-counted (runs in which a reason occurred, and the last reason of each failed run); the success rate per
+counted three ways, in runs: every reason that occurred (``failure_reasons``), the final reason of each
+failed run (``final_failure_reasons``) and, apart from those, the failures a run went on from
+(``recovered_failure_reasons``: a retry, a selector or a ``force_success`` took them; every reason of a run
+that succeeded, every reason but the last of one that failed); the success rate per
 scenario and split by :func:`panel_in_view` of the true start pose (the ``start_*`` columns, in the panel
 frame). Percentiles are numpy's default linear interpolation. A mission with several dockings
 (``missions/triton.yaml``) contributes the homing error and time of its first docking and the attempts of
@@ -322,6 +328,9 @@ def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     for r in rows:
         every.update(set(filter(None, r["failure_reasons"].split(";"))))
     final = Counter((r["failure_reasons"].split(";")[-1] or "NONE") for r in failed)
+    recovered: Counter[str] = Counter()
+    for r in rows:
+        recovered.update(set(recovered_reasons(r)))
     by_scenario = {name: _rate([r for r in rows if r["scenario"] == name])
                    for name in sorted({r["scenario"] for r in rows})}
     in_view = [panel_in_view(r) for r in rows]
@@ -339,7 +348,21 @@ def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "mission_time_s": _distribution(mission_times),
         "failure_reasons": dict(sorted(every.items())),
         "final_failure_reasons": dict(sorted(final.items())),
+        "recovered_failure_reasons": dict(sorted(recovered.items())),
     }
+
+
+def recovered_reasons(row: Mapping[str, Any]) -> list[str]:
+    """The failures of a run that the tree went on from (a retry, a selector, ``force_success``...): every
+    reason of a run that succeeded, every reason but the last of a run that failed."""
+    reasons = [r for r in (row["failure_reasons"] or "").split(";") if r]
+    return reasons if row["status"] == "SUCCESS" else reasons[:-1]
+
+
+def mission_docks(mission: Any) -> bool:
+    """Whether a loaded mission docks (has a ``push`` into the funnels): only then do the paper's docking
+    numbers (sec. VIII) compare with the campaign's."""
+    return any(node.behaviour == "push" for node in mission.tree.walk())
 
 
 @lru_cache(maxsize=1)
@@ -382,8 +405,9 @@ def statistics_from_csv(path: str | Path) -> dict[str, Any]:
     return campaign_statistics(read_rows(path))
 
 
-def summary_table(stats: Mapping[str, Any]) -> str:
-    """The campaign's numbers beside the paper's, as a text table."""
+def summary_table(stats: Mapping[str, Any], *, docking: bool = True) -> str:
+    """The campaign's numbers as a text table; with ``docking`` (the mission docks) the docking numbers
+    too, beside the paper's. A mission that does not dock has no paper column."""
     h = stats["homing"]
     d = stats["docking_time_s"]
 
@@ -395,11 +419,17 @@ def summary_table(stats: Mapping[str, Any]) -> str:
 
     low, high = stats["success_rate_ci95"]
     rate = stats["success_rate"]
+    ci = "-" if rate is None else f"{100 * rate:.1f} % ({100 * low:.1f}-{100 * high:.1f} %)"
+    if not docking:
+        lines = [("quantity", "this campaign"),
+                 ("successes / runs", f"{stats['successes']} of {stats['runs']}"),
+                 ("success rate (95 % CI)", ci),
+                 ("mission time mean", num(stats["mission_time_s"]["mean"], ".1f") + " s")]
+        return _table(lines + _reason_lines(stats, paper=False))
     lines = [
         ("quantity", "this campaign", "paper (sec. VIII)"),
         ("dockings / runs", f"{stats['successes']} of {stats['runs']}", "11 of 12"),
-        ("success rate (95 % CI)",
-         "-" if rate is None else f"{100 * rate:.1f} % ({100 * low:.1f}-{100 * high:.1f} %)", "91.7 %"),
+        ("success rate (95 % CI)", ci, "91.7 %"),
         ("homing sigma x", cm(h["sigma_x_m"]), "2.07 cm"),
         ("homing sigma y", cm(h["sigma_y_m"]), "3.76 cm"),
         ("homing sigma z", cm(h["sigma_z_m"]), "1.9 cm"),
@@ -410,13 +440,39 @@ def summary_table(stats: Mapping[str, Any]) -> str:
          "-" if d["n"] == 0 else f"{d['p5']:.1f} / {d['p50']:.1f} / {d['p95']:.1f} s", "-"),
         ("mission time mean", num(stats["mission_time_s"]["mean"], ".1f") + " s", "-"),
     ]
-    reasons = stats["final_failure_reasons"]
-    if reasons:
-        lines.append(("failures (final reason)", ", ".join(f"{k} x{v}" for k, v in reasons.items()), "1"))
-    widths = [max(len(row[i]) for row in lines) for i in range(3)]
+    return _table(lines + _reason_lines(stats, paper=True))
+
+
+def _reason_lines(stats: Mapping[str, Any], *, paper: bool) -> list[tuple[str, ...]]:
+    """Final reasons of the failed runs, and apart from them the failures that runs recovered from
+    (counted in runs)."""
+    out: list[tuple[str, ...]] = []
+    for label, key, paper_value in (("failures (final reason)", "final_failure_reasons", "1"),
+                                    ("recovered failures (runs)", "recovered_failure_reasons", "-")):
+        reasons = stats.get(key) or {}
+        if reasons:
+            text = ", ".join(f"{k} x{v}" for k, v in reasons.items())
+            out.append((label, text, paper_value) if paper else (label, text))
+    return out
+
+
+def _table(lines: Sequence[tuple[str, ...]]) -> str:
+    columns = len(lines[0])
+    widths = [max(len(row[i]) for row in lines) for i in range(columns)]
     out = [" | ".join(cell.ljust(widths[i]) for i, cell in enumerate(row)).rstrip() for row in lines]
     out.insert(1, "-+-".join("-" * w for w in widths))
     return "\n".join(out)
+
+
+def campaign_header(summary: Mapping[str, Any]) -> str:
+    """What the campaign was: mission, runs, the seed range, perception (and whose default it is),
+    scenarios."""
+    spec, seeds = summary["campaign"], summary["seeds"]
+    perception = spec["perception"]
+    whose = {"model": "the default of iauv campaign", "images": "the default of iauv run"}[perception]
+    scenarios = ", ".join(Path(s).stem for s in spec["scenarios"]) or "the stub's default"
+    return (f"campaign of {Path(spec['mission']).name}: {seeds['count']} runs, seeds {seeds['first']} to "
+            f"{seeds['last']}, perception {perception} ({whose}), scenarios {scenarios}")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -662,9 +718,13 @@ def finish_campaign(out: Path, seeds: Sequence[int], *, ran: int = 0, interrupte
     wanted = set(seeds)
     rows = [r for r in read_rows(runs_path) if r["seed"] in wanted]
     stats = campaign_statistics(rows)
-    summary = {"campaign": json.loads((out / "campaign.json").read_text(encoding="utf-8")),
-               "seeds": [seeds[0], seeds[-1]], "complete": len(rows) == len(seeds),
-               "paper": PAPER, "statistics": stats}
+    campaign = json.loads((out / "campaign.json").read_text(encoding="utf-8"))
+    docking = mission_docks(_mission(campaign["mission"]))
+    # The seeds are one range, first to last (inclusive): S, S+1, ... S+N-1.
+    summary = {"campaign": campaign,
+               "seeds": {"first": seeds[0], "last": seeds[-1], "count": len(seeds)},
+               "complete": len(rows) == len(seeds), "docking": docking,
+               "paper": PAPER if docking else None, "statistics": stats}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     figures: list[Path] = []
     if plots and rows:
@@ -673,7 +733,7 @@ def finish_campaign(out: Path, seeds: Sequence[int], *, ran: int = 0, interrupte
         except ImportError:   # matplotlib is an optional extra
             pass
         else:
-            figures = campaign_figures(rows, out)
+            figures = campaign_figures(rows, out, docking=docking)
     return CampaignResult(out_dir=out, rows=rows, summary=summary, ran=ran, interrupted=interrupted,
                           figures=figures)
 
@@ -706,7 +766,9 @@ def add_arguments(parser: Any) -> None:
     parser.add_argument("--scenario", action="append", default=[], metavar="FILE",
                         help="scenario file; give it several times to alternate scenarios run by run")
     parser.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
-    parser.add_argument("--perception", choices=("images", "model"), default="model")
+    parser.add_argument("--perception", choices=("images", "model"), default="model",
+                        help="detections from the detection error model (default here: fast Monte Carlo "
+                             "runs) or from rendered images and the real detectors (the default of iauv run)")
     parser.add_argument("--timeout-s", type=float, default=None, help="mission timeout per run (s)")
     parser.add_argument("--out", required=True, metavar="DIR", help="output directory")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (tcp://host:port)")
@@ -733,7 +795,8 @@ def main(args: Any) -> int:
         return 130
     finally:
         signal.signal(signal.SIGTERM, previous)
-    print(summary_table(result.summary["statistics"]))
+    print(campaign_header(result.summary))
+    print(summary_table(result.summary["statistics"], docking=result.summary["docking"]))
     for figure in result.figures:
         print(f"figure: {figure}")
     stats = result.summary["statistics"]
@@ -741,6 +804,7 @@ def main(args: Any) -> int:
 
 
 __all__ = ["COLUMNS", "PAPER", "WALL_COLUMNS", "CampaignResult", "CampaignSpec",
-           "campaign_statistics", "connect_scheduler", "deterministic_rows", "finish_campaign",
+           "campaign_header", "campaign_statistics", "connect_scheduler", "mission_docks",
+           "recovered_reasons", "deterministic_rows", "finish_campaign",
            "panel_in_view", "read_rows", "row_from_summary", "run_campaign", "run_trial", "start_in_panel",
            "statistics_from_csv", "summary_table", "wilson_interval", "write_rows"]

@@ -100,7 +100,8 @@ def make_parser() -> argparse.ArgumentParser:
         "--perception",
         choices=("images", "model"),
         default="images",
-        help="render camera images and run the detectors (default), or use the detection error model",
+        help="render camera images and run the detectors (default here), or use the detection error model "
+             "(the default of iauv campaign)",
     )
     run.add_argument("--json", metavar="PATH|-", help="write the JSON summary to PATH, or to stdout with -")
     run.add_argument("--timeout-s", type=_positive_s, default=None, help="mission timeout (s, default 3600)")
@@ -251,6 +252,7 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))
         result = runner.run()
     result.summary["scenario"] = scenario_entry(vehicle, args.scenario)
+    result.summary["perception"] = args.perception
     text = json.dumps(result.summary, indent=2)
     if args.json == "-":
         print(text)

@@ -59,12 +59,14 @@ def _pyplot() -> Any:
 # Campaign figures
 
 
-def campaign_figures(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> list[Path]:
-    """``homing_errors.png``, ``docking_time.png`` and ``starts.png`` of a campaign's ``runs.csv`` rows."""
+def campaign_figures(rows: Sequence[Mapping[str, Any]], out_dir: str | Path, *,
+                     docking: bool = True) -> list[Path]:
+    """``homing_errors.png``, ``docking_time.png`` (both beside the paper's numbers, only when the mission
+    docks) and ``starts.png`` of a campaign's ``runs.csv`` rows."""
     out = Path(out_dir)
-    return [homing_error_figure(rows, out / "homing_errors.png"),
-            docking_time_figure(rows, out / "docking_time.png"),
-            start_figure(rows, out / "starts.png")]
+    figures = [homing_error_figure(rows, out / "homing_errors.png"),
+               docking_time_figure(rows, out / "docking_time.png")] if docking else []
+    return [*figures, start_figure(rows, out / "starts.png")]
 
 
 def start_figure(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
