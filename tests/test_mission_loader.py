@@ -143,9 +143,45 @@ def test_every_bundled_and_test_mission_validates_against_the_json_schema(path, 
     assert not errors, errors[0].message
 
 
-@pytest.mark.parametrize("path", sorted(bundled_missions_dir().glob("*.yaml")), ids=lambda p: p.name)
-def test_every_bundled_mission_loads(path):
-    assert load_mission(path).tree is not None
+DOCKING_STEPS = ["map_panel", "back_away", "map_panel", "go_to_approach_waypoint", "face_panel", "home",
+                 "push"]
+DOCKING_PHASES = ["Mapping", "Approach", "Homing", "Push"]
+
+
+def _steps(mission):
+    return ([n.behaviour for n in mission.tree.walk() if n.behaviour],
+            [n.phase for n in mission.tree.walk() if n.phase])
+
+
+def test_every_bundled_mission_is_tested_here():
+    assert sorted(p.name for p in bundled_missions_dir().glob("*.yaml")) == ["dock.yaml", "triton.yaml"]
+
+
+def test_the_bundled_dock_mission_loads_as_the_papers_docking_procedure():
+    mission = load_mission(bundled_missions_dir() / "dock.yaml")
+    assert mission.name == "dock"
+    assert mission.parameters == {"attempts": 3, "panel_lost_s": 2.0, "push_force_n": 35.0}
+    steps, phases = _steps(mission)
+    assert steps == DOCKING_STEPS and phases == DOCKING_PHASES     # sec. IV, steps i-iv
+    retry, = [n for n in mission.tree.walk() if n.kind == "retry"]
+    assert retry.options["attempts"] == 3
+    push, = [n for n in mission.tree.walk() if n.behaviour == "push"]
+    assert push.params.force_n == 35.0                               # the paper's push
+
+
+def test_the_bundled_triton_mission_docks_works_undocks_and_redocks_in_order():
+    mission = load_mission(bundled_missions_dir() / "triton.yaml")
+    assert mission.name == "triton"
+    steps, phases = _steps(mission)
+    top = [p for p in phases if p not in DOCKING_PHASES]
+    assert top == ["Docking", "Valve turning and unplugging", "Arm initialisation", "Object detection",
+                   "Valve turn", "Unplug", "Undocking", "Moving away", "Redocking", "Plugging",
+                   "Receptacle detection", "Plug", "Final undocking"]
+    assert steps.count("push") == 2 and steps.count("turn_valve") == 1
+    assert steps.index("unplug") < steps.index("move_away") < steps.index("plug")
+    assert [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"] == [3, 3, 2]
+    move_away, = [n for n in mission.tree.walk() if n.behaviour == "move_away"]
+    assert move_away.params.random is True
 
 
 def test_json_schema_rejects_what_the_loader_rejects(validator):
