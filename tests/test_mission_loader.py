@@ -15,8 +15,9 @@ from test_runner import FakeVehicle
 from iauv.errors import MissionError
 from iauv.executive import registry
 from iauv.executive.loader import load_mission, parse_mission
-from iauv.executive.model import mission_json_schema
+from iauv.executive.model import CONSTRUCTS
 from iauv.executive.runner import MissionRunner
+from iauv.executive.schema import mission_json_schema
 from iauv.tools.cli import bundled_missions_dir
 
 DATA = Path(__file__).parent / "data" / "missions"
@@ -195,10 +196,44 @@ def test_json_schema_rejects_what_the_loader_rejects(validator):
 
 def test_json_schema_lists_every_registered_behaviour_with_its_parameters():
     schema = json.loads(json.dumps(mission_json_schema()))
-    kinds = {next(k for k in v["required"]) for v in schema["$defs"]["node"]["oneOf"]}
-    assert set(registry.behaviours()) <= kinds
-    wait = next(v for v in schema["$defs"]["node"]["oneOf"] if v["required"] == ["wait"])
-    assert "duration_s" in wait["properties"]["wait"]["properties"]
+    kinds = schema["$defs"]["node"]["properties"]
+    assert set(registry.behaviours()) | set(CONSTRUCTS) | {"name", "phase", "on_failure"} == set(kinds)
+    assert "duration_s" in kinds["wait"]["properties"]
+    assert all(kinds[k]["description"] for k in kinds)     # every behaviour and construct has its hover text
+    assert kinds["push"]["description"].startswith("Step iv: push forward")
+    assert "- force_n (float, default 35.0): Forward force (N); the paper uses 35 N." in \
+        kinds["push"]["description"]
+
+
+@pytest.mark.parametrize(("document", "message"), [
+    ({"mission": "m", "tree": {"sequnce": [{"succeed": None}]}},
+     "Additional properties are not allowed ('sequnce' was unexpected)"),
+    ({"mission": "m", "tree": {"sequence": [{"wiat": {"duration_s": 1}}]}},
+     "Additional properties are not allowed ('wiat' was unexpected)"),
+    ({"mission": "m", "tree": {"name": "only a name"}}, "'behaviour or construct' is a required property"),
+    ({"mission": "m", "tree": {"wait": {"duration_s": 1}, "succeed": None}}, "is not one of ['"),  # 2 kinds
+    ({"mission": "m"}, "'tree' is a required property"),
+    ({"tree": {"succeed": None}}, "'mission' is a required property"),
+    ({"subtrees": {"s": {"tree": {"succeed": None}}}, "tree": {"succeed": None}},
+     "'mission' is a dependency of 'tree'"),
+    ({"mission": "m", "tree": {"guard": {"condition": {"key": "nav.z_m"}, "child": {"succeed": None}}}},
+     "'op' is a dependency of 'key'"),
+])
+def test_the_schema_reports_the_mistake_itself_not_a_mismatch_with_another_alternative(validator, document,
+                                                                                      message):
+    errors = list(validator.iter_errors(document))
+    assert message in jsonschema.exceptions.best_match(errors).message
+    # Every error is about the document's own mistake: none asks for a kind it never meant, or for the other
+    # file kind's keys.
+    assert not any("'sequence'" in e.message or "'subtrees'" in e.message for e in errors), errors
+    assert len(errors) <= 2
+
+
+def test_a_library_file_is_told_from_a_mission_file_by_its_keys(validator):
+    library = {"description": "lib", "subtrees": {"s": {"tree": {"succeed": None}}}}
+    assert validator.is_valid(library)
+    assert validator.is_valid({**library, "mission": "m", "tree": {"call": {"subtree": "s"}}})
+    assert not validator.is_valid({})
 
 
 @pytest.fixture

@@ -41,7 +41,7 @@ from iauv.errors import CommandLineError, InputError
 from iauv.executive import registry
 from iauv.executive.display import FORMATS, render
 from iauv.executive.loader import check_file, load_mission
-from iauv.executive.model import mission_json_schema
+from iauv.executive.schema import mission_json_schema
 from iauv.tools.console import run_header, run_output, scenario_entry
 
 VehicleFactory = Callable[..., Any]
