@@ -19,8 +19,9 @@ extension) and for validators such as ``jsonschema``, and it is shaped for what 
 - **Top-level keys** are properties of the root, so they complete and hover in an empty file.
 
 Every behaviour's description is its class docstring with a line per parameter (type, default, unit in
-the name), every construct's is the one-paragraph semantics of ``docs/missions.md``. A value that is exactly
-``$name`` (a parameter reference) is accepted wherever a number or other typed value is.
+the name; also as ``markdownDescription``, which editors prefer for hover), every construct's is the
+one-paragraph semantics of ``docs/missions.md``. A value that is exactly ``$name`` (a parameter reference)
+is accepted wherever a number or other typed value is.
 """
 
 from __future__ import annotations
@@ -103,17 +104,20 @@ def _strip_titles(schema: Any) -> Any:
     return schema
 
 
-def behaviour_doc(name: str) -> str:
-    """A behaviour's hover text: its docstring, then one line per parameter."""
+def behaviour_doc(name: str, *, markdown: bool = False) -> str:
+    """A behaviour's hover text: its docstring, then one line per parameter; with ``markdown`` the
+    docstring's literals (````x````) and the parameter names as Markdown code."""
     cls = registry.behaviours()[name]
-    lines = [inspect.cleandoc(cls.__doc__ or name)]
+    text = inspect.cleandoc(cls.__doc__ or name)
+    lines = [text.replace("``", "`") if markdown else text]
     described = registry.describe(name)["parameters"]
     if described:
         lines.append("")
         lines.append("Parameters:")
         for pname, p in described.items():
             default = "required" if p["required"] else f"default {p['default']!r}"
-            lines.append(f"- {pname} ({p['type']}, {default}): {p['description']}")
+            shown = f"`{pname}`" if markdown else pname
+            lines.append(f"- {shown} ({p['type']}, {default}): {p['description']}")
     return "\n".join(lines)
 
 
@@ -210,7 +214,8 @@ def mission_json_schema() -> dict:
     for kind, body in _construct_bodies().items():
         kinds[kind] = {**body, "description": CONSTRUCT_DOCS[kind]}
     for name, body in _behaviour_bodies(defs).items():
-        kinds[name] = {**body, "description": behaviour_doc(name)}
+        kinds[name] = {**body, "description": behaviour_doc(name),
+                       "markdownDescription": behaviour_doc(name, markdown=True)}
     reason = {"type": "string", "pattern": REASON_PATTERN}
     common = {"name": {"type": "string"}, "phase": {"type": "string"},
               "on_failure": {"anyOf": [reason, {"type": "array", "items": reason}]}}
