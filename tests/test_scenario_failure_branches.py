@@ -3,16 +3,20 @@ during the run (``docs/scenarios.md``, faults fired by the world or by ``iauv.to
 vehicle with modelled perception. Each test asserts the reason the branch reports, which nodes ran to
 which outcome, and the true world state at the end.
 
-``RETREAT_SKIPPED`` (``stow_arm``'s retreat that times out and is skipped) is not reached here: no fault
-kind of the stub acts on the arm, and every arm pose the missions leave it in can retreat.
+``RETREAT_SKIPPED`` is a failure ``stow_arm`` recovers from itself (the retreat is skipped and the arm folds),
+so it is not in the run's failures; it is reported as a warning of the ``iauv.mission`` logger (printed
+among the progress lines by ``iauv run``), which the test reads.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
+import logging
 from pathlib import Path
 
 import numpy as np
+
+from iauv.vehicles.arm_kinematics import load_arm_config
 
 _ENTRY_POINT = any(ep.value == "iauv.tools.pytest_plugin"
                    for ep in importlib.metadata.entry_points(group="pytest11"))
@@ -69,3 +73,34 @@ def test_an_approach_to_a_panel_never_seen_fails_not_mapped(iauv_trial):
     assert trace.outcomes("go_to_approach_waypoint") == ["FAILURE"]   # at its first tick: nothing to approach
     assert not trial.world["navigation"]["mapped"]
     assert_left_safe(trial, trace)
+
+
+def _retreat_warnings(caplog) -> list[str]:
+    return [r.getMessage() for r in caplog.records if "RETREAT_SKIPPED" in r.getMessage()]
+
+
+def test_an_arm_joint_stuck_while_stowing_skips_the_retreat_and_the_arm_still_folds(iauv_trial, caplog):
+    stowed = np.array(load_arm_config().stowed_q_rad)
+    mission = str(DATA / "missions/branches/stow.yaml")
+    with caplog.at_level(logging.WARNING, logger="iauv.mission"):
+        trial = iauv_trial(mission, scenario=DATA / "scenarios/arm_joint_stuck_while_stowing.yaml", seed=1)
+        trace = trial.run()
+    assert trace.status == "SUCCESS" and trace.failures == []     # recovered inside stow_arm
+    assert _retreat_warnings(caplog) == ["stow_arm: RETREAT_SKIPPED: the retreat was not done in time; "
+                                         "folding the arm"]
+    assert trace.outcomes("stow_arm") == ["SUCCESS"]
+    (_, fault), = trial.fired
+    assert fault.kind == "arm_joint_stuck" and fault.params["joint"] == 1
+    # The retreat waited out its 10 s, then the fold waited for the joint to move again (12 s).
+    assert trial.summary["sim_time_s"] - trace.first_time_s("stow_arm") > 12.0
+    arm = trial.world["arm"]
+    assert np.max(np.abs(np.array(arm["q_true_rad"][:3]) - stowed[:3])) < 0.05   # folded
+    assert trial.world["docked"]
+
+
+def test_without_the_stuck_joint_the_arm_retreats_before_folding(iauv_trial, caplog):
+    with caplog.at_level(logging.WARNING, logger="iauv.mission"):
+        trial = iauv_trial(str(DATA / "missions/branches/stow.yaml"), scenario=DATA / "scenarios/docked.yaml",
+                           seed=1)
+        trace = trial.run()
+    assert trace.status == "SUCCESS" and _retreat_warnings(caplog) == []

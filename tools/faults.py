@@ -13,7 +13,7 @@ watches node status changes::
 Kinds (``vehicles.stub.scenario.FAULT_KINDS``; the stub world implements them, ``docs/scenarios.md``):
 camera blackout (``camera_blackout``), detection dropout (``detection_dropout``), DVL dropout
 (``sensor_dropout`` with ``sensor: dvl``), depth spike, thruster failure, current gust, valve stuck,
-panel moved. :data:`ALIASES` gives shorter names for the common ones (``dvl_dropout``...).
+panel moved, arm joint stuck. :data:`ALIASES` gives shorter names for the common ones (``dvl_dropout``...).
 
 Semantics (simplified, stated plainly): ``NAME`` matches a node's name or a ``phase:`` name; the fault is
 fired once, on the node's first start (the tick in which it becomes RUNNING, or finishes in the tick it

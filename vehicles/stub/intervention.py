@@ -71,6 +71,7 @@ if TYPE_CHECKING:
     from iauv.vehicles.stub.vehicle import StubVehicle
 
 VALVE_STUCK = "valve_stuck"
+ARM_JOINT_STUCK = "arm_joint_stuck"
 FACE_HALF_SIZE_M = 0.3     # the lower panels' extent around the receptacle (stereo_camera.py draws ~0.3 m)
 
 
@@ -217,8 +218,13 @@ class Intervention:
     # Called by the vehicle every physics step
 
     def command_arm(self, qdot_radps: ArrayLike | None) -> None:
-        """The active joint-velocity request, or None (no request: the arm stands still)."""
-        self.arm.set_joint_velocities(np.zeros(N_JOINTS) if qdot_radps is None else qdot_radps)
+        """The active joint-velocity request, or None (no request: the arm stands still). A joint with an
+        active ``arm_joint_stuck`` fault does not move, whatever it is asked."""
+        qdot = np.zeros(N_JOINTS) if qdot_radps is None else np.array(qdot_radps, dtype=float)
+        for joint in range(N_JOINTS):
+            if self._v.world.fault_active(ARM_JOINT_STUCK, joint=joint):
+                qdot[joint] = 0.0
+        self.arm.set_joint_velocities(qdot)
 
     def step(self, dt_s: float) -> None:
         docked = bool(self._v.world.docked)

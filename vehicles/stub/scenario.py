@@ -36,9 +36,9 @@ NonNegative = Annotated[float, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, le=1)]
 
 FAULT_KINDS = ("sensor_dropout", "camera_blackout", "detection_dropout", "thruster_failure", "panel_moved",
-               "current_gust", "depth_spike", "valve_stuck")
+               "current_gust", "depth_spike", "valve_stuck", "arm_joint_stuck")
 FaultKind = Literal["sensor_dropout", "camera_blackout", "detection_dropout", "thruster_failure",
-                    "panel_moved", "current_gust", "depth_spike", "valve_stuck"]
+                    "panel_moved", "current_gust", "depth_spike", "valve_stuck", "arm_joint_stuck"]
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -199,6 +199,10 @@ class DetectionDropoutParams(Strict):
     detector: Literal["panel", "valve", "connector", "jaw_marker"]
 
 
+class ArmJointStuckParams(Strict):
+    joint: Annotated[int, Field(ge=0, le=3)]   # 0-2: the ECA's joints 1-3 (pistons), 3: the jaw rotation
+
+
 class ThrusterFailureParams(Strict):
     thruster: Annotated[int, Field(ge=0)] | Annotated[str, Field(min_length=1)]
 
@@ -229,6 +233,7 @@ FAULT_PARAMS: dict[str, type[Strict]] = {
     "current_gust": CurrentGustParams,
     "depth_spike": DepthSpikeParams,
     "valve_stuck": NoParams,
+    "arm_joint_stuck": ArmJointStuckParams,
 }
 
 
