@@ -228,8 +228,7 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     # The run's generator is derived from the seed but independent of the vehicle's own streams.
     rng = np.random.default_rng([args.seed, 1])
     progress = run_output(args.quiet)   # progress lines and the mission's log lines: one format, one switch
-    if progress is not None:
-        progress(run_header(mission.name, scenario_entry(vehicle, args.scenario), args.seed, args.perception))
+    header = run_header(mission.name, scenario_entry(vehicle, args.scenario), args.seed, args.perception)
     log = getattr(args, "log", None)
     if log is not None:
         # Recorded: the vehicle behind a recording proxy, the scenario's node-triggered faults fired,
@@ -242,6 +241,8 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
                                scenario_path=args.scenario, keep=False,
                                options={"perception": args.perception}, timeout_s=args.timeout_s,
                                progress=progress)
+        if progress is not None:   # the input is checked: the run starts
+            progress(header)
         result = recorded.run(handle_signals=True)
     else:
         from iauv.tools.faults import FaultInjector
@@ -250,6 +251,8 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
                                progress=progress)
         scenario = getattr(vehicle, "scenario", None)
         runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))
+        if progress is not None:
+            progress(header)
         result = runner.run()
     result.summary["scenario"] = scenario_entry(vehicle, args.scenario)
     result.summary["perception"] = args.perception
