@@ -872,8 +872,8 @@ class StowArm(ArmBehaviour):
         # A retreat that cannot be completed (out of reach) is skipped: go on folding.
         if self._failure is not None and self._failure[0] == "RETREAT_SKIPPED":
             self._failure = None
-            LOG.warning("%s: RETREAT_SKIPPED: the retreat was not done in time; folding the arm", self.name,
-                        extra={"mission_time_s": self.now_s()})
+            LOG.info("%s: RETREAT_SKIPPED: the retreat was not done in time; folding the arm", self.name,
+                     extra={"mission_time_s": self.now_s()})
             return [Stage("stow", "joints", self.params.move_timeout_s,
                           q=lambda: np.array(_ARM.stowed_q_rad))]
         return []

@@ -4,8 +4,8 @@ vehicle with modelled perception. Each test asserts the reason the branch report
 which outcome, and the true world state at the end.
 
 ``RETREAT_SKIPPED`` is a failure ``stow_arm`` recovers from itself (the retreat is skipped and the arm folds),
-so it is not in the run's failures; it is reported as a warning of the ``iauv.mission`` logger (printed
-among the progress lines by ``iauv run``), which the test reads.
+so it is not in the run's failures; it is reported as an INFO record of the ``iauv.mission`` logger
+(printed among the progress lines by ``iauv run``), which the test reads.
 """
 
 from __future__ import annotations
@@ -75,18 +75,18 @@ def test_an_approach_to_a_panel_never_seen_fails_not_mapped(iauv_trial):
     assert_left_safe(trial, trace)
 
 
-def _retreat_warnings(caplog) -> list[str]:
+def _retreat_records(caplog) -> list[str]:
     return [r.getMessage() for r in caplog.records if "RETREAT_SKIPPED" in r.getMessage()]
 
 
 def test_an_arm_joint_stuck_while_stowing_skips_the_retreat_and_the_arm_still_folds(iauv_trial, caplog):
     stowed = np.array(load_arm_config().stowed_q_rad)
     mission = str(DATA / "missions/branches/stow.yaml")
-    with caplog.at_level(logging.WARNING, logger="iauv.mission"):
+    with caplog.at_level(logging.INFO, logger="iauv.mission"):
         trial = iauv_trial(mission, scenario=DATA / "scenarios/arm_joint_stuck_while_stowing.yaml", seed=1)
         trace = trial.run()
     assert trace.status == "SUCCESS" and trace.failures == []     # recovered inside stow_arm
-    assert _retreat_warnings(caplog) == ["stow_arm: RETREAT_SKIPPED: the retreat was not done in time; "
+    assert _retreat_records(caplog) == ["stow_arm: RETREAT_SKIPPED: the retreat was not done in time; "
                                          "folding the arm"]
     assert trace.outcomes("stow_arm") == ["SUCCESS"]
     (_, fault), = trial.fired
@@ -99,8 +99,8 @@ def test_an_arm_joint_stuck_while_stowing_skips_the_retreat_and_the_arm_still_fo
 
 
 def test_without_the_stuck_joint_the_arm_retreats_before_folding(iauv_trial, caplog):
-    with caplog.at_level(logging.WARNING, logger="iauv.mission"):
+    with caplog.at_level(logging.INFO, logger="iauv.mission"):
         trial = iauv_trial(str(DATA / "missions/branches/stow.yaml"), scenario=DATA / "scenarios/docked.yaml",
                            seed=1)
         trace = trial.run()
-    assert trace.status == "SUCCESS" and _retreat_warnings(caplog) == []
+    assert trace.status == "SUCCESS" and _retreat_records(caplog) == []
