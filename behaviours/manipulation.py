@@ -482,8 +482,8 @@ class ArmBehaviour(VehicleBehaviour):
                                            f"{_CFG.servo_max_age_s:g} s")
                 if not self.servo_warned:
                     self.servo_warned = True
-                    LOG.warning("[%.1f s] %s: jaw marker not seen; going on with the hall sensors alone",
-                                self.now_s(), self.name)
+                    LOG.warning("%s: jaw marker not seen; going on with the hall sensors alone", self.name,
+                                extra={"mission_time_s": self.now_s()})
             return "done"
         self.send_qdot(qdot)
         return timeout if elapsed > stage.timeout_s else "running"
@@ -863,6 +863,8 @@ class StowArm(ArmBehaviour):
         # A retreat that cannot be completed (out of reach) is skipped: go on folding.
         if self._failure is not None and self._failure[0] == "RETREAT_SKIPPED":
             self._failure = None
+            LOG.info("%s: RETREAT_SKIPPED: the retreat was not done in time; folding the arm", self.name,
+                     extra={"mission_time_s": self.now_s()})
             return [Stage("stow", "joints", self.params.move_timeout_s,
                           q=lambda: np.array(_ARM.stowed_q_rad))]
         return []

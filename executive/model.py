@@ -35,7 +35,6 @@ from typing import Annotated, Any, Literal
 import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
-from iauv.executive import registry
 from iauv.executive.conditions import Condition
 
 NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*$"
@@ -168,119 +167,6 @@ class Mission:
     parameters: dict[str, Any]          # resolved values
     tree: NodeSpec
     files: list[str] = field(default_factory=list)   # every file read (the mission and its includes)
-
-
-# -----------------------------------------------------------------------------------------------------
-# JSON Schema (for editors and for `iauv schema`)
-
-_PARAM_REF = {"type": "string", "pattern": r"^\$[A-Za-z_][A-Za-z0-9_]*$",
-              "description": "a reference to a mission or subtree parameter"}
-
-
-def _with_refs(schema: dict) -> dict:
-    return {"anyOf": [schema, _PARAM_REF]}
-
-
-def _node_ref() -> dict:
-    return {"$ref": "#/$defs/node"}
-
-
-def mission_json_schema() -> dict:
-    """A JSON Schema (2020-12) of mission and library files, with every registered behaviour's parameters."""
-    defs: dict[str, Any] = {}
-    kinds: dict[str, dict] = {}
-    children = {"type": "array", "items": _node_ref(), "minItems": 1}
-    for kind in ("sequence", "reactive_sequence", "selector", "reactive_selector"):
-        kinds[kind] = children
-    kinds["parallel"] = {"type": "object", "additionalProperties": False, "required": ["success", "children"],
-                         "properties": {"success": {"enum": ["all", "one"]}, "children": children}}
-    int_ge1 = _with_refs({"type": "integer", "minimum": 1})
-    kinds["retry"] = {"type": "object", "additionalProperties": False, "required": ["attempts", "child"],
-                      "properties": {"attempts": int_ge1, "attempt_key": {"type": "string"},
-                                     "child": _node_ref()}}
-    kinds["timeout"] = {"type": "object", "additionalProperties": False, "required": ["timeout_s", "child"],
-                        "properties": {"timeout_s": _with_refs({"type": "number", "exclusiveMinimum": 0}),
-                                       "child": _node_ref()}}
-    kinds["guard"] = {"type": "object", "additionalProperties": False, "required": ["condition", "child"],
-                      "properties": {"condition": {"$ref": "#/$defs/condition"},
-                                     "reason": {"type": "string", "pattern": REASON_PATTERN},
-                                     "message": {"type": "string"}, "child": _node_ref()}}
-    for kind in ("inverter", "force_success", "force_failure", "once"):
-        kinds[kind] = {"type": "object", "additionalProperties": False, "required": ["child"],
-                       "properties": {"child": _node_ref()}}
-    kinds["repeat"] = {"type": "object", "additionalProperties": False, "required": ["times", "child"],
-                       "properties": {"times": {"anyOf": [{"type": "integer", "minimum": 1},
-                                                          {"const": "forever"}, _PARAM_REF]},
-                                      "child": _node_ref()}}
-    kinds["try"] = {"type": "object", "additionalProperties": False, "required": ["body", "cleanup"],
-                    "properties": {"body": _node_ref(), "cleanup": _node_ref()}}
-    kinds["condition"] = {"$ref": "#/$defs/condition"}
-    kinds["call"] = {"type": "object", "additionalProperties": False, "required": ["subtree"],
-                     "properties": {"subtree": {"type": "string", "pattern": NAME_PATTERN},
-                                    "args": {"type": "object"}}}
-    for name, cls in registry.behaviours().items():
-        schema = cls.Params.model_json_schema()
-        for def_name, definition in schema.pop("$defs", {}).items():
-            if def_name in defs and defs[def_name] != definition:
-                raise ValueError(f"two behaviours define different models named '{def_name}'")
-            defs[def_name] = definition
-        props = {k: _with_refs(v) for k, v in schema.get("properties", {}).items()}
-        body = {"type": "object", "additionalProperties": False, "properties": props,
-                "description": schema.get("description", "")}
-        if schema.get("required"):
-            body["required"] = schema["required"]
-            kinds[name] = body
-        else:
-            kinds[name] = {"anyOf": [body, {"type": "null"}]}
-    common = {
-        "name": {"type": "string"},
-        "phase": {"type": "string"},
-        "on_failure": {"anyOf": [{"type": "string", "pattern": REASON_PATTERN},
-                                 {"type": "array", "items": {"type": "string", "pattern": REASON_PATTERN}}]},
-    }
-    node_variants = []
-    for kind, body in kinds.items():
-        node_variants.append({"type": "object", "additionalProperties": False, "required": [kind],
-                              "properties": {**common, kind: body}})
-    comparison = {"type": "object", "additionalProperties": False, "required": ["key", "op"],
-                  "properties": {"key": {"type": "string"},
-                                 "op": {"enum": ["==", "!=", "<", "<=", ">", ">=", "exists", "missing"]},
-                                 "value": {}}}
-    defs["condition"] = {"anyOf": [
-        comparison,
-        {"type": "object", "additionalProperties": False, "required": ["all"],
-         "properties": {"all": {"type": "array", "items": {"$ref": "#/$defs/condition"}, "minItems": 1}}},
-        {"type": "object", "additionalProperties": False, "required": ["any"],
-         "properties": {"any": {"type": "array", "items": {"$ref": "#/$defs/condition"}, "minItems": 1}}},
-        {"type": "object", "additionalProperties": False, "required": ["not"],
-         "properties": {"not": {"$ref": "#/$defs/condition"}}},
-    ]}
-    defs["node"] = {"oneOf": node_variants}
-    param_decl = {"type": "object", "additionalProperties": False, "required": ["type"],
-                  "properties": {"type": {"enum": ["int", "float", "bool", "str", "list", "dict"]},
-                                 "default": {}, "description": {"type": "string"}}}
-    parameters = {"type": "object", "propertyNames": {"pattern": NAME_PATTERN},
-                  "additionalProperties": param_decl}
-    subtree = {"type": "object", "additionalProperties": False, "required": ["tree"],
-               "properties": {"description": {"type": "string"}, "parameters": parameters,
-                              "tree": _node_ref()}}
-    library_props = {"description": {"type": "string"},
-                     "include": {"type": "array", "items": {"type": "string"}},
-                     "subtrees": {"type": "object", "propertyNames": {"pattern": NAME_PATTERN},
-                                  "additionalProperties": subtree}}
-    return {
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "$id": "https://iauv.example/schemas/mission.json",
-        "title": "iauv mission or subtree library",
-        "oneOf": [
-            {"type": "object", "additionalProperties": False, "required": ["mission", "tree"],
-             "properties": {**library_props, "mission": {"type": "string", "pattern": NAME_PATTERN},
-                            "parameters": parameters, "tree": _node_ref()}},
-            {"type": "object", "additionalProperties": False, "required": ["subtrees"],
-             "properties": library_props},
-        ],
-        "$defs": defs,
-    }
 
 
 def describe_validation_error(err: dict[str, Any]) -> str:

@@ -245,8 +245,8 @@ def test_detections_are_drawn_where_the_camera_sees_them():
 
     from iauv.tools.foxglove_channels import detection_annotations, stamp
     from iauv.vehicles.arm_kinematics import load_arm_config
-    from iauv.vehicles.hal import Detection, DetectionKind
     from iauv.vehicles.cameras import load_camera_config
+    from iauv.vehicles.hal import Detection, DetectionKind
 
     intr = load_camera_config().stereo.intrinsics()
     panel = load_panel()

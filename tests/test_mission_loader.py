@@ -16,8 +16,9 @@ from iauv.behaviours.catalogue import BUILTIN, register_builtin
 from iauv.errors import MissionError
 from iauv.executive import registry
 from iauv.executive.loader import load_mission, parse_mission
-from iauv.executive.model import mission_json_schema
+from iauv.executive.model import CONSTRUCTS
 from iauv.executive.runner import MissionRunner
+from iauv.executive.schema import mission_json_schema
 from iauv.tools.cli import bundled_missions_dir
 
 DATA = Path(__file__).parent / "data" / "missions"
@@ -146,9 +147,45 @@ def test_every_bundled_and_test_mission_validates_against_the_json_schema(path, 
     assert not errors, errors[0].message
 
 
-@pytest.mark.parametrize("path", sorted(bundled_missions_dir().glob("*.yaml")), ids=lambda p: p.name)
-def test_every_bundled_mission_loads(path):
-    assert load_mission(path).tree is not None
+DOCKING_STEPS = ["map_panel", "back_away", "map_panel", "go_to_approach_waypoint", "face_panel", "home",
+                 "push"]
+DOCKING_PHASES = ["Mapping", "Approach", "Homing", "Push"]
+
+
+def _steps(mission):
+    return ([n.behaviour for n in mission.tree.walk() if n.behaviour],
+            [n.phase for n in mission.tree.walk() if n.phase])
+
+
+def test_every_bundled_mission_is_tested_here():
+    assert sorted(p.name for p in bundled_missions_dir().glob("*.yaml")) == ["dock.yaml", "triton.yaml"]
+
+
+def test_the_bundled_dock_mission_loads_as_the_papers_docking_procedure():
+    mission = load_mission(bundled_missions_dir() / "dock.yaml")
+    assert mission.name == "dock"
+    assert mission.parameters == {"attempts": 3, "panel_lost_s": 2.0, "push_force_n": 35.0}
+    steps, phases = _steps(mission)
+    assert steps == DOCKING_STEPS and phases == DOCKING_PHASES     # sec. IV, steps i-iv
+    retry, = [n for n in mission.tree.walk() if n.kind == "retry"]
+    assert retry.options["attempts"] == 3
+    push, = [n for n in mission.tree.walk() if n.behaviour == "push"]
+    assert push.params.force_n == 35.0                               # the paper's push
+
+
+def test_the_bundled_triton_mission_docks_works_undocks_and_redocks_in_order():
+    mission = load_mission(bundled_missions_dir() / "triton.yaml")
+    assert mission.name == "triton"
+    steps, phases = _steps(mission)
+    top = [p for p in phases if p not in DOCKING_PHASES]
+    assert top == ["Docking", "Valve turning and unplugging", "Arm initialisation", "Object detection",
+                   "Valve turn", "Unplug", "Undocking", "Moving away", "Redocking", "Plugging",
+                   "Receptacle detection", "Plug", "Final undocking"]
+    assert steps.count("push") == 2 and steps.count("turn_valve") == 1
+    assert steps.index("unplug") < steps.index("move_away") < steps.index("plug")
+    assert [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"] == [3, 3, 2]
+    move_away, = [n for n in mission.tree.walk() if n.behaviour == "move_away"]
+    assert move_away.params.random is True
 
 
 def test_json_schema_rejects_what_the_loader_rejects(validator):
@@ -162,10 +199,44 @@ def test_json_schema_rejects_what_the_loader_rejects(validator):
 
 def test_json_schema_lists_every_registered_behaviour_with_its_parameters():
     schema = json.loads(json.dumps(mission_json_schema()))
-    kinds = {next(k for k in v["required"]) for v in schema["$defs"]["node"]["oneOf"]}
-    assert set(registry.behaviours()) <= kinds
-    wait = next(v for v in schema["$defs"]["node"]["oneOf"] if v["required"] == ["wait"])
-    assert "duration_s" in wait["properties"]["wait"]["properties"]
+    kinds = schema["$defs"]["node"]["properties"]
+    assert set(registry.behaviours()) | set(CONSTRUCTS) | {"name", "phase", "on_failure"} == set(kinds)
+    assert "duration_s" in kinds["wait"]["properties"]
+    assert all(kinds[k]["description"] for k in kinds)     # every behaviour and construct has its hover text
+    assert kinds["push"]["description"].startswith("Step iv: push forward")
+    assert "- force_n (float, default 35.0): Forward force (N); the paper uses 35 N." in \
+        kinds["push"]["description"]
+
+
+@pytest.mark.parametrize(("document", "message"), [
+    ({"mission": "m", "tree": {"sequnce": [{"succeed": None}]}},
+     "Additional properties are not allowed ('sequnce' was unexpected)"),
+    ({"mission": "m", "tree": {"sequence": [{"wiat": {"duration_s": 1}}]}},
+     "Additional properties are not allowed ('wiat' was unexpected)"),
+    ({"mission": "m", "tree": {"name": "only a name"}}, "'behaviour or construct' is a required property"),
+    ({"mission": "m", "tree": {"wait": {"duration_s": 1}, "succeed": None}}, "is not one of ['"),  # 2 kinds
+    ({"mission": "m"}, "'tree' is a required property"),
+    ({"tree": {"succeed": None}}, "'mission' is a required property"),
+    ({"subtrees": {"s": {"tree": {"succeed": None}}}, "tree": {"succeed": None}},
+     "'mission' is a dependency of 'tree'"),
+    ({"mission": "m", "tree": {"guard": {"condition": {"key": "nav.z_m"}, "child": {"succeed": None}}}},
+     "'op' is a dependency of 'key'"),
+])
+def test_the_schema_reports_the_mistake_itself_not_a_mismatch_with_another_alternative(validator, document,
+                                                                                      message):
+    errors = list(validator.iter_errors(document))
+    assert message in jsonschema.exceptions.best_match(errors).message
+    # Every error is about the document's own mistake: none asks for a kind it never meant, or for the other
+    # file kind's keys.
+    assert not any("'sequence'" in e.message or "'subtrees'" in e.message for e in errors), errors
+    assert len(errors) <= 2
+
+
+def test_a_library_file_is_told_from_a_mission_file_by_its_keys(validator):
+    library = {"description": "lib", "subtrees": {"s": {"tree": {"succeed": None}}}}
+    assert validator.is_valid(library)
+    assert validator.is_valid({**library, "mission": "m", "tree": {"call": {"subtree": "s"}}})
+    assert not validator.is_valid({})
 
 
 @pytest.fixture

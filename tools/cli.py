@@ -2,6 +2,7 @@
 
 ::
 
+    iauv --version
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
              [--timeout-s S] [--quiet] [--log PATH] [--images-hz HZ]
              [--live [PORT]] [--live-host HOST] [--rate R]
@@ -10,31 +11,45 @@
     iauv show MISSION [--format ascii|unicode|dot|svg]
     iauv behaviours [--json]
     iauv schema
+    iauv campaign MISSION --runs N --out DIR ...    (tools/campaign.py)
+    iauv plot [LOG] --out DIR ...                   (tools/plots.py)
+
+Shell completion (bash, zsh) comes from ``argcomplete``, the completion library made for argparse, so the
+completions are read from this parser and cannot drift from it: ``eval "$(register-python-argcomplete
+iauv)"`` in ``~/.bashrc`` or ``~/.zshrc``.
 
 Exit status: 0 success, 1 the mission failed, 2 invalid input (a bad mission, scenario, file name, seed or
 option), reported as one line on stderr without a traceback.
 """
 
+# PYTHON_ARGCOMPLETE_OK
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import argcomplete
+from argcomplete.completers import FilesCompleter
+
 from iauv import missions
 from iauv.errors import CommandLineError, InputError
 from iauv.executive import registry
 from iauv.executive.display import FORMATS, render
 from iauv.executive.loader import check_file, load_mission
-from iauv.executive.model import mission_json_schema
+from iauv.executive.schema import mission_json_schema
 from iauv.tools import campaign, live, plots
 from iauv.tools.arguments import Parser, positive_seconds, seed
 from iauv.tools.assembly import RunSpec, VehicleFactory, assemble
+from iauv.tools.console import run_header, run_output, scenario_entry
 from iauv.tools.replay import add_arguments as add_replay_arguments
 from iauv.tools.replay import run_command as replay_command
+
+YAML_FILES = FilesCompleter(allowednames=("yaml", "yml"))
 
 
 def bundled_missions_dir() -> Path:
@@ -50,41 +65,60 @@ def default_mission() -> Path:
 
 def make_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="iauv", description="Behaviour-tree missions for intervention AUVs.")
+    parser.add_argument("--version", action="version", version=f"iauv {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     run = sub.add_parser("run", help="run a mission on the simulated Girona 500")
-    run.add_argument("mission", nargs="?", help="mission file (default: the bundled TRITON or dock mission)")
-    run.add_argument("--scenario", help="scenario file (start pose, currents, noise, faults)")
+    run.add_argument("mission", nargs="?", help="mission file (default: the bundled TRITON or dock mission)"
+                     ).completer = YAML_FILES
+    run.add_argument("--scenario", help="scenario file (start pose, currents, noise, faults)"
+                     ).completer = YAML_FILES
     run.add_argument("--seed", type=seed, default=0, help="seed of the run's random generator (default 0)")
     run.add_argument(
         "--perception",
         choices=("images", "model"),
         default="images",
-        help="render camera images and run the detectors (default), or use the detection error model",
+        help="render camera images and run the detectors (default here), or use the detection error model "
+             "(the default of iauv campaign)",
     )
     run.add_argument("--json", metavar="PATH|-", help="write the JSON summary to PATH, or to stdout with -")
     run.add_argument("--timeout-s", type=positive_seconds, default=None,
                      help="mission timeout (s, default 3600)")
-    run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    run.add_argument("--quiet", action="store_true",
+                     help="no progress lines and no mission log lines on stderr")
     run.add_argument("--log", metavar="PATH",
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
     live.add_arguments(run)
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
     check = sub.add_parser("check", help="validate mission files")
-    check.add_argument("missions", nargs="+", metavar="MISSION")
+    check.add_argument("missions", nargs="+", metavar="MISSION",
+                       help="mission or subtree library files (YAML); each is loaded with its includes and "
+                            "reported as 'FILE: description' or as 'file:line:col: message' lines"
+                       ).completer = YAML_FILES
     show = sub.add_parser("show", help="draw a mission tree")
-    show.add_argument("mission")
-    show.add_argument("--format", choices=FORMATS, default="unicode")
+    show.add_argument("mission", help="mission file (YAML) whose tree to draw, subtrees expanded"
+                      ).completer = YAML_FILES
+    show.add_argument("--format", choices=FORMATS, default="unicode", help="drawing (default unicode)")
     behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
     behaviours.add_argument("--json", action="store_true", help="as JSON")
-    sub.add_parser("schema", help="print the JSON Schema of mission files")
+    sub.add_parser("schema", help="print the JSON Schema of mission files",
+                   description="Print the JSON Schema (2020-12) of mission and subtree library files on "
+                               "stdout, for editor validation, completion and hover (docs/missions.md, "
+                               "'Editor support'). It takes no arguments.")
     campaign.add_arguments(sub.add_parser("campaign", help="run a Monte Carlo campaign of seeded runs"))
     plots.add_arguments(sub.add_parser("plot", help="draw the figures of a recorded run"))
     return parser
 
 
+def package_version() -> str:
+    """The installed ``iauv`` distribution's version (pyproject.toml)."""
+    return importlib.metadata.version("iauv")
+
+
 def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory | None = None) -> int:
     try:
-        args = make_parser().parse_args(argv)
+        parser = make_parser()
+        argcomplete.autocomplete(parser)   # answers a shell's completion request and exits; else nothing
+        args = parser.parse_args(argv)
         if args.command == "run":
             return _run(args, vehicle_factory)
         if args.command == "replay":
@@ -148,18 +182,23 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         json_out = Path(args.json)
         if not json_out.parent.is_dir():
             raise CommandLineError(f"--json: no such directory '{json_out.parent}'")
-    progress = None if args.quiet else _stderr
+    progress = run_output(args.quiet)   # progress lines and the mission's log lines: one format, one switch
     with live.serving(args.live, args.live_host, report=_stderr) as sinks:
         spec = RunSpec(Path(args.mission) if args.mission else default_mission(), scenario=args.scenario,
                        seed=args.seed, perception=args.perception, log_path=args.log,
                        timeout_s=args.timeout_s, progress=progress, foxglove=live.foxglove_options(args),
                        live=tuple(sinks))
         run = assemble(spec, vehicle_factory=vehicle_factory)
+        scenario = scenario_entry(run.scenario or getattr(run.vehicle, "scenario", None), args.scenario)
         if sinks:   # served live (tools/live.py): paced for a person to watch
             run.runner.add_observer(live.Pacer(args.rate))
             live.announce(sinks)
+        if progress is not None:   # the input is checked: the run starts
+            progress(run_header(run.mission.name, scenario, args.seed, args.perception))
         # Recorded runs stop cleanly on SIGINT/SIGTERM at a tick boundary (tools/recorder.py).
         result = run.run(handle_signals=spec.recorded)
+    result.summary["scenario"] = scenario
+    result.summary["perception"] = args.perception
     text = json.dumps(result.summary, indent=2)
     if args.json == "-":
         print(text)

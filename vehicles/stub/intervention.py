@@ -77,6 +77,7 @@ from iauv.vehicles.stub.world import StubWorld
 from iauv.yamlsrc import load_yaml, validate
 
 VALVE_STUCK = "valve_stuck"
+ARM_JOINT_STUCK = "arm_joint_stuck"
 FACE_HALF_SIZE_M = 0.3     # the lower panels' extent around the receptacle (stereo_camera.py draws ~0.3 m)
 
 
@@ -218,8 +219,13 @@ class Intervention:
     # Called by the vehicle every physics step
 
     def command_arm(self, qdot_radps: ArrayLike | None) -> None:
-        """The active joint-velocity request, or None (no request: the arm stands still)."""
-        self.arm.set_joint_velocities(np.zeros(N_JOINTS) if qdot_radps is None else qdot_radps)
+        """The active joint-velocity request, or None (no request: the arm stands still). A joint with an
+        active ``arm_joint_stuck`` fault does not move, whatever it is asked."""
+        qdot = np.zeros(N_JOINTS) if qdot_radps is None else np.array(qdot_radps, dtype=float)
+        for joint in range(N_JOINTS):
+            if self.world.fault_active(ARM_JOINT_STUCK, joint=joint):
+                qdot[joint] = 0.0
+        self.arm.set_joint_velocities(qdot)
 
     def step(self, dt_s: float) -> None:
         docked = bool(self.world.docked)
