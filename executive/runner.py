@@ -12,7 +12,9 @@ Each cycle, at mission time t: read the vehicle events of the tick (``context.ev
 watchdogs (navigation older than ``nav_max_age_s``, depth beyond ``max_depth_m``, FAULT events) — any of
 them aborts with a reason; stop at the mission timeout (reason ``MISSION_TIMEOUT``); tick the tree once;
 tick the cleanup branches handed over by halted ``try`` nodes; track the phases; call the observers; then,
-with the simulated clock, ``vehicle.advance(1 / tick_rate_hz)``. With the wall clock the runner paces the
+with the simulated clock, ``vehicle.advance(1 / tick_rate_hz)``. A *gate* set with :meth:`MissionRunner.set_gate`
+is called at the start of every cycle, before anything else: it may hold the run there (a monitor's pause
+and single step); mission time does not move while it holds. With the wall clock the runner paces the
 ticks in real time instead (and still advances a vehicle that has ``advance``).
 
 At the end, whatever happened (an exception too): a still-running tree is halted; pending cleanups are
@@ -168,6 +170,7 @@ class MissionRunner:
         self.context = MissionContext(vehicle=vehicle, rng=rng, report=self.report)
         self.tree: BuiltTree = build_tree(mission, self.context, substitutions)
         self.observers: list[Callable[[TickInfo], None]] = []
+        self.gate: Callable[[float], bool] | None = None
         self.ticks = 0
         self._ran = False
         self._phase_lines = 0
@@ -179,6 +182,11 @@ class MissionRunner:
     def add_observer(self, observer: Callable[[TickInfo], None]) -> None:
         """Call ``observer(TickInfo)`` after every tick (recorders, live displays, tests)."""
         self.observers.append(observer)
+
+    def set_gate(self, gate: Callable[[float], bool] | None) -> None:
+        """Call ``gate(t_s)`` at the start of every cycle; it returns once the run may go on, True if it
+        held the run (then a wall-clock run restarts its pacing from now)."""
+        self.gate = gate
 
     # -- the loop -----------------------------------------------------------------------------------
     def run(self) -> RunResult:
@@ -199,6 +207,8 @@ class MissionRunner:
         try:
             while True:
                 now_s = self.context.now_s()
+                if self.gate is not None and self.gate(now_s):
+                    next_wall = time.perf_counter()
                 self.context.events = list(self.vehicle.events())
                 reason = self._watchdogs(now_s)
                 if reason is not None:

@@ -3,10 +3,11 @@
 ::
 
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
-             [--timeout-s S] [--quiet] [--log PATH]
+             [--timeout-s S] [--quiet] [--log PATH] [--monitor [PORT] [--paused]]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
+    iauv monitor LOG [--port N] [--host H]
     iauv check MISSION...
-    iauv show MISSION [--format ascii|unicode|dot|svg]
+    iauv show MISSION [--format ascii|unicode|dot|svg] [--log LOG --at T]
     iauv behaviours [--json]
     iauv schema
 
@@ -28,9 +29,10 @@ import numpy as np
 
 from iauv.errors import CommandLineError, InputError
 from iauv.executive import registry
-from iauv.executive.display import FORMATS, render
+from iauv.executive.display import FORMATS
 from iauv.executive.loader import check_file, load_mission
 from iauv.executive.model import mission_json_schema
+from iauv.tools.monitor import command as monitor
 
 VehicleFactory = Callable[..., Any]
 
@@ -91,14 +93,17 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     run.add_argument("--log", metavar="PATH",
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
+    monitor.add_run_arguments(run)
     from iauv.tools.replay import add_arguments as add_replay_arguments
 
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
+    monitor.add_arguments(sub.add_parser("monitor", help="replay a recorded run in the monitor page"))
     check = sub.add_parser("check", help="validate mission files")
     check.add_argument("missions", nargs="+", metavar="MISSION")
     show = sub.add_parser("show", help="draw a mission tree")
     show.add_argument("mission")
     show.add_argument("--format", choices=FORMATS, default="unicode")
+    monitor.add_show_arguments(show)
     behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
     behaviours.add_argument("--json", action="store_true", help="as JSON")
     sub.add_parser("schema", help="print the JSON Schema of mission files")
@@ -121,8 +126,9 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         if args.command == "check":
             return _check(args.missions)
         if args.command == "show":
-            print(render(load_mission(args.mission), args.format), end="")
-            return 0
+            return monitor.show(args)
+        if args.command == "monitor":
+            return monitor.main(args)
         if args.command == "behaviours":
             return _behaviours(args.json)
         if args.command in ("campaign", "plot"):
@@ -195,7 +201,9 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     vehicle = factory(args.seed, args.scenario, perception=args.perception)
     # The run's generator is derived from the seed but independent of the vehicle's own streams.
     rng = np.random.default_rng([args.seed, 1])
-    progress = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    watch = monitor.RunWatch(vehicle, monitor_port=args.monitor, paused=args.paused, quiet=args.quiet)
+    progress = None if args.quiet or watch.draws_tree else (lambda line: print(line, file=sys.stderr,
+                                                                                  flush=True))
     log = getattr(args, "log", None)
     if log is not None:
         # Recorded: the vehicle behind a recording proxy, the scenario's node-triggered faults fired,
@@ -208,7 +216,7 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
                                scenario_path=args.scenario, keep=False,
                                options={"perception": args.perception}, timeout_s=args.timeout_s,
                                progress=progress)
-        result = recorded.run(handle_signals=True)
+        result = watch.run(recorded.runner, lambda: recorded.run(handle_signals=True))
     else:
         from iauv.tools.faults import FaultInjector
 
@@ -216,7 +224,7 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
                                progress=progress)
         scenario = getattr(vehicle, "scenario", None)
         runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))
-        result = runner.run()
+        result = watch.run(runner, runner.run)
     text = json.dumps(result.summary, indent=2)
     if args.json == "-":
         print(text)

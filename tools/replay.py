@@ -509,10 +509,9 @@ def timeline(log: RecordedLog | Trace) -> list[str]:
                 continue
             node = tree[index]
             before, last[index] = last[index], status
-            if status == "INVALID":
-                if before != "RUNNING":
-                    continue
-                status = "HALTED"
+            status = shown_transition(before, status)
+            if status is None:
+                continue
             if node.get("phase"):
                 word = "started" if status == "RUNNING" else status
                 lines.append(f"{stamp}== phase {node['phase']} {word}")
@@ -531,6 +530,14 @@ def timeline(log: RecordedLog | Trace) -> list[str]:
             tail = f" ({last_failure['reason']}: {last_failure['message']})"
         lines.append(f"{(end.get('t_s') or 0.0):9.1f} s  run ended: {status}{tail}")
     return lines
+
+
+def shown_transition(before: str, status: str) -> str | None:
+    """How the timeline shows a node's change from ``before`` to ``status``: INVALID after RUNNING is
+    ``HALTED``; any other change to INVALID (a reset) is left out (None); the rest as they are."""
+    if status == "INVALID":
+        return "HALTED" if before == "RUNNING" else None
+    return status
 
 
 def _fault_text(fault: Any) -> str:
@@ -622,7 +629,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 __all__ = ["OUTCOMES", "Divergence", "MissingInput", "NodeDifference", "ReplayExhausted", "ReplayResult",
            "ReplayVehicle", "compare", "describe", "load_recorded_mission", "main", "node_differences",
-           "replay", "run_command", "timeline"]
+           "replay", "run_command", "shown_transition", "timeline"]
 
 if __name__ == "__main__":
     sys.exit(main())
