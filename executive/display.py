@@ -145,8 +145,8 @@ def describe_nodes(built: BuiltTree) -> list[dict[str, Any]]:
         condition = reason = None
         on_failure: list[str] = []
         if spec is not None:
-            if spec.params is not None:
-                params = json_safe(spec.params.model_dump())
+            if spec.params is not None:    # (an optional parameter left unset is not shown)
+                params = json_safe({k: v for k, v in spec.params.model_dump().items() if v is not None})
             else:
                 params = json_safe({k: v for k, v in spec.options.items()
                                     if k not in ("reason", "message") and v is not None})

@@ -14,6 +14,7 @@ from test_runner import FakeVehicle
 from iauv.executive.registry import behaviours
 from iauv.tools import cli
 
+ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).parent / "data" / "missions"
 BASIC = str(DATA / "basic.yaml")
 
@@ -125,14 +126,29 @@ def test_show_svg_is_well_formed_with_one_box_per_node_and_no_overlaps(capsys):
     assert cli.main(["show", str(DATA / "intervention.yaml"), "--format", "svg"]) == 0
     root = ET.fromstring(capsys.readouterr().out)
     ns = {"s": "http://www.w3.org/2000/svg"}
-    rects = [
-        (float(r.get("x")), float(r.get("y")), float(r.get("width"))) for r in root.iterfind(".//s:rect", ns)
-    ]
-    lines = root.findall(".//s:line", ns)
-    assert len(lines) == len(rects) - 1
-    for i, (x, y, w) in enumerate(rects):
-        for x2, y2, _ in rects[i + 1 :]:
-            assert y != y2 or abs(x - x2) >= w  # boxes on the same row do not overlap
+    rects = [(float(r.get("x")), float(r.get("y")), float(r.get("width")), float(r.get("height")))
+             for r in root.iterfind(".//s:rect", ns)]
+    edges = [p for p in root.iterfind(".//s:path", ns) if p.get("class") == "edge"]
+    assert len(edges) == len(rects) - 1
+    for (_, y, _, h), (_, y2, _, _) in zip(rects, rects[1:], strict=False):
+        assert y2 >= y + h          # one row per node, top-down: no two boxes overlap
+
+
+def test_show_svg_of_the_triton_mission_stays_narrow(capsys):
+    assert cli.main(["show", str(ROOT / "missions" / "triton.yaml"), "--format", "svg"]) == 0
+    root = ET.fromstring(capsys.readouterr().out)
+    assert float(root.get("width")) < 1400           # the outline is as wide as its deepest label
+
+
+def test_show_labels_parameters_guard_conditions_and_try_roles(capsys):
+    assert cli.main(["show", str(ROOT / "missions" / "triton.yaml"), "--format", "ascii"]) == 0
+    out = capsys.readouterr().out
+    assert "|-- " in out and "`-- " in out and "\u2500" not in out
+    assert "detection.panel.age_s < " in out and "else PANEL_LOST" in out
+    assert "force_n=35" in out
+    assert "body: " in out and "cleanup: " in out
+    assert cli.main(["show", str(ROOT / "missions" / "triton.yaml"), "--format", "unicode"]) == 0
+    assert "\u251c\u2500\u2500 " in capsys.readouterr().out
 
 
 def test_behaviours_json_lists_every_behaviour_with_parameters(capsys):

@@ -50,7 +50,9 @@ class Playback:
         blackboard: dict[str, Any] = {}
         failures: list[dict[str, Any]] = []
         view: dict[str, Any] = {}
+        tick = None
         for seg, msg in enumerate(log.ticks):
+            tick = msg.get("tick") if msg.get("tick") is not None else tick
             changes = msg.get("status") or ()
             if changes:
                 status = list(status)
@@ -67,7 +69,7 @@ class Playback:
             view = self._view(seg, view)
             end = (msg.get("result") or {}).get("status") if msg.get("kind") == "end" else None
             self.times.append(float(msg.get("t_s") or 0.0))
-            self._states.append({"t_s": self.times[-1], "tick": msg.get("tick"), "segment": seg,
+            self._states.append({"t_s": self.times[-1], "tick": tick, "segment": seg,
                                  "kind": msg.get("kind"), "phase": msg.get("phase"), "status": status,
                                  "failures": failures, "blackboard": blackboard, "view": view,
                                  "ended": end})

@@ -68,6 +68,8 @@ function applyFrame(frame) {
   pill.dataset.status = rootStatus;
   document.body.dataset.ended = frame.ended || "";
   document.body.dataset.paused = frame.paused ? "true" : "false";
+  if (state.tree.mode === "live" && !frame.ended)
+    $("link").textContent = frame.paused ? "paused" : "connected";
   const active = new Set(frame.active || []);
   const why = {};
   (frame.failures || []).forEach((f) => {
