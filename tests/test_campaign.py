@@ -3,6 +3,7 @@ interruption and resume, the Dask scheduler, and one-line errors for bad input."
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from pathlib import Path
@@ -179,3 +180,33 @@ def test_panel_in_view_needs_the_whole_textured_panel_inside_the_front_image() -
     assert panel_in_view(start(-4.0, yaw=1.2)) is False      # looking away
     assert panel_in_view(start(2.0)) is False                # behind the panel's face
     assert panel_in_view({"start_x_m": None}) is None
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_the_progress_bar_in_a_terminal_counts_runs_successes_and_failures_by_reason():
+    from iauv.tools.campaign import _Progress
+
+    out = _Terminal()
+    meter = _Progress(3, 0, 0, out, True)
+    for status, reasons in (("SUCCESS", ""), ("FAILURE", "PANEL_LOST"), ("FAILURE", "PANEL_LOST;TIMEOUT")):
+        meter.update({"status": status, "failure_reasons": reasons})
+    meter.close()
+    text = out.getvalue()
+    assert "3/3" in text and "1 succeeded" in text and "PANEL_LOST 1" in text and "TIMEOUT 1" in text
+    assert "\u2501" in text              # the bar itself
+
+
+def test_the_progress_off_a_terminal_is_status_lines_with_the_failures():
+    from iauv.tools.campaign import _Progress
+
+    out = io.StringIO()
+    meter = _Progress(2, 0, 0, out, True)
+    meter.update({"status": "FAILURE", "failure_reasons": "PANEL_LOST"})
+    meter.update({"status": "SUCCESS", "failure_reasons": ""})
+    meter.close()
+    last = out.getvalue().splitlines()[-1]
+    assert last.startswith("campaign: 2/2 runs, 1 succeeded (50.0 %)") and last.endswith("failed: PANEL_LOST 1")

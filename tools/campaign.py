@@ -61,6 +61,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
 from iauv.errors import CommandLineError
 
@@ -424,7 +426,8 @@ def summary_table(stats: Mapping[str, Any]) -> str:
 
 
 class _Progress:
-    """One status line on stderr: runs done, success so far, time left."""
+    """Campaign progress on stderr: in a terminal a ``rich`` progress bar (runs done, successes, failures
+    by final reason, time left), redrawn in place; otherwise one status line every 5 s and at the end."""
 
     def __init__(self, total: int, done: int, successes: int, stream: Any, enabled: bool) -> None:
         self.total, self.done, self.successes = total, done, successes
@@ -434,11 +437,29 @@ class _Progress:
         self.tty = bool(getattr(stream, "isatty", lambda: False)())
         self.t0 = time.perf_counter()
         self.last_line = 0.0
+        self.reasons: Counter[str] = Counter()
+        self._bar: Progress | None = None
+        if enabled and self.tty:
+            self._bar = Progress(TextColumn("campaign"), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn("{task.fields[outcomes]}"), TextColumn("left"),
+                                 TimeRemainingColumn(), console=Console(file=stream), transient=False)
+            self._task = self._bar.add_task("runs", total=total, completed=done, outcomes=self._outcomes())
+            self._bar.start()
+
+    def _outcomes(self) -> str:
+        failed = ", ".join(f"{reason} {n}" for reason, n in self.reasons.most_common())
+        return f"{self.successes} succeeded" + (f", failed: {failed}" if failed else "")
 
     def update(self, row: Mapping[str, Any]) -> None:
         self.done += 1
-        self.successes += row["status"] == "SUCCESS"
+        if row["status"] == "SUCCESS":
+            self.successes += 1
+        else:
+            self.reasons[(row.get("failure_reasons") or "").split(";")[-1] or row["status"]] += 1
         if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.update(self._task, completed=self.done, outcomes=self._outcomes())
             return
         now = time.perf_counter()
         new = self.done - self.start_done
@@ -446,19 +467,17 @@ class _Progress:
         rate = 100.0 * self.successes / self.done
         text = (f"campaign: {self.done}/{self.total} runs, {self.successes} succeeded ({rate:.1f} %), "
                 f"{_clock(left)} left")
-        if self.tty:
-            self.stream.write("\r" + text.ljust(78))
-            if self.done == self.total:
-                self.stream.write("\n")
-        elif now - self.last_line >= 5.0 or self.done == self.total:
+        if self.reasons:
+            text += "; failed: " + ", ".join(f"{reason} {n}" for reason, n in self.reasons.most_common())
+        if now - self.last_line >= 5.0 or self.done == self.total:
             self.stream.write(text + "\n")
             self.last_line = now
-        self.stream.flush()
+            self.stream.flush()
 
     def close(self) -> None:
-        if self.enabled and self.tty and self.done != self.total:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
 
 
 def _clock(seconds: float) -> str:
