@@ -84,24 +84,33 @@ function applyFrame(frame) {
       p.textContent = s;
       p.className = "pill st-" + s;
     }
-    row.classList.toggle("active", active.has(i));
-    const w = row.querySelector(".why");
+    const on = active.has(i);
+    if (row.classList.contains("active") !== on) row.classList.toggle("active", on);
+    const w = row.children[row.children.length - 2];
     const reason = why[i] && (s === "FAILURE" || s === "HALTED") ? why[i] : "";
     if (w.textContent !== reason) w.textContent = reason;
   });
-  const fl = $("failures");
-  fl.textContent = "";
-  (frame.failures || []).forEach((f) => {
-    const at = typeof f.t_s === "number" ? f.t_s.toFixed(1) + " s " : "";
-    fl.append(text("li", "", at + f.reason + " at " + f.node + ": " + f.message));
-  });
-  const body = $("blackboard").tBodies[0];
-  body.textContent = "";
-  Object.keys(frame.blackboard || {}).sort().forEach((k) => {
-    const tr = text("tr");
-    tr.append(text("td", "", k), text("td", "", valueText(frame.blackboard[k])));
-    body.append(tr);
-  });
+  const failuresKey = JSON.stringify(frame.failures || []);
+  if (failuresKey !== state.failuresKey) {        // redrawn only when they change
+    state.failuresKey = failuresKey;
+    const fl = $("failures");
+    fl.textContent = "";
+    (frame.failures || []).forEach((f) => {
+      const at = typeof f.t_s === "number" ? f.t_s.toFixed(1) + " s " : "";
+      fl.append(text("li", "", at + f.reason + " at " + f.node + ": " + f.message));
+    });
+  }
+  const boardKey = JSON.stringify(frame.blackboard || {});
+  if (boardKey !== state.boardKey) {
+    state.boardKey = boardKey;
+    const body = $("blackboard").tBodies[0];
+    body.textContent = "";
+    Object.keys(frame.blackboard || {}).sort().forEach((k) => {
+      const tr = text("tr");
+      tr.append(text("td", "", k), text("td", "", valueText(frame.blackboard[k])));
+      body.append(tr);
+    });
+  }
   drawView(frame.view || {});
 }
 

@@ -1,0 +1,137 @@
+"""Monitor benchmark: what watching a run in the monitor page costs.
+
+``monitor_overhead_ratio`` = wall time of a run of the bundled TRITON mission (``missions/triton.yaml``, the
+paper's two-phase intervention, about 150 nodes) on the stub vehicle (modelled perception, seed 1) with the live monitor attached (observer, run gate, server) and one page connected /
+wall time of the same run unwatched. Target: at most 1.10. The page is the monitor page in a real headless
+Chromium (the system's, driven by Playwright) when one is installed, so the browser's own work on the
+machine's cores counts too; without one, a client thread reading the event stream stands in for it (the
+server's side of the work is the same) and the docstring of the result says so on stderr.
+
+``monitor_idle_overhead_ratio``: the same with the monitor attached and no page connected (the observer
+then returns at once; target: 1.00 within the measurement's noise).
+
+Runs alternate, five of each after one of each to warm up, and the fastest of each kind is kept; the
+clock starts once the page has drawn the tree and its first frame.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import threading
+import time
+import urllib.request
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from iauv.executive.loader import load_mission
+from iauv.executive.runner import MissionRunner
+from iauv.tools.monitor.live import LiveMonitor, RunControl
+from iauv.tools.monitor.server import MonitorServer
+from iauv.vehicles.stub.vehicle import make_stub_vehicle
+
+ROOT = Path(__file__).resolve().parent.parent
+MISSION = ROOT / "missions" / "triton.yaml"
+SEED = 1
+REPEATS = 5
+
+
+def _runner(mission):
+    vehicle = make_stub_vehicle(SEED)
+    return MissionRunner(mission, vehicle, np.random.default_rng([SEED, 1]), seed=SEED), vehicle
+
+
+def _plain_s(mission) -> float:
+    runner, _ = _runner(mission)
+    start = time.perf_counter()
+    runner.run()
+    return time.perf_counter() - start
+
+
+@contextmanager
+def _page():
+    """A function that connects a page to a monitor URL (Chromium if installed, else a stream reader)."""
+    chromium = shutil.which("chromium")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        sync_playwright = None
+    if chromium is None or sync_playwright is None:
+        print("monitor_overhead_ratio: no Chromium/playwright; an event-stream reader stands in for the page",
+              file=sys.stderr)
+
+        def connect(url: str):
+            def read() -> None:
+                with urllib.request.urlopen(url + "events", timeout=120) as stream:
+                    for _ in stream:
+                        pass
+            thread = threading.Thread(target=read, daemon=True)
+            thread.start()
+            return thread.join
+        yield connect
+        return
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, headless=True,
+                                    args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
+
+        def connect(url: str):
+            page = browser.new_page(viewport={"width": 1280, "height": 900})
+            page.goto(url)
+            page.wait_for_selector("body[data-ready=true]")
+            page.wait_for_timeout(500)          # the first frame drawn: the clock times the run only
+            return page.close
+        try:
+            yield connect
+        finally:
+            browser.close()
+
+
+def _watched_s(mission, connect=None) -> float:
+    runner, vehicle = _runner(mission)
+    control = RunControl()
+    live = LiveMonitor(runner, vehicle, control)
+    runner.add_observer(live)
+    runner.set_gate(control)
+    server = MonitorServer(live, port=0)
+    done = None
+    try:
+        if connect is not None:
+            done = connect(server.url)
+            while not live.hub.clients:
+                time.sleep(0.01)
+        start = time.perf_counter()
+        result = runner.run()
+        elapsed = time.perf_counter() - start
+        live.finish(result)
+    finally:
+        server.close()
+        if done is not None:
+            done()
+    return elapsed
+
+
+def monitor_overhead_ratio() -> float:
+    mission = load_mission(MISSION)
+    with _page() as connect:
+        _plain_s(mission), _watched_s(mission, connect)
+        plain, watched = [], []
+        for _ in range(REPEATS):
+            plain.append(_plain_s(mission))
+            watched.append(_watched_s(mission, connect))
+    return min(watched) / min(plain)
+
+
+def monitor_idle_overhead_ratio() -> float:
+    mission = load_mission(MISSION)
+    _plain_s(mission), _watched_s(mission)
+    plain, watched = [], []
+    for _ in range(REPEATS):
+        plain.append(_plain_s(mission))
+        watched.append(_watched_s(mission))
+    return min(watched) / min(plain)
+
+
+METRICS = {"monitor_overhead_ratio": monitor_overhead_ratio,
+           "monitor_idle_overhead_ratio": monitor_idle_overhead_ratio}
