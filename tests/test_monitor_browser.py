@@ -43,6 +43,8 @@ def test_the_live_page_of_a_dock_run_shows_every_node_its_changing_statuses_and_
         assert page.get_attribute(".node[data-index='0']", "data-status") == "RUNNING"
         held_t = _t(page)
 
+        assert page.input_value("#pace") == "1"                 # real time unless asked otherwise
+        page.select_option("#pace", "max")
         page.click("#resume")
         page.wait_for_function(f"parseFloat(document.getElementById('t').textContent) > {held_t + 3}")
         page.click("#pause")

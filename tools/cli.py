@@ -3,7 +3,7 @@
 ::
 
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
-             [--timeout-s S] [--quiet] [--log PATH] [--monitor [PORT] [--paused]]
+             [--timeout-s S] [--quiet] [--log PATH] [--monitor [PORT] [--paused] [--speed X]]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
     iauv monitor LOG [--port N] [--host H]
     iauv check MISSION...
@@ -201,7 +201,8 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     vehicle = factory(args.seed, args.scenario, perception=args.perception)
     # The run's generator is derived from the seed but independent of the vehicle's own streams.
     rng = np.random.default_rng([args.seed, 1])
-    watch = monitor.RunWatch(vehicle, monitor_port=args.monitor, paused=args.paused, quiet=args.quiet)
+    watch = monitor.RunWatch(vehicle, monitor_port=args.monitor, paused=args.paused, speed=args.speed,
+                             quiet=args.quiet)
     progress = None if args.quiet or watch.draws_tree else (lambda line: print(line, file=sys.stderr,
                                                                                   flush=True))
     log = getattr(args, "log", None)

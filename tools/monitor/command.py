@@ -3,7 +3,7 @@ log in the page (``iauv monitor LOG``) and drawing a tree at one time of a log (
 
 ::
 
-    iauv run MISSION --monitor [PORT] [--paused]     # PORT 0 or none: a free port
+    iauv run MISSION --monitor [PORT] [--paused] [--speed X]   # PORT 0 or none: a free port
     iauv monitor LOG [--port N] [--host H]
     iauv show MISSION --log LOG --at T [--format ascii|unicode]
 """
@@ -40,12 +40,26 @@ def port(text: str) -> int:
     return value
 
 
+def speed(text: str) -> float:
+    """A pace for a watched run: mission seconds per wall-clock second, >= 0 (0: as fast as it can)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid speed '{text}': expected a number >= 0") from None
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"invalid speed '{text}': expected a number >= 0")
+    return value
+
+
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """``iauv run``'s monitor options."""
     parser.add_argument("--monitor", nargs="?", type=port, const=0, default=None, metavar="PORT",
                         help="serve a live monitor page on 127.0.0.1:PORT (no PORT: a free one)")
     parser.add_argument("--paused", action="store_true",
                         help="with --monitor: hold the run before its first tick until the page resumes it")
+    parser.add_argument("--speed", type=speed, default=None, metavar="X",
+                        help="with --monitor: mission seconds per wall-clock second (default 1; 0: as fast "
+                             "as it can; the page can change it)")
 
 
 class RunWatch:
@@ -53,9 +67,13 @@ class RunWatch:
     (stderr a terminal, not ``--quiet``). ``draws_tree`` tells the caller to leave out progress lines."""
 
     def __init__(self, vehicle: Any, *, monitor_port: int | None = None, paused: bool = False,
-                 quiet: bool = False, stream: TextIO | None = None, host: str = "127.0.0.1") -> None:
+                 speed: float | None = None, quiet: bool = False, stream: TextIO | None = None,
+                 host: str = "127.0.0.1") -> None:
         if paused and monitor_port is None:
             raise CommandLineError("--paused: only with --monitor (the page resumes the run)")
+        if speed is not None and monitor_port is None:
+            raise CommandLineError("--speed: only with --monitor")
+        self.speed = 1.0 if speed is None else (speed or None)
         self.vehicle = vehicle
         self.monitor_port = monitor_port
         self.paused = paused
@@ -70,7 +88,7 @@ class RunWatch:
             runner.add_observer(tree)
         server = live = None
         if self.monitor_port is not None:
-            control = RunControl(paused=self.paused)
+            control = RunControl(paused=self.paused, speed=self.speed)
             live = LiveMonitor(runner, self.vehicle, control)
             runner.add_observer(live)
             runner.set_gate(control)

@@ -21,7 +21,9 @@ connects between frames is sent a frame built at once from the tree.
 
 :class:`RunControl` is the runner's gate (``MissionRunner.set_gate``): while paused it holds the runner at
 the start of its next cycle, before the events are read, so simulated time stops; ``step`` lets exactly one
-cycle (one tick and its ``advance``) through. It never holds a run that has no page asking it to.
+cycle (one tick and its ``advance``) through; ``speed`` paces the run to that many mission seconds per
+second of wall time (``iauv run --monitor`` starts at 1, real time, so a person can follow it; the page
+offers faster and "as fast as it can"). Unpaced and unpaused it costs one attribute test per cycle.
 """
 
 from __future__ import annotations
@@ -43,17 +45,22 @@ _ENDED = (Status.SUCCESS, Status.FAILURE)
 
 
 class RunControl:
-    """Pause, resume and step a running mission from another thread (the monitor's page)."""
+    """Pause, resume, step and pace a running mission from another thread (the monitor's page).
 
-    def __init__(self, *, paused: bool = False) -> None:
+    ``speed``: mission seconds per second of wall time the run may go at (None: as fast as it can).
+    """
+
+    def __init__(self, *, paused: bool = False, speed: float | None = None) -> None:
         self._cond = threading.Condition()
         self.paused = paused
+        self.speed = speed
         self._steps = 0
         self._held_at_s: float | None = None     # the mission time at which the runner is held, if it is
         self._closed = False
+        self._origin: tuple[float, float] | None = None   # (wall s, mission s) the pacing counts from
 
     def __call__(self, t_s: float) -> bool:
-        if not self.paused:                       # the path of every tick of an unpaused run
+        if not self.paused and self.speed is None:     # the path of every tick of an unwatched run
             return False
         held = False
         with self._cond:
@@ -66,7 +73,25 @@ class RunControl:
                 self._steps -= 1
             self._held_at_s = None
             self._cond.notify_all()
+            if held or self.paused:
+                self._origin = None
+            while self.speed is not None and not self.paused and not self._closed:
+                if self._origin is None:
+                    self._origin = (time.perf_counter(), t_s)
+                wall0, t0 = self._origin
+                wait_s = wall0 + (t_s - t0) / self.speed - time.perf_counter()
+                if wait_s <= 0:
+                    break
+                self._cond.wait(wait_s)      # woken early by a pause, a new speed or the end
         return held
+
+    def set_speed(self, speed: float | None) -> None:
+        if speed is not None and not speed > 0:
+            raise ValueError(f"invalid speed {speed!r}: expected mission seconds per second > 0")
+        with self._cond:
+            self.speed = speed
+            self._origin = None
+            self._cond.notify_all()
 
     @property
     def held_at_s(self) -> float | None:
@@ -143,24 +168,26 @@ class LiveMonitor:
             return latest
         return self._frame(self._last_info)
 
-    def control_action(self, action: str) -> dict[str, Any]:
+    def control_action(self, action: str, value: Any = None) -> dict[str, Any]:
         control = self.control
         if control is None:
             raise ValueError("this run has no controls (not a simulated run)")
         if self.ended is not None:
             return {"paused": False, "t_s": None, "ended": self.ended}
-        if action == "pause":
+        t_s = None
+        if action == "speed":
+            control.set_speed(None if value is None else float(value))
+        elif action == "pause":
             t_s = control.pause()
         elif action == "step":
             t_s = control.step()
         elif action == "resume":
             control.resume()
-            t_s = None
         else:
-            raise ValueError(f"unknown action '{action}'; expected pause, resume or step")
+            raise ValueError(f"unknown action '{action}'; expected pause, resume, step or speed")
         if t_s is not None:
             self.hub.publish(self._frame(self._last_info, paused=True))
-        return {"paused": control.paused, "t_s": t_s, "ended": self.ended}
+        return {"paused": control.paused, "t_s": t_s, "speed": control.speed, "ended": self.ended}
 
     # -- the observer ---------------------------------------------------------------------------------
     def __call__(self, info: Any) -> None:
@@ -202,7 +229,7 @@ class LiveMonitor:
                 "status": status, "active": active[::-1],
                 "failures": place_failures(failures, self.names, status),
                 "blackboard": self._blackboard(), "view": self._view(), "paused": paused,
-                "ended": self.ended}
+                "speed": self.control.speed if self.control is not None else None, "ended": self.ended}
 
     def _blackboard(self) -> dict[str, Any]:
         prefix = self._prefix

@@ -122,7 +122,7 @@ class Playback:
             raise ValueError(f"invalid time '{text}': expected seconds") from None
         return self.at(t_s)
 
-    def control_action(self, action: str) -> dict[str, Any]:
+    def control_action(self, action: str, value: Any = None) -> dict[str, Any]:
         raise ValueError("a replayed run has no run controls; use the time slider")
 
 

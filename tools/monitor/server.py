@@ -14,7 +14,8 @@
 ``GET /api/tree``            the tree: mode, mission, nodes with their labels (pre-order)
 ``GET /api/state[?t=T]``     the current frame (live), or the frame at mission time T (replay)
 ``GET /events``              live frames as Server-Sent Events (``data: FRAME``; ``event: end`` last)
-``POST /api/control``        ``{"action": "pause" | "resume" | "step"}`` on a live simulated run
+``POST /api/control``        ``{"action": "pause" | "resume" | "step"}`` or ``{"action": "speed", "value":
+                             S | null}`` on a live simulated run
 ==========================  ==========================================================================
 
 The standard library's ``ThreadingHTTPServer`` is enough here: one page or a few, on the loopback
@@ -82,8 +83,10 @@ class _Handler(BaseHTTPRequestHandler):
         try:
             length = min(int(self.headers.get("Content-Length") or 0), 4096)
             body = json.loads(self.rfile.read(length) or b"{}")
-            action = body.get("action") if isinstance(body, dict) else None
-            self._json(HTTPStatus.OK, self.server.source.control_action(str(action)))
+            if not isinstance(body, dict):
+                raise ValueError("expected a JSON object")
+            answer = self.server.source.control_action(str(body.get("action")), body.get("value"))
+            self._json(HTTPStatus.OK, answer)
         except (ValueError, TypeError) as exc:
             self._json(HTTPStatus.BAD_REQUEST, {"error": str(exc)})
 

@@ -68,8 +68,12 @@ function applyFrame(frame) {
   pill.dataset.status = rootStatus;
   document.body.dataset.ended = frame.ended || "";
   document.body.dataset.paused = frame.paused ? "true" : "false";
-  if (state.tree.mode === "live" && !frame.ended)
+  if (state.tree.mode === "live" && !frame.ended) {
     $("link").textContent = frame.paused ? "paused" : "connected";
+    const pace = frame.speed === null || frame.speed === undefined ? "max" : String(frame.speed);
+    if (document.activeElement !== $("pace") && [...$("pace").options].some((o) => o.value === pace))
+      $("pace").value = pace;
+  }
   const active = new Set(frame.active || []);
   const why = {};
   (frame.failures || []).forEach((f) => {
@@ -183,9 +187,9 @@ function drawView(view) {
 }
 
 // -- live -------------------------------------------------------------------------------------------
-async function control(action) {
+async function control(action, value) {
   const r = await fetch("/api/control", { method: "POST", headers: { "Content-Type": "application/json" },
-                                          body: JSON.stringify({ action }) });
+                                          body: JSON.stringify({ action, value }) });
   return r.json();
 }
 
@@ -195,6 +199,10 @@ function startLive() {
     $("pause").addEventListener("click", () => control("pause"));
     $("resume").addEventListener("click", () => control("resume"));
     $("step").addEventListener("click", () => control("step"));
+    $("pace").addEventListener("change", () => {
+      const v = $("pace").value;
+      control("speed", v === "max" ? null : parseFloat(v));
+    });
   }
   fetch("/api/state").then((r) => r.json()).then(applyFrame);
   const source = new EventSource("/events");
