@@ -1,11 +1,12 @@
 """Monitor benchmark: what watching a run in the monitor page costs.
 
-``monitor_overhead_ratio`` = wall time of a run of the bundled TRITON mission (``missions/triton.yaml``, the
-paper's two-phase intervention, about 150 nodes) on the stub vehicle (modelled perception, seed 1) with the live monitor attached (observer, run gate, server) and one page connected /
-wall time of the same run unwatched. Target: at most 1.10. The page is the monitor page in a real headless
+``monitor_overhead_ratio`` = wall time of a run of the bundled TRITON mission (``missions/triton.yaml``,
+the paper's two-phase intervention) on the stub vehicle (modelled perception, seed 1, unpaced) with the
+live monitor attached (observer, run gate, server) and one page connected / wall time of the same run
+unwatched. Target: at most 1.10. The page is the monitor page in a real headless
 Chromium (the system's, driven by Playwright) when one is installed, so the browser's own work on the
 machine's cores counts too; without one, a client thread reading the event stream stands in for it (the
-server's side of the work is the same) and the docstring of the result says so on stderr.
+server's side of the work is the same), and a line on stderr says so.
 
 ``monitor_idle_overhead_ratio``: the same with the monitor attached and no page connected (the observer
 then returns at once; target: 1.00 within the measurement's noise).

@@ -12,7 +12,7 @@ The text drawings (:func:`text_tree`) can carry a status per node (``iauv show M
 
 The SVG is laid out here (no Graphviz needed) as an outline: one row per node in pre-order, each child
 indented under its parent and joined to it by an elbow, so the drawing of any tree is as wide as its
-deepest label (the bundled TRITON mission, about 150 nodes, is about 900 px wide) and reads top-down
+deepest label (the bundled TRITON mission, 67 nodes, is about 1,100 px wide) and reads top-down
 like the mission file.
 """
 

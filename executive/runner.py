@@ -12,10 +12,10 @@ Each cycle, at mission time t: read the vehicle events of the tick (``context.ev
 watchdogs (navigation older than ``nav_max_age_s``, depth beyond ``max_depth_m``, FAULT events) — any of
 them aborts with a reason; stop at the mission timeout (reason ``MISSION_TIMEOUT``); tick the tree once;
 tick the cleanup branches handed over by halted ``try`` nodes; track the phases; call the observers; then,
-with the simulated clock, ``vehicle.advance(1 / tick_rate_hz)``. A *gate* set with :meth:`MissionRunner.set_gate`
-is called at the start of every cycle, before anything else: it may hold the run there (a monitor's pause
-and single step); mission time does not move while it holds. With the wall clock the runner paces the
-ticks in real time instead (and still advances a vehicle that has ``advance``).
+with the simulated clock, ``vehicle.advance(1 / tick_rate_hz)``. With the wall clock the runner paces the
+ticks in real time instead (and still advances a vehicle that has ``advance``). A *gate* set with
+:meth:`MissionRunner.set_gate` is called at the start of every cycle, before anything else: it may hold
+the run there (a monitor's pause, single step and pace); mission time does not move while it holds.
 
 At the end, whatever happened (an exception too): a still-running tree is halted; pending cleanups are
 finished for at most ``cleanup_timeout_s`` (not after a watchdog abort: the vehicle is stopped at once);

@@ -1,5 +1,5 @@
-"""Shared by the monitor's tests: the node statuses ``iauv replay --timeline`` prints up to a time, a
-headless Chromium driven by Playwright, and an ``iauv`` command run as a child process."""
+"""Shared by the monitor's tests: the node statuses ``iauv replay --timeline`` prints up to a time, where
+the system's Chromium is, and an ``iauv`` command run as a child process."""
 
 from __future__ import annotations
 
@@ -41,29 +41,6 @@ def chromium_path() -> str | None:
         if found:
             return found
     return None
-
-
-@pytest.fixture(scope="module")
-def browser():
-    """A headless Chromium from the system's packages (browser downloads are not used). Skipped where it
-    is missing, except in CI (``CI=true``), where .ci/run installs it and a missing browser fails."""
-    executable = chromium_path()
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        sync_playwright = None
-    if executable is None or sync_playwright is None:
-        message = "Chromium (apt-get install chromium) and playwright (pip) are needed"
-        if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
-            pytest.fail(message + "; .ci/run installs them")
-        pytest.skip(message)
-    with sync_playwright() as p:
-        chrome = p.chromium.launch(executable_path=executable, headless=True,
-                                   args=["--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"])
-        try:
-            yield chrome
-        finally:
-            chrome.close()
 
 
 class Child:

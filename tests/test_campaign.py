@@ -209,4 +209,5 @@ def test_the_progress_off_a_terminal_is_status_lines_with_the_failures():
     meter.update({"status": "SUCCESS", "failure_reasons": ""})
     meter.close()
     last = out.getvalue().splitlines()[-1]
-    assert last.startswith("campaign: 2/2 runs, 1 succeeded (50.0 %)") and last.endswith("failed: PANEL_LOST 1")
+    assert last.startswith("campaign: 2/2 runs, 1 succeeded (50.0 %)")
+    assert last.endswith("failed: PANEL_LOST 1")

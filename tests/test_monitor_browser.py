@@ -7,11 +7,11 @@ import json
 import urllib.request
 
 import pytest
+from monitor_support import DOCK, LOG, Child, figures_dir, timeline_statuses
 
 from iauv.executive.display import build_for_display, preorder
 from iauv.executive.loader import load_mission
 from iauv.tools.recorder import read_log
-from monitor_support import DOCK, LOG, Child, browser, figures_dir, timeline_statuses  # noqa: F401
 
 STATUS_JS = "() => [...document.querySelectorAll('.node')].map(n => [n.title, n.dataset.status])"
 
@@ -62,7 +62,8 @@ def test_the_live_page_of_a_dock_run_shows_every_node_its_changing_statuses_and_
         assert child.wait() == 0
         final = dict(page.evaluate(STATUS_JS))
         # the statuses changed as the mission went on: mapped, then approaching, then docked
-        assert middle["Docking mission"] == "RUNNING" and middle["Docking mission/Find the panel"] == "SUCCESS"
+        assert middle["Docking mission"] == "RUNNING"
+        assert middle["Docking mission/Find the panel"] == "SUCCESS"
         assert middle["Docking mission/Docking attempts/sequence/push"] == "INVALID"
         assert sum(status == "RUNNING" for status in middle.values()) >= 3
         assert final["Docking mission"] == "SUCCESS" == page.inner_text("#root-status")
@@ -85,8 +86,8 @@ def test_the_replay_page_scrubbed_to_three_times_shows_the_timelines_statuses(br
         assert [title for title, _ in page.evaluate(STATUS_JS)] == paths
         for t_s in times:
             expected = timeline_statuses(LOG, capsys, t_s)
-            page.eval_on_selector("#slider", "(s, t) => { s.value = t; s.dispatchEvent(new Event('input')); }",
-                                  t_s)
+            move = "(s, t) => { s.value = t; s.dispatchEvent(new Event('input')); }"   # the user's drag
+            page.eval_on_selector("#slider", move, t_s)
             page.wait_for_function(f"document.body.dataset.shownT === '{t_s}'")
             shown = dict(page.evaluate(STATUS_JS))
             assert shown == {path: expected.get(path, "INVALID") for path in paths}, t_s

@@ -111,5 +111,6 @@ class LiveTree:
         self._live.stop()
         last = result.report.last_failure if getattr(result, "report", None) is not None else None
         if status != "SUCCESS" and last is not None:
-            self.console.print(f"mission {self.runner.mission.name}: {status} ({last.reason}: {last.message})",
-                               highlight=False, markup=False)
+            name = self.runner.mission.name
+            self.console.print(f"mission {name}: {status} ({last.reason}: {last.message})", highlight=False,
+                               markup=False)
