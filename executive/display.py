@@ -248,7 +248,7 @@ def to_svg(built: BuiltTree, title: str) -> str:
             if entry["condition"] else "") if part)
         third = " ".join(f"{k}={_value_text(v)}" for k, v in entry["params"].items())
         text = [line for line in (first, second, third) if line]
-        width = max(len(line) for line in text) * CHAR_W + 2 * PAD
+        width = max(len(first) * CHAR_W * 1.15, *(len(line) * CHAR_W for line in text)) + 2 * PAD  # bold
         height = len(text) * LINE_H + PAD
         x = PAD + entry["depth"] * INDENT
         rows.append((entry, node, text, x, y, width, height))

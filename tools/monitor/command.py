@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -169,6 +170,10 @@ def show(args: argparse.Namespace, out: TextIO | None = None) -> int:
         raise CommandLineError(f"--log: the log's tree is not the tree of {args.mission}")
     frame = Playback(log).at(args.at)
     lines = text_tree(built, args.format, frame["status"], entries)
+    reasons = {f["index"]: f"!! {f['reason']}: {f['message']}" for f in frame["failures"]
+               if f["index"] is not None and frame["status"][f["index"]] == "FAILURE"}
+    lines = [replace(line, text=f"{line.text}  {reasons[line.index]}") if line.index in reasons else line
+             for line in lines]
     console = Console(file=out, highlight=False, soft_wrap=True)
     console.print(f"t = {args.at:g} s, phase {frame['phase'] or '-'}", markup=False)
     console.print(status_lines(lines))

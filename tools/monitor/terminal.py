@@ -31,9 +31,10 @@ STYLES = {"INVALID": "dim", "RUNNING": "bold yellow", "SUCCESS": "green", "FAILU
           "HALTED": "magenta"}
 
 
-def coloured(line: TreeLine, hidden: int = 0) -> Text:
-    """One drawing line with its status in colour (``[STATUS]`` kept, so it reads without colour too)."""
-    out = Text(line.prefix, style="dim")
+def coloured(line: TreeLine, hidden: int = 0, *, crop: bool = False) -> Text:
+    """One drawing line with its status in colour (``[STATUS]`` kept, so it reads without colour too);
+    ``crop``: one screen line, cut with an ellipsis (the live display)."""
+    out = Text(line.prefix, style="dim", no_wrap=True, overflow="ellipsis" if crop else "ignore")
     style = STYLES.get(line.status or "", "")
     out.append(line.text, style="" if line.status in (None, "INVALID") else style)
     if hidden:
@@ -90,7 +91,7 @@ class LiveTree:
                 continue
             shown.add(line.index)
             hidden = self.size[line.index] - 1 if not self._open(line.index, statuses) else 0
-            out.append(coloured(line, hidden))
+            out.append(coloured(line, hidden, crop=True))
         t_s = info.t_s if info is not None else 0.0
         head = Text(f"[{t_s:7.1f} s] mission {self.runner.mission.name}  tick {self.runner.ticks}  "
                     f"phase {(info.phase if info is not None else None) or '-'}", style="bold")
