@@ -170,3 +170,40 @@ def test_bad_monitor_options_exit_2_with_one_line(capsys, argv, message):
     assert cli.main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+def _read_stream(url: str, frames: list) -> None:
+    with urllib.request.urlopen(url + "events", timeout=120) as stream:
+        for raw in stream:
+            line = raw.decode()
+            if line.startswith("event: end"):
+                return
+            if line.startswith("data: "):
+                frames.append(json.loads(line[6:]))
+
+
+def test_a_recorded_run_watched_by_a_page_replays_identically(tmp_path):
+    from iauv.tools.recorder import RecordedRun
+    from iauv.tools.replay import replay
+
+    vehicle = make_stub_vehicle(SEED)
+    run = RecordedRun(load_mission(DOCK), vehicle, np.random.default_rng([SEED, 1]), seed=SEED,
+                      log_path=tmp_path / "watched.mcap", keep=False)
+    control = RunControl(paused=True)
+    live = LiveMonitor(run.runner, vehicle, control)
+    run.runner.add_observer(live)
+    run.runner.set_gate(control)
+    frames: list = []
+    with MonitorServer(live, port=0) as server:
+        reader = threading.Thread(target=_read_stream, args=(server.url, frames))
+        reader.start()
+        while not live.hub.clients:
+            threading.Event().wait(0.01)
+        control.resume()
+        result = run.run()
+        live.finish(result)
+        reader.join(timeout=60)
+    assert result.status == "SUCCESS" and frames[-1]["ended"] == "SUCCESS"
+    assert replay(tmp_path / "watched.mcap").identical
+    plain, _ = _runner()
+    assert _without_wall_time(result.summary) == _without_wall_time(plain.run().summary)

@@ -4,7 +4,7 @@ resumes and single-steps the run.
 ::
 
     control = RunControl(paused=False)
-    live = LiveMonitor(runner, vehicle, control)      # vehicle: the device itself (its truth for the view)
+    live = LiveMonitor(runner, vehicle, control)      # vehicle: the device itself, not a recording proxy
     runner.add_observer(live)
     runner.set_gate(control)
     with MonitorServer(live, port=0) as server:       # iauv.tools.monitor.server
@@ -221,10 +221,12 @@ class LiveMonitor:
         report = self.runner.report
         failures = [{"node": f.node, "reason": f.reason, "message": f.message, "t_s": f.t_s}
                     for f in report.failures]
-        try:
-            t_s = float(self.runner.context.now_s())
-        except Exception:  # a clock that can no longer be read (the run is over)
-            t_s = info.t_s if info is not None else None
+        t_s = info.t_s if info is not None else None
+        if self.vehicle is not None:      # the device's own clock: a recording proxy would log the read
+            try:
+                t_s = float(self.vehicle.clock.now_s())
+            except Exception:  # noqa: BLE001 - a clock that can no longer be read (the run is over)
+                pass
         return {"t_s": t_s, "tick": self.runner.ticks, "phase": info.phase if info is not None else None,
                 "status": status, "active": active[::-1],
                 "failures": place_failures(failures, self.names, status),
