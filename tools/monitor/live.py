@@ -139,7 +139,7 @@ class LiveMonitor:
     mode = "live"
 
     def __init__(self, runner: Any, vehicle: Any = None, control: RunControl | None = None, *,
-                 frame_rate_hz: float = 10.0) -> None:
+                 frame_rate_hz: float = 5.0) -> None:
         self.runner = runner
         self.vehicle = vehicle
         self.control = control

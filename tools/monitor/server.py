@@ -19,7 +19,7 @@
 ==========================  ==========================================================================
 
 The standard library's ``ThreadingHTTPServer`` is enough here: one page or a few, on the loopback
-interface, a frame at most ten times a second; it adds no dependency. The server runs in a thread of its
+interface, a frame at most five times a second; it adds no dependency. The server runs in a thread of its
 own and every connection in a daemon thread; :meth:`MonitorServer.close` ends the event streams (after
 their last frame), stops the server and joins its thread. It binds to 127.0.0.1 unless given another
 host, and serves only the files of its own ``static`` folder.
