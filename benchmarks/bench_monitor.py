@@ -11,12 +11,18 @@ server's side of the work is the same), and a line on stderr says so.
 ``monitor_idle_overhead_ratio``: the same with the monitor attached and no page connected (the observer
 then returns at once; target: 1.00 within the measurement's noise).
 
+``monitor_cpu_overhead_ratio``: the CPU time the watched run costs (this process, all its threads, plus
+the browser's processes during the run) / the CPU time of the unwatched run. Unlike wall time it does not
+depend on how busy the rest of the machine is, so it shows the work the monitor adds where wall-time
+ratios on a loaded machine are mostly noise.
+
 Runs alternate, five of each after one of each to warm up, and the fastest of each kind is kept; the
 clock starts once the page has drawn the tree and its first frame.
 """
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 import threading
@@ -44,11 +50,49 @@ def _runner(mission):
     return MissionRunner(mission, vehicle, np.random.default_rng([SEED, 1]), seed=SEED), vehicle
 
 
-def _plain_s(mission) -> float:
+def _children_cpu_s() -> dict[int, float]:
+    """CPU time (s) so far of each of this process's descendants (the browser and its driver), from /proc."""
+    parents: dict[int, int] = {}
+    cpu: dict[int, float] = {}
+    tick = os.sysconf("SC_CLK_TCK")
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat", encoding="ascii", errors="replace") as fh:
+                fields = fh.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(entry)] = int(fields[1])
+        cpu[int(entry)] = (int(fields[11]) + int(fields[12])) / tick
+    mine, out = {os.getpid()}, {}
+    grew = True
+    while grew:
+        grew = False
+        for pid, parent in parents.items():
+            if parent in mine and pid not in mine:
+                mine.add(pid)
+                out[pid] = cpu[pid]
+                grew = True
+    return out
+
+
+def _children_spent_s(before: dict[int, float]) -> float:
+    """CPU time the descendants spent since ``before`` (a process that has ended since is left out)."""
+    if not os.path.isdir("/proc"):
+        return 0.0
+    return sum(max(0.0, t - before.get(pid, 0.0)) for pid, t in _children_cpu_s().items())
+
+
+def _plain(mission) -> tuple[float, float]:
     runner, _ = _runner(mission)
-    start = time.perf_counter()
+    cpu0, start = time.process_time(), time.perf_counter()
     runner.run()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu0
+
+
+def _plain_s(mission) -> float:
+    return _plain(mission)[0]
 
 
 @contextmanager
@@ -89,7 +133,7 @@ def _page():
             browser.close()
 
 
-def _watched_s(mission, connect=None) -> float:
+def _watched(mission, connect=None) -> tuple[float, float]:
     runner, vehicle = _runner(mission)
     control = RunControl()
     live = LiveMonitor(runner, vehicle, control)
@@ -102,15 +146,21 @@ def _watched_s(mission, connect=None) -> float:
             done = connect(server.url)
             while not live.hub.clients:
                 time.sleep(0.01)
-        start = time.perf_counter()
+        children = _children_cpu_s() if os.path.isdir("/proc") else {}
+        cpu0, start = time.process_time(), time.perf_counter()
         result = runner.run()
         elapsed = time.perf_counter() - start
+        cpu = time.process_time() - cpu0 + _children_spent_s(children)
         live.finish(result)
     finally:
         server.close()
         if done is not None:
             done()
-    return elapsed
+    return elapsed, cpu
+
+
+def _watched_s(mission, connect=None) -> float:
+    return _watched(mission, connect)[0]
 
 
 def monitor_overhead_ratio() -> float:
@@ -134,5 +184,17 @@ def monitor_idle_overhead_ratio() -> float:
     return min(watched) / min(plain)
 
 
+def monitor_cpu_overhead_ratio() -> float:
+    mission = load_mission(MISSION)
+    with _page() as connect:
+        _plain(mission), _watched(mission, connect)
+        plain, watched = [], []
+        for _ in range(REPEATS):
+            plain.append(_plain(mission)[1])
+            watched.append(_watched(mission, connect)[1])
+    return min(watched) / min(plain)
+
+
 METRICS = {"monitor_overhead_ratio": monitor_overhead_ratio,
+           "monitor_cpu_overhead_ratio": monitor_cpu_overhead_ratio,
            "monitor_idle_overhead_ratio": monitor_idle_overhead_ratio}
