@@ -22,6 +22,10 @@ the simulated clock) and whose ``truth()`` goes into the summary's ``world`` whe
 True (the default; for reports only, no decision uses it). The stub's simulated vehicle is both, so it is
 passed twice; a real vehicle has no simulation and runs on the wall clock.
 
+A *gate* set with :meth:`MissionRunner.set_gate` is called at the start of every cycle, before anything
+else: it may hold the run there (a monitor's pause, single step and pace); mission time does not move
+while it holds.
+
 At the end, whatever happened (an exception too): a still-running tree is halted; pending cleanups are
 finished for at most ``cleanup_timeout_s`` (not after a watchdog abort: the vehicle is stopped at once);
 ``vehicle.safe_stop()``; and on failure or timeout with ``on_failure="surface"``, ``vehicle.surface()``.
@@ -187,6 +191,7 @@ class MissionRunner:
         self.context = MissionContext(vehicle=vehicle, rng=rng, report=self.report)
         self.tree: BuiltTree = build_tree(mission, self.context, substitutions)
         self.observers: list[Callable[[TickInfo], None]] = []
+        self.gate: Callable[[float], bool] | None = None
         self.ticks = 0
         self._ran = False
         self._phase_lines = 0
@@ -198,6 +203,11 @@ class MissionRunner:
     def add_observer(self, observer: Callable[[TickInfo], None]) -> None:
         """Call ``observer(TickInfo)`` after every tick (recorders, live displays, tests)."""
         self.observers.append(observer)
+
+    def set_gate(self, gate: Callable[[float], bool] | None) -> None:
+        """Call ``gate(t_s)`` at the start of every cycle; it returns once the run may go on, True if it
+        held the run (then a wall-clock run restarts its pacing from now)."""
+        self.gate = gate
 
     # -- the loop -----------------------------------------------------------------------------------
     def run(self) -> RunResult:
@@ -218,6 +228,8 @@ class MissionRunner:
         try:
             while True:
                 now_s = self.context.now_s()
+                if self.gate is not None and self.gate(now_s):
+                    next_wall = time.perf_counter()
                 self.context.events = list(self.vehicle.events())
                 reason = self._watchdogs(now_s)
                 if reason is not None:

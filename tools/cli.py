@@ -5,10 +5,11 @@
     iauv --version
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
              [--timeout-s S] [--quiet] [--log PATH] [--images-hz HZ]
-             [--live [PORT]] [--live-host HOST] [--rate R]
+             [--live [PORT]] [--live-host HOST] [--rate R] [--monitor [PORT] [--paused] [--speed X]]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
+    iauv monitor LOG [--port N] [--host H]
     iauv check MISSION...
-    iauv show MISSION [--format ascii|unicode|dot|svg]
+    iauv show MISSION [--format ascii|unicode|dot|svg] [--log LOG --at T]
     iauv behaviours [--json]
     iauv schema
     iauv campaign MISSION --runs N --out DIR ...    (tools/campaign.py)
@@ -39,13 +40,14 @@ from argcomplete.completers import FilesCompleter
 from iauv import missions
 from iauv.errors import CommandLineError, InputError
 from iauv.executive import registry
-from iauv.executive.display import FORMATS, render
-from iauv.executive.loader import check_file, load_mission
+from iauv.executive.display import FORMATS
+from iauv.executive.loader import check_file
 from iauv.executive.schema import mission_json_schema
 from iauv.tools import campaign, live, plots
 from iauv.tools.arguments import Parser, positive_seconds, seed
 from iauv.tools.assembly import RunSpec, VehicleFactory, assemble
 from iauv.tools.console import run_header, run_output, scenario_entry
+from iauv.tools.monitor import command as monitor
 from iauv.tools.replay import add_arguments as add_replay_arguments
 from iauv.tools.replay import run_command as replay_command
 
@@ -88,7 +90,9 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--log", metavar="PATH",
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
     live.add_arguments(run)
+    monitor.add_run_arguments(run)
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
+    monitor.add_arguments(sub.add_parser("monitor", help="replay a recorded run in the monitor page"))
     check = sub.add_parser("check", help="validate mission files")
     check.add_argument("missions", nargs="+", metavar="MISSION",
                        help="mission or subtree library files (YAML); each is loaded with its includes and "
@@ -98,6 +102,7 @@ def make_parser() -> argparse.ArgumentParser:
     show.add_argument("mission", help="mission file (YAML) whose tree to draw, subtrees expanded"
                       ).completer = YAML_FILES
     show.add_argument("--format", choices=FORMATS, default="unicode", help="drawing (default unicode)")
+    monitor.add_show_arguments(show)
     behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
     behaviours.add_argument("--json", action="store_true", help="as JSON")
     sub.add_parser("schema", help="print the JSON Schema of mission files",
@@ -126,8 +131,9 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         if args.command == "check":
             return _check(args.missions)
         if args.command == "show":
-            print(render(load_mission(args.mission), args.format), end="")
-            return 0
+            return monitor.show(args)
+        if args.command == "monitor":
+            return monitor.main(args)
         if args.command == "behaviours":
             return _behaviours(args.json)
         if args.command in ("campaign", "plot"):
@@ -182,7 +188,10 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         json_out = Path(args.json)
         if not json_out.parent.is_dir():
             raise CommandLineError(f"--json: no such directory '{json_out.parent}'")
-    progress = run_output(args.quiet)   # progress lines and the mission's log lines: one format, one switch
+    watch = monitor.RunWatch(monitor_port=args.monitor, paused=args.paused, speed=args.speed,
+                             quiet=args.quiet)
+    # Progress lines and the mission's log lines: one format, one switch; none while the live tree draws.
+    progress = run_output(args.quiet or watch.draws_tree)
     with live.serving(args.live, args.live_host, report=_stderr) as sinks:
         spec = RunSpec(Path(args.mission) if args.mission else default_mission(), scenario=args.scenario,
                        seed=args.seed, perception=args.perception, log_path=args.log,
@@ -196,7 +205,7 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         if progress is not None:   # the input is checked: the run starts
             progress(run_header(run.mission.name, scenario, args.seed, args.perception))
         # Recorded runs stop cleanly on SIGINT/SIGTERM at a tick boundary (tools/recorder.py).
-        result = run.run(handle_signals=spec.recorded)
+        result = watch.run(run.runner, run.vehicle, lambda: run.run(handle_signals=spec.recorded))
     result.summary["scenario"] = scenario
     result.summary["perception"] = args.perception
     text = json.dumps(result.summary, indent=2)
