@@ -27,15 +27,15 @@ mission file that is a ``guard`` on ``detection.panel.age_s`` around ``home`` in
 ===========================  ==========================================================================
 
 Waypoints are computed from the filter's landmark estimate (the mapped panel), never from the simulator's
-truth. The run summary's homing error is measured against the true geometry where the vehicle offers it
-(the stub vehicle's ``truth()``), for analysis only.
+truth, and "seated" is the vehicle's own estimate (``vehicle.docked()``). The run summary's homing error
+is measured against the true geometry by an observer of the tooling
+(:class:`iauv.tools.observers.HomingErrorObserver`), for analysis only.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from typing import Any
 
 import numpy as np
 from py_trees.common import Status
@@ -45,7 +45,7 @@ from iauv.behaviours.base import IauvBehaviour
 from iauv.controllers.approach import approach_command
 from iauv.controllers.config import ApproachParams, load_gains
 from iauv.executive.registry import register_behaviour
-from iauv.executive.report import Docking, HomingError
+from iauv.executive.report import Docking
 from iauv.geometry import Array, wrap_angle
 from iauv.vehicles.hal import DetectionKind, MotionRequest, Priority, RequestKind, axes_mask
 from iauv.vehicles.layout import load_layout
@@ -260,21 +260,8 @@ class Home(VehicleBehaviour):
         errors = np.array([e for _, e in self._window])
         tol = np.array([self.params.tolerance_m] * 3 + [self.params.yaw_tolerance_rad])
         if np.all(np.abs(errors.mean(axis=0)) <= tol) and np.all(np.abs(errors[:, :3]) <= 2.0 * tol[:3]):
-            self.record_homing_error()
             return Status.SUCCESS
         return Status.RUNNING
-
-    def record_homing_error(self) -> None:
-        """The homing error against the true geometry, for the run summary (simulated vehicles only)."""
-        truth_fn = getattr(self.vehicle, "truth", None)
-        if not callable(truth_fn):
-            return
-        truth: dict[str, Any] = truth_fn()
-        p = truth["vehicle"]["in_panel"]["position_m"]
-        docking = self.open_docking()
-        docking.homing_error = HomingError(x_m=float(p[0] + self.params.standoff_m), y_m=float(p[1]),
-                                           z_m=float(p[2]),
-                                           yaw_rad=float(truth["vehicle"]["in_panel"]["yaw_rad"]))
 
 
 @register_behaviour("push")

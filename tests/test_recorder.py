@@ -13,6 +13,7 @@ from slow_run import start_slow_run, wait_for_tick
 
 from iauv.executive.loader import load_mission, parse_mission
 from iauv.executive.runner import MissionRunner
+from iauv.tools.observers import HomingErrorObserver
 from iauv.tools.recorder import (
     TOPIC_TICK,
     TOPIC_TREE,
@@ -64,8 +65,10 @@ def recorded_dock(seed, log_path=None, **kwargs):
 
 def test_recording_leaves_the_run_unchanged():
     vehicle = make_stub_vehicle(4)
-    plain = MissionRunner(load_mission(DOCK), vehicle, np.random.default_rng([4, 1]), seed=4,
-                          simulation=vehicle).run()
+    runner = MissionRunner(load_mission(DOCK), vehicle, np.random.default_rng([4, 1]), seed=4,
+                           simulation=vehicle)
+    runner.add_observer(HomingErrorObserver(vehicle))        # as a recorded run has it
+    plain = runner.run()
     _, logged = recorded_dock(4)
     for key in ("status", "ticks", "sim_time_s", "failures", "phases", "dockings"):
         assert logged.summary[key] == plain.summary[key], key

@@ -146,6 +146,7 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
     with status ``ERROR`` and the exception's type as failure reason, so one broken run does not end a
     campaign."""
     from iauv.executive.runner import MissionRunner
+    from iauv.tools.observers import HomingErrorObserver
     from iauv.tools.simulated import make_stub_vehicle
 
     wall_start = time.perf_counter()
@@ -156,8 +157,10 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
         vehicle = make_stub_vehicle(seed, loaded, perception=perception)
         start = start_in_panel(vehicle)
         rng = np.random.default_rng([seed, 1])
-        result = MissionRunner(_mission(mission), vehicle, rng, seed=seed, simulation=vehicle,
-                               timeout_s=timeout_s).run()
+        runner = MissionRunner(_mission(mission), vehicle, rng, seed=seed, simulation=vehicle,
+                               timeout_s=timeout_s)
+        runner.add_observer(HomingErrorObserver(vehicle))
+        result = runner.run()
         row = row_from_summary(result.summary)
         row.update(start)
     except Exception as exc:  # noqa: BLE001 - recorded in the row, the campaign goes on

@@ -211,11 +211,13 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         result = recorded.run(handle_signals=True)
     else:
         from iauv.tools.faults import FaultInjector
+        from iauv.tools.observers import HomingErrorObserver
 
         runner = MissionRunner(mission, vehicle, rng, seed=args.seed, simulation=vehicle,
                                timeout_s=args.timeout_s, progress=progress)
         scenario = getattr(vehicle, "scenario", None)
         runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))
+        runner.add_observer(HomingErrorObserver(vehicle))
         result = runner.run()
     text = json.dumps(result.summary, indent=2)
     if args.json == "-":

@@ -954,6 +954,7 @@ class RecordedRun:
                  **runner_kwargs: Any) -> None:
         from iauv.executive.runner import MissionRunner
         from iauv.tools.faults import FaultInjector
+        from iauv.tools.observers import HomingErrorObserver
 
         state = generator_state(rng)
         self.vehicle = RecordingVehicle(vehicle)
@@ -963,6 +964,7 @@ class RecordedRun:
         scenario_faults = tuple(getattr(scenario, "triggered_faults", ()) or ())
         self.injector = FaultInjector(self.vehicle, [*scenario_faults, *faults], runner=self.runner)
         self.runner.add_observer(self.injector)
+        self.runner.add_observer(HomingErrorObserver(self.vehicle))
         scenario_text = None
         if scenario_path is not None:
             scenario_text = Path(scenario_path).read_text(encoding="utf-8")
