@@ -8,6 +8,10 @@ visual-servo joint estimate (paper sec. VI, eqs. 12-14), over the arm's raw devi
   ``arm_request_expiry_s`` (``stack/stack.yaml``), then zeros once (an idle arm is not re-commanded);
 - ``set_zero()`` asks the drivers to zero the relative hall encoders (the behaviour has driven every
   joint against its limit first) and forgets the visual-servo offsets;
+- ``state().at_limits`` is the limit detection of the paper's arm, from the counts alone: a joint that the
+  active request drives (beyond the drivers' dead-band) and whose counts have changed by less than
+  ``limit_stall_tolerance_rad`` for ``limit_stall_s`` is against a mechanical limit (judged from the
+  readings ``state()`` takes, so it needs two of them that far apart: a behaviour reads every tick);
 - ``state()`` is the hall readings plus the visual-servo offsets (eq. 14) once initialised: every
   jaw-marker detection refreshes the offsets (eq. 13) through a
   :class:`iauv.estimators.visual_servo.VisualServoJointEstimator` whose camera-to-base transform ``^bM_c``
@@ -52,18 +56,42 @@ class ArmService:
         self.estimator = VisualServoJointEstimator(self.kin, self.T_base_camera, arm_config.T_marker_ee(),
                                                    max_jump_rad=config.servo_max_jump_rad)
         self._expiry_s = config.arm_request_expiry_s
+        self._stall_tolerance_rad = config.limit_stall_tolerance_rad
+        self._stall_s = config.limit_stall_s
         self._request: ArmRequest | None = None
         self._commanded = False
         self.initialised = False
         self.servo_updates = 0
+        n = len(arm_config.joints)
+        self._deadband_radps = np.array([j.deadband_radps for j in arm_config.joints])
+        self._still_hall: Array | None = None        # the counts since which each joint has not moved
+        self._still_since_s = np.zeros(n)
+        self._driven = np.zeros(n, dtype=bool)
 
     # -- the behaviour side (iauv.vehicles.hal.Arm)
     def state(self) -> ArmState:
         r = self._devices.read_joint_encoders()
         hall = np.asarray(r.hall_counts_rad, dtype=float)
-        return ArmState(t_s=float(self._devices.now_s()), joint_positions_rad=self.joint_estimate(hall),
+        now_s = float(self._devices.now_s())
+        return ArmState(t_s=now_s, joint_positions_rad=self.joint_estimate(hall),
                         hall_positions_rad=hall.copy(), initialised=self.initialised,
-                        jaw_closed=self._devices.jaw_closed(), at_limits=tuple(r.at_limits))
+                        jaw_closed=self._devices.jaw_closed(), at_limits=self._at_limits(now_s, hall))
+
+    def _at_limits(self, now_s: float, hall: Array) -> tuple[bool, ...]:
+        """Per joint: driven by the active request, yet its counts stand still (see the module docstring)."""
+        req = self._request
+        active = req is not None and now_s - req.stamp_s <= self._expiry_s
+        driven = (np.abs(req.qdot_radps) >= self._deadband_radps) if active and req is not None \
+            else np.zeros(len(self._driven), dtype=bool)
+        if self._still_hall is None:
+            self._still_hall = hall.copy()
+            self._still_since_s[:] = now_s
+        moved = (np.abs(hall - self._still_hall) > self._stall_tolerance_rad) | (driven & ~self._driven)
+        self._still_hall = np.where(moved, hall, self._still_hall)
+        self._still_since_s = np.where(moved, now_s, self._still_since_s)
+        self._driven = driven
+        stalled = driven & (now_s - self._still_since_s >= self._stall_s - 1e-9)
+        return tuple(bool(v) for v in stalled)
 
     def request_joint_velocities(self, qdot_radps: ArrayLike, requester: str) -> None:
         self._request = ArmRequest(np.asarray(qdot_radps, dtype=float).copy(), requester,

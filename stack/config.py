@@ -11,6 +11,7 @@ from pathlib import Path
 
 from pydantic import Field
 
+from iauv.stack.docking import DockedConfig
 from iauv.vehicles.layout import Positive, Strict
 from iauv.yamlsrc import config_loader
 
@@ -21,6 +22,9 @@ class StackConfig(Strict):
     control_rate_hz: Positive = Field(description="Rate of the cascade controller (Hz).")
     arm_request_expiry_s: Positive = Field(description="Joint-velocity requests expire after this (s).")
     servo_max_jump_rad: Positive = Field(description="Visual-servo outlier gate on the joints (rad).")
+    limit_stall_tolerance_rad: Positive = Field(description="Hall change under which a joint is still (rad).")
+    limit_stall_s: Positive = Field(description="A driven joint still for this long is at a limit (s).")
+    docked: DockedConfig
 
 
 load_stack_config = config_loader(StackConfig, STACK_CONFIG_PATH)

@@ -7,8 +7,36 @@ control_rate_hz: 10.0
 # periods at 10 Hz (PARAMETERS.md), so a silent executive leaves the arm still.
 arm_request_expiry_s: 0.3
 
+# The mechanical limits are detected as on the real arm, from the hall counts alone (stack/arm.py): a
+# joint driven by the active request whose counts change by less than limit_stall_tolerance_rad for
+# limit_stall_s is against a limit. Source: this project's reasoning: 0.003 rad is six standard deviations
+# of the jaw rotation's count noise (arm.yaml, the noisiest) and half of what the slowest driven joint
+# (0.06 rad/s, the drivers' minimum) moves in a 0.1 s tick; 0.1 s is one tick at 10 Hz, i.e. two
+# readings in a row without motion (initialise_arm then waits for two such ticks before zeroing).
+limit_stall_tolerance_rad: 0.003
+limit_stall_s: 0.1
+
 # Visual servo (stack/arm.py, paper eqs. 13-14): a jaw-marker view whose joints differ from the current
 # estimate by more than this is an outlier. Source: this project's choice: the transmission errs by about
 # 2 deg at most (vehicles/stub/arm.py, after the paper's 1-3 cm at the tool), the kinematic model by less;
 # 0.35 rad leaves room for the first view.
 servo_max_jump_rad: 0.35
+
+# The docked-state estimate (stack/docking.py): docked once all hold together for hold_s.
+docked:
+  # A forward wrench request of at least this is active. Source: the paper pushes at 35 N (sec. IV,
+  # the push behaviour's default); any deliberate push is well above 20 N, and no other request asks
+  # for a forward force.
+  min_push_force_n: 20.0
+  # The filter's forward speed |u| at most this. Source: this project's reasoning: ten times the DVL's
+  # 0.003 m/s noise (sensors.yaml) and filtered, so a seated vehicle passes; a vehicle still entering the
+  # funnels under 35 N moves at several cm/s.
+  max_forward_speed_mps: 0.03
+  # The body origin at most this short of layout.yaml's docked_x_m along the panel's x. Source: this
+  # project's reasoning: half the funnels' 0.20 m depth (panel.yaml), so the probe tips are deep inside
+  # the cones, where they can only be still while pushing if seated; a probe against the panel face
+  # beside a funnel is 0.20 m short. The filter's relative position near the panel errs by cm.
+  seat_depth_tolerance_m: 0.10
+  # How long the three hold together. Source: this project's reasoning: five control periods, two or
+  # three DVL readings at 5 Hz confirming the vehicle is still.
+  hold_s: 0.5

@@ -13,13 +13,16 @@ composes:
   or the device's modelled detections;
 - ``arm`` (:class:`iauv.stack.arm.ArmService`): joint-velocity requests with expiry, the encoders'
   initialisation and the visual-servo joint estimate (eqs. 12-14);
-- ``events()`` (DOCKED, UNDOCKED, FAULT), ``docked()``, ``safe_stop()`` and ``surface()``.
+- the docked-state estimate (:class:`iauv.stack.docking.DockedEstimator`): ``docked()`` and the DOCKED
+  and UNDOCKED events, from the commanded push, the filter's speed and its position relative to the
+  mapped panel (no contact sensing);
+- ``events()`` (DOCKED, UNDOCKED, FAULT: a thruster driver's fault flag), ``safe_stop()``, ``surface()``.
 
 Its public API, besides the :class:`~iauv.vehicles.hal.Vehicle` protocol, is the two halves of one control
 cycle, which whoever owns the devices' time calls in this order:
 
-1. :meth:`VehicleStack.act`: the controller's update when due (thruster setpoints to the devices), then
-   the arm's active request to the drivers;
+1. :meth:`VehicleStack.act`: the controller's update and the docked-state estimate when due (thruster
+   setpoints to the devices), then the arm's active request to the drivers;
 2. (the devices advance: a simulation steps, a real vehicle's time passes)
 3. :meth:`VehicleStack.sense`: the new navigation readings into the filter, the detectors due, the events.
 
@@ -44,6 +47,7 @@ from iauv.estimators.config import EkfConfig, load_ekf_config
 from iauv.geometry import Array
 from iauv.stack.arm import ArmService
 from iauv.stack.config import StackConfig, load_stack_config
+from iauv.stack.docking import DockedEstimator
 from iauv.stack.navigation import NavigationService
 from iauv.stack.perception import PerceptionMode, PerceptionService
 from iauv.vehicles.arm_kinematics import ArmConfig, load_arm_config
@@ -139,8 +143,10 @@ class VehicleStack:
                                             T_body_front, self.navigation, self.arm)
         self.clock = Clock(devices)
         self.motion = Motion(self.controller, self.clock)
+        self.docked_estimator = DockedEstimator(self.config.docked, d.layout, d.panel)
         self._events: list[Event] = []
-        self._was_docked = bool(devices.probes_seated())
+        self._docked = False
+        self._was_docked = False
         self._failed_thrusters = devices.thruster_failures()
 
     # ------------------------------------------------------------------------------------------------------
@@ -151,7 +157,9 @@ class VehicleStack:
         return events
 
     def docked(self) -> bool:
-        """All probes seated in their funnels."""
+        """All probes seated in their funnels, as :class:`iauv.stack.docking.DockedEstimator` estimates it
+        (at the control rate) from the commanded push, the filter's speed and its position relative to
+        the mapped panel."""
         return self._was_docked
 
     def safe_stop(self) -> None:
@@ -185,7 +193,14 @@ class VehicleStack:
             self._setpoints = self.controller.update(t, x[0:3], nav.rpy_rad, x[3:6],
                                                      nav.angular_velocity_radps)
             self.devices.set_thruster_setpoints(self._setpoints)
+            self._docked = self.docked_estimator.update(t, nav.estimate(), self.push_force_n(t))
         self.arm.command(t)
+
+    def push_force_n(self, t_s: float) -> float:
+        """The forward force the active wrench requests ask for now (0 without one)."""
+        forces = [r.values[0] for r in self.controller.active_requests(t_s)
+                  if r.kind == RequestKind.WRENCH and not r.disable_axis[0]]
+        return max(forces, default=0.0)
 
     def sense(self) -> None:
         """Second half: new navigation readings, the detectors due, the vehicle events."""
@@ -193,7 +208,7 @@ class VehicleStack:
         self.navigation.feed(devices)
         t = devices.now_s()
         self.perception.run(t)
-        docked = devices.probes_seated()
+        docked = self._docked
         failed = devices.thruster_failures()
         if docked != self._was_docked or failed is not self._failed_thrusters:
             self._watch_events(t, docked, failed)

@@ -14,7 +14,6 @@ from iauv.geometry import inv_T
 from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.hal import DetectionKind, MotionRequest, RequestKind, axes_mask
 from iauv.vehicles.layout import load_panel
-from iauv.vehicles.stub.arm import ArmNotAtLimitsError
 from iauv.vehicles.stub.scenario import Fault
 
 DATA = Path(__file__).parent / "data" / "scenarios"
@@ -28,9 +27,13 @@ DT_S = 0.1
 
 
 def docked_vehicle(seed: int = 1, perception: str = "model") -> SimulatedVehicle:
+    """A vehicle that starts seated and pushes until it estimates it is docked (it maps the panel first)."""
     vehicle = make_stub_vehicle(seed, DOCKED, perception=perception)
-    run(vehicle, 0.5)
-    assert vehicle.docked()
+    for _ in range(100):
+        run(vehicle, 0.1)
+        if vehicle.docked():
+            break
+    assert vehicle.docked() and vehicle.world.docked
     return vehicle
 
 
@@ -228,15 +231,18 @@ def initialise(vehicle: SimulatedVehicle) -> None:
     """Drive every joint against its initialisation limit and zero the encoders."""
     cfg = vehicle.intervention.arm_cfg
     direction = [-1.0 if j.init_limit == "lower" else 1.0 for j in cfg.joints]
-    run(vehicle, 8.0, np.asarray(direction) * [0.3, 0.3, 0.3, 0.6])
+    qdot = np.asarray(direction) * [0.3, 0.3, 0.3, 0.6]
+    run(vehicle, 8.0, qdot)
+    vehicle.arm.state()
+    run(vehicle, 0.3, qdot)
+    assert all(vehicle.arm.state().at_limits)        # driven, the counts stood still: at the limits
     vehicle.arm.set_zero()
 
 
-def test_set_zero_away_from_the_limits_raises_and_leaves_the_arm_uninitialised():
+def test_a_driven_joint_is_not_at_a_limit_while_its_counts_change():
     vehicle = docked_vehicle()
-    with pytest.raises(ArmNotAtLimitsError):
-        vehicle.arm.set_zero()
-    assert not vehicle.arm.state().initialised
+    run(vehicle, 1.0, [0.0, 0.1, 0.0, 0.0])           # joint 2 moves, the others are not driven
+    assert vehicle.arm.state().at_limits == (False, False, False, False)
 
 
 def test_hall_readings_are_meaningless_until_initialised_then_near_the_truth():
@@ -245,7 +251,7 @@ def test_hall_readings_are_meaningless_until_initialised_then_near_the_truth():
     assert np.max(np.abs(vehicle.arm.state().joint_positions_rad - q_true)) > 0.05
     initialise(vehicle)
     state = vehicle.arm.state()
-    assert state.initialised and all(state.at_limits)
+    assert state.initialised
     assert np.max(np.abs(state.joint_positions_rad - vehicle.intervention.arm.q_true_rad)) < math.radians(3)
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from iauv.vehicles.arm_kinematics import ArmKinematics, load_arm_config
-from iauv.vehicles.stub.arm import ArmNotAtLimitsError, PistonTransmission, StubArm, shape_joint_speeds
+from iauv.vehicles.stub.arm import PistonTransmission, StubArm, shape_joint_speeds
 
 CFG = load_arm_config()
 NOMINAL = ArmKinematics(CFG)
@@ -84,19 +84,23 @@ def test_the_encoder_zero_is_unknown_until_initialised_at_the_limits():
         initialise(arm)
         assert arm.initialised
         r = arm.read_encoders()
-        assert r.at_limits == (True, True, True, True)
+        assert arm.at_limits == (True, True, True, True)
         # At the limits the reading is the driver's linear law there: within the transmission error
         # (under 2.5 deg) of the true limit, the same for any power-up zero.
         assert r.hall_counts_rad == pytest.approx(CFG.lower_rad, abs=math.radians(2.5))
     assert a.read_encoders().hall_counts_rad == pytest.approx(b.read_encoders().hall_counts_rad, abs=2e-3)
 
 
-def test_set_zero_refuses_unless_every_joint_is_against_a_limit():
+def test_set_zero_away_from_a_limit_leaves_that_joints_reading_off_by_the_distance_to_it():
     arm = make_arm()
     run(arm, [-0.3, -0.3, -0.3, 0.0], 10.0)      # jaw rotation still in the middle
-    with pytest.raises(ArmNotAtLimitsError, match="jaw_rotate"):
-        arm.set_zero()
-    assert not arm.initialised
+    arm.set_zero()                                # the drivers cannot tell: they zero at the limits
+    error = arm.read_encoders().hall_counts_rad - arm.q_true_rad
+    assert np.all(np.abs(error[:3]) < math.radians(2.5))               # joints 1-3 were at their limits
+    jaw = CFG.joints[3]
+    limit = jaw.lower_rad if jaw.init_limit == "lower" else jaw.upper_rad
+    assert error[3] == pytest.approx(limit - arm.q_true_rad[3], abs=0.003)
+    assert abs(error[3]) > 0.3
 
 
 def test_after_initialisation_readings_track_the_motion():

@@ -150,7 +150,7 @@ class ArmState:
     hall_positions_rad: Array    # raw relative encoder readings after initialisation
     initialised: bool
     jaw_closed: bool
-    at_limits: tuple[bool, ...]  # per joint: pressed against a mechanical limit
+    at_limits: tuple[bool, ...]  # per joint, the stack's estimate: driven, yet its hall counts stand still
 
 
 class VehicleEvent(enum.Enum):
@@ -289,7 +289,6 @@ class CameraImage:
 class JointEncoderReading:
     t_s: float
     hall_counts_rad: Array       # relative: offset by an unknown zero until initialised
-    at_limits: tuple[bool, ...]
 
 
 @runtime_checkable
@@ -333,10 +332,6 @@ class RawDevices(Protocol):
 
     def jaw_closed(self) -> bool:
         """The jaw's end-of-travel switch: True once fully closed."""
-        ...
-
-    def probes_seated(self) -> bool:
-        """Contact switches on the docking probes: all seated in their funnels."""
         ...
 
     # -- navigation sensors

@@ -7,8 +7,8 @@ What is simulated, per control step ``step(dt_s)``:
   do (:func:`shape_joint_speeds`): a command smaller than the dead-band is a stop, one between the
   dead-band and the minimum commanded speed (0.06 rad/s for joints 1-3, 0.2 rad/s for the jaw rotation)
   is raised to the minimum, and one above the maximum is clipped. A joint stops at its mechanical limits
-  (``at_limits``). A command that is not renewed within ``command_timeout_s`` stops the arm. Joint
-  motion is kinematic: no arm dynamics, no load, no lag.
+  (``at_limits``, the simulation's truth: the drivers report no such flag). A command that is not renewed
+  within ``command_timeout_s`` stops the arm. Joint motion is kinematic: no arm dynamics, no load, no lag.
 - **Encoders.** Joints 1-3 are driven by linear pistons, so their hall-effect counts measure piston
   length. The piston acts between a pivot on the previous link at distance ``a`` from the crank's axis and
   one on the crank at ``b``; with ``psi`` the angle between the two pivot arms (``PistonConfig``), its
@@ -64,10 +64,6 @@ from iauv.vehicles.arm_kinematics import N_JOINTS, ArmConfig, ArmKinematics
 from iauv.vehicles.hal import JointEncoderReading
 
 LIMIT_EPS_RAD = 1e-9
-
-
-class ArmNotAtLimitsError(RuntimeError):
-    """``set_zero`` was called while some joint was not against a mechanical limit."""
 
 
 def shape_joint_speeds(qdot_radps: ArrayLike, cfg: ArmConfig) -> Array:
@@ -197,7 +193,7 @@ class StubArm:
             else 0.0
         # Before initialisation the zero is the power-up one; after, the one fixed at the limits.
         reading = self.transmission.reading_rad(self._q, noise, a_noise) + self._zero_offset
-        return JointEncoderReading(t_s=self._t, hall_counts_rad=reading, at_limits=self.at_limits)
+        return JointEncoderReading(t_s=self._t, hall_counts_rad=reading)
 
     def drive_to_limits_and_zero(self, dt_s: float, speed_radps: float = 0.25, max_steps: int = 2000) -> None:
         """The whole initialisation at the device (paper sec. VI), for tests and benchmarks that drive the
@@ -213,17 +209,16 @@ class StubArm:
         self.set_zero()
 
     def set_zero(self) -> None:
-        """Initialisation (paper sec. VI): with every joint pressed against a mechanical limit, the counts'
-        zero is fixed so that each reading becomes the driver's value for that limit. Raises
-        :class:`ArmNotAtLimitsError` (and changes nothing) if a joint is not against a limit."""
+        """Initialisation (paper sec. VI): the counts' zero is fixed so that each reading becomes the
+        driver's value for the joint's initialisation limit (``init_limit`` in ``arm.yaml``). Right only
+        with every joint pressed against that limit, which the caller must have made sure of (by driving
+        the joints until the counts stop); zeroed elsewhere, the readings are off by the distance to the
+        limit, as on the real arm."""
         lo, hi = self.cfg.lower_rad, self.cfg.upper_rad
-        free = [j.name for i, j in enumerate(self.cfg.joints) if not self.at_limits[i]]
-        if free:
-            raise ArmNotAtLimitsError(f"cannot initialise the encoders: {', '.join(free)} not at a limit")
         # The counts at this instant carry noise, which becomes a small permanent bias of the zero.
         enc = self.cfg.encoders
         noise = self._rng.normal(0.0, enc.noise_std_m, N_JOINTS) if enc.noise_std_m > 0 else None
-        limit = np.where(np.abs(self._q - lo) <= np.abs(self._q - hi), lo, hi)
+        limit = np.where([j.init_limit == "lower" for j in self.cfg.joints], lo, hi)
         counted = self.transmission.reading_rad(self._q, noise)
         self._zero_offset = self.transmission.reading_rad(limit) - counted
         self._initialised = True

@@ -124,10 +124,6 @@ class StubDevices:
     def jaw_closed(self) -> bool:
         return self.intervention.arm.jaw_closed
 
-    def probes_seated(self) -> bool:
-        """Contact switches on the probes: all three seated in their funnels."""
-        return bool(self.world.docked)
-
     # ------------------------------------------------------------------------------------------------------
     # RawDevices: navigation sensors (readings since the last call)
 

@@ -1,0 +1,103 @@
+"""The docked-state estimate: whether the probes are seated in the panel's funnels, from what the vehicle
+senses and commands, not from contact truth.
+
+The panel has no latch and the Girona 500 no contact switch on its probes (paper sec. IV: the vehicle
+pushes at 35 N to stay docked). A vehicle that keeps pushing forward at the commanded force and yet does
+not move, with its estimated position relative to the mapped panel where the probes are deep inside the
+funnels, can only be seated. :class:`DockedEstimator` says **docked** once all of these hold together for
+``hold_s``:
+
+- a forward wrench request of at least ``min_push_force_n`` is active (the stack knows what it commands);
+- the filter's forward speed ``|u|`` is at most ``max_forward_speed_mps`` (the DVL sees the vehicle still);
+- the vehicle's body origin, expressed in the mapped panel's frame P (the EKF-SLAM's landmark, eq. 1),
+  is at most ``seat_depth_tolerance_m`` short of the docked position along P x (``docked_x_m`` of
+  ``layout.yaml``: the probe tips on the seats) and within the funnels' mouth radius laterally
+  (``funnels.mouth_radius_m`` of ``panel.yaml``, the capture of the cones).
+
+Once docked, it says **undocked** as soon as the estimated position leaves that region (the vehicle backs
+away or is pushed out); a pause in the push alone does not unseat the probes.
+
+Before the panel is mapped (a vehicle that starts in the dock: its front camera is too close to see the
+panel) the position test is not possible: the push and the stillness alone decide, and once docked the
+vehicle is undocked when its estimated position has moved more than ``seat_depth_tolerance_m`` from where
+it docked. In a mission the panel is always mapped before a push (``home`` needs the map).
+Parameters: ``docked`` in ``stack/stack.yaml``, each with its reasoning.
+
+    estimator = DockedEstimator(config.docked, layout, panel)
+    docked = estimator.update(t_s, navigation.estimate(), push_force_n=35.0)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from iauv.vehicles.hal import NavigationEstimate
+from iauv.vehicles.layout import LayoutConfig, PanelConfig, Positive, Strict
+
+
+class DockedConfig(Strict):
+    """The ``docked`` section of ``stack/stack.yaml``."""
+
+    min_push_force_n: Positive
+    max_forward_speed_mps: Positive
+    seat_depth_tolerance_m: Positive
+    hold_s: Positive
+
+
+class DockedEstimator:
+    """Estimates the docked state (see the module docstring)."""
+
+    def __init__(self, config: DockedConfig, layout: LayoutConfig, panel: PanelConfig) -> None:
+        self.cfg = config
+        self.docked_x_m = float(layout.docked_x_m)
+        self.capture_radius_m = float(panel.funnels.mouth_radius_m)
+        # Where the body origin sits laterally in P when the probes are on the funnels' axes (the mean
+        # offset between the funnel centres and the probe tips; zero for the bundled layout).
+        centres = np.asarray(panel.funnels.centres_yz_m, dtype=float)
+        tips = np.asarray(layout.probes_tip_m, dtype=float)[:, 1:3]
+        self.docked_yz_m = (centres - tips).mean(axis=0)
+        self.docked = False
+        self._since_s: float | None = None
+        self._docked_at_m: np.ndarray | None = None      # the estimated position when it docked
+
+    def in_capture(self, est: NavigationEstimate) -> bool:
+        """Whether the estimated position, relative to the mapped panel, puts the probes deep in the
+        funnels."""
+        lm = est.landmark
+        if lm is None:
+            return False
+        yaw = float(lm.rpy_rad[2])
+        c, s = math.cos(yaw), math.sin(yaw)
+        dx, dy, dz = (float(v) for v in np.asarray(est.position_m) - np.asarray(lm.position_m))
+        x_P, y_P, z_P = c * dx + s * dy, -s * dx + c * dy, dz
+        lateral = math.hypot(y_P - self.docked_yz_m[0], z_P - self.docked_yz_m[1])
+        return x_P >= self.docked_x_m - self.cfg.seat_depth_tolerance_m and lateral <= self.capture_radius_m
+
+    def update(self, t_s: float, est: NavigationEstimate, push_force_n: float) -> bool:
+        """The docked state at ``t_s`` given the estimate and the forward force commanded now."""
+        mapped = est.landmark is not None
+        inside = self.in_capture(est) if mapped else True
+        if self.docked:
+            if mapped:
+                left = not inside
+            else:
+                moved_m = float(np.linalg.norm(np.asarray(est.position_m) - self._docked_at_m)) \
+                    if self._docked_at_m is not None else 0.0
+                left = moved_m > self.cfg.seat_depth_tolerance_m
+            if left:
+                self.docked = False
+                self._since_s = None
+                self._docked_at_m = None
+            return self.docked
+        still = abs(float(est.velocity_mps[0])) <= self.cfg.max_forward_speed_mps
+        if inside and still and push_force_n >= self.cfg.min_push_force_n:
+            if self._since_s is None:
+                self._since_s = t_s
+            if t_s - self._since_s >= self.cfg.hold_s - 1e-9:
+                self.docked = True
+                self._docked_at_m = np.array(est.position_m, dtype=float)
+        else:
+            self._since_s = None
+        return self.docked
