@@ -24,7 +24,7 @@ it docked. In a mission the panel is always mapped before a push (``home`` needs
 Parameters: ``docked`` in ``stack/stack.yaml``, each with its reasoning.
 
     estimator = DockedEstimator(config.docked, layout, panel)
-    docked = estimator.update(t_s, navigation.estimate(), push_force_n=35.0)
+    docked = estimator.update(t_s, ekf.x[:, 0], ekf.mapped, push_force_n=35.0)
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from iauv.vehicles.hal import NavigationEstimate
+from iauv.geometry import Array
 from iauv.vehicles.layout import LayoutConfig, PanelConfig, Positive, Strict
 
 
@@ -62,28 +62,29 @@ class DockedEstimator:
         self._since_s: float | None = None
         self._docked_at_m: np.ndarray | None = None      # the estimated position when it docked
 
-    def in_capture(self, est: NavigationEstimate) -> bool:
-        """Whether the estimated position, relative to the mapped panel, puts the probes deep in the
-        funnels."""
-        lm = est.landmark
-        if lm is None:
-            return False
-        yaw = float(lm.rpy_rad[2])
+    def in_capture(self, state: Array) -> bool:
+        """Whether the filter's state (eq. 1: position, body velocity, the mapped panel's position and
+        attitude) puts the probes deep in the funnels, relative to the mapped panel."""
+        yaw = float(state[11])
         c, s = math.cos(yaw), math.sin(yaw)
-        dx, dy, dz = (float(v) for v in np.asarray(est.position_m) - np.asarray(lm.position_m))
+        dx, dy, dz = float(state[0] - state[6]), float(state[1] - state[7]), float(state[2] - state[8])
         x_P, y_P, z_P = c * dx + s * dy, -s * dx + c * dy, dz
         lateral = math.hypot(y_P - self.docked_yz_m[0], z_P - self.docked_yz_m[1])
         return x_P >= self.docked_x_m - self.cfg.seat_depth_tolerance_m and lateral <= self.capture_radius_m
 
-    def update(self, t_s: float, est: NavigationEstimate, push_force_n: float) -> bool:
-        """The docked state at ``t_s`` given the estimate and the forward force commanded now."""
-        mapped = est.landmark is not None
-        inside = self.in_capture(est) if mapped else True
+    def update(self, t_s: float, state: Array, mapped: bool, push_force_n: float) -> bool:
+        """The docked state at ``t_s`` from the filter's state vector ``state`` (12,), whether the panel is
+        ``mapped``, and the forward force commanded now."""
+        pushing = push_force_n >= self.cfg.min_push_force_n
+        if not self.docked and not pushing:           # the usual case: not docking at all
+            self._since_s = None
+            return False
+        inside = self.in_capture(state) if mapped else True
         if self.docked:
             if mapped:
                 left = not inside
             else:
-                moved_m = float(np.linalg.norm(np.asarray(est.position_m) - self._docked_at_m)) \
+                moved_m = float(np.linalg.norm(state[0:3] - self._docked_at_m)) \
                     if self._docked_at_m is not None else 0.0
                 left = moved_m > self.cfg.seat_depth_tolerance_m
             if left:
@@ -91,13 +92,13 @@ class DockedEstimator:
                 self._since_s = None
                 self._docked_at_m = None
             return self.docked
-        still = abs(float(est.velocity_mps[0])) <= self.cfg.max_forward_speed_mps
-        if inside and still and push_force_n >= self.cfg.min_push_force_n:
+        still = abs(float(state[3])) <= self.cfg.max_forward_speed_mps
+        if inside and still:
             if self._since_s is None:
                 self._since_s = t_s
             if t_s - self._since_s >= self.cfg.hold_s - 1e-9:
                 self.docked = True
-                self._docked_at_m = np.array(est.position_m, dtype=float)
+                self._docked_at_m = np.array(state[0:3], dtype=float)
         else:
             self._since_s = None
         return self.docked
