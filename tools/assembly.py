@@ -21,8 +21,9 @@ What :func:`assemble` does, in this order:
    captured at the interface;
 5. builds the :class:`iauv.executive.runner.MissionRunner`;
 6. attaches a :class:`iauv.tools.faults.FaultInjector` with every node-triggered fault of the scenario
-   (``when: {node_started: ...}``) and the faults given in code; time-triggered faults (``at_s``) are
-   fired by the simulation itself;
+   (``when: {node_started: ...}``) and the faults given in code (time-triggered faults, ``at_s``, are
+   fired by the simulation itself), and, on a simulation, the
+   :class:`iauv.tools.observers.HomingErrorObserver` that measures the true homing error for the report;
 7. when recorded, attaches the :class:`iauv.tools.recorder.Recorder` (to ``log_path`` if given, and in
    memory when ``keep_trace``) and, when there is a log or a live server, the Foxglove channels
    (:mod:`iauv.tools.foxglove_channels`, :mod:`iauv.tools.live`).
@@ -46,6 +47,7 @@ from iauv.executive.runner import MissionRunner, RunnerConfig
 from iauv.tools.faults import FaultInjector
 from iauv.tools.foxglove_channels import ChannelSink, FoxgloveChannels, FoxgloveOptions
 from iauv.tools.live import LogMirror
+from iauv.tools.observers import HomingErrorObserver
 from iauv.tools.recorder import (
     McapSink,
     Recorder,
@@ -189,6 +191,8 @@ def assemble(spec: RunSpec, *, vehicle: Any = None, vehicle_factory: VehicleFact
     triggered = tuple(scenario.triggered_faults) if scenario is not None else ()
     injector = FaultInjector(seen, [*triggered, *spec.faults], runner=runner)
     runner.add_observer(injector)
+    if simulated and report_truth:   # the true homing error for the report, measured from outside
+        runner.add_observer(HomingErrorObserver(vehicle))
     recorder = None
     if spec.recorded:
         if metadata is None:
