@@ -25,7 +25,8 @@ from iauv.behaviours.base import IauvBehaviour
 
 #: Modules whose behaviours are registered by importing them.
 BUILTIN_MODULES: tuple[str, ...] = (
-    "iauv.behaviours.common", "iauv.behaviours.docking", "iauv.behaviours.manipulation",
+    "iauv.behaviours.common", "iauv.behaviours.docking", "iauv.behaviours.arm_motion",
+    "iauv.behaviours.arm_sensing",
 )
 
 #: Keys a behaviour may not be called because the mission language uses them.

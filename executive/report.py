@@ -3,7 +3,9 @@
 Every failure is data, not a log line: the node that failed, an UPPER_SNAKE_CASE reason code a mission can
 branch on (``PANEL_LOST``, ``TIMEOUT``, ``NOT_SEATED``, ``DEPTH_LIMIT``...), a human message and the time.
 Phases are the nodes marked ``phase:`` in the mission, with their status and start/end times; ``dockings``
-is filled by the docking behaviours (one entry per docking attempt sequence, with the homing error).
+is filled by the docking behaviours (one entry per docking attempt sequence, with the homing error);
+``arm_waypoints`` by the arm behaviours (every waypoint reached: the waypoint, the estimated and, where the
+vehicle offers its truth, the true tool point).
 
 The JSON summary printed by ``iauv run --json``::
 
@@ -57,12 +59,27 @@ class Docking:
 
 
 @dataclass
+class ArmWaypoint:
+    """A waypoint an arm behaviour reached: the waypoint, the estimated tool point and, where the vehicle
+    offers its truth, the true one (arm base frame, m; the truth for analysis only)."""
+
+    node: str
+    t_s: float
+    target_base_m: list[float]
+    estimated_base_m: list[float]
+    true_base_m: list[float] | None = None
+    servoing: bool = False
+    contact: bool = False         # ended by a contact short of the waypoint (e.g. a stab in its seat)
+
+
+@dataclass
 class RunReport:
     """Collects what happened during one run; the runner turns it into the summary."""
 
     failures: list[Failure] = field(default_factory=list)
     phases: list[Phase] = field(default_factory=list)
     dockings: list[Docking] = field(default_factory=list)
+    arm_waypoints: list[ArmWaypoint] = field(default_factory=list)
 
     def add_failure(self, *, node: str, reason: str, message: str, t_s: float) -> Failure:
         failure = Failure(node=node, reason=reason, message=" ".join(str(message).split()), t_s=float(t_s))
@@ -88,10 +105,17 @@ class RunReport:
         if homing_error is not None:
             docking.homing_error = homing_error
 
+    def add_arm_waypoint(self, **entry: Any) -> ArmWaypoint:
+        """Record a reached arm waypoint (the arm behaviours call this)."""
+        waypoint = ArmWaypoint(**entry)
+        self.arm_waypoints.append(waypoint)
+        return waypoint
+
     def as_dict(self) -> dict[str, Any]:
         return {
             "phases": [asdict(p) for p in self.phases],
             "dockings": [asdict(d) for d in self.dockings],
+            "arm_waypoints": [asdict(w) for w in self.arm_waypoints],
             "failures": [asdict(f) for f in self.failures],
         }
 

@@ -336,6 +336,7 @@ class MissionRunner:
             "ticks": self.ticks,
             "phases": report["phases"],
             "dockings": report["dockings"],
+            "arm_waypoints": report["arm_waypoints"],
             "failures": report["failures"],
             "world": world,
         })

@@ -58,7 +58,7 @@ def drive_tool(vehicle: StubVehicle, point_P, max_s: float = 40.0, jaw_rad: floa
     target = (inv_T(T_P_base) @ np.append(np.asarray(point_P, dtype=float), 1.0))[:3]
     q_target = iv.arm.kin.ik(target, iv.arm.q_true_rad, jaw_angle_rad=jaw_rad)
     for _ in range(round(max_s / DT_S)):
-        qdot, done = joint_rates(iv.arm.q_true_rad, q_target, DT_S, 1.0, 0.002)
+        qdot, done = joint_rates(iv.arm.q_true_rad, q_target, DT_S, 1.0, 0.002, iv.arm_cfg)
         if done:
             break
         run(vehicle, DT_S, qdot)

@@ -12,13 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import iauv.behaviours.manipulation  # noqa: F401  (registers the manipulation behaviours)
 from iauv.executive.loader import load_mission
 from iauv.executive.runner import MissionRunner, RunResult
 from iauv.tools import cli
+from iauv.tools.faults import FaultInjector
 from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.layout import load_layout
-from iauv.vehicles.stub.scenario import Fault
+from iauv.vehicles.stub.scenario import load_scenario
 from iauv.vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -58,9 +58,11 @@ class Recorder:
 
 def run_triton(seed: int, scenario: Path | None = None, perception: str = "model",
                overrides: dict | None = None, hooks: tuple = ()) -> tuple[RunResult, StubVehicle, Recorder]:
-    vehicle = make_stub_vehicle(seed, scenario, perception=perception)
+    loaded = load_scenario(scenario) if scenario is not None else None
+    vehicle = make_stub_vehicle(seed, loaded, perception=perception)
     mission = load_mission(TRITON, overrides=overrides)
     runner = MissionRunner(mission, vehicle, np.random.default_rng([seed, 1]), seed=seed)
+    runner.add_observer(FaultInjector(vehicle, getattr(loaded, "triggered_faults", ()), runner=runner))
     recorder = Recorder(vehicle)
     recorder.hooks.extend(hooks)
     runner.add_observer(recorder)
@@ -139,7 +141,8 @@ def test_a_stuck_valve_fails_the_turn_then_the_arm_retreats_and_the_vehicle_undo
     result, vehicle, recorder = run_triton(1, SCENARIOS / "valve_stuck.yaml")
     assert not result.succeeded
     assert reasons(result)[0] == "VALVE_STUCK"
-    assert result.summary["failures"][0]["node"] == "Turn valve"
+    assert result.summary["failures"][0]["node"] == "Turn"
+    assert "Valve retreat after failure" in recorder.first_running
     assert vehicle.truth()["valve"]["angle_rad"] == 0.0
     assert vehicle.truth()["connector"]["plugged"]          # the unplugging never started
     assert "Unplug connector" not in recorder.first_running
@@ -147,17 +150,14 @@ def test_a_stuck_valve_fails_the_turn_then_the_arm_retreats_and_the_vehicle_undo
 
 
 def test_a_stab_that_does_not_seat_is_retried_then_fails_not_plugged_still_held():
-    def misplace_receptacle(info, recorder):
-        # After the first intervention the receptacle is 3 cm off where its marker says (more than the
-        # funnel's 2 cm capture radius): the stab cannot go in.
-        if info.phase == "Redocking":
-            recorder.vehicle.intervention.receptacle_offset_m = np.array([0.0, 0.03, 0.0])
-
-    result, vehicle, recorder = run_triton(1, hooks=(misplace_receptacle,))
+    # From the redocking on the receptacle is 3 cm off where its marker says (a scenario fault).
+    result, vehicle, recorder = run_triton(1, SCENARIOS / "receptacle_offset.yaml")
     assert not result.succeeded
     assert reasons(result) == ["NOT_PLUGGED", "NOT_PLUGGED"]
+    assert [f["node"] for f in result.summary["failures"]] == ["Insert", "Insert"]
     conn = vehicle.truth()["connector"]
     assert conn["held"] and not conn["plugged"] and conn["state"] == "free"
+    assert "Back out holding the stab" in recorder.first_running
     assert_retreated_and_backed_out(vehicle, recorder)
 
 
@@ -180,21 +180,16 @@ def test_jaw_marker_never_seen_with_require_servoing_fails_cleanly():
 
 
 def test_pushed_out_of_the_dock_mid_manipulation_the_arm_stops_and_retreats_first():
-    gust = Fault.make("current_gust", {"force_ned_n": [-150.0, 0.0, 0.0]}, duration_s=4.0)
-
-    def push_out(info, recorder):
-        started = recorder.first_running.get("Unplug connector")
-        if started is not None and info.t_s - started >= 4.0 and not getattr(recorder, "gusted", False):
-            recorder.gusted = True
-            recorder.vehicle.inject(gust)
-
-    result, vehicle, recorder = run_triton(1, hooks=(push_out,))
+    # A gust 4 s into the unplugging (a scenario fault triggered by the node) pushes the vehicle out.
+    result, vehicle, recorder = run_triton(1, SCENARIOS / "pushed_out_while_unplugging.yaml")
     assert not result.succeeded
     assert reasons(result) == ["PUSHED_OUT"]
     t_out = result.summary["failures"][0]["t_s"]
-    # The manipulation stopped the arm when it was halted; every later request is the retreat's.
+    # The manipulation stopped the arm when it was halted; every later request is a retreat's: the
+    # unplugging's own (back along the stab's axis), handed over by its halted try, and the stowing.
     late = [(stamp, who, speed) for stamp, who, speed in recorder.arm_requests if stamp >= t_out]
-    assert late and all(who == "Retreat arm" or speed == 0.0 for _, who, speed in late)
+    retreats = {"Retreat arm", "Connector retreat after failure"}
+    assert late and all(who in retreats or speed == 0.0 for _, who, speed in late)
     phases = {p["name"]: p for p in result.summary["phases"]}
     assert phases["Unplug"]["status"] == "HALTED"
     assert_retreated_and_backed_out(vehicle, recorder)

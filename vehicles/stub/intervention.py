@@ -36,9 +36,10 @@ What it simulates:
   from its static transform).
 
 Objects live in the panel frame P, which moves with ``vehicle.world.T_world_panel``; the tool's pose in P
-uses the vehicle's true pose. ``receptacle_offset_m`` (P frame, default zero) displaces the true
-receptacle from where the panel's marker and its measured static transform put it: a calibration error of
-that transform, used to test plugging failures.
+uses the vehicle's true pose. ``receptacle_offset_m`` (P frame, default zero), plus the offsets of any
+active ``receptacle_offset`` scenario faults, displaces the true receptacle from where the panel's marker
+and its measured static transform put it: a calibration error of that transform, used to test plugging
+failures.
 
 Simplifications: contacts are kinematic (no forces, no compliance): the valve's handle is engaged by
 distance alone, whatever the V notch's orientation; a grasped stab in its receptacle follows only the
@@ -71,6 +72,7 @@ if TYPE_CHECKING:
     from iauv.vehicles.stub.vehicle import StubVehicle
 
 VALVE_STUCK = "valve_stuck"
+RECEPTACLE_OFFSET = "receptacle_offset"
 FACE_HALF_SIZE_M = 0.3     # the lower panels' extent around the receptacle (stereo_camera.py draws ~0.3 m)
 
 
@@ -186,10 +188,19 @@ class Intervention:
 
     @property
     def T_P_seat(self) -> Array:
-        """The true receptacle seat in P (the nominal one plus ``receptacle_offset_m``)."""
+        """The true receptacle seat in P (the nominal one plus :attr:`seat_offset_m`)."""
         T = self._T_P_seat_nominal.copy()
-        T[:3, 3] += self.receptacle_offset_m
+        T[:3, 3] += self.seat_offset_m
         return T
+
+    @property
+    def seat_offset_m(self) -> Array:
+        """``receptacle_offset_m`` plus the offsets of the active ``receptacle_offset`` faults (P frame)."""
+        offset = np.array(self.receptacle_offset_m, dtype=float)
+        for fault in self._v.world.active_faults:
+            if fault.kind == RECEPTACLE_OFFSET:
+                offset += np.asarray(fault.params["offset_m"], dtype=float)
+        return offset
 
     def T_panel_body(self) -> Array:
         """The vehicle's true pose in P."""
@@ -415,7 +426,7 @@ class Intervention:
         T_world_body = pose_to_T(eta[:3], eta[3:])
         T_world_panel = self._v.world.T_world_panel
         T_world_base = T_world_body @ self.T_body_base
-        plugged = self.connector_state == PLUGGED and not np.any(self.receptacle_offset_m)
+        plugged = self.connector_state == PLUGGED and not np.any(self.seat_offset_m)
         scene = StereoScene(
             T_world_panel=T_world_panel, valve_angle_rad=self.valve_angle_rad,
             connector_T_world=None if plugged else T_world_panel @ self.T_P_connector(),

@@ -36,9 +36,9 @@ NonNegative = Annotated[float, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, le=1)]
 
 FAULT_KINDS = ("sensor_dropout", "camera_blackout", "detection_dropout", "thruster_failure", "panel_moved",
-               "current_gust", "depth_spike", "valve_stuck")
+               "current_gust", "depth_spike", "valve_stuck", "receptacle_offset")
 FaultKind = Literal["sensor_dropout", "camera_blackout", "detection_dropout", "thruster_failure",
-                    "panel_moved", "current_gust", "depth_spike", "valve_stuck"]
+                    "panel_moved", "current_gust", "depth_spike", "valve_stuck", "receptacle_offset"]
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -216,6 +216,10 @@ class DepthSpikeParams(Strict):
     offset_m: float
 
 
+class ReceptacleOffsetParams(Strict):
+    offset_m: Vec3
+
+
 class NoParams(Strict):
     pass
 
@@ -229,6 +233,7 @@ FAULT_PARAMS: dict[str, type[Strict]] = {
     "current_gust": CurrentGustParams,
     "depth_spike": DepthSpikeParams,
     "valve_stuck": NoParams,
+    "receptacle_offset": ReceptacleOffsetParams,
 }
 
 

@@ -1,9 +1,11 @@
 # The manipulation alone, from a vehicle that starts docked (tests/data/scenarios/docked.yaml): initialise
-# the arm, turn the valve, unplug the hot stab and plug it back, keeping the vehicle docked throughout.
+# the arm, turn the valve, unplug the hot stab and plug it back with the bundled subtrees
+# (missions/lib/intervention.yaml, copied beside this file by the tests), keeping the vehicle docked.
 mission: docked_work
 description: Valve turn, unplug and plug from a docked start.
 parameters:
   require_servoing: {type: bool, default: false, description: fail when the jaw marker is never seen}
+include: [lib/intervention.yaml]
 tree:
   name: Docked work
   parallel:
@@ -12,11 +14,9 @@ tree:
       - hold_docked: {}
       - sequence:
           - initialise_arm: {}
+          - move_joints: {pose: ready}
           - detect_objects: {}
-          - name: Turn valve
-            turn_valve: {require_servoing: $require_servoing}
-          - name: Unplug connector
-            unplug: {require_servoing: $require_servoing}
-          - name: Plug connector
-            plug: {require_servoing: $require_servoing}
+          - call: {subtree: turn_valve, args: {require_servoing: $require_servoing}}
+          - call: {subtree: unplug, args: {require_servoing: $require_servoing}}
+          - call: {subtree: plug, args: {require_servoing: $require_servoing}}
           - stow_arm: {}
