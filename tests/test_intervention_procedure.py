@@ -30,11 +30,12 @@ DOCKED = SCENARIOS / "docked.yaml"
 STEPS = {
     "Turn valve": ["Valve pre-manipulation", "Servo check before the valve", "Valve manipulation",
                    "Servo check on the valve", "Turn", "Valve retreat", "Valve check"],
-    "Unplug connector": ["Open jaw", "Connector pre-grasp", "Servo check before the handle", "Connector grasp",
-                         "Servo check on the handle", "Grasp", "Pull out"],
+    "Unplug connector": ["Open jaw", "Connector pre-grasp", "Servo check before the handle",
+                         "Connector grasp", "Servo check on the handle", "Grasp", "Pull out"],
     "Plug connector": ["Pre-plug", "Servo check before plugging", "Insert", "Release", "Plug retreat"],
 }
-CLEANUPS = {"Turn valve": "Valve retreat after failure", "Unplug connector": "Connector retreat after failure",
+CLEANUPS = {"Turn valve": "Valve retreat after failure",
+            "Unplug connector": "Connector retreat after failure",
             "Plug connector": "Back out holding the stab"}
 
 
@@ -99,7 +100,8 @@ def test_iauv_run_with_a_stuck_valve_fails_valve_stuck_after_the_valve_retreat(t
     assert phases["Valve turn"] == "FAILURE" and "Unplug" not in phases
 
 
-def test_iauv_run_with_a_misplaced_receptacle_fails_not_plugged_twice_and_backs_out_holding_the_stab(tmp_path):
+def test_iauv_run_with_a_misplaced_receptacle_fails_not_plugged_twice_and_backs_out_holding_the_stab(
+        tmp_path):
     code, summary = _run_cli(tmp_path, "receptacle_offset")
     assert code == 1
     assert [(f["node"], f["reason"]) for f in summary["failures"]] == [("Insert", "NOT_PLUGGED")] * 2
@@ -118,8 +120,8 @@ def test_the_plugin_reaches_each_failure_branch_through_scenario_faults(iauv_mis
          "Valve retreat after failure"),
     ]
     for scenario, overrides, reasons, node, retreat in cases:
-        trial = iauv_trial(iauv_mission(str(TRITON), **overrides), scenario=str(SCENARIOS / f"{scenario}.yaml"),
-                           seed=1)
+        trial = iauv_trial(iauv_mission(str(TRITON), **overrides),
+                           scenario=str(SCENARIOS / f"{scenario}.yaml"), seed=1)
         trace = trial.run()
         assert trace.status == "FAILURE", scenario
         assert trace.failure_reasons == reasons, scenario
