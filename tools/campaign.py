@@ -37,7 +37,9 @@ the runs with a homing error; mean and 5/50/95th percentiles of the docking time
 the docking to seated, successful dockings only) and of the mission (simulated) time; failure reasons
 counted (runs in which a reason occurred, and the last reason of each failed run); the success rate per
 scenario and split by :func:`panel_in_view` of the true start pose (the ``start_*`` columns, in the panel
-frame). Percentiles are numpy's default linear interpolation. A mission with several dockings
+frame); the arm waypoint error, the mean distance of the estimated and of the true tool point to the
+waypoints the arm reached (the run summary's ``arm_waypoints``, contacts left out), over all of them and
+for the worst run. Percentiles are numpy's default linear interpolation. A mission with several dockings
 (``missions/triton.yaml``) contributes the homing error and time of its first docking and the attempts of
 all of them.
 """
@@ -81,11 +83,13 @@ WALL_COLUMNS = ("wall_time_s",)
 COLUMNS = (
     "seed", "scenario", "status", "sim_time_s", "dockings", "docking_attempts", "docking_time_s",
     "homing_x_m", "homing_y_m", "homing_z_m", "homing_yaw_rad", "failure_reasons",
-    "start_x_m", "start_y_m", "start_z_m", "start_yaw_rad", *WALL_COLUMNS,
+    "start_x_m", "start_y_m", "start_z_m", "start_yaw_rad",
+    "arm_waypoints", "arm_error_estimate_m", "arm_error_true_m", *WALL_COLUMNS,
 )
 _FLOAT_COLUMNS = ("sim_time_s", "docking_time_s", "homing_x_m", "homing_y_m", "homing_z_m", "homing_yaw_rad",
-                  "start_x_m", "start_y_m", "start_z_m", "start_yaw_rad", "wall_time_s")
-_INT_COLUMNS = ("seed", "dockings", "docking_attempts")
+                  "start_x_m", "start_y_m", "start_z_m", "start_yaw_rad", "arm_error_estimate_m",
+                  "arm_error_true_m", "wall_time_s")
+_INT_COLUMNS = ("seed", "dockings", "docking_attempts", "arm_waypoints")
 Z_95 = 1.959963984540054   # the 97.5th percentile of the standard normal
 
 
@@ -192,6 +196,11 @@ def row_from_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
             docking_time = float(first["end_s"]) - float(first["start_s"])
         homing = first.get("homing_error") or {}
     reasons = [str(f["reason"]) for f in summary.get("failures") or []]
+    # Arm waypoints reached (those ended by a contact short of them, e.g. a stab in its seat, left out):
+    # mean distance of the estimated and of the true tool point to the waypoint.
+    waypoints = [w for w in summary.get("arm_waypoints") or [] if not w.get("contact")]
+    estimate_m = [math.dist(w["estimated_base_m"], w["target_base_m"]) for w in waypoints]
+    true_m = [math.dist(w["true_base_m"], w["target_base_m"]) for w in waypoints if w.get("true_base_m")]
     return {
         "seed": summary.get("seed"),
         "scenario": "",
@@ -206,6 +215,9 @@ def row_from_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
         "homing_yaw_rad": homing.get("yaw_rad"),
         "failure_reasons": ";".join(reasons),
         "start_x_m": None, "start_y_m": None, "start_z_m": None, "start_yaw_rad": None,
+        "arm_waypoints": len(waypoints),
+        "arm_error_estimate_m": float(np.mean(estimate_m)) if estimate_m else None,
+        "arm_error_true_m": float(np.mean(true_m)) if true_m else None,
         "wall_time_s": summary.get("wall_time_s"),
     }
 
@@ -325,6 +337,13 @@ def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     by_scenario = {name: _rate([r for r in rows if r["scenario"] == name])
                    for name in sorted({r["scenario"] for r in rows})}
     in_view = [panel_in_view(r) for r in rows]
+    arm: dict[str, Any] = {"waypoints": sum(int(r["arm_waypoints"] or 0) for r in rows)}
+    for key in ("estimate", "true"):
+        weighted = [(r[f"arm_error_{key}_m"], int(r["arm_waypoints"] or 0)) for r in rows
+                    if r[f"arm_error_{key}_m"] is not None]
+        total = sum(k for _, k in weighted)
+        arm[f"mean_{key}_m"] = sum(v * k for v, k in weighted) / total if total else None
+        arm[f"worst_run_{key}_m"] = max((v for v, _ in weighted), default=None)
     return {
         "runs": n,
         "successes": successes,
@@ -337,6 +356,7 @@ def campaign_statistics(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "docking_attempts_mean": float(np.mean([r["docking_attempts"] for r in rows])) if n else None,
         "docking_time_s": _distribution(docking_times),
         "mission_time_s": _distribution(mission_times),
+        "arm_waypoint_error": arm,
         "failure_reasons": dict(sorted(every.items())),
         "final_failure_reasons": dict(sorted(final.items())),
     }
@@ -410,6 +430,12 @@ def summary_table(stats: Mapping[str, Any]) -> str:
          "-" if d["n"] == 0 else f"{d['p5']:.1f} / {d['p50']:.1f} / {d['p95']:.1f} s", "-"),
         ("mission time mean", num(stats["mission_time_s"]["mean"], ".1f") + " s", "-"),
     ]
+    arm = stats.get("arm_waypoint_error") or {}
+    if arm.get("waypoints"):
+        estimate, true = (num(None if v is None else 1000 * v, ".1f")
+                          for v in (arm["mean_estimate_m"], arm["mean_true_m"]))
+        lines.append(("arm waypoint error, estimate / true",
+                      f"{estimate} / {true} mm ({arm['waypoints']} waypoints)", "2 mm (estimate)"))
     reasons = stats["final_failure_reasons"]
     if reasons:
         lines.append(("failures (final reason)", ", ".join(f"{k} x{v}" for k, v in reasons.items()), "1"))
