@@ -10,7 +10,7 @@ valve turn, calibrate the camera with the jaw marker (Palomeras et al., IROS 201
 ``check_valve_angle``   looks for the valve and compares its handle angle with the expected one; FAILURE
                         ``VALVE_STUCK`` if seen at another angle (unseen: SUCCESS, see below)
 ``calibrate_camera``    eq. 12 with the arm still: the camera's pose in the arm base from the jaw marker,
-                        computed by the vehicle; FAILURE ``NOT_DETECTED`` / ``CALIBRATION_FAILED``
+                        computed by the vehicle; FAILURE ``NOT_DETECTED``, ``CALIBRATION_FAILED``
 ``set_detectors``       switches detectors on or off; SUCCESS
 ======================  ===================================================================================
 
@@ -202,6 +202,49 @@ class CheckValveAngle(ArmBehaviour):
         if self.now_s() - self._start_s >= self.params.timeout_s:
             self.feedback_message = "valve not seen: the jaw's rotation is the evidence"
             return Status.SUCCESS
+        return Status.RUNNING
+
+
+@register_behaviour("calibrate_camera")
+class CalibrateCamera(ArmBehaviour):
+    """The camera-to-arm calibration of eq. (12), ``^bM_c = ^bM_e (^cM_m ^mM_e)^-1``: with the arm held still
+    (put it first where the camera sees the jaw marker clearly: ``move_joints: {pose: calibration}``), wait
+    ``settle_s``, collect ``views`` jaw-marker detections, and ask the vehicle to compute the camera's pose
+    in the arm base from them and the hall readings; the vehicle's visual servoing and every later object
+    estimate (eq. 15) use it. Run it before ``detect_objects``. SUCCESS then; FAILURE ``NOT_DETECTED`` if
+    fewer than ``views`` views arrive within ``timeout_s``, ``CALIBRATION_FAILED`` if the vehicle refuses.
+
+    ``calibrate_camera: {views: 5}``
+    """
+
+    class Params(ArmParams):
+        views: int = Field(default=5, ge=1, description="Jaw-marker views to average.")
+        settle_s: float = Field(default=0.5, ge=0, description="Wait this long still before the first view "
+                                "(s; the arm's last motion dies away).")
+        timeout_s: float = Field(default=10.0, gt=0, description="Give up after this long (s).")
+
+    def start(self) -> None:
+        self._start_s = self.now_s()
+        self._since_s = self._start_s + self.params.settle_s
+        self._seen: list[float] = []
+
+    def step(self, dt_s: float) -> Status:
+        self.stop_arm()
+        det = self.vehicle.perception.latest(DetectionKind.JAW_MARKER)
+        if det is not None and det.t_s >= self._since_s and (not self._seen or det.t_s > self._seen[-1]):
+            self._seen.append(det.t_s)
+        if len(self._seen) >= self.params.views:
+            try:
+                T = self.vehicle.arm.calibrate_camera(self._since_s)
+            except RuntimeError as exc:
+                return self.fail("CALIBRATION_FAILED", str(exc))
+            position_m = np.round(np.asarray(T)[:3, 3], 3).tolist()
+            self.feedback_message = f"camera at {position_m} m in the arm base"
+            return Status.SUCCESS
+        if self.now_s() - self._start_s > self.params.timeout_s:
+            return self.fail("NOT_DETECTED", f"{len(self._seen)} of {self.params.views} jaw-marker views "
+                                             f"within {self.params.timeout_s:g} s")
+        self.feedback_message = f"{len(self._seen)}/{self.params.views} views"
         return Status.RUNNING
 
 

@@ -54,19 +54,11 @@ from iauv.behaviours.base import MissionContext
 from iauv.behaviours.docking import VehicleBehaviour
 from iauv.controllers.resolved_rate import ResolvedRateController
 from iauv.errors import ConfigError
-from iauv.geometry import Array, inv_T
+from iauv.geometry import Array
 from iauv.perception.markers import T_marker_connector, connector_from_marker
-from iauv.vehicles.arm_kinematics import N_JOINTS, ArmConfig, ArmKinematics, UnreachableError, load_arm_config
+from iauv.vehicles.arm_kinematics import N_JOINTS, ArmConfig, ArmKinematics, UnreachableError
 from iauv.vehicles.hal import DetectionKind
-from iauv.vehicles.layout import (
-    CONFIG_DIR,
-    Positive,
-    Strict,
-    T_body_arm_base,
-    T_body_stereo,
-    load_layout,
-    load_panel,
-)
+from iauv.vehicles.layout import CONFIG_DIR, Positive, Strict, load_panel
 from iauv.yamlsrc import load_yaml, validate
 
 LOG = logging.getLogger("iauv.mission")
@@ -98,9 +90,11 @@ def load_manipulation_config(path: str | Path | None = None) -> ManipulationConf
 
 @dataclass(frozen=True)
 class ArmSetup:
-    """What the arm behaviours need to know about the arm: its nominal model and limits (``arm``), the
-    motion tolerances (``motion``), ``^bM_c`` (the left stereo camera in the arm base, eq. 15) and the
-    connector's static transform from the panel marker beside it."""
+    """What the arm behaviours need to know about the arm, asked of the vehicle: its description (``arm``:
+    the nominal kinematic model, joint limits and speeds, named poses) and ``^bM_c`` (the left stereo
+    camera in the arm base, eq. 15: from the jaw marker once calibrated, eq. 12); with the behaviours' own
+    motion tolerances (``motion``) and the connector's static transform from the panel marker beside it
+    (the panel's description)."""
 
     arm: ArmConfig
     motion: ManipulationConfig
@@ -115,23 +109,17 @@ class ArmSetup:
 
 
 @lru_cache(maxsize=1)
-def _files_setup() -> ArmSetup:
-    layout = load_layout()
-    return ArmSetup(arm=load_arm_config(), motion=load_manipulation_config(),
-                    T_base_camera=inv_T(T_body_arm_base(layout)) @ T_body_stereo(layout, "left"),
-                    T_marker_connector=T_marker_connector(load_panel()))
+def _procedure_config() -> tuple[ManipulationConfig, Array]:
+    """The motion tolerances and the panel's marker-to-connector transform (read once, on first use)."""
+    return load_manipulation_config(), T_marker_connector(load_panel())
 
 
 def arm_setup(vehicle: Any) -> ArmSetup:
-    """The arm's set-up for ``vehicle``: the vehicle's own calibration when it has been calibrated with the
-    jaw marker (eq. 12, ``calibrate_camera``), else the configured layout."""
-    base = _files_setup()
-    calibrated = getattr(getattr(vehicle, "arm", None), "camera_calibration", None)
-    T_base_camera = calibrated() if callable(calibrated) else None
-    if T_base_camera is None:
-        return base
-    return ArmSetup(arm=base.arm, motion=base.motion, T_base_camera=np.asarray(T_base_camera, dtype=float),
-                    T_marker_connector=base.T_marker_connector)
+    """The arm's set-up, from what ``vehicle`` reports now (its calibration changes with eq. 12)."""
+    motion, T_marker_conn = _procedure_config()
+    return ArmSetup(arm=vehicle.arm.config(), motion=motion,
+                    T_base_camera=np.asarray(vehicle.arm.camera_calibration(), dtype=float),
+                    T_marker_connector=T_marker_conn)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -334,12 +322,18 @@ class ArmBehaviour(VehicleBehaviour):
 
     def record_waypoint(self, target_base_m: Array, estimated_base_m: Array, contact: bool = False) -> None:
         """The run summary's ``arm_waypoints`` entry of a reached waypoint (``contact``: ended by a contact
-        short of it, e.g. a stab bottoming out); the true tool point (from the vehicle's truth where it
-        offers it) is for the report only."""
+        short of it, e.g. a stab bottoming out). Where the vehicle offers its truth (the stub), the true
+        tool point is added for the report only, in the waypoint's own frame: the arm base as the vehicle's
+        ``^bM_c`` places it relative to the camera that saw the object (``^bM_c`` times the true tool point
+        in the camera frame), so that a calibration error common to the object and the tool cancels, as it
+        does in the manipulation."""
         truth_fn = getattr(self.vehicle, "truth", None)
         true_base_m = None
         if callable(truth_fn):
-            true_base_m = truth_fn().get("arm", {}).get("tool_position_m")
+            in_camera = truth_fn().get("arm", {}).get("tool_in_camera_m")
+            if in_camera is not None:
+                point = np.append(np.asarray(in_camera, dtype=float), 1.0)
+                true_base_m = (self.setup.T_base_camera @ point)[:3]
         self.context.report.add_arm_waypoint(
             node=self.name, t_s=self.now_s(), target_base_m=np.asarray(target_base_m, dtype=float).tolist(),
             estimated_base_m=np.asarray(estimated_base_m, dtype=float).tolist(),

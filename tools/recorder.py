@@ -422,6 +422,21 @@ class _ArmProxy:
         self._rec.output("arm.set_zero", None)
         self._inner.set_zero()
 
+    def config(self) -> Any:
+        return self._inner.config()         # the arm's description: static, not recorded
+
+    def camera_calibration(self) -> Any:
+        T = self._inner.camera_calibration()
+        if self._rec.seen.get("arm.camera_calibration", _UNSEEN) is not T:
+            self._rec.note("arm.camera_calibration", T, _arr)
+        return T
+
+    def calibrate_camera(self, since_s: float) -> Any:
+        self._rec.output("arm.calibrate_camera", float(since_s))
+        T = self._inner.calibrate_camera(since_s)
+        self._rec.note("arm.camera_calibration", T, _arr)
+        return T
+
 
 class RecordingVehicle:
     """Wraps a vehicle's behaviour side and records what the tree reads and sends, per segment.

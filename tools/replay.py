@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from iauv.errors import CommandLineError, InputError
 from iauv.tools.recorder import (
     OUTCOMES,
@@ -51,6 +53,7 @@ from iauv.tools.recorder import (
     interrupted_result,
     read_log,
 )
+from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.hal import ArmState, Detection, DetectionKind, Event, MotionRequest, NavigationEstimate
 
 
@@ -130,6 +133,16 @@ class _Arm:
 
     def set_zero(self) -> None:
         self._v.capture()
+
+    def config(self) -> Any:
+        return load_arm_config()            # the arm's description (not recorded: it is static)
+
+    def camera_calibration(self) -> Any:
+        return self._v.serve("arm.camera_calibration", lambda raw: np.asarray(raw, dtype=float))
+
+    def calibrate_camera(self, since_s: float) -> Any:
+        self._v.capture()
+        return self.camera_calibration()
 
 
 _ERRORS: dict[str, type[Exception]] = {"RuntimeError": RuntimeError, "ValueError": ValueError,

@@ -24,6 +24,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from iauv.geometry import Array
+from iauv.vehicles.arm_kinematics import ArmConfig
 
 # ---------------------------------------------------------------------------------------------------------
 # Priorities (cola2)
@@ -207,6 +208,21 @@ class Arm(Protocol):
 
     def set_zero(self) -> None:
         """Initialisation: the current encoder readings become the joints' mechanical-limit angles."""
+        ...
+
+    def config(self) -> ArmConfig:
+        """The arm's description: its kinematic model, joint limits and speeds, named poses, tolerances."""
+        ...
+
+    def camera_calibration(self) -> Array:
+        """``^bM_c``, the stereo camera's pose in the arm base (4 x 4) the vehicle uses (eq. 15): from the
+        jaw marker once :meth:`calibrate_camera` has run, else from the camera's mounting."""
+        ...
+
+    def calibrate_camera(self, since_s: float) -> Array:
+        """Eq. (12), ``^bM_c = ^bM_e (^cM_m ^mM_e)^-1``, from the jaw-marker views taken since ``since_s``
+        with the arm still; the vehicle's visual servoing uses it from then on. Returns it; raises
+        RuntimeError when there is no view."""
         ...
 
 

@@ -143,6 +143,10 @@ subtrees:
                     name: Arm initialisation
                     sequence:
                       - initialise_arm: {}
+                      - name: Calibration pose               # the jaw marker in clear view (arm.yaml)
+                        move_joints: {pose: calibration}
+                      - name: Camera calibration             # eq. 12: ^bM_c from the jaw marker
+                        calibrate_camera: {views: 3}
                       - name: Ready pose
                         move_joints: {pose: ready}
                   - phase: Object detection

@@ -45,12 +45,15 @@ Simplifications: contacts are kinematic (no forces, no compliance): the valve's 
 distance alone, whatever the V notch's orientation; a grasped stab in its receptacle follows only the
 tool's motion along the axis; a stuck valve, or a stab against the panel face or the bottom of its
 receptacle, stops the arm at once. There is no collision between the arm and the panel or the vehicle.
-The camera calibration is exact.
+The camera's mounting is exact: the layout's ^bM_c is the truth. ``calibrate_camera`` (eq. 12) replaces it,
+for the visual servoing and for what the vehicle reports to the behaviours, by the one computed from the
+jaw marker and the hall readings, which inherits their errors at the calibration pose.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -59,7 +62,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.errors import ConfigError
-from iauv.estimators.visual_servo import VisualServoJointEstimator
+from iauv.estimators.visual_servo import VisualServoJointEstimator, calibrate_T_base_camera
 from iauv.geometry import Array, inv_T, pose_to_T
 from iauv.perception.markers import T_panel_connector, marker_corners_m
 from iauv.vehicles.arm_kinematics import N_JOINTS, ArmKinematics, load_arm_config
@@ -72,6 +75,8 @@ if TYPE_CHECKING:
     from iauv.vehicles.stub.vehicle import StubVehicle
 
 VALVE_STUCK = "valve_stuck"
+#: Jaw-marker views kept for the camera calibration (eq. 12): about 10 s at the stereo camera's 3 Hz.
+MARKER_VIEWS_KEPT = 30
 RECEPTACLE_OFFSET = "receptacle_offset"
 FACE_HALF_SIZE_M = 0.3     # the lower panels' extent around the receptacle (stereo_camera.py draws ~0.3 m)
 
@@ -159,6 +164,9 @@ class Intervention:
         self.T_base_camera = inv_T(self.T_body_base) @ self.T_body_left     # ^bM_c from the layout
         self.estimator = VisualServoJointEstimator(self.kin, self.T_base_camera, self.arm_cfg.T_marker_ee(),
                                                    max_jump_rad=self.cfg.servo_max_jump_rad)
+        #: ^bM_c from the jaw marker (eq. 12, :meth:`calibrate_camera`); None: the layout's mounting.
+        self.T_base_camera_calibrated: Array | None = None
+        self._marker_views: deque[tuple[float, Array, Array]] = deque(maxlen=MARKER_VIEWS_KEPT)
         # The valve.
         v = self.panel.valve
         self.valve_angle_rad = float(v.initial_angle_rad)
@@ -372,9 +380,41 @@ class Intervention:
         for det in out:
             if det.kind == DetectionKind.JAW_MARKER and self.arm.initialised \
                     and not self._v.world.fault_active("detection_dropout", detector="jaw_marker"):
-                if self.estimator.update(det.T_camera_object, self._encoders().hall_counts_rad, t_s):
+                hall = np.asarray(self._encoders().hall_counts_rad, dtype=float)
+                self._marker_views.append((float(t_s), np.asarray(det.T_camera_object, dtype=float), hall))
+                if self.estimator.update(det.T_camera_object, hall, t_s):
                     self.servo_updates += 1
         return out
+
+    # ------------------------------------------------------------------------------------------------------
+    # Camera-to-arm calibration (eq. 12)
+
+    @property
+    def camera_calibration(self) -> Array:
+        """The vehicle's ^bM_c: from the jaw marker once calibrated, else the layout's mounting."""
+        calibrated = self.T_base_camera_calibrated
+        return calibrated if calibrated is not None else self.T_base_camera
+
+    def calibrate_camera(self, since_s: float) -> Array:
+        """Eq. (12), ``^bM_c = ^bM_e (^cM_m ^mM_e)^-1``, from every jaw-marker view taken since ``since_s``
+        with its hall readings (the arm held still), averaged (positions by their mean, rotations by the
+        rotation nearest their mean). The visual servoing then uses it (its offsets start afresh). Raises
+        RuntimeError without a view or on an uninitialised arm."""
+        if not self.arm.initialised:
+            raise RuntimeError("the arm has not been initialised")
+        views = [(T_cm, hall) for t_s, T_cm, hall in self._marker_views if t_s >= since_s - 1e-9]
+        if not views:
+            raise RuntimeError(f"no jaw-marker view since {since_s:.1f} s")
+        T_marker_ee = self.arm_cfg.T_marker_ee()
+        Ts = [calibrate_T_base_camera(T_cm, hall, self.kin, T_marker_ee) for T_cm, hall in views]
+        U, _, Vt = np.linalg.svd(np.mean([T[:3, :3] for T in Ts], axis=0))
+        T = np.eye(4)
+        T[:3, :3] = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+        T[:3, 3] = np.mean([T[:3, 3] for T in Ts], axis=0)
+        self.T_base_camera_calibrated = T
+        self.estimator.T_base_camera = T
+        self.estimator.reset()
+        return T
 
     def _detect_modelled(self, t_s: float, kinds: list[DetectionKind]) -> list[Detection | None]:
         model = self._v._modelled
@@ -490,6 +530,8 @@ class Intervention:
                 "jaw_closed": self.arm.jaw_closed,
                 "tool_position_m": self.arm.T_base_tool()[:3, 3].tolist(),
                 "tool_in_panel_m": T_P_tool[:3, 3].tolist(),
+                # the true tool point in the left stereo camera's frame, where the objects are seen
+                "tool_in_camera_m": (inv_T(self.T_base_camera) @ self.arm.T_base_tool())[:3, 3].tolist(),
                 "tool_estimated_m": self.kin.fk(q_est)[:3, 3].tolist(),
                 "servo_updates": self.servo_updates,
             },

@@ -42,6 +42,7 @@ from iauv.estimators.config import load_ekf_config
 from iauv.estimators.ekf_slam import EkfSlam, landmark_measurement
 from iauv.geometry import Array, inv_T, pose_to_T
 from iauv.perception.modelled import ModelledPerception
+from iauv.vehicles.arm_kinematics import ArmConfig
 from iauv.vehicles.hal import (
     ArmState,
     Detection,
@@ -162,6 +163,15 @@ class _Arm:
 
     def set_zero(self) -> None:
         self._v.intervention.set_zero()
+
+    def config(self) -> ArmConfig:
+        return self._v.intervention.arm_cfg
+
+    def camera_calibration(self) -> Array:
+        return self._v.intervention.camera_calibration
+
+    def calibrate_camera(self, since_s: float) -> Array:
+        return self._v.intervention.calibrate_camera(since_s)
 
 
 @dataclass
