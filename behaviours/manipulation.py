@@ -21,14 +21,16 @@ the arm base (the vehicle's calibration, :meth:`ArmSetup.T_base_camera`). A wayp
 of it). The connector's detection is the panel marker beside the receptacle; the receptacle follows from
 the measured static transform (sec. V).
 
-**Motion.** A tool-point waypoint is driven with the resolved-rate law ``qdot = J_e^+ x_e`` (eq. 16,
-:class:`iauv.controllers.resolved_rate.ResolvedRateController`) on the vehicle's joint estimate, the hall
-readings corrected by the visual-servo offsets (eq. 14) whenever the jaw marker is seen. As the arm has 4
-DoF the waypoints' orientation is not controlled: the panel is built so that the forearm's axis lines up
-with the objects (sec. II). A waypoint is reached when the estimated tool point is within
-``waypoint_tolerance_m`` (2 mm, the paper's mean precision) for ``settle_ticks`` ticks; with 10 Hz requests
-and the ECA drivers' minimum speeds a joint moves at least 3-6 mm at the tool per tick, so where the
-controller can improve no further (every joint's next step would overshoot) a waypoint within
+**Motion.** The behaviours send tool-point and joint targets to the vehicle (``vehicle.arm.request_tool``,
+``request_joints``); the vehicle's arm service (``stack/arm.py``) drives a tool point with the resolved-rate
+law ``qdot = J_e^+ x_e`` (eq. 16, :class:`iauv.controllers.resolved_rate.ResolvedRateController`) on its
+joint estimate, the hall readings corrected by the visual-servo offsets (eq. 14) whenever the jaw marker
+is seen, and reports how the request is going (``goal_status``); the behaviours decide when it is done.
+As the arm has 4 DoF the waypoints' orientation is not controlled: the panel is built so that the
+forearm's axis lines up with the objects (sec. II). A waypoint is reached when the estimated tool point
+is within ``waypoint_tolerance_m`` (2 mm, the paper's mean precision) for ``settle_ticks`` ticks; with
+10 Hz control and the ECA drivers' minimum speeds a joint moves at least 3-6 mm at the tool per tick, so
+where the controller can improve no further (every joint's next step would overshoot) a waypoint within
 ``stall_tolerance_m`` counts as reached too (``vehicles/config/intervention.yaml``).
 
 Every arm behaviour stops the arm when it ends or is halted (a zero joint-velocity request; requests also
@@ -52,7 +54,6 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from iauv.behaviours.base import MissionContext
 from iauv.behaviours.docking import VehicleBehaviour
-from iauv.controllers.resolved_rate import ResolvedRateController
 from iauv.errors import ConfigError
 from iauv.geometry import Array
 from iauv.perception.markers import T_marker_connector, connector_from_marker
@@ -72,8 +73,6 @@ class ManipulationConfig(Strict):
     """The ``manipulation`` section of ``vehicles/config/intervention.yaml`` (sources there)."""
 
     ready_q_rad: list[float] = Field(min_length=N_JOINTS, max_length=N_JOINTS)
-    joint_tolerance_rad: Positive
-    joint_gain_per_s: Positive
     servo_max_age_s: Positive
     fresh_s: Positive
     stall_tolerance_m: Positive
@@ -171,21 +170,6 @@ def objects(context: MissionContext) -> dict[str, ObjectEstimate]:
     return store
 
 
-def joint_rates(q: Array, q_target: Array, dt_s: float, gain_per_s: float, tolerance_rad: float,
-                arm: ArmConfig) -> tuple[Array, bool]:
-    """Joint-space move: ``qdot = gain (q_target - q)`` clipped to each joint's maximum speed; a joint that
-    would move slower than its drivers' minimum moves at the minimum, or stops if one period at the minimum
-    would overshoot. Returns ``(qdot, reached)``."""
-    err = np.asarray(q_target, dtype=float) - np.asarray(q, dtype=float)
-    vmin, vmax = arm.min_speed_radps, arm.max_speed_radps
-    qdot = np.clip(gain_per_s * err, -vmax, vmax)
-    slow = np.abs(qdot) < vmin
-    qdot[slow] = np.where(np.abs(err[slow]) >= 0.5 * vmin[slow] * dt_s, np.sign(err[slow]) * vmin[slow], 0.0)
-    done = np.abs(err) <= tolerance_rad
-    qdot[done] = 0.0
-    return qdot, bool(np.all(done))
-
-
 # ---------------------------------------------------------------------------------------------------------
 # The base class
 
@@ -211,7 +195,6 @@ class ArmBehaviour(VehicleBehaviour):
     def initialise(self) -> None:
         self.setup = arm_setup(self.vehicle)
         self.kin = ArmKinematics(self.setup.arm)
-        self.controller = ResolvedRateController(self.kin)
         self._enabled: list[DetectionKind] = []
         self.enable_detectors(self.detectors)
         self._last_tick_s: float | None = None
@@ -292,32 +275,34 @@ class ArmBehaviour(VehicleBehaviour):
 
     # -- motion -------------------------------------------------------------------------------------------
     def drive_joints(self, q_target: Array, dt_s: float) -> bool:
-        """One tick of a joint-space move; True (arm stopped) when every joint is within tolerance."""
-        m = self.setup.motion
-        qdot, reached = joint_rates(self.q_estimated(), q_target, dt_s, m.joint_gain_per_s,
-                                    m.joint_tolerance_rad, self.setup.arm)
-        if reached:
+        """One tick of a joint-space move, asked of the vehicle; True (arm stopped) once every joint is
+        within the vehicle's joint tolerance."""
+        self.vehicle.arm.request_joints(q_target, self.name)
+        status = self.vehicle.arm.goal_status(self.name)
+        if status is not None and status.reached:
             self.stop_arm()
             return True
-        self.send_qdot(qdot)
         return False
 
     def drive_tool(self, target_base_m: Array, dt_s: float, jaw_angle_rad: float | None = None) -> bool:
-        """One tick of the resolved-rate drive (eq. 16) of the tool point to ``target_base_m``, the jaw
-        rotation to ``jaw_angle_rad`` (None: held). True, with the arm stopped and the waypoint recorded,
-        once it has been reached for ``settle_ticks`` ticks."""
-        q = self.q_estimated()
-        qdot = self.controller.update(q, target_base_m, dt_s, jaw_angle_rad=jaw_angle_rad)
-        near_m = self.setup.motion.stall_tolerance_m
-        stalled = not np.any(qdot[:3]) and self.controller.position_error_m <= near_m
+        """One tick of the drive of the tool point to ``target_base_m``, the jaw rotation to
+        ``jaw_angle_rad`` (None: held), asked of the vehicle, whose resolved-rate control (eq. 16) moves
+        the arm. True, with the arm stopped and the waypoint recorded, once it has been reached for
+        ``settle_ticks`` ticks (or the control has stalled within ``stall_tolerance_m`` with the jaw on
+        target)."""
+        self.vehicle.arm.request_tool(target_base_m, self.name, jaw_angle_rad=jaw_angle_rad)
+        status = self.vehicle.arm.goal_status(self.name)
+        if status is None:
+            self._settled = 0
+            return False
         jaw_ok = (jaw_angle_rad is None
-                  or abs(self.controller.jaw_error_rad) <= self.setup.arm.resolved_rate.jaw_tolerance_rad)
-        self._settled = self._settled + 1 if (self.controller.reached or (stalled and jaw_ok)) else 0
+                  or abs(status.jaw_error_rad) <= self.setup.arm.resolved_rate.jaw_tolerance_rad)
+        stalled = status.stalled and status.position_error_m <= self.setup.motion.stall_tolerance_m
+        self._settled = self._settled + 1 if (status.reached or (stalled and jaw_ok)) else 0
         if self._settled >= self.setup.motion.settle_ticks:
             self.stop_arm()
-            self.record_waypoint(target_base_m, self.kin.fk(q)[:3, 3])
+            self.record_waypoint(target_base_m, self.tool_base())
             return True
-        self.send_qdot(qdot)
         return False
 
     def record_waypoint(self, target_base_m: Array, estimated_base_m: Array, contact: bool = False) -> None:
@@ -341,5 +326,5 @@ class ArmBehaviour(VehicleBehaviour):
             servoing=self.servoing(), contact=contact)
 
 
-__all__ = ["ArmBehaviour", "ArmParams", "ArmSetup", "ObjectEstimate", "arm_setup", "joint_rates", "objects",
+__all__ = ["ArmBehaviour", "ArmParams", "ArmSetup", "ObjectEstimate", "arm_setup", "objects",
            "object_from_detection", "KINDS", "LOG"]

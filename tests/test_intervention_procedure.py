@@ -112,12 +112,13 @@ def test_iauv_run_with_a_misplaced_receptacle_fails_not_plugged_twice_and_backs_
 
 def test_the_plugin_reaches_each_failure_branch_through_scenario_faults(iauv_mission, iauv_trial):
     cases = [
-        # scenario, mission overrides, failure reasons, the node that failed first, the retreat that ran
+        # scenario, mission overrides, failure reasons, the node that failed last, the retreat that ran
         ("valve_stuck", {}, ["VALVE_STUCK"], "Turn", "Valve retreat after failure"),
         ("receptacle_offset", {}, ["NOT_PLUGGED", "NOT_PLUGGED"], "Insert", "Back out holding the stab"),
         ("pushed_out_while_unplugging", {}, ["PUSHED_OUT"], "hold_docked", "Connector retreat after failure"),
-        ("jaw_marker_unseen", {"require_servoing": True}, ["NO_SERVOING"], "Servo check before the valve",
-         "Valve retreat after failure"),
+        # (the camera calibration could not see the marker either: recorded, and the mission went on)
+        ("jaw_marker_unseen", {"require_servoing": True}, ["NOT_DETECTED", "NO_SERVOING"],
+         "Servo check before the valve", "Valve retreat after failure"),
     ]
     for scenario, overrides, reasons, node, retreat in cases:
         trial = iauv_trial(iauv_mission(str(TRITON), **overrides),
@@ -125,7 +126,7 @@ def test_the_plugin_reaches_each_failure_branch_through_scenario_faults(iauv_mis
         trace = trial.run()
         assert trace.status == "FAILURE", scenario
         assert trace.failure_reasons == reasons, scenario
-        assert trace.failures[0]["node"] == node, scenario
+        assert trace.failures[-1]["node"] == node, scenario
         assert "SUCCESS" in trace.outcomes(retreat), scenario
         # Then the intervention's own cleanup stowed the arm and backed the vehicle out.
         assert not trial.world["docked"], scenario

@@ -15,11 +15,11 @@ import pytest
 from iauv.executive import registry
 from iauv.executive.loader import load_mission
 from iauv.executive.runner import MissionRunner, RunResult
+from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.hal import DetectionKind
 from iauv.vehicles.layout import load_panel
 from iauv.vehicles.stub.scenario import Fault
-from iauv.vehicles.stub.vehicle import StubVehicle, make_stub_vehicle
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).parent / "data"
@@ -39,7 +39,7 @@ def docked_work(tmp_path_factory) -> Path:
 
 
 def run_mission(path: Path, seed: int = 1, overrides: dict | None = None, faults: tuple = (),
-                waypoints: list | None = None) -> tuple[RunResult, StubVehicle]:
+                waypoints: list | None = None) -> tuple[RunResult, SimulatedVehicle]:
     """Run a mission from the docked start. ``waypoints`` collects, for every waypoint an arm behaviour
     reached (the run summary's ``arm_waypoints``, contacts left out), the true tool point's distance to the
     waypoint (m)."""
@@ -47,7 +47,7 @@ def run_mission(path: Path, seed: int = 1, overrides: dict | None = None, faults
     for fault in faults:
         vehicle.inject(fault)
     runner = MissionRunner(load_mission(path, overrides=overrides), vehicle, np.random.default_rng([seed, 1]),
-                           seed=seed, timeout_s=300.0)
+                           seed=seed, simulation=vehicle, timeout_s=300.0)
     result = runner.run()
     if waypoints is not None:
         waypoints.extend(float(np.linalg.norm(np.subtract(w["true_base_m"], w["target_base_m"])))

@@ -54,7 +54,7 @@ import signal
 import struct
 import zlib
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +64,7 @@ import py_trees
 from py_trees.behaviour import Behaviour
 
 from iauv.vehicles.hal import (
+    ArmGoalStatus,
     ArmState,
     Detection,
     DetectionKind,
@@ -394,6 +395,14 @@ class _MotionProxy:
         return active
 
 
+def _encode_goal_status(status: ArmGoalStatus | None) -> dict[str, Any] | None:
+    return None if status is None else asdict(status)
+
+
+def decode_goal_status(raw: Mapping[str, Any] | None) -> ArmGoalStatus | None:
+    return None if raw is None else ArmGoalStatus(**raw)
+
+
 class _ArmProxy:
     def __init__(self, rec: RecordingVehicle) -> None:
         self._rec = rec
@@ -421,6 +430,20 @@ class _ArmProxy:
     def set_zero(self) -> None:
         self._rec.output("arm.set_zero", None)
         self._inner.set_zero()
+
+    def request_tool(self, target_base_m: Any, requester: str, jaw_angle_rad: float | None = None) -> None:
+        self._rec.output("arm.request_tool", [_arr(target_base_m), requester,
+                                              None if jaw_angle_rad is None else float(jaw_angle_rad)])
+        self._inner.request_tool(target_base_m, requester, jaw_angle_rad=jaw_angle_rad)
+
+    def request_joints(self, q_rad: Any, requester: str) -> None:
+        self._rec.output("arm.request_joints", [_arr(q_rad), requester])
+        self._inner.request_joints(q_rad, requester)
+
+    def goal_status(self, requester: str) -> Any:
+        status = self._inner.goal_status(requester)
+        self._rec.note("arm.goal_status", status, _encode_goal_status)
+        return status
 
     def config(self) -> Any:
         return self._inner.config()         # the arm's description: static, not recorded
@@ -972,7 +995,8 @@ class RecordedRun:
 
         state = generator_state(rng)
         self.vehicle = RecordingVehicle(vehicle)
-        self.runner = MissionRunner(mission, self.vehicle, rng, seed=seed, **runner_kwargs)
+        self.runner = MissionRunner(mission, self.vehicle, rng, seed=seed, simulation=self.vehicle,
+                                    **runner_kwargs)
         scenario = getattr(vehicle, "scenario", None)
         scenario_faults = tuple(getattr(scenario, "triggered_faults", ()) or ())
         self.injector = FaultInjector(self.vehicle, [*scenario_faults, *faults], runner=self.runner)

@@ -47,6 +47,7 @@ from iauv.tools.recorder import (
     decode_arm,
     decode_detection,
     decode_event,
+    decode_goal_status,
     decode_navigation,
     decode_request,
     generator_from_state,
@@ -133,6 +134,15 @@ class _Arm:
 
     def set_zero(self) -> None:
         self._v.capture()
+
+    def request_tool(self, target_base_m: Any, requester: str, jaw_angle_rad: float | None = None) -> None:
+        self._v.capture()
+
+    def request_joints(self, q_rad: Any, requester: str) -> None:
+        self._v.capture()
+
+    def goal_status(self, requester: str) -> Any:
+        return self._v.serve("arm.goal_status", decode_goal_status)
 
     def config(self) -> Any:
         return load_arm_config()            # the arm's description (not recorded: it is static)
@@ -335,7 +345,8 @@ def replay(log: RecordedLog | str | Path, mission: Any = None,
         served = ReplayVehicle(log.inputs)
         vehicle = RecordingVehicle(served)
         config = RunnerConfig.model_validate(runner_meta["config"]) if "config" in runner_meta else None
-        runner = MissionRunner(mission, vehicle, rng, seed=meta.get("seed"),
+        runner = MissionRunner(mission, vehicle, rng, seed=meta.get("seed"), simulation=vehicle,
+                               report_truth=False,
                                tick_rate_hz=runner_meta.get("tick_rate_hz"),
                                timeout_s=runner_meta.get("timeout_s"),
                                on_failure=runner_meta.get("on_failure"), config=config,

@@ -146,7 +146,12 @@ subtrees:
                       - name: Calibration pose               # the jaw marker in clear view (arm.yaml)
                         move_joints: {pose: calibration}
                       - name: Camera calibration             # eq. 12: ^bM_c from the jaw marker
-                        calibrate_camera: {views: 3}
+                        selector:
+                          - name: Calibrate with the jaw marker
+                            calibrate_camera: {views: 3}
+                          - on_failure: NOT_DETECTED          # no marker: the mounting's ^bM_c stays
+                            name: Keep the mounting calibration
+                            log: {message: "camera calibration skipped: jaw marker not seen", level: warning}
                       - name: Ready pose
                         move_joints: {pose: ready}
                   - phase: Object detection

@@ -13,9 +13,6 @@ world:
   grasp_tolerance_m: 0.015      # the closing jaw catches the handle if the tool point is within this of
                                 #   the grasp point (the V shape centres a handle that is slightly off)
   seat_tolerance_m: 0.004       # a stab pushed to within this of the receptacle's seat is plugged
-  servo_max_jump_rad: 0.35      # a jaw-marker view whose joints differ from the current estimate by more
-                                #   than this is an outlier (the transmission errs by ~2 deg at most, the
-                                #   kinematic model by less; 0.35 rad leaves room for the first view)
   drop_depth_m: 1.0             # a released free stab falls this far (out of the cameras' view)
 
 manipulation:
@@ -25,8 +22,6 @@ manipulation:
   ready_q_rad: [0.0, 0.2253, 1.0967, 0.0]   # joints with the tool 12 cm in front of the lower panel's
                                 #   face, between the valve and the connector, with the jaw marker in the
                                 #   stereo camera's view (inverse kinematics of P (0.16, 0, 0.88) docked)
-  joint_tolerance_rad: 0.01     # joint-space moves (initialisation, ready, stow) end within this
-  joint_gain_per_s: 1.0         # joint-space moves: qdot = gain * error, clipped to the joints' speeds
   servo_max_age_s: 5.0          # a jaw-marker detection older than this does not count as servoing
   fresh_s: 1.0                  # an object detection at most this old is fresh
   stall_tolerance_m: 0.004      # a waypoint the controller can improve on no further (every joint's next
