@@ -36,8 +36,8 @@ where the controller can improve no further (every joint's next step would overs
 Every arm behaviour stops the arm when it ends or is halted (a zero joint-velocity request; requests also
 expire), switches off the detectors it switched on, and, unless it says otherwise, fails with
 ``ARM_NOT_INITIALISED`` on an arm that ``initialise_arm`` has not initialised. Every waypoint an arm
-behaviour reaches goes into the run summary's ``arm_waypoints``: the waypoint, the estimated tool point
-and, where the vehicle offers its truth (the stub), the true one, for analysis only.
+behaviour reaches goes into the run summary's ``arm_waypoints``: the waypoint and the estimated tool
+point; on a simulation an observer of the tooling adds the true error, for analysis only.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from iauv.behaviours.base import MissionContext
 from iauv.behaviours.docking import VehicleBehaviour
 from iauv.errors import ConfigError
-from iauv.geometry import Array
+from iauv.geometry import Array, inv_T
 from iauv.perception.markers import T_marker_connector, connector_from_marker
 from iauv.vehicles.arm_kinematics import N_JOINTS, ArmConfig, ArmKinematics, UnreachableError
 from iauv.vehicles.hal import DetectionKind
@@ -307,22 +307,15 @@ class ArmBehaviour(VehicleBehaviour):
 
     def record_waypoint(self, target_base_m: Array, estimated_base_m: Array, contact: bool = False) -> None:
         """The run summary's ``arm_waypoints`` entry of a reached waypoint (``contact``: ended by a contact
-        short of it, e.g. a stab bottoming out). Where the vehicle offers its truth (the stub), the true
-        tool point is added for the report only, in the waypoint's own frame: the arm base as the vehicle's
-        ``^bM_c`` places it relative to the camera that saw the object (``^bM_c`` times the true tool point
-        in the camera frame), so that a calibration error common to the object and the tool cancels, as it
-        does in the manipulation."""
-        truth_fn = getattr(self.vehicle, "truth", None)
-        true_base_m = None
-        if callable(truth_fn):
-            in_camera = truth_fn().get("arm", {}).get("tool_in_camera_m")
-            if in_camera is not None:
-                point = np.append(np.asarray(in_camera, dtype=float), 1.0)
-                true_base_m = (self.setup.T_base_camera @ point)[:3]
+        short of it, e.g. a stab bottoming out): the waypoint in the arm base and in the camera frame
+        (where its object was seen), and the estimated tool point. The true error is added from outside
+        the tree, for reports only (:class:`iauv.tools.observers.ArmWaypointObserver`)."""
+        target = np.asarray(target_base_m, dtype=float)
+        target_camera_m = (inv_T(self.setup.T_base_camera) @ np.append(target, 1.0))[:3]
         self.context.report.add_arm_waypoint(
-            node=self.name, t_s=self.now_s(), target_base_m=np.asarray(target_base_m, dtype=float).tolist(),
+            node=self.name, t_s=self.now_s(), target_base_m=target.tolist(),
+            target_camera_m=target_camera_m.tolist(),
             estimated_base_m=np.asarray(estimated_base_m, dtype=float).tolist(),
-            true_base_m=None if true_base_m is None else [float(v) for v in true_base_m],
             servoing=self.servoing(), contact=contact)
 
 

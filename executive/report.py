@@ -4,8 +4,8 @@ Every failure is data, not a log line: the node that failed, an UPPER_SNAKE_CASE
 branch on (``PANEL_LOST``, ``TIMEOUT``, ``NOT_SEATED``, ``DEPTH_LIMIT``...), a human message and the time.
 Phases are the nodes marked ``phase:`` in the mission, with their status and start/end times; ``dockings``
 is filled by the docking behaviours (one entry per docking attempt sequence, with the homing error);
-``arm_waypoints`` by the arm behaviours (every waypoint reached: the waypoint, the estimated and, where the
-vehicle offers its truth, the true tool point).
+``arm_waypoints`` by the arm behaviours (every waypoint reached: the waypoint and the estimated tool
+point; on a simulation an observer adds the true error).
 
 The JSON summary printed by ``iauv run --json``::
 
@@ -60,14 +60,18 @@ class Docking:
 
 @dataclass
 class ArmWaypoint:
-    """A waypoint an arm behaviour reached: the waypoint, the estimated tool point and, where the vehicle
-    offers its truth, the true one (arm base frame, m; the truth for analysis only)."""
+    """A waypoint an arm behaviour reached: the waypoint (arm base frame, and the camera frame where its
+    object was seen), the estimated tool point (arm base, m) and, filled in by an observer of a
+    simulation (``iauv.tools.observers.ArmWaypointObserver``, for analysis only), ``true_error_m``: the true
+    tool point's distance to the waypoint, both in the camera frame, so that a camera calibration error
+    common to the object and the tool cancels as it does in the manipulation."""
 
     node: str
     t_s: float
     target_base_m: list[float]
+    target_camera_m: list[float]
     estimated_base_m: list[float]
-    true_base_m: list[float] | None = None
+    true_error_m: float | None = None
     servoing: bool = False
     contact: bool = False         # ended by a contact short of the waypoint (e.g. a stab in its seat)
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from pydantic import Field
 
+from iauv.stack.docking import DockedConfig
 from iauv.vehicles.layout import Positive, Strict
 from iauv.yamlsrc import config_loader
 
@@ -24,6 +25,9 @@ class StackConfig(Strict):
     arm_control_rate_hz: Positive = Field(description="Rate of the arm's tool and joint control (Hz).")
     arm_joint_gain_per_s: Positive = Field(description="Joint-space moves: qdot = gain * error (1/s).")
     arm_joint_tolerance_rad: Positive = Field(description="Joint-space moves end within this (rad).")
+    limit_stall_tolerance_rad: Positive = Field(description="Hall change under which a joint is still (rad).")
+    limit_stall_s: Positive = Field(description="A driven joint still for this long is at a limit (s).")
+    docked: DockedConfig
 
 
 load_stack_config = config_loader(StackConfig, STACK_CONFIG_PATH)

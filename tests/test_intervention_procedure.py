@@ -73,12 +73,13 @@ def test_a_successful_triton_run_covers_every_manipulation_step(iauv_trial):
         # The retreat after a failure never ran.
         assert paths[CLEANUPS[subtree]] not in coverage
     assert trial.world["valve"]["turned"] and trial.world["connector"]["plugged"]
-    # Every reached waypoint is in the summary: the estimate within a few mm of it, and so the truth.
+    # Every reached waypoint is in the summary: the estimate within a few mm of it, the truth within 1 cm
+    # (the observer of the tooling measures it).
     waypoints = [w for w in trial.summary["arm_waypoints"] if not w["contact"]]
     assert len(waypoints) >= 8
     for w in waypoints:
         assert np.linalg.norm(np.subtract(w["estimated_base_m"], w["target_base_m"])) <= 0.004, w
-        assert np.linalg.norm(np.subtract(w["true_base_m"], w["target_base_m"])) <= 0.010, w
+        assert w["true_error_m"] <= 0.010, w
 
 
 def _run_cli(tmp_path: Path, scenario: str, seed: int = 1) -> tuple[int, dict]:

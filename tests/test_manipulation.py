@@ -15,6 +15,7 @@ import pytest
 from iauv.executive import registry
 from iauv.executive.loader import load_mission
 from iauv.executive.runner import MissionRunner, RunResult
+from iauv.tools.observers import ArmWaypointObserver
 from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.hal import DetectionKind
@@ -42,16 +43,16 @@ def run_mission(path: Path, seed: int = 1, overrides: dict | None = None, faults
                 waypoints: list | None = None) -> tuple[RunResult, SimulatedVehicle]:
     """Run a mission from the docked start. ``waypoints`` collects, for every waypoint an arm behaviour
     reached (the run summary's ``arm_waypoints``, contacts left out), the true tool point's distance to the
-    waypoint (m)."""
+    waypoint (m, from :class:`ArmWaypointObserver`)."""
     vehicle = make_stub_vehicle(seed, DOCKED)
     for fault in faults:
         vehicle.inject(fault)
     runner = MissionRunner(load_mission(path, overrides=overrides), vehicle, np.random.default_rng([seed, 1]),
                            seed=seed, simulation=vehicle, timeout_s=300.0)
+    runner.add_observer(ArmWaypointObserver(vehicle))            # the true waypoint errors, as iauv run
     result = runner.run()
     if waypoints is not None:
-        waypoints.extend(float(np.linalg.norm(np.subtract(w["true_base_m"], w["target_base_m"])))
-                         for w in result.summary["arm_waypoints"] if not w["contact"])
+        waypoints.extend(w["true_error_m"] for w in result.summary["arm_waypoints"] if not w["contact"])
     return result, vehicle
 
 

@@ -150,6 +150,7 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
     with status ``ERROR`` and the exception's type as failure reason, so one broken run does not end a
     campaign."""
     from iauv.executive.runner import MissionRunner
+    from iauv.tools.observers import ArmWaypointObserver, HomingErrorObserver
     from iauv.tools.simulated import make_stub_vehicle
 
     wall_start = time.perf_counter()
@@ -160,8 +161,11 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
         vehicle = make_stub_vehicle(seed, loaded, perception=perception)
         start = start_in_panel(vehicle)
         rng = np.random.default_rng([seed, 1])
-        result = MissionRunner(_mission(mission), vehicle, rng, seed=seed, simulation=vehicle,
-                               timeout_s=timeout_s).run()
+        runner = MissionRunner(_mission(mission), vehicle, rng, seed=seed, simulation=vehicle,
+                               timeout_s=timeout_s)
+        runner.add_observer(HomingErrorObserver(vehicle))
+        runner.add_observer(ArmWaypointObserver(vehicle))
+        result = runner.run()
         row = row_from_summary(result.summary)
         row.update(start)
     except Exception as exc:  # noqa: BLE001 - recorded in the row, the campaign goes on
@@ -201,7 +205,7 @@ def row_from_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
     # mean distance of the estimated and of the true tool point to the waypoint.
     waypoints = [w for w in summary.get("arm_waypoints") or [] if not w.get("contact")]
     estimate_m = [math.dist(w["estimated_base_m"], w["target_base_m"]) for w in waypoints]
-    true_m = [math.dist(w["true_base_m"], w["target_base_m"]) for w in waypoints if w.get("true_base_m")]
+    true_m = [float(w["true_error_m"]) for w in waypoints if w.get("true_error_m") is not None]
     return {
         "seed": summary.get("seed"),
         "scenario": "",
