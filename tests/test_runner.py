@@ -277,6 +277,7 @@ def test_summary_has_the_documented_keys_and_world_truth():
         "ticks",
         "phases",
         "dockings",
+        "arm_waypoints",
         "failures",
         "world",
     }
