@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
-from iauv.behaviours import common, docking, manipulation
+from iauv.behaviours import arm_motion, arm_sensing, common, docking
 from iauv.behaviours.base import IauvBehaviour
 
 
@@ -43,15 +43,21 @@ BUILTIN: tuple[tuple[str, type[IauvBehaviour]], ...] = (
     ("undock", docking.Undock),
     ("move_away", docking.MoveAway),
     ("back_away", docking.BackAway),
-    # intervention, secs. V-VII (behaviours/manipulation.py)
-    ("initialise_arm", manipulation.InitialiseArm),
-    ("detect_objects", manipulation.DetectObjects),
-    ("set_detectors", manipulation.SetDetectors),
-    ("move_arm_to", manipulation.MoveArmTo),
-    ("turn_valve", manipulation.TurnValve),
-    ("unplug", manipulation.Unplug),
-    ("plug", manipulation.Plug),
-    ("stow_arm", manipulation.StowArm),
+    # intervention, secs. V-VII: the arm's motions (behaviours/arm_motion.py)
+    ("initialise_arm", arm_motion.InitialiseArm),
+    ("move_joints", arm_motion.MoveJoints),
+    ("move_arm_to", arm_motion.MoveArmTo),
+    ("move_along_tool", arm_motion.MoveAlongTool),
+    ("rotate_jaw", arm_motion.RotateJaw),
+    ("set_jaw", arm_motion.SetJaw),
+    ("stow_arm", arm_motion.StowArm),
+    # ... and what it senses (behaviours/arm_sensing.py)
+    ("detect_objects", arm_sensing.DetectObjects),
+    ("wait_for_detection", arm_sensing.WaitForDetection),
+    ("check_servoing", arm_sensing.CheckServoing),
+    ("check_valve_angle", arm_sensing.CheckValveAngle),
+    ("calibrate_camera", arm_sensing.CalibrateCamera),
+    ("set_detectors", arm_sensing.SetDetectors),
 )
 
 

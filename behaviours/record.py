@@ -4,7 +4,9 @@ as the run goes; the runner turns it into the summary (:mod:`iauv.executive.repo
 Every failure is data, not a log line: the node that failed, an UPPER_SNAKE_CASE reason code a mission can
 branch on (``PANEL_LOST``, ``TIMEOUT``, ``NOT_SEATED``, ``DEPTH_LIMIT``...), a human message and the time.
 Phases are the nodes marked ``phase:`` in the mission, with their status and start/end times; ``dockings``
-is filled by the docking behaviours (one entry per docking attempt sequence, with the homing error).
+is filled by the docking behaviours (one entry per docking attempt sequence, with the homing error);
+``arm_waypoints`` by the arm behaviours (every waypoint reached: the waypoint and the estimated tool
+point; on a simulation an observer adds the true error).
 
 The JSON summary printed by ``iauv run --json``::
 
@@ -57,12 +59,31 @@ class Docking:
 
 
 @dataclass
+class ArmWaypoint:
+    """A waypoint an arm behaviour reached: the waypoint (arm base frame, and the camera frame where its
+    object was seen), the estimated tool point (arm base, m) and, filled in by an observer of a
+    simulation (``iauv.tools.observers.ArmWaypointObserver``, for analysis only), ``true_error_m``: the true
+    tool point's distance to the waypoint, both in the camera frame, so that a camera calibration error
+    common to the object and the tool cancels as it does in the manipulation."""
+
+    node: str
+    t_s: float
+    target_base_m: list[float]
+    target_camera_m: list[float]
+    estimated_base_m: list[float]
+    true_error_m: float | None = None
+    servoing: bool = False
+    contact: bool = False         # ended by a contact short of the waypoint (e.g. a stab in its seat)
+
+
+@dataclass
 class RunReport:
     """Collects what happened during one run; the runner turns it into the summary."""
 
     failures: list[Failure] = field(default_factory=list)
     phases: list[Phase] = field(default_factory=list)
     dockings: list[Docking] = field(default_factory=list)
+    arm_waypoints: list[ArmWaypoint] = field(default_factory=list)
 
     def add_failure(self, *, node: str, reason: str, message: str, t_s: float) -> Failure:
         failure = Failure(node=node, reason=reason, message=" ".join(str(message).split()), t_s=float(t_s))
@@ -88,9 +109,16 @@ class RunReport:
         if homing_error is not None:
             docking.homing_error = homing_error
 
+    def add_arm_waypoint(self, **entry: Any) -> ArmWaypoint:
+        """Record a reached arm waypoint (the arm behaviours call this)."""
+        waypoint = ArmWaypoint(**entry)
+        self.arm_waypoints.append(waypoint)
+        return waypoint
+
     def as_dict(self) -> dict[str, Any]:
         return {
             "phases": [asdict(p) for p in self.phases],
             "dockings": [asdict(d) for d in self.dockings],
             "failures": [asdict(f) for f in self.failures],
+            "arm_waypoints": [asdict(w) for w in self.arm_waypoints],
         }

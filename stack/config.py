@@ -22,6 +22,9 @@ class StackConfig(Strict):
     control_rate_hz: Positive = Field(description="Rate of the cascade controller (Hz).")
     arm_request_expiry_s: Positive = Field(description="Joint-velocity requests expire after this (s).")
     servo_max_jump_rad: Positive = Field(description="Visual-servo outlier gate on the joints (rad).")
+    arm_control_rate_hz: Positive = Field(description="Rate of the arm's tool and joint control (Hz).")
+    arm_joint_gain_per_s: Positive = Field(description="Joint-space moves: qdot = gain * error (1/s).")
+    arm_joint_tolerance_rad: Positive = Field(description="Joint-space moves end within this (rad).")
     limit_stall_tolerance_rad: Positive = Field(description="Hall change under which a joint is still (rad).")
     limit_stall_s: Positive = Field(description="A driven joint still for this long is at a limit (s).")
     docked: DockedConfig

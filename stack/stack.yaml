@@ -22,6 +22,16 @@ limit_stall_s: 0.1
 # 0.35 rad leaves room for the first view.
 servo_max_jump_rad: 0.35
 
+# The arm's control of tool-point (resolved rate, eq. 16) and joint-target requests (stack/arm.py).
+# Rate: this project's choice, the behaviours' 10 Hz tick, at which the resolved-rate controller's
+# minimum-speed handling was tuned (controllers/resolved_rate.py: a joint's smallest step is its
+# minimum speed times this period).
+arm_control_rate_hz: 10.0
+# Joint-space moves (initialisation's ready pose, stow): qdot = gain * error, clipped to the joints'
+# speeds, ending within the tolerance. Source: this project's choice: 1/s brings a joint within the
+# tolerance of a 1 rad move in a few seconds at the ECA's 0.3-0.6 rad/s maximum speeds (arm.yaml).
+arm_joint_gain_per_s: 1.0
+arm_joint_tolerance_rad: 0.01
 # The docked-state estimate (stack/docking.py): docked once all hold together for hold_s.
 docked:
   # A forward wrench request of at least this is active. Source: the paper pushes at 35 N (sec. IV,

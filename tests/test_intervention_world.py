@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from iauv.behaviours.manipulation import joint_rates
+from iauv.controllers.joint_space import joint_rates
 from iauv.geometry import inv_T
 from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.hal import DetectionKind, MotionRequest, RequestKind, axes_mask
@@ -61,7 +61,7 @@ def drive_tool(vehicle: SimulatedVehicle, point_P, max_s: float = 40.0, jaw_rad:
     target = (inv_T(T_P_base) @ np.append(np.asarray(point_P, dtype=float), 1.0))[:3]
     q_target = iv.arm.kin.ik(target, iv.arm.q_true_rad, jaw_angle_rad=jaw_rad)
     for _ in range(round(max_s / DT_S)):
-        qdot, done = joint_rates(iv.arm.q_true_rad, q_target, DT_S, 1.0, 0.002)
+        qdot, done = joint_rates(iv.arm.q_true_rad, q_target, DT_S, 1.0, 0.002, iv.arm_cfg)
         if done:
             break
         run(vehicle, DT_S, qdot)

@@ -181,8 +181,10 @@ def test_the_bundled_triton_mission_docks_works_undocks_and_redocks_in_order():
     assert top == ["Docking", "Valve turning and unplugging", "Arm initialisation", "Object detection",
                    "Valve turn", "Unplug", "Undocking", "Moving away", "Redocking", "Plugging",
                    "Receptacle detection", "Plug", "Final undocking"]
-    assert steps.count("push") == 2 and steps.count("turn_valve") == 1
-    assert steps.index("unplug") < steps.index("move_away") < steps.index("plug")
+    assert steps.count("push") == 2 and steps.count("rotate_jaw") == 1     # two dockings, one valve turn
+    # the stab is pulled out (move_along_tool) before the vehicle moves away, pushed in after it redocks
+    pull, push_in = [i for i, s in enumerate(steps) if s == "move_along_tool"]
+    assert steps.index("rotate_jaw") < pull < steps.index("move_away") < push_in
     assert [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"] == [3, 3, 2]
     move_away, = [n for n in mission.tree.walk() if n.behaviour == "move_away"]
     assert move_away.params.random is True

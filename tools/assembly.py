@@ -23,7 +23,8 @@ What :func:`assemble` does, in this order:
 6. attaches a :class:`iauv.tools.faults.FaultInjector` with every node-triggered fault of the scenario
    (``when: {node_started: ...}``) and the faults given in code (time-triggered faults, ``at_s``, are
    fired by the simulation itself), and, on a simulation, the
-   :class:`iauv.tools.observers.HomingErrorObserver` that measures the true homing error for the report;
+   :class:`iauv.tools.observers.HomingErrorObserver` and ``ArmWaypointObserver`` that measure the true
+   homing and arm waypoint errors for the report;
 7. when recorded, attaches the :class:`iauv.tools.recorder.Recorder` (to ``log_path`` if given, and in
    memory when ``keep_trace``) and, when there is a log or a live server, the Foxglove channels
    (:mod:`iauv.tools.foxglove_channels`, :mod:`iauv.tools.live`).
@@ -47,7 +48,7 @@ from iauv.executive.runner import MissionRunner, RunnerConfig
 from iauv.tools.faults import FaultInjector
 from iauv.tools.foxglove_channels import ChannelSink, FoxgloveChannels, FoxgloveOptions
 from iauv.tools.live import LogMirror
-from iauv.tools.observers import HomingErrorObserver
+from iauv.tools.observers import ArmWaypointObserver, HomingErrorObserver
 from iauv.tools.recorder import (
     McapSink,
     Recorder,
@@ -191,8 +192,9 @@ def assemble(spec: RunSpec, *, vehicle: Any = None, vehicle_factory: VehicleFact
     triggered = tuple(scenario.triggered_faults) if scenario is not None else ()
     injector = FaultInjector(seen, [*triggered, *spec.faults], runner=runner)
     runner.add_observer(injector)
-    if simulated and report_truth:   # the true homing error for the report, measured from outside
+    if simulated and report_truth:   # true errors for the report (homing, arm waypoints), from outside
         runner.add_observer(HomingErrorObserver(vehicle))
+        runner.add_observer(ArmWaypointObserver(vehicle))
     recorder = None
     if spec.recorded:
         if metadata is None:

@@ -13,9 +13,16 @@ advances) and written into the report's open docking as its :class:`iauv.executi
 
     runner = MissionRunner(mission, vehicle, rng, seed=seed, simulation=vehicle)
     runner.add_observer(HomingErrorObserver(vehicle))
+
+:class:`ArmWaypointObserver` measures the arm's true waypoint error (paper sec. VII: 2 mm mean between the
+estimate and the waypoint): for every waypoint an arm behaviour has recorded in the report this tick
+(``arm_waypoints``), the true tool point in the stereo camera's frame is sampled from ``truth()`` and its
+distance to the waypoint in that frame written as the entry's ``true_error_m``.
 """
 
 from __future__ import annotations
+
+import math
 
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
@@ -56,3 +63,20 @@ class HomingErrorObserver:
         report = tick.context.report
         if report.dockings and report.dockings[-1].end_s is None:
             report.dockings[-1].homing_error = error
+
+
+class ArmWaypointObserver:
+    """Writes the true error of each reached arm waypoint into the report (module docstring)."""
+
+    def __init__(self, simulation: SimulationControl) -> None:
+        self.simulation = simulation
+        self._seen = 0
+
+    def __call__(self, tick: TickInfo) -> None:
+        waypoints = tick.context.report.arm_waypoints
+        if len(waypoints) <= self._seen:
+            return
+        tool_in_camera_m = self.simulation.truth()["arm"]["tool_in_camera_m"]
+        for waypoint in waypoints[self._seen:]:
+            waypoint.true_error_m = math.dist(tool_in_camera_m, waypoint.target_camera_m)
+        self._seen = len(waypoints)

@@ -55,7 +55,7 @@ import signal
 import struct
 import zlib
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +66,7 @@ from py_trees.behaviour import Behaviour
 
 from iauv.tools.log_schemas import SCHEMAS
 from iauv.vehicles.hal import (
+    ArmGoalStatus,
     ArmState,
     Detection,
     DetectionKind,
@@ -396,6 +397,14 @@ class _MotionProxy:
         return active
 
 
+def _encode_goal_status(status: ArmGoalStatus | None) -> dict[str, Any] | None:
+    return None if status is None else asdict(status)
+
+
+def decode_goal_status(raw: Mapping[str, Any] | None) -> ArmGoalStatus | None:
+    return None if raw is None else ArmGoalStatus(**raw)
+
+
 class _ArmProxy:
     def __init__(self, rec: RecordingVehicle) -> None:
         self._rec = rec
@@ -423,6 +432,35 @@ class _ArmProxy:
     def set_zero(self) -> None:
         self._rec.output("arm.set_zero", None)
         self._inner.set_zero()
+
+    def request_tool(self, target_base_m: Any, requester: str, jaw_angle_rad: float | None = None) -> None:
+        self._rec.output("arm.request_tool", [_arr(target_base_m), requester,
+                                              None if jaw_angle_rad is None else float(jaw_angle_rad)])
+        self._inner.request_tool(target_base_m, requester, jaw_angle_rad=jaw_angle_rad)
+
+    def request_joints(self, q_rad: Any, requester: str) -> None:
+        self._rec.output("arm.request_joints", [_arr(q_rad), requester])
+        self._inner.request_joints(q_rad, requester)
+
+    def goal_status(self, requester: str) -> Any:
+        status = self._inner.goal_status(requester)
+        self._rec.note("arm.goal_status", status, _encode_goal_status)
+        return status
+
+    def config(self) -> Any:
+        return self._inner.config()         # the arm's description: static, not recorded
+
+    def camera_calibration(self) -> Any:
+        T = self._inner.camera_calibration()
+        if self._rec.seen.get("arm.camera_calibration", _UNSEEN) is not T:
+            self._rec.note("arm.camera_calibration", T, _arr)
+        return T
+
+    def calibrate_camera(self, since_s: float) -> Any:
+        self._rec.output("arm.calibrate_camera", float(since_s))
+        T = self._inner.calibrate_camera(since_s)
+        self._rec.note("arm.camera_calibration", T, _arr)
+        return T
 
 
 class RecordingVehicle:

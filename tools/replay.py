@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from iauv.errors import CommandLineError, InputError
 from iauv.executive.loader import load_mission
 from iauv.executive.runner import RunnerConfig
@@ -47,12 +49,14 @@ from iauv.tools.recorder import (
     decode_arm,
     decode_detection,
     decode_event,
+    decode_goal_status,
     decode_navigation,
     decode_request,
     generator_from_state,
     interrupted_result,
     read_log,
 )
+from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.hal import ArmState, Detection, DetectionKind, Event, MotionRequest, NavigationEstimate
 
 
@@ -132,6 +136,25 @@ class _Arm:
 
     def set_zero(self) -> None:
         self._v.capture()
+
+    def request_tool(self, target_base_m: Any, requester: str, jaw_angle_rad: float | None = None) -> None:
+        self._v.capture()
+
+    def request_joints(self, q_rad: Any, requester: str) -> None:
+        self._v.capture()
+
+    def goal_status(self, requester: str) -> Any:
+        return self._v.serve("arm.goal_status", decode_goal_status)
+
+    def config(self) -> Any:
+        return load_arm_config()            # the arm's description (not recorded: it is static)
+
+    def camera_calibration(self) -> Any:
+        return self._v.serve("arm.camera_calibration", lambda raw: np.asarray(raw, dtype=float))
+
+    def calibrate_camera(self, since_s: float) -> Any:
+        self._v.capture()
+        return self.camera_calibration()
 
 
 _ERRORS: dict[str, type[Exception]] = {"RuntimeError": RuntimeError, "ValueError": ValueError,

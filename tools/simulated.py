@@ -175,6 +175,7 @@ class SimulatedVehicle:
             "jaw_closed": arm_truth["jaw_closed"],
             "tool_position_m": arm_truth["tool_position_m"],
             "tool_in_panel_m": arm_truth["tool_in_panel_m"],
+            "tool_in_camera_m": arm_truth["tool_in_camera_m"],
             "tool_estimated_m": arm.kin.fk(q_est)[:3, 3].tolist(),
             "servo_updates": arm.servo_updates,
         }

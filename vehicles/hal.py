@@ -33,6 +33,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from iauv.geometry import Array
+from iauv.vehicles.arm_kinematics import ArmConfig
 
 # ---------------------------------------------------------------------------------------------------------
 # Priorities (cola2)
@@ -153,6 +154,24 @@ class ArmState:
     at_limits: tuple[bool, ...]  # per joint, the stack's estimate: driven, yet its hall counts stand still
 
 
+@dataclass(frozen=True)
+class ArmGoalStatus:
+    """The vehicle's arm control on a tool or joint request, from its current joint estimate.
+
+    ``reached``: within the controller's tolerance (tool: the waypoint tolerance and, with a jaw target,
+    the jaw tolerance; joints: the joint tolerance on every joint). ``stalled`` (tool requests): the last
+    control update commanded no position joint, every joint's next minimum-speed step overshooting.
+    ``position_error_m``: the estimated tool point's distance to the target (tool requests; 0 for joints);
+    ``jaw_error_rad``: the jaw rotation's error (0 without a jaw target)."""
+
+    requester: str
+    kind: str                    # "tool" or "joints"
+    reached: bool
+    stalled: bool
+    position_error_m: float
+    jaw_error_rad: float
+
+
 class VehicleEvent(enum.Enum):
     DOCKED = "docked"
     UNDOCKED = "undocked"
@@ -206,16 +225,50 @@ class Motion(Protocol):
 
 @runtime_checkable
 class Arm(Protocol):
+    """The arm. Three kinds of request, the latest of any kind replacing the one before, each expiring
+    like motion requests (renew it every tick): joint velocities (the drivers directly), a tool-point
+    target (the vehicle's resolved-rate control, eq. 16) and a joint target (a joint-space move). The
+    vehicle runs the control of the last two at its arm control rate on its joint estimate (hall plus
+    visual servoing, eq. 14) and reports on them through :meth:`goal_status`."""
+
     def state(self) -> ArmState: ...
 
     def request_joint_velocities(self, qdot_radps: Array, requester: str) -> None:
         """Joint velocities for the next control period; like motion requests they expire."""
         ...
 
+    def request_tool(self, target_base_m: Array, requester: str, jaw_angle_rad: float | None = None) -> None:
+        """Drive the tool point to ``target_base_m`` (arm base frame) with the resolved-rate law (eq. 16),
+        the jaw rotation to ``jaw_angle_rad`` (None: held)."""
+        ...
+
+    def request_joints(self, q_rad: Array, requester: str) -> None:
+        """Drive the joints to ``q_rad`` (joint-space move)."""
+        ...
+
+    def goal_status(self, requester: str) -> ArmGoalStatus | None:
+        """How the last tool or joint request of ``requester`` is going (None: no such request)."""
+        ...
+
     def set_jaw(self, closed: bool) -> None: ...
 
     def set_zero(self) -> None:
         """Initialisation: the current encoder readings become the joints' mechanical-limit angles."""
+        ...
+
+    def config(self) -> ArmConfig:
+        """The arm's description: its kinematic model, joint limits and speeds, named poses, tolerances."""
+        ...
+
+    def camera_calibration(self) -> Array:
+        """``^bM_c``, the stereo camera's pose in the arm base (4 x 4) the vehicle uses (eq. 15): from the
+        jaw marker once :meth:`calibrate_camera` has run, else from the camera's mounting."""
+        ...
+
+    def calibrate_camera(self, since_s: float) -> Array:
+        """Eq. (12), ``^bM_c = ^bM_e (^cM_m ^mM_e)^-1``, from the jaw-marker views taken since ``since_s``
+        with the arm still; the vehicle's visual servoing uses it from then on. Returns it; raises
+        RuntimeError when there is no view."""
         ...
 
 

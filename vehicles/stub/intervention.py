@@ -34,15 +34,18 @@ What it simulates:
   is reported as the ``connector`` detection (the connector follows from its static transform).
 
 Objects live in the panel frame P, which moves with ``world.T_world_panel``; the tool's pose in P
-uses the vehicle's true pose. ``receptacle_offset_m`` (P frame, default zero) displaces the true
-receptacle from where the panel's marker and its measured static transform put it: a calibration error of
-that transform, used to test plugging failures.
+uses the vehicle's true pose. ``receptacle_offset_m`` (P frame, default zero), plus the offsets of any
+active ``receptacle_offset`` scenario faults, displaces the true receptacle from where the panel's marker
+and its measured static transform put it: a calibration error of that transform, used to test plugging
+failures.
 
 Simplifications: contacts are kinematic (no forces, no compliance): the valve's handle is engaged by
 distance alone, whatever the V notch's orientation; a grasped stab in its receptacle follows only the
 tool's motion along the axis; a stuck valve, or a stab against the panel face or the bottom of its
 receptacle, stops the arm at once. There is no collision between the arm and the panel or the vehicle.
-The camera calibration is exact.
+The camera's mounting is exact: the layout's ^bM_c is the truth; the stack's calibration (eq. 12,
+``stack/arm.py``) estimates it from the jaw marker and inherits the hall readings' errors at the
+calibration pose.
 """
 
 from __future__ import annotations
@@ -78,6 +81,7 @@ from iauv.yamlsrc import load_yaml, validate
 
 VALVE_STUCK = "valve_stuck"
 ARM_JOINT_STUCK = "arm_joint_stuck"
+RECEPTACLE_OFFSET = "receptacle_offset"
 FACE_HALF_SIZE_M = 0.3     # the lower panels' extent around the receptacle (stereo_camera.py draws ~0.3 m)
 
 
@@ -162,6 +166,7 @@ class Intervention:
         self._modelled = modelled
         self.T_body_base = T_body_arm_base(self.layout)
         self.T_body_left = T_body_stereo(self.layout, "left")
+        self.T_camera_base = inv_T(self.T_body_left) @ self.T_body_base     # the true mounting
         # The valve.
         v = self.panel.valve
         self.valve_angle_rad = float(v.initial_angle_rad)
@@ -188,10 +193,19 @@ class Intervention:
 
     @property
     def T_P_seat(self) -> Array:
-        """The true receptacle seat in P (the nominal one plus ``receptacle_offset_m``)."""
+        """The true receptacle seat in P (the nominal one plus :attr:`seat_offset_m`)."""
         T = self._T_P_seat_nominal.copy()
-        T[:3, 3] += self.receptacle_offset_m
+        T[:3, 3] += self.seat_offset_m
         return T
+
+    @property
+    def seat_offset_m(self) -> Array:
+        """``receptacle_offset_m`` plus the offsets of the active ``receptacle_offset`` faults (P frame)."""
+        offset = np.array(self.receptacle_offset_m, dtype=float)
+        for fault in self.world.active_faults:
+            if fault.kind == RECEPTACLE_OFFSET:
+                offset += np.asarray(fault.params["offset_m"], dtype=float)
+        return offset
 
     def T_panel_body(self) -> Array:
         """The vehicle's true pose in P."""
@@ -384,7 +398,7 @@ class Intervention:
         T_world_body = pose_to_T(eta[:3], eta[3:])
         T_world_panel = self.world.T_world_panel
         T_world_base = T_world_body @ self.T_body_base
-        plugged = self.connector_state == PLUGGED and not np.any(self.receptacle_offset_m)
+        plugged = self.connector_state == PLUGGED and not np.any(self.seat_offset_m)
         scene = StereoScene(
             T_world_panel=T_world_panel, valve_angle_rad=self.valve_angle_rad,
             connector_T_world=None if plugged else T_world_panel @ self.T_P_connector(),
@@ -435,5 +449,7 @@ class Intervention:
                 "jaw_closed": self.arm.jaw_closed,
                 "tool_position_m": self.arm.T_base_tool()[:3, 3].tolist(),
                 "tool_in_panel_m": T_P_tool[:3, 3].tolist(),
+                # the true tool point in the left stereo camera's frame, where the objects are seen
+                "tool_in_camera_m": (self.T_camera_base @ self.arm.T_base_tool())[:3, 3].tolist(),
             },
         }

@@ -36,9 +36,10 @@ NonNegative = Annotated[float, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, le=1)]
 
 FAULT_KINDS = ("sensor_dropout", "camera_blackout", "detection_dropout", "thruster_failure", "panel_moved",
-               "current_gust", "depth_spike", "valve_stuck", "arm_joint_stuck")
+               "current_gust", "depth_spike", "valve_stuck", "arm_joint_stuck", "receptacle_offset")
 FaultKind = Literal["sensor_dropout", "camera_blackout", "detection_dropout", "thruster_failure",
-                    "panel_moved", "current_gust", "depth_spike", "valve_stuck", "arm_joint_stuck"]
+                    "panel_moved", "current_gust", "depth_spike", "valve_stuck", "arm_joint_stuck",
+                    "receptacle_offset"]
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -220,6 +221,10 @@ class DepthSpikeParams(Strict):
     offset_m: float
 
 
+class ReceptacleOffsetParams(Strict):
+    offset_m: Vec3
+
+
 class NoParams(Strict):
     pass
 
@@ -234,6 +239,7 @@ FAULT_PARAMS: dict[str, type[Strict]] = {
     "depth_spike": DepthSpikeParams,
     "valve_stuck": NoParams,
     "arm_joint_stuck": ArmJointStuckParams,
+    "receptacle_offset": ReceptacleOffsetParams,
 }
 
 

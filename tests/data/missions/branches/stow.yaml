@@ -7,5 +7,5 @@ tree:
   sequence:
     - initialise_arm: {}
     - detect_objects: {objects: [valve]}
-    - move_arm_to: {object: valve}
+    - move_arm_to: {object: valve, offset_m: -0.10, approach: true}
     - stow_arm: {}
