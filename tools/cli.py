@@ -3,7 +3,9 @@
 ::
 
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
-             [--timeout-s S] [--quiet] [--log PATH]
+             [--timeout-s S] [--quiet] [--log PATH] [--vehicle stub|ros] [--ros-namespace NS]
+             [--ros-mode cola2|devices]
+    iauv sim --ros [--ros-mode cola2|devices] [--scenario F] [--seed N] [--perception images|model] [--rate X]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
     iauv check MISSION...
     iauv show MISSION [--format ascii|unicode|dot|svg]
@@ -91,6 +93,10 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     run.add_argument("--log", metavar="PATH",
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
+    from iauv.tools import ros_run, ros_sim  # ROS 1 (docs/ros.md): rospy is imported only when used
+
+    ros_run.add_arguments(run)
+    ros_sim.add_arguments(sub.add_parser("sim", help="serve the stub vehicle over ROS 1 (docs/ros.md)"), _seed)
     from iauv.tools.replay import add_arguments as add_replay_arguments
 
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
@@ -114,6 +120,10 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         args = make_parser().parse_args(argv)
         if args.command == "run":
             return _run(args, vehicle_factory)
+        if args.command == "sim":
+            from iauv.tools import ros_sim
+
+            return ros_sim.main(args)
         if args.command == "replay":
             from iauv.tools.replay import run_command
 
@@ -191,7 +201,9 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         json_out = Path(args.json)
         if not json_out.parent.is_dir():
             raise CommandLineError(f"--json: no such directory '{json_out.parent}'")
-    factory = vehicle_factory or _stub_factory()
+    from iauv.tools import ros_run
+
+    factory = vehicle_factory or ros_run.vehicle_factory(args) or _stub_factory()
     vehicle = factory(args.seed, args.scenario, perception=args.perception)
     # The run's generator is derived from the seed but independent of the vehicle's own streams.
     rng = np.random.default_rng([args.seed, 1])

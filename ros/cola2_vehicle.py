@@ -1,0 +1,315 @@
+"""The behaviour-side :class:`iauv.vehicles.hal.Vehicle` over cola2's navigator and controller
+(``iauv run MISSION --vehicle ros --ros-mode cola2``).
+
+What behaviours call, and what goes over the wire (topic names: :mod:`iauv.ros.topics`, ``docs/ros.md``):
+
+- ``navigation.estimate()``: the latest ``nav_sts``, with the full covariances of ``iauv/navigation/
+  covariance`` and the mapped panel of ``iauv/navigation/landmark``.
+- ``motion.request(req)``: published at once on ``world_waypoint_req`` / ``body_velocity_req`` /
+  ``body_force_req`` with its disable-axis mask, requester and priority. cola2's messages carry no expiry:
+  the controller drops a request that is not renewed within its timeout (:data:`WIRE_EXPIRY_S`). So a
+  request whose own ``expiry_s`` is longer is renewed by :meth:`advance` on every tick until less than the
+  wire timeout of it remains; a request a behaviour renews every tick is sent once per tick. Either way it
+  lapses at the vehicle when the executive stops sending, whatever stopped it.
+- ``motion.cancel(requester)``: the requester's requests withdrawn at once with fully disabled requests.
+- ``perception``: detections from ``iauv/perception/detections``; ``enable()`` publishes the set of needed
+  detectors (latched) on ``iauv/perception/enabled``.
+- ``arm``: state from ``iauv/arm/state``; joint-velocity requests, the jaw and the initialisation on
+  ``iauv/arm/*``.
+- ``docked()`` and ``events()``: ``iauv/docked`` and ``iauv/events``.
+- ``clock``: ROS time (:class:`iauv.ros.clock.RosClock`); :meth:`advance` waits for the next tick.
+
+At the end of a run the runner calls :meth:`safe_stop` (every request withdrawn: zero thrust) and on a
+failure with ``on_failure: surface`` :meth:`surface` (an ascent at safety priority, renewed until the
+vehicle is near the surface or :data:`SURFACE_TIMEOUT_S` has passed).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+from iauv.errors import CommandLineError
+from iauv.geometry import Array
+from iauv.ros import convert, topics
+from iauv.ros.clock import RosClock
+from iauv.ros.messages import load_messages, require_ros
+from iauv.vehicles.hal import (
+    ArmState,
+    Detection,
+    DetectionKind,
+    Event,
+    MotionRequest,
+    NavigationEstimate,
+    Priority,
+    RequestKind,
+    axes_mask,
+)
+
+WIRE_EXPIRY_S = 0.3        # cola2's request timeout: about three control periods at 10 Hz (hal.MotionRequest)
+SURFACE_TWIST_MPS = -0.3   # the stub's ascent request (vehicles/stub/vehicle.py: surface)
+SURFACE_TIMEOUT_S = 60.0   # as long as the stub's ascent request lasts
+SURFACE_DEPTH_M = 0.5      # this project's choice: near enough the surface to stop renewing the ascent
+CONNECT_TIMEOUT_S = 15.0   # wall time to wait for the first navigation and arm state
+
+
+class _Navigation:
+    def __init__(self, v: Cola2Vehicle) -> None:
+        self._v = v
+
+    def estimate(self) -> NavigationEstimate:
+        return self._v._estimate()
+
+
+class _Perception:
+    def __init__(self, v: Cola2Vehicle) -> None:
+        self._v = v
+
+    def latest(self, kind: DetectionKind) -> Detection | None:
+        with self._v._lock:
+            return self._v._detections.get(kind)
+
+    def enable(self, kind: DetectionKind, enabled: bool) -> None:
+        v = self._v
+        before = set(v._enabled)
+        if enabled:
+            v._enabled.add(kind)
+        else:
+            v._enabled.discard(kind)
+        if v._enabled != before:
+            v._publish_enabled()
+
+    def enabled(self, kind: DetectionKind) -> bool:
+        return kind in self._v._enabled
+
+
+class _Motion:
+    def __init__(self, v: Cola2Vehicle) -> None:
+        self._v = v
+
+    def request(self, request: MotionRequest) -> None:
+        v = self._v
+        v._requests[(request.requester, request.kind)] = request
+        v._send(request)
+
+    def cancel(self, requester: str) -> None:
+        v = self._v
+        for key in [k for k in v._requests if k[0] == requester]:
+            v._send(convert.withdrawal(v._requests.pop(key)))
+
+    def active_requests(self) -> list[MotionRequest]:
+        now = self._v.clock.now_s()
+        return [r for r in self._v._requests.values() if r.active(now)]
+
+
+class _Arm:
+    def __init__(self, v: Cola2Vehicle) -> None:
+        self._v = v
+
+    def state(self) -> ArmState:
+        with self._v._lock:
+            state = self._v._arm_state
+        assert state is not None      # waited for in the constructor
+        return state
+
+    def request_joint_velocities(self, qdot_radps: Array, requester: str) -> None:
+        v = self._v
+        msg = v.msgs.iauv.JointVelocityReq()
+        msg.header.stamp = convert.stamp(v.ros, v.clock.now_s())
+        msg.requester = requester
+        msg.velocities = [float(x) for x in np.asarray(qdot_radps, dtype=float)]
+        v._pub_arm.publish(msg)
+
+    def set_jaw(self, closed: bool) -> None:
+        self._v._pub_jaw.publish(self._v.ros.std_msgs.Bool(data=bool(closed)))
+
+    def set_zero(self) -> None:
+        self._v._pub_zero.publish(self._v.ros.std_msgs.Empty())
+
+
+class Cola2Vehicle:
+    """A vehicle running cola2 (or the stub served in cola2 mode), seen from the executive."""
+
+    def __init__(self, namespace: str = "", *, connect_timeout_s: float = CONNECT_TIMEOUT_S,
+                 node_name: str = "iauv_executive") -> None:
+        self.ros = ros = require_ros()
+        self.msgs = msgs = load_messages()
+        self.namespace = namespace
+        rospy = ros.rospy
+        master_uri = _check_master(ros)
+        rospy.init_node(node_name, anonymous=True, disable_signals=True)
+        self.clock = RosClock(ros)
+        self._lock = threading.Lock()
+        self._nav: Any = None
+        self._nav_cov: Any = None
+        self._landmark: Any = None
+        self._estimate_cache: tuple[Any, Any, Any, NavigationEstimate] | None = None
+        self._detections: dict[DetectionKind, Detection] = {}
+        self._arm_state: ArmState | None = None
+        self._docked = False
+        self._events: deque[Event] = deque()
+        self._enabled: set[DetectionKind] = {DetectionKind.PANEL}
+        self._requests: dict[tuple[str, RequestKind], MotionRequest] = {}
+        self._sent_at: dict[tuple[str, RequestKind], float] = {}
+        self._next_tick_s: float | None = None
+
+        def name(topic: topics.Topic) -> str:
+            return topic.resolve(namespace)
+
+        c, i, std = msgs.cola2, msgs.iauv, ros.std_msgs
+        self._pubs = {
+            RequestKind.POSE: rospy.Publisher(name(topics.WORLD_WAYPOINT_REQ), c.WorldWaypointReq, queue_size=10),
+            RequestKind.TWIST: rospy.Publisher(name(topics.BODY_VELOCITY_REQ), c.BodyVelocityReq, queue_size=10),
+            RequestKind.WRENCH: rospy.Publisher(name(topics.BODY_FORCE_REQ), c.BodyForceReq, queue_size=10),
+        }
+        self._pub_enabled = rospy.Publisher(name(topics.DETECTORS_ENABLED), i.DetectorsEnabled, queue_size=1,
+                                            latch=True)
+        self._pub_arm = rospy.Publisher(name(topics.ARM_VELOCITY_REQ), i.JointVelocityReq, queue_size=10)
+        self._pub_jaw = rospy.Publisher(name(topics.ARM_JAW), std.Bool, queue_size=10)
+        self._pub_zero = rospy.Publisher(name(topics.ARM_SET_ZERO), std.Empty, queue_size=10)
+        self._subs = [
+            rospy.Subscriber(name(topics.NAV_STS), c.NavSts, self._on_nav, queue_size=10),
+            rospy.Subscriber(name(topics.NAV_COVARIANCE), i.NavCovariance, self._on_nav_cov, queue_size=10),
+            rospy.Subscriber(name(topics.LANDMARK), i.LandmarkEstimate, self._on_landmark, queue_size=10),
+            rospy.Subscriber(name(topics.DETECTIONS), i.Detection, self._on_detection, queue_size=50),
+            rospy.Subscriber(name(topics.ARM_STATE), i.ArmState, self._on_arm, queue_size=10),
+            rospy.Subscriber(name(topics.DOCKED), std.Bool, self._on_docked, queue_size=10),
+            rospy.Subscriber(name(topics.EVENTS), i.VehicleEvent, self._on_event, queue_size=50),
+        ]
+        self.navigation = _Navigation(self)
+        self.perception = _Perception(self)
+        self.motion = _Motion(self)
+        self.arm = _Arm(self)
+        self._wait_connected(connect_timeout_s, master_uri)
+        self._publish_enabled()     # announces the executive: the served stub starts its clock on it
+
+    # -- callbacks (rospy's threads) ------------------------------------------------------------------
+    def _on_nav(self, msg: Any) -> None:
+        with self._lock:
+            self._nav = msg
+
+    def _on_nav_cov(self, msg: Any) -> None:
+        with self._lock:
+            self._nav_cov = msg
+
+    def _on_landmark(self, msg: Any) -> None:
+        with self._lock:
+            self._landmark = msg
+
+    def _on_detection(self, msg: Any) -> None:
+        det = convert.msg_to_detection(msg)
+        with self._lock:
+            self._detections[det.kind] = det
+
+    def _on_arm(self, msg: Any) -> None:
+        state = convert.msg_to_arm_state(msg)
+        with self._lock:
+            self._arm_state = state
+
+    def _on_docked(self, msg: Any) -> None:
+        self._docked = bool(msg.data)
+
+    def _on_event(self, msg: Any) -> None:
+        self._events.append(convert.msg_to_event(msg))
+
+    def _wait_connected(self, timeout_s: float, master_uri: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self._lock:
+                if self._nav is not None and self._arm_state is not None:
+                    return
+            time.sleep(0.02)
+        missing = "navigation" if self._nav is None else "arm state"
+        where = topics.NAV_STS.resolve(self.namespace) if self._nav is None else \
+            topics.ARM_STATE.resolve(self.namespace)
+        raise CommandLineError(f"--vehicle ros: no {missing} on {where} within {timeout_s:g} s from the ROS "
+                               f"master at {master_uri}; is the vehicle (or `iauv sim --ros`) running, "
+                               f"under that namespace (--ros-namespace)?")
+
+    # -- the behaviour side ---------------------------------------------------------------------------
+    def _estimate(self) -> NavigationEstimate:
+        with self._lock:
+            nav, cov, lm = self._nav, self._nav_cov, self._landmark
+        cached = self._estimate_cache
+        if cached is not None and cached[0] is nav and cached[1] is cov and cached[2] is lm:
+            return cached[3]
+        est = convert.msgs_to_estimate(nav, cov, lm)
+        self._estimate_cache = (nav, cov, lm, est)
+        return est
+
+    def _send(self, req: MotionRequest) -> None:
+        now = self.clock.now_s()
+        self._pubs[req.kind].publish(convert.request_to_msg(self.ros, self.msgs, req, now))
+        self._sent_at[(req.requester, req.kind)] = now
+
+    def _publish_enabled(self) -> None:
+        msg = self.msgs.iauv.DetectorsEnabled()
+        msg.header.stamp = convert.stamp(self.ros, self.clock.now_s())
+        msg.kinds = sorted(k.value for k in self._enabled)
+        self._pub_enabled.publish(msg)
+
+    def events(self) -> list[Event]:
+        out = []
+        while self._events:
+            out.append(self._events.popleft())
+        return out
+
+    def docked(self) -> bool:
+        return self._docked
+
+    # -- the runner's side ----------------------------------------------------------------------------
+    def now_s(self) -> float:
+        return self.clock.now_s()
+
+    def advance(self, dt_s: float) -> None:
+        """Renew the requests that must outlive the wire timeout, then wait for the next tick in ROS time."""
+        now = self.clock.now_s()
+        for key, req in list(self._requests.items()):
+            remaining_s = req.stamp_s + req.expiry_s - now
+            if remaining_s <= 0:
+                del self._requests[key]
+            elif remaining_s > WIRE_EXPIRY_S and now - self._sent_at.get(key, -1e9) >= 0.5 * dt_s:
+                self._send(req)
+        self._next_tick_s = now + dt_s if self._next_tick_s is None else max(self._next_tick_s + dt_s, now)
+        self.clock.wait_until(self._next_tick_s)
+
+    def safe_stop(self) -> None:
+        """Withdraw every request (zero thrust at once, not after the timeout) and still the arm."""
+        for req in list(self._requests.values()):
+            self._send(convert.withdrawal(req))
+        self._requests.clear()
+        self.arm.request_joint_velocities(np.zeros(0), "safe_stop")
+
+    def surface(self) -> None:
+        """The safe action on failure: an ascent at safety priority, renewed (the executive stays) until
+        the vehicle is within :data:`SURFACE_DEPTH_M` of the surface or :data:`SURFACE_TIMEOUT_S` passed, or
+        navigation stopped; then withdrawn."""
+        start_s = self.clock.now_s()
+        req = MotionRequest(kind=RequestKind.TWIST, values=(0.0, 0.0, SURFACE_TWIST_MPS, 0.0, 0.0, 0.0),
+                            disable_axis=axes_mask("z"), requester="surface", priority=Priority.SAFETY_HIGH,
+                            stamp_s=start_s, expiry_s=SURFACE_TIMEOUT_S)
+        while True:
+            now = self.clock.now_s()
+            est = self._estimate()
+            if (now - start_s >= SURFACE_TIMEOUT_S or float(est.position_m[2]) <= SURFACE_DEPTH_M
+                    or self.clock.stalled()):
+                break
+            self._send(req)
+            self.clock.wait_until(now + 0.1)
+        self._send(convert.withdrawal(req))
+
+    def close(self) -> None:
+        self.ros.rospy.signal_shutdown("iauv run finished")
+
+
+def _check_master(ros: Any) -> str:
+    rosgraph = ros.rosgraph
+    uri = rosgraph.get_master_uri()
+    if not rosgraph.is_master_online(uri):
+        raise CommandLineError(f"--vehicle ros: no ROS master at {uri} (ROS_MASTER_URI); start roscore, or "
+                               f"the vehicle's ROS")
+    return uri

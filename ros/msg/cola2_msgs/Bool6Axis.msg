@@ -1,0 +1,6 @@
+bool x
+bool y
+bool z
+bool roll
+bool pitch
+bool yaw

@@ -1,0 +1,3 @@
+float64 north
+float64 east
+float64 depth

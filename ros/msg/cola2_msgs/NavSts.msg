@@ -1,0 +1,10 @@
+Header header
+DecimalLatLon global_position
+DecimalLatLon origin
+NED position
+float32 altitude
+geometry_msgs/Point body_velocity
+RPY orientation
+RPY orientation_rate
+NED position_variance
+RPY orientation_variance

@@ -1,0 +1,3 @@
+float32 roll
+float32 pitch
+float32 yaw

@@ -1,0 +1,9 @@
+Header header
+GoalDescriptor goal
+bool altitude_mode
+NED position
+float32 altitude
+RPY orientation
+Bool6Axis disable_axis
+geometry_msgs/Vector3 position_tolerance
+RPY orientation_tolerance

@@ -1,0 +1,68 @@
+"""Every ROS topic iauv speaks, with its type, in one place (``docs/ros.md`` lists the same table).
+
+Names are relative: they sit under the vehicle's namespace (``--ros-namespace``, for example
+``/girona500``), as cola2's do. ``cola2`` topics are cola2's own (``shared`` facts in ``docs/ros.md``);
+``iauv/`` topics are the ones iauv adds for what cola2 does not carry: detections, the mapped panel, the
+arm, contact sensing and vehicle events. ``sim/`` topics are the served stub's simulation control, for
+tests and reports only (no decision reads them). ``devices`` topics are the raw sensors and actuators of
+``--ros-mode devices``.
+
+    topic = Topic("cola2_navigation/nav_sts", "cola2_msgs/NavSts")
+    topic.resolve("/girona500")   # '/girona500/cola2_navigation/nav_sts'
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str          # relative to the vehicle namespace
+    type: str          # ROS type, package/Type
+    direction: str     # from the executive's side: "in" (it subscribes) or "out" (it publishes)
+    description: str
+
+    def resolve(self, namespace: str) -> str:
+        if self.name.startswith("/"):   # global (/clock)
+            return self.name
+        ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+        return f"{ns}/{self.name}"
+
+
+# cola2's navigator and controller.
+NAV_STS = Topic("cola2_navigation/nav_sts", "cola2_msgs/NavSts", "in", "the navigator's estimate")
+WORLD_WAYPOINT_REQ = Topic("cola2_control/world_waypoint_req", "cola2_msgs/WorldWaypointReq", "out",
+                           "pose requests")
+BODY_VELOCITY_REQ = Topic("cola2_control/body_velocity_req", "cola2_msgs/BodyVelocityReq", "out",
+                          "twist requests")
+BODY_FORCE_REQ = Topic("cola2_control/body_force_req", "cola2_msgs/BodyForceReq", "out", "wrench requests")
+THRUSTERS_DATA = Topic("cola2_control/thrusters_data", "cola2_msgs/Setpoints", "in",
+                       "thruster setpoints in [-1, 1] (devices mode: out)")
+
+# What iauv adds beside cola2.
+NAV_COVARIANCE = Topic("iauv/navigation/covariance", "iauv_msgs/NavCovariance", "in",
+                       "full position and velocity covariances of each nav_sts")
+LANDMARK = Topic("iauv/navigation/landmark", "iauv_msgs/LandmarkEstimate", "in",
+                 "the mapped panel (EKF-SLAM landmark)")
+DETECTIONS = Topic("iauv/perception/detections", "iauv_msgs/Detection", "in", "detector outputs")
+DETECTORS_ENABLED = Topic("iauv/perception/enabled", "iauv_msgs/DetectorsEnabled", "out",
+                          "the detectors the executive needs (latched)")
+ARM_STATE = Topic("iauv/arm/state", "iauv_msgs/ArmState", "in", "joint estimates, encoders, jaw")
+ARM_JOINT_STATES = Topic("iauv/arm/joint_states", "sensor_msgs/JointState", "in",
+                         "the joint estimates for standard ROS tools")
+ARM_VELOCITY_REQ = Topic("iauv/arm/joint_velocity_req", "iauv_msgs/JointVelocityReq", "out",
+                         "joint velocity requests (expire unless renewed)")
+ARM_JAW = Topic("iauv/arm/jaw_req", "std_msgs/Bool", "out", "close (true) or open the jaw")
+ARM_SET_ZERO = Topic("iauv/arm/set_zero", "std_msgs/Empty", "out",
+                     "arm initialisation: the encoders' readings become the limit angles")
+DOCKED = Topic("iauv/docked", "std_msgs/Bool", "in", "contact sensing: all probes seated")
+EVENTS = Topic("iauv/events", "iauv_msgs/VehicleEvent", "in", "docked, undocked, fault")
+
+# Simulation control of the served stub (tests and reports only).
+CLOCK = Topic("/clock", "rosgraph_msgs/Clock", "in", "simulated time (when use_sim_time is set)")
+
+COLA2_TOPICS: tuple[Topic, ...] = (NAV_STS, WORLD_WAYPOINT_REQ, BODY_VELOCITY_REQ, BODY_FORCE_REQ,
+                                   THRUSTERS_DATA, NAV_COVARIANCE, LANDMARK, DETECTIONS, DETECTORS_ENABLED,
+                                   ARM_STATE, ARM_JOINT_STATES, ARM_VELOCITY_REQ, ARM_JAW, ARM_SET_ZERO,
+                                   DOCKED, EVENTS)
