@@ -161,10 +161,11 @@ class Cola2Vehicle:
             return topic.resolve(namespace)
 
         c, i, std = msgs.cola2, msgs.iauv, ros.std_msgs
+        pub = rospy.Publisher
         self._pubs = {
-            RequestKind.POSE: rospy.Publisher(name(topics.WORLD_WAYPOINT_REQ), c.WorldWaypointReq, queue_size=10),
-            RequestKind.TWIST: rospy.Publisher(name(topics.BODY_VELOCITY_REQ), c.BodyVelocityReq, queue_size=10),
-            RequestKind.WRENCH: rospy.Publisher(name(topics.BODY_FORCE_REQ), c.BodyForceReq, queue_size=10),
+            RequestKind.POSE: pub(name(topics.WORLD_WAYPOINT_REQ), c.WorldWaypointReq, queue_size=10),
+            RequestKind.TWIST: pub(name(topics.BODY_VELOCITY_REQ), c.BodyVelocityReq, queue_size=10),
+            RequestKind.WRENCH: pub(name(topics.BODY_FORCE_REQ), c.BodyForceReq, queue_size=10),
         }
         self._pub_enabled = rospy.Publisher(name(topics.DETECTORS_ENABLED), i.DetectorsEnabled, queue_size=1,
                                             latch=True)

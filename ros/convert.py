@@ -241,7 +241,8 @@ def arm_state_to_msg(ros: Any, msgs: Any, state: ArmState, joint_names: list[str
 
 
 def msg_to_arm_state(msg: Any) -> ArmState:
-    return ArmState(t_s=to_s(msg.header.stamp), joint_positions_rad=np.array(msg.joint_positions, dtype=float),
+    return ArmState(t_s=to_s(msg.header.stamp),
+                    joint_positions_rad=np.array(msg.joint_positions, dtype=float),
                     hall_positions_rad=np.array(msg.hall_positions, dtype=float),
                     initialised=bool(msg.initialised), jaw_closed=bool(msg.jaw_closed),
                     at_limits=tuple(bool(b) for b in msg.at_limits))

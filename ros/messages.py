@@ -109,7 +109,7 @@ def _dependency_dirs() -> dict[str, list[str]]:
     roots = [p for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p] + ["/usr/share"]
     found: dict[str, list[str]] = {}
     for package in DEPENDENCIES:
-        dirs = [str(Path(root) / package / "msg") for root in roots if (Path(root) / package / "msg").is_dir()]
+        dirs = [str(Path(r) / package / "msg") for r in roots if (Path(r) / package / "msg").is_dir()]
         if not dirs:
             raise CommandLineError(f"the {package} message definitions (.msg files) are not installed: "
                                    f"{INSTALL_HINT}")
@@ -166,7 +166,8 @@ def load_messages() -> Messages:
                 shutil.rmtree(tmp, ignore_errors=True)
         if str(target) not in sys.path:
             sys.path.insert(0, str(target))
-        _messages = Messages(importlib.import_module("cola2_msgs.msg"), importlib.import_module("iauv_msgs.msg"))
+        _messages = Messages(importlib.import_module("cola2_msgs.msg"),
+                             importlib.import_module("iauv_msgs.msg"))
         return _messages
 
 

@@ -96,7 +96,8 @@ def make_parser() -> argparse.ArgumentParser:
     from iauv.tools import ros_run, ros_sim  # ROS 1 (docs/ros.md): rospy is imported only when used
 
     ros_run.add_arguments(run)
-    ros_sim.add_arguments(sub.add_parser("sim", help="serve the stub vehicle over ROS 1 (docs/ros.md)"), _seed)
+    ros_sim.add_arguments(sub.add_parser("sim", help="serve the stub vehicle over ROS 1 (docs/ros.md)"),
+                          _seed)
     from iauv.tools.replay import add_arguments as add_replay_arguments
 
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))

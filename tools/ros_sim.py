@@ -50,7 +50,8 @@ def _rate(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid rate '{text}': expected a factor of real time > 0") from None
+        raise argparse.ArgumentTypeError(f"invalid rate '{text}': expected a factor of real time > 0") \
+            from None
     if not (0 < value < 1e6):
         raise argparse.ArgumentTypeError(f"invalid rate '{text}': expected a factor of real time > 0")
     return value

@@ -1,0 +1,201 @@
+"""Missions over ROS 1 end to end: ``iauv run --vehicle ros`` against ``iauv sim --ros`` through a real
+``roscore``, compared with the in-process run of the same seed (docs/ros.md says what differs and why).
+
+Each test starts the served stub and the executive as child processes and stops them; the roscore is the
+session's (tests/ros_master.py).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+from ros_master import IAUV, ROOT, require_ros, roscore, start_iauv, stop  # noqa: F401 (fixture)
+
+from iauv.ros import topics
+from iauv.ros.cola2_vehicle import WIRE_EXPIRY_S
+from iauv.ros.messages import load_messages
+from iauv.ros.messages import require_ros as ros_modules
+from iauv.tools.cli import main
+
+DOCK = "missions/dock.yaml"
+TRITON = "missions/triton.yaml"
+BLACKOUT = "tests/data/scenarios/front_blackout_during_homing.yaml"
+RATE = "10"                    # simulated seconds per wall second for the served stub
+CONTROL_PERIOD_S = 0.1         # the stub's controller runs at 10 Hz (StubOptions.control_rate_hz)
+
+pytestmark = pytest.mark.usefixtures("roscore")
+
+
+@contextmanager
+def served_stub(tmp_path: Path, *args: str, rate: str = RATE) -> Iterator[subprocess.Popen]:
+    proc = start_iauv("sim", "--ros", "--rate", rate, *args, log_path=tmp_path / "sim.log")
+    try:
+        yield proc
+    finally:
+        stop(proc)
+
+
+def run_in_process(tmp_path: Path, mission: str, *args: str) -> tuple[int, dict]:
+    out = tmp_path / "in_process.json"
+    code = main(["run", mission, *args, "--json", str(out), "--quiet"])
+    return code, json.loads(out.read_text())
+
+
+def run_over_ros(tmp_path: Path, mission: str, sim_args: tuple[str, ...]) -> tuple[int, dict]:
+    out = tmp_path / "ros.json"
+    with served_stub(tmp_path, *sim_args):
+        done = subprocess.run([sys.executable, "-c", IAUV, "run", mission, "--vehicle", "ros", "--json",
+                               str(out), "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert out.is_file(), done.stderr[-3000:] + (tmp_path / "sim.log").read_text()[-3000:]
+    return done.returncode, json.loads(out.read_text())
+
+
+def phases(summary: dict) -> list[tuple[str, str]]:
+    return [(p["name"], p["status"]) for p in summary["phases"]]
+
+
+@pytest.mark.parametrize("mission", [DOCK, TRITON])
+def test_a_mission_over_ros_succeeds_with_the_outcome_and_phases_of_the_in_process_run(tmp_path,
+                                                                                      mission):
+    seed = ("--seed", "1", "--perception", "model")
+    code, local = run_in_process(tmp_path, mission, *seed)
+    ros_code, remote = run_over_ros(tmp_path, mission, seed)
+    assert code == ros_code == 0
+    assert remote["status"] == local["status"] == "SUCCESS"
+    assert phases(remote) == phases(local)
+    assert [d["status"] for d in remote["dockings"]] == [d["status"] for d in local["dockings"]]
+
+
+def test_a_camera_blackout_during_homing_over_ros_gives_the_panel_lost_branch_of_the_in_process_run(
+        tmp_path):
+    args = ("--seed", "1", "--perception", "model", "--scenario", BLACKOUT)
+    code, local = run_in_process(tmp_path, DOCK, *args)
+    ros_code, remote = run_over_ros(tmp_path, DOCK, args)
+    reasons = [f["reason"] for f in remote["failures"]]
+    assert "PANEL_LOST" in reasons
+    assert reasons == [f["reason"] for f in local["failures"]]
+    assert phases(remote) == phases(local)
+    assert ros_code == code and remote["status"] == local["status"]
+
+
+class Watch:
+    """This process's own node: the served stub's clock and thruster setpoints as they arrive."""
+
+    def __init__(self) -> None:
+        self.ros = ros = ros_modules()
+        msgs = load_messages()
+        if not ros.rospy.core.is_initialized():
+            ros.rospy.init_node("iauv_tests", anonymous=True, disable_signals=True)
+        self.lock = threading.Lock()
+        self.clock_s = 0.0
+        self.setpoints: list[tuple[float, float]] = []    # (stamp, max |setpoint|)
+        self.subs = [
+            ros.rospy.Subscriber("/clock", ros.rosgraph_msgs.Clock, self._on_clock, queue_size=100),
+            ros.rospy.Subscriber(topics.THRUSTERS_DATA.resolve(""), msgs.cola2.Setpoints, self._on_sp,
+                                 queue_size=100),
+        ]
+
+    def _on_clock(self, msg) -> None:
+        with self.lock:
+            self.clock_s = msg.clock.to_sec()
+
+    def _on_sp(self, msg) -> None:
+        with self.lock:
+            self.setpoints.append((msg.header.stamp.to_sec(), max((abs(x) for x in msg.setpoints),
+                                                                 default=0.0)))
+
+    def close(self) -> None:
+        for sub in self.subs:
+            sub.unregister()
+
+
+def wait_for_line(proc: subprocess.Popen, pattern: str, timeout_s: float = 300.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    for line in proc.stderr:
+        if re.search(pattern, line):
+            return
+        if time.monotonic() > deadline:
+            break
+    raise AssertionError(f"the executive never printed '{pattern}'")
+
+
+def test_an_executive_killed_mid_push_leaves_the_served_stub_with_zero_thrust_within_the_request_expiry(
+        tmp_path):
+    watch = Watch()
+    try:
+        with served_stub(tmp_path, "--seed", "1", "--perception", "model", rate="4"):
+            executive = start_iauv("run", DOCK, "--vehicle", "ros")
+            try:
+                wait_for_line(executive, r"phase Push started")
+                time.sleep(0.3)                                     # mid-push, in wall time
+                with watch.lock:
+                    kill_s = watch.clock_s
+                    pushing = [m for t, m in watch.setpoints if kill_s - 0.3 <= t <= kill_s]
+                executive.send_signal(signal.SIGKILL)
+                executive.wait()
+            finally:
+                stop(executive)
+            deadline = time.monotonic() + 30.0
+            while time.monotonic() < deadline:
+                with watch.lock:
+                    if watch.clock_s > kill_s + 2.0:
+                        break
+                time.sleep(0.05)
+            with watch.lock:
+                after = [(t, m) for t, m in watch.setpoints if t > kill_s]
+    finally:
+        watch.close()
+    assert executive.returncode == -signal.SIGKILL
+    assert pushing and max(pushing) > 0.05            # the thrusters were pushing when it was killed
+    zero_at = [t for t, m in after if m == 0.0]
+    assert zero_at, "thrust never dropped to zero after the executive died"
+    # The last request was sent at or before the kill; the controller drops it WIRE_EXPIRY_S after it
+    # arrived and zeroes the setpoints at its next update (one control period).
+    assert zero_at[0] - kill_s <= WIRE_EXPIRY_S + CONTROL_PERIOD_S + 1e-6
+    assert all(m == 0.0 for t, m in after if t >= zero_at[0])     # and it stays zero
+
+
+def test_navigation_that_stops_arriving_fails_the_mission_with_nav_stale(tmp_path):
+    with served_stub(tmp_path, "--seed", "1", "--perception", "model") as stub:
+        executive = start_iauv("run", DOCK, "--vehicle", "ros", "--json", str(tmp_path / "ros.json"))
+        try:
+            wait_for_line(executive, r"phase Approach started")
+            stub.send_signal(signal.SIGKILL)              # the vehicle's navigation (and its clock) die
+            executive.wait(timeout=60)
+        finally:
+            stop(executive)
+    summary = json.loads((tmp_path / "ros.json").read_text())
+    assert executive.returncode == 1 and summary["status"] == "FAILURE"
+    assert summary["failures"][-1]["reason"] == "NAV_STALE"
+
+
+def documented_topics() -> dict[str, str]:
+    """The topic table of docs/ros.md: ``| `name` | `type` | ...``."""
+    text = (ROOT / "docs" / "ros.md").read_text(encoding="utf-8")
+    return dict(re.findall(r"^\| `([^`]+)` \| `([^`]+)` \|", text, flags=re.M))
+
+
+def test_rostopic_sees_the_documented_topics_with_the_documented_types(tmp_path):
+    documented = documented_topics()
+    assert documented == {t.name: t.type for t in (*topics.COLA2_TOPICS, topics.CLOCK)}
+    with served_stub(tmp_path, "--seed", "1", "--perception", "model", "--ros-namespace", "/girona500"):
+        deadline = time.monotonic() + 60.0
+        while True:
+            listed = subprocess.run(["rostopic", "list", "-v"], capture_output=True, text=True, timeout=60)
+            seen = dict(re.findall(r"^ \* (\S+) \[(\S+)\]", listed.stdout, flags=re.M))
+            if "/girona500/cola2_navigation/nav_sts" in seen or time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
+    for name, type_ in documented.items():
+        full = name if name.startswith("/") else f"/girona500/{name}"
+        assert seen.get(full) == type_, (full, listed.stdout)
