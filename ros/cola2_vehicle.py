@@ -142,7 +142,6 @@ class Cola2Vehicle:
         rospy = ros.rospy
         master_uri = _check_master(ros)
         rospy.init_node(node_name, anonymous=True, disable_signals=True)
-        self.clock = RosClock(ros)
         self._lock = threading.Lock()
         self._nav: Any = None
         self._nav_cov: Any = None
@@ -186,6 +185,8 @@ class Cola2Vehicle:
         self.motion = _Motion(self)
         self.arm = _Arm(self)
         self._wait_connected(connect_timeout_s, master_uri)
+        # Read use_sim_time once the vehicle is there: a simulator sets it before it publishes.
+        self.clock = RosClock(ros)
         self._publish_enabled()     # announces the executive: the served stub starts its clock on it
 
     # -- callbacks (rospy's threads) ------------------------------------------------------------------

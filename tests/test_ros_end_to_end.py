@@ -70,7 +70,7 @@ def test_a_mission_over_ros_succeeds_with_the_outcome_and_phases_of_the_in_proce
     seed = ("--seed", "1", "--perception", "model")
     code, local = run_in_process(tmp_path, mission, *seed)
     ros_code, remote = run_over_ros(tmp_path, mission, seed)
-    assert code == ros_code == 0
+    assert code == ros_code == 0, remote["failures"]
     assert remote["status"] == local["status"] == "SUCCESS"
     assert phases(remote) == phases(local)
     assert [d["status"] for d in remote["dockings"]] == [d["status"] for d in local["dockings"]]
@@ -193,7 +193,8 @@ def test_rostopic_sees_the_documented_topics_with_the_documented_types(tmp_path)
         while True:
             listed = subprocess.run(["rostopic", "list", "-v"], capture_output=True, text=True, timeout=60)
             seen = dict(re.findall(r"^ \* (\S+) \[(\S+)\]", listed.stdout, flags=re.M))
-            if "/girona500/cola2_navigation/nav_sts" in seen or time.monotonic() > deadline:
+            wanted = {n if n.startswith("/") else f"/girona500/{n}" for n in documented}
+            if wanted <= set(seen) or time.monotonic() > deadline:
                 break
             time.sleep(0.5)
     for name, type_ in documented.items():
