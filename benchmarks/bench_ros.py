@@ -63,8 +63,8 @@ def ros_mission_rtf() -> float:
             deadline = time.monotonic() + 60
             while not rosgraph.is_master_online(env["ROS_MASTER_URI"]) and time.monotonic() < deadline:
                 time.sleep(0.2)
-            stub = subprocess.Popen([sys.executable, "-c", IAUV, "sim", "--ros", "--rate", str(RATE), "--seed",
-                                     "1", "--perception", "model"], **spawn)
+            stub = subprocess.Popen([sys.executable, "-c", IAUV, "sim", "--ros", "--rate", str(RATE),
+                                     "--seed", "1", "--perception", "model"], **spawn)
             out = Path(tmp) / "summary.json"
             subprocess.run([sys.executable, "-c", IAUV, "run", str(DOCK), "--vehicle", "ros", "--quiet",
                             "--json", str(out)], env=env, cwd=ROOT, timeout=600, check=False)

@@ -33,7 +33,8 @@ from iauv.vehicles.hal import (
 # cola2_msgs as read from public copies of cola2's definitions (docs/ros.md: Message definitions).
 COLA2_FIELDS = {
     "NavSts": [("header", "std_msgs/Header"), ("global_position", "cola2_msgs/DecimalLatLon"),
-               ("origin", "cola2_msgs/DecimalLatLon"), ("position", "cola2_msgs/NED"), ("altitude", "float32"),
+               ("origin", "cola2_msgs/DecimalLatLon"), ("position", "cola2_msgs/NED"),
+               ("altitude", "float32"),
                ("body_velocity", "geometry_msgs/Point"), ("orientation", "cola2_msgs/RPY"),
                ("orientation_rate", "cola2_msgs/RPY"), ("position_variance", "cola2_msgs/NED"),
                ("orientation_variance", "cola2_msgs/RPY")],
