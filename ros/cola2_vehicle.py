@@ -8,16 +8,17 @@ What behaviours call, and what goes over the wire (topic names: :mod:`iauv.ros.t
 - ``motion.request(req)``: published at once on ``world_waypoint_req`` / ``body_velocity_req`` /
   ``body_force_req`` with its disable-axis mask, requester and priority. cola2's messages carry no expiry:
   the controller drops a request that is not renewed within its timeout (:data:`WIRE_EXPIRY_S`). So a
-  request whose own ``expiry_s`` is longer is renewed by :meth:`advance` on every tick until less than the
-  wire timeout of it remains; a request a behaviour renews every tick is sent once per tick. Either way it
-  lapses at the vehicle when the executive stops sending, whatever stopped it.
+  request whose own ``expiry_s`` is longer is renewed by :meth:`Cola2Vehicle.renew` on every tick until
+  less than the wire timeout of it remains; a request a behaviour renews every tick is sent once per tick.
+  Either way it lapses at the vehicle when the executive stops sending, whatever stopped it.
 - ``motion.cancel(requester)``: the requester's requests withdrawn at once with fully disabled requests.
 - ``perception``: detections from ``iauv/perception/detections``; ``enable()`` publishes the set of needed
   detectors (latched) on ``iauv/perception/enabled``.
 - ``arm``: state from ``iauv/arm/state``; joint-velocity requests, the jaw and the initialisation on
   ``iauv/arm/*``.
 - ``docked()`` and ``events()``: ``iauv/docked`` and ``iauv/events``.
-- ``clock``: ROS time (:class:`iauv.ros.clock.RosClock`); :meth:`advance` waits for the next tick.
+- ``clock``: ROS time (:class:`iauv.ros.clock.RosClock`); the runner's ``simulation`` is a
+  :class:`RosTime`, whose ``advance()`` renews the requests and waits for the next tick.
 
 At the end of a run the runner calls :meth:`safe_stop` (every request withdrawn: zero thrust) and on a
 failure with ``on_failure: surface`` :meth:`surface` (an ascent at safety priority, renewed until the
@@ -154,7 +155,6 @@ class Cola2Vehicle:
         self._enabled: set[DetectionKind] = {DetectionKind.PANEL}
         self._requests: dict[tuple[str, RequestKind], MotionRequest] = {}
         self._sent_at: dict[tuple[str, RequestKind], float] = {}
-        self._next_tick_s: float | None = None
 
         def name(topic: topics.Topic) -> str:
             return topic.resolve(namespace)
@@ -267,8 +267,8 @@ class Cola2Vehicle:
     def now_s(self) -> float:
         return self.clock.now_s()
 
-    def advance(self, dt_s: float) -> None:
-        """Renew the requests that must outlive the wire timeout, then wait for the next tick in ROS time."""
+    def renew(self, dt_s: float) -> None:
+        """Renew the requests that must outlive the wire timeout (once per tick of ``dt_s``)."""
         now = self.clock.now_s()
         for key, req in list(self._requests.items()):
             remaining_s = req.stamp_s + req.expiry_s - now
@@ -276,8 +276,6 @@ class Cola2Vehicle:
                 del self._requests[key]
             elif remaining_s > WIRE_EXPIRY_S and now - self._sent_at.get(key, -1e9) >= 0.5 * dt_s:
                 self._send(req)
-        self._next_tick_s = now + dt_s if self._next_tick_s is None else max(self._next_tick_s + dt_s, now)
-        self.clock.wait_until(self._next_tick_s)
 
     def safe_stop(self) -> None:
         """Withdraw every request (zero thrust at once, not after the timeout) and still the arm."""
@@ -306,6 +304,32 @@ class Cola2Vehicle:
 
     def close(self) -> None:
         self.ros.rospy.signal_shutdown("iauv run finished")
+
+
+class RosTime:
+    """The runner's ``simulation`` (:class:`iauv.vehicles.hal.SimulationControl`) over ROS: advancing is
+    renewing the vehicle's requests and waiting for the next tick in ROS time. There is no truth on the
+    wire (the summary's ``world`` is empty) and faults cannot be injected from the executive."""
+
+    def __init__(self, vehicle: Cola2Vehicle) -> None:
+        self.vehicle = vehicle
+        self._next_tick_s: float | None = None
+
+    def advance(self, dt_s: float) -> None:
+        v = self.vehicle
+        v.renew(dt_s)
+        now = v.clock.now_s()
+        self._next_tick_s = now + dt_s if self._next_tick_s is None else max(self._next_tick_s + dt_s, now)
+        v.clock.wait_until(self._next_tick_s)
+
+    def truth(self) -> dict[str, Any]:
+        return {}
+
+    def inject(self, fault: Any) -> None:
+        raise CommandLineError("faults cannot be injected over ROS: give the scenario to `iauv sim --ros`")
+
+    def clear(self, fault: Any) -> None:
+        self.inject(fault)
 
 
 def _check_master(ros: Any) -> str:

@@ -225,7 +225,8 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     else:
         from iauv.tools.faults import FaultInjector
 
-        runner = MissionRunner(mission, vehicle, rng, seed=args.seed, simulation=vehicle,
+        runner = MissionRunner(mission, vehicle, rng, seed=args.seed,
+                               simulation=ros_run.simulation_for(vehicle),
                                timeout_s=args.timeout_s, progress=progress)
         scenario = getattr(vehicle, "scenario", None)
         runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))

@@ -2,8 +2,9 @@
 [--perception images|model] [--rate X] [--ros-namespace NS]``.
 
 A ROS node that speaks cola2's topics (:mod:`iauv.ros.topics`) for the in-process stub vehicle
-(:class:`iauv.vehicles.stub.vehicle.StubVehicle`), which already runs iauv's own filter, controller and
-detectors. In ``cola2`` mode, on every physics step (0.05 s) it:
+(:class:`iauv.tools.simulated.SimulatedVehicle`: the stub's devices under iauv's vehicle stack), which
+already runs iauv's own filter, controller and detectors. In ``cola2`` mode, on every physics step
+(0.05 s) it:
 
 1. applies the requests received since the last step: motion requests from ``world_waypoint_req`` /
    ``body_velocity_req`` / ``body_force_req`` are stamped with the stub's time on arrival and given
@@ -39,8 +40,9 @@ from iauv.errors import CommandLineError
 from iauv.ros import convert, topics
 from iauv.ros.cola2_vehicle import WIRE_EXPIRY_S
 from iauv.ros.messages import load_messages, require_ros
+from iauv.stack.perception import PERCEPTION_MODES
+from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.hal import DetectionKind, RequestKind
-from iauv.vehicles.stub.vehicle import PERCEPTION_MODES, StubVehicle, make_stub_vehicle
 
 ROS_MODES = ("cola2", "devices")
 IDLE_PUBLISH_PERIOD_S = 0.1   # wall time between publications of the initial state before an executive
@@ -83,7 +85,7 @@ def add_arguments(parser: argparse.ArgumentParser, seed_type: Any) -> None:
 class Cola2Server:
     """The stub vehicle behind cola2's topics (see the module docstring)."""
 
-    def __init__(self, vehicle: StubVehicle, namespace: str = "", *, rate: float = 1.0,
+    def __init__(self, vehicle: SimulatedVehicle, namespace: str = "", *, rate: float = 1.0,
                  node_name: str = "iauv_sim") -> None:
         self.ros = ros = require_ros()
         self.msgs = msgs = load_messages()
