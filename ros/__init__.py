@@ -9,8 +9,9 @@
   navigator and controller (``--ros-mode cola2``).
 
 ROS is optional: it comes from the system's packages (``docs/ros.md``); nothing outside this package and
-the ROS tools imports it. The layer is the vehicle interface's: it imports only :mod:`iauv.vehicles.hal`
-and the core.
+the ROS tools imports it, and only when a ROS command runs. The layer is the vehicle stack's (the cola2
+vehicle stands where :mod:`iauv.stack` does): it imports :mod:`iauv.vehicles.hal` and the core, never
+the stub, which only the served stub (``tools/ros_sim.py``) wraps.
 """
 
 if __name__ != "iauv.ros":  # a bare folder name: a second copy
