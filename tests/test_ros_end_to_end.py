@@ -31,7 +31,8 @@ DOCK = "missions/dock.yaml"
 TRITON = "missions/triton.yaml"
 BLACKOUT = "tests/data/scenarios/front_blackout_during_homing.yaml"
 RATE = "10"                    # simulated seconds per wall second for the served stub
-CONTROL_PERIOD_S = 0.1         # the stub's controller runs at 10 Hz (StubOptions.control_rate_hz)
+CONTROL_PERIOD_S = 0.1         # the stub's controller runs at 10 Hz (stack/stack.yaml)
+PHYSICS_STEP_S = 0.05          # the served stub publishes /clock once per physics step
 
 pytestmark = pytest.mark.usefixtures("roscore")
 
@@ -139,10 +140,12 @@ def test_an_executive_killed_mid_push_leaves_the_served_stub_with_zero_thrust_wi
                 wait_for_line(executive, r"phase Push started")
                 time.sleep(0.3)                                     # mid-push, in wall time
                 with watch.lock:
-                    kill_s = watch.clock_s
-                    pushing = [m for t, m in watch.setpoints if kill_s - 0.3 <= t <= kill_s]
+                    now_s = watch.clock_s
+                    pushing = [m for t, m in watch.setpoints if now_s - 0.3 <= t <= now_s]
                 executive.send_signal(signal.SIGKILL)
                 executive.wait()
+                with watch.lock:
+                    kill_s = watch.clock_s        # the executive is dead by this time
             finally:
                 stop(executive)
             deadline = time.monotonic() + 30.0
@@ -159,9 +162,10 @@ def test_an_executive_killed_mid_push_leaves_the_served_stub_with_zero_thrust_wi
     assert pushing and max(pushing) > 0.05            # the thrusters were pushing when it was killed
     zero_at = [t for t, m in after if m == 0.0]
     assert zero_at, "thrust never dropped to zero after the executive died"
-    # The last request was sent at or before the kill; the controller drops it WIRE_EXPIRY_S after it
-    # arrived and zeroes the setpoints at its next update (one control period).
-    assert zero_at[0] - kill_s <= WIRE_EXPIRY_S + CONTROL_PERIOD_S + 1e-6
+    # The last request was sent before the executive died; the stub applies it at its next physics step,
+    # drops it WIRE_EXPIRY_S later and zeroes the setpoints at the controller's next update (one control
+    # period). This process's view of the clock lags the stub's by up to one /clock message (one step).
+    assert zero_at[0] - kill_s <= WIRE_EXPIRY_S + CONTROL_PERIOD_S + 2 * PHYSICS_STEP_S + 1e-6
     assert all(m == 0.0 for t, m in after if t >= zero_at[0])     # and it stays zero
 
 
