@@ -1,14 +1,12 @@
 """Every ROS topic iauv speaks, with its type, in one place (``docs/ros.md`` lists the same table).
 
 Names are relative: they sit under the vehicle's namespace (``--ros-namespace``, for example
-``/girona500``), as cola2's do. ``cola2`` topics are cola2's own (``shared`` facts in ``docs/ros.md``);
+``/girona500``), as cola2's do. ``cola2_*`` topics are cola2's own (``docs/ros.md``);
 ``iauv/`` topics are the ones iauv adds for what cola2 does not carry: detections, the mapped panel, the
-arm, contact sensing and vehicle events. ``sim/`` topics are the served stub's simulation control, for
-tests and reports only (no decision reads them). ``devices`` topics are the raw sensors and actuators of
-``--ros-mode devices``.
+arm, contact sensing and vehicle events. ``/clock`` is global.
 
-    topic = Topic("cola2_navigation/nav_sts", "cola2_msgs/NavSts")
-    topic.resolve("/girona500")   # '/girona500/cola2_navigation/nav_sts'
+    NAV_STS.resolve("/girona500")   # '/girona500/cola2_navigation/nav_sts'
+    NAV_STS.type                    # 'cola2_msgs/NavSts'
 """
 
 from __future__ import annotations
@@ -59,7 +57,7 @@ ARM_SET_ZERO = Topic("iauv/arm/set_zero", "std_msgs/Empty", "out",
 DOCKED = Topic("iauv/docked", "std_msgs/Bool", "in", "contact sensing: all probes seated")
 EVENTS = Topic("iauv/events", "iauv_msgs/VehicleEvent", "in", "docked, undocked, fault")
 
-# Simulation control of the served stub (tests and reports only).
+# Simulated time.
 CLOCK = Topic("/clock", "rosgraph_msgs/Clock", "in", "simulated time (when use_sim_time is set)")
 
 COLA2_TOPICS: tuple[Topic, ...] = (NAV_STS, WORLD_WAYPOINT_REQ, BODY_VELOCITY_REQ, BODY_FORCE_REQ,
