@@ -60,6 +60,7 @@ from iauv.tools.recorder import (
     stop_on_signals,
 )
 from iauv.tools.simulated import make_stub_vehicle
+from iauv.vehicles.hal import SimulationControl
 from iauv.vehicles.stub.scenario import Fault, Scenario, load_scenario
 
 #: ``factory(seed, scenario, perception=..., **vehicle_options)`` -> a vehicle (the stub's by default).
@@ -155,14 +156,17 @@ def load_run_scenario(scenario: str | Path | Scenario | None) -> Scenario | None
 
 def assemble(spec: RunSpec, *, vehicle: Any = None, vehicle_factory: VehicleFactory | None = None,
              rng: np.random.Generator | None = None, simulated: bool = True, report_truth: bool = True,
+             simulation_for: Callable[[Any], SimulationControl] | None = None,
              metadata: Mapping[str, Any] | None = None, on_segment: Callable[[], None] | None = None) -> Run:
     """Build the run ``spec`` describes (see the module docstring).
 
     ``vehicle``: a ready vehicle (replay serves recorded inputs); ``vehicle_factory``: how to build one
     (default: the stub vehicle). ``rng``: the run generator (default ``default_rng([seed, 1])``).
     ``simulated``: the vehicle is also the simulation the runner advances between ticks (the stub, a
-    replay); else the runner runs on the wall clock. ``report_truth``: the summary's ``world`` is the
-    simulation's truth (a replay has none). ``metadata``, ``on_segment``: the recorder's header and
+    replay); else the runner runs on the wall clock. ``simulation_for``: what the runner advances instead,
+    made from the vehicle (a ROS vehicle's ROS time, ``iauv.tools.ros_run``). ``report_truth``: the
+    summary's ``world`` is the simulation's truth, and observers measure the true homing and arm waypoint
+    errors (a replay and a ROS vehicle have no truth). ``metadata``, ``on_segment``: the recorder's header and
     per-segment hook, for replay.
     """
     if spec.perception not in PERCEPTION_MODES:
@@ -184,15 +188,19 @@ def assemble(spec: RunSpec, *, vehicle: Any = None, vehicle_factory: VehicleFact
         rng = np.random.default_rng([spec.seed, 1])
     rng_state = generator_state(rng)
     seen = RecordingVehicle(vehicle) if spec.recorded else vehicle
+    if simulation_for is not None:
+        simulation: SimulationControl | None = simulation_for(seen)
+    else:
+        simulation = seen if simulated else None
     runner = MissionRunner(mission, seen, rng, seed=spec.seed, tick_rate_hz=spec.tick_rate_hz,
                            timeout_s=spec.timeout_s, on_failure=spec.on_failure,  # type: ignore[arg-type]
                            config=spec.runner_config, substitutions=spec.substitutions,
-                           progress=spec.progress, simulation=seen if simulated else None,
-                           clock="sim" if simulated else "wall", report_truth=report_truth)
+                           progress=spec.progress, simulation=simulation,
+                           clock="sim" if simulation is not None else "wall", report_truth=report_truth)
     triggered = tuple(scenario.triggered_faults) if scenario is not None else ()
     injector = FaultInjector(seen, [*triggered, *spec.faults], runner=runner)
     runner.add_observer(injector)
-    if simulated and report_truth:   # true errors for the report (homing, arm waypoints), from outside
+    if simulation is seen and report_truth:   # true errors for the report (homing, arm waypoints)
         runner.add_observer(HomingErrorObserver(vehicle))
         runner.add_observer(ArmWaypointObserver(vehicle))
     recorder = None

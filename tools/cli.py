@@ -6,6 +6,8 @@
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
              [--timeout-s S] [--quiet] [--log PATH] [--images-hz HZ]
              [--live [PORT]] [--live-host HOST] [--rate R] [--monitor [PORT] [--paused] [--speed X]]
+             [--vehicle stub|ros] [--ros-namespace NS] [--ros-mode cola2|devices]
+    iauv sim --ros [--ros-mode cola2|devices] [--scenario F] [--seed N] [--perception images|model] [--rate X]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
     iauv monitor LOG [--port N] [--host H]
     iauv check MISSION...
@@ -43,7 +45,7 @@ from iauv.executive import registry
 from iauv.executive.display import FORMATS
 from iauv.executive.loader import check_file
 from iauv.executive.schema import mission_json_schema
-from iauv.tools import campaign, live, plots
+from iauv.tools import campaign, live, plots, ros_run, ros_sim
 from iauv.tools.arguments import Parser, positive_seconds, seed
 from iauv.tools.assembly import RunSpec, VehicleFactory, assemble
 from iauv.tools.console import run_header, run_output, scenario_entry
@@ -91,6 +93,8 @@ def make_parser() -> argparse.ArgumentParser:
                      help="record the run to an MCAP log (docs/recording.md); SIGINT/SIGTERM end it cleanly")
     live.add_arguments(run)
     monitor.add_run_arguments(run)
+    ros_run.add_arguments(run)
+    ros_sim.add_arguments(sub.add_parser("sim", help="serve the stub vehicle over ROS 1 (docs/ros.md)"), seed)
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
     monitor.add_arguments(sub.add_parser("monitor", help="replay a recorded run in the monitor page"))
     check = sub.add_parser("check", help="validate mission files")
@@ -126,6 +130,8 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         args = parser.parse_args(argv)
         if args.command == "run":
             return _run(args, vehicle_factory)
+        if args.command == "sim":
+            return ros_sim.main(args)
         if args.command == "replay":
             return replay_command(args)
         if args.command == "check":
@@ -197,7 +203,10 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
                        seed=args.seed, perception=args.perception, log_path=args.log,
                        timeout_s=args.timeout_s, progress=progress, foxglove=live.foxglove_options(args),
                        live=tuple(sinks))
-        run = assemble(spec, vehicle_factory=vehicle_factory)
+        ros = ros_run.vehicle_factory(args)   # --vehicle ros (docs/ros.md), else None: the stub
+        run = assemble(spec, vehicle_factory=vehicle_factory or ros,
+                       simulation_for=ros_run.simulation_for if ros is not None else None,
+                       report_truth=ros is None)
         scenario = scenario_entry(run.scenario or getattr(run.vehicle, "scenario", None), args.scenario)
         if sinks:   # served live (tools/live.py): paced for a person to watch
             run.runner.add_observer(live.Pacer(args.rate))
