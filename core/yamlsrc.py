@@ -14,15 +14,20 @@ a mapping are errors too, since every iauv file is a mapping at the top.
 
 from __future__ import annotations
 
+import math
+import os
+import re
+import stat
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import pydantic
 import yaml
 
+from iauv import limits
 from iauv.errors import ConfigError, InputError
 
 Path_ = tuple[str | int, ...]
@@ -61,56 +66,168 @@ def _mark(node: yaml.Node) -> tuple[int, int]:
 
 
 _PLAIN_TAGS = {yaml.MappingNode: "tag:yaml.org,2002:map", yaml.SequenceNode: "tag:yaml.org,2002:seq"}
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+_INT_TAG = "tag:yaml.org,2002:int"
+#: Integers are limited to what an int64 holds (seeds go up to 2^63); more digits are a mistake or an
+#: attack (a 400-digit integer given for a float overflows it).
+_MAX_INT = 2**63
+_MAX_INT_DIGITS = 25
 
 
-def _convert(node: yaml.Node, loader: yaml.SafeLoader, path: Path_, doc: SourcedYaml,
-             error: type[InputError]) -> Any:
-    doc.marks[path] = _mark(node)
-    plain = _PLAIN_TAGS.get(type(node))
-    if plain is not None and node.tag != plain:   # e.g. '!!python/object:os.system {}': never a plain dict
+class _LimitedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader held to the limits of :mod:`iauv.limits` while it reads.
+
+    Flow nesting (``[[[[...``) is refused by the scanner, which otherwise looks ahead over every open
+    bracket (quadratic time); block nesting, the alias count and the expanded size are checked as each
+    node is composed. The size of a node counts an alias as the full size of what it stands for, so an
+    alias bomb is refused as soon as one anchored node is too big, long before anything is expanded."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__(text)
+        self._depth = 0
+        self._aliases = 0
+        self._sizes: dict[int, int] = {}
+
+    def _refuse(self, problem: str, mark: Any) -> NoReturn:
+        raise yaml.composer.ComposerError(None, None, problem, mark)
+
+    def fetch_flow_collection_start(self, TokenClass: Any) -> None:
+        if self.flow_level >= limits.MAX_YAML_DEPTH:
+            self._refuse(f"nesting deeper than {limits.MAX_YAML_DEPTH} levels", self.get_mark())
+        super().fetch_flow_collection_start(TokenClass)
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            self._aliases += 1
+            if self._aliases > limits.MAX_YAML_ALIASES:
+                self._refuse(f"more than {limits.MAX_YAML_ALIASES} aliases", self.peek_event().start_mark)
+        self._depth += 1
+        if self._depth > limits.MAX_YAML_DEPTH:
+            self._refuse(f"nesting deeper than {limits.MAX_YAML_DEPTH} levels", self.peek_event().start_mark)
+        try:
+            node = super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+        if id(node) not in self._sizes:
+            if isinstance(node, yaml.MappingNode):
+                size = 1 + sum(self._sizes.get(id(k), 1) + self._sizes.get(id(v), 1) for k, v in node.value)
+            elif isinstance(node, yaml.SequenceNode):
+                size = 1 + sum(self._sizes.get(id(item), 1) for item in node.value)
+            else:
+                size = 1
+            if size > limits.MAX_YAML_NODES:
+                self._refuse(f"the document expands to more than {limits.MAX_YAML_NODES} nodes "
+                             f"(aliases included)", node.start_mark)
+            self._sizes[id(node)] = size
+        return node
+
+
+def _scalar(node: yaml.ScalarNode, loader: yaml.SafeLoader, doc: SourcedYaml,
+            error: type[InputError]) -> Any:
+    if node.tag == _INT_TAG and len(node.value) > _MAX_INT_DIGITS:
         line, col = _mark(node)
-        raise error(f"invalid YAML: tag '{node.tag}' is not allowed", file=doc.file, line=line, column=col)
-    if isinstance(node, yaml.MappingNode):
-        loader.flatten_mapping(node)  # resolves YAML merge keys (<<)
+        raise error(f"integer with {len(node.value)} characters is too large", file=doc.file,
+                    line=line, column=col)
+    value = loader.construct_object(node, deep=True)
+    problem = None
+    if isinstance(value, float) and not math.isfinite(value):
+        problem = f"non-finite number '{node.value}' (numbers must be finite)"
+    elif isinstance(value, int) and not isinstance(value, bool) and not -_MAX_INT <= value < _MAX_INT:
+        problem = f"integer {node.value} is out of range (|n| < 2^63)"
+    elif isinstance(value, str) and _BAD_CHARS.search(value):
+        problem = "text with a NUL, control or surrogate character"
+    if problem:
+        line, col = _mark(node)
+        raise error(problem, file=doc.file, line=line, column=col)
+    return value
+
+
+_BAD_CHARS = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f\ud800-\udfff]")
+
+
+class _Converter:
+    """Builds plain data from a composed node tree, recording every node's mark under its path."""
+
+    def __init__(self, loader: yaml.SafeLoader, doc: SourcedYaml, error: type[InputError]) -> None:
+        self.loader, self.doc, self.error = loader, doc, error
+        self.explicit: dict[int, frozenset[int]] = {}   # mapping node -> ids of its own (unmerged) keys
+
+    def convert(self, node: yaml.Node, path: Path_) -> Any:
+        doc, error = self.doc, self.error
+        doc.marks[path] = _mark(node)
+        plain = _PLAIN_TAGS.get(type(node))
+        if plain is not None and node.tag != plain:   # e.g. '!!python/object:os.system {}': never a dict
+            line, col = _mark(node)
+            raise error(f"invalid YAML: tag '{node.tag}' is not allowed", file=doc.file, line=line,
+                        column=col)
+        if isinstance(node, yaml.MappingNode):
+            return self._mapping(node, path)
+        if isinstance(node, yaml.SequenceNode):
+            return [self.convert(item, path + (i,)) for i, item in enumerate(node.value)]
+        return _scalar(node, self.loader, doc, error)
+
+    def _mapping(self, node: yaml.MappingNode, path: Path_) -> dict[Any, Any]:
+        doc, error = self.doc, self.error
+        if id(node) not in self.explicit:     # an aliased mapping is visited again, already flattened
+            self.explicit[id(node)] = frozenset(id(k) for k, _ in node.value if k.tag != _MERGE_TAG)
+            self.loader.flatten_mapping(node)  # resolves YAML merge keys (<<): merged keys come first
+        explicit = self.explicit[id(node)]
         out: dict[Any, Any] = {}
+        own: set[Any] = set()
         for key_node, value_node in node.value:
-            key = loader.construct_object(key_node, deep=True)
+            if not isinstance(key_node, yaml.ScalarNode):
+                line, col = _mark(key_node)
+                raise error("mapping keys must be plain scalars", file=doc.file, line=line, column=col)
+            key = _scalar(key_node, self.loader, doc, error)
             if not isinstance(key, (str, int, float, bool)) or key is None:
                 line, col = _mark(key_node)
                 raise error("mapping keys must be plain scalars", file=doc.file, line=line, column=col)
-            if key in out:
-                line, col = _mark(key_node)
-                raise error(f"duplicate key '{key}'", file=doc.file, line=line, column=col)
+            if id(key_node) in explicit:
+                if key in own:
+                    line, col = _mark(key_node)
+                    raise error(f"duplicate key '{key}'", file=doc.file, line=line, column=col)
+                own.add(key)
+            # Merged keys come first, earlier merge sources last: the last one written wins, so an
+            # explicit key overrides a merged one and the first mapping of '<<: [*a, *b]' wins (YAML merge).
             doc.key_marks[path + (key,)] = _mark(key_node)
-            out[key] = _convert(value_node, loader, path + (key,), doc, error)
+            out[key] = self.convert(value_node, path + (key,))
         return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_convert(item, loader, path + (i,), doc, error) for i, item in enumerate(node.value)]
-    return loader.construct_object(node, deep=True)
 
 
 def parse_yaml(text: str, file: str | Path, *, error: type[InputError] = InputError) -> SourcedYaml:
-    """Parse one YAML document from ``text``; raise ``error`` with file:line:col on any problem."""
+    """Parse one YAML document from ``text``; raise ``error`` with file:line:col on any problem.
+
+    The limits of :mod:`iauv.limits` (size, nesting, aliases, expanded nodes) are checked first, on the
+    event stream, so a hostile document is refused before it is built."""
     doc = SourcedYaml(data=None, file=str(file))
-    loader = yaml.SafeLoader(text)
+    if len(text) > limits.MAX_FILE_BYTES:
+        raise error(f"the text is {len(text)} characters; files are limited to {limits.MAX_FILE_BYTES} "
+                    f"bytes", file=doc.file, line=1, column=1)
+    loader = None
     try:
+        loader = _LimitedLoader(text)
         node = loader.get_single_node()
         if node is None:
             raise error("the file is empty; expected a mapping", file=doc.file, line=1, column=1)
-        doc.data = _convert(node, loader, (), doc, error)
+        doc.data = _Converter(loader, doc, error).convert(node, ())
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         problem = exc.problem or exc.context or "invalid YAML"
         line, col = (mark.line + 1, mark.column + 1) if mark else (None, None)
         raise error(f"invalid YAML: {problem}", file=doc.file, line=line, column=col) from None
-    except yaml.YAMLError as exc:  # reader errors (bad characters) carry their own position
-        line = getattr(exc, "position", None)
-        raise error(f"invalid YAML: {exc}".splitlines()[0], file=doc.file,
-                    line=1 if line is not None else None) from None
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow (NUL, control, ...)
+        line, col = _position(text, exc.position)
+        raise error(f"invalid YAML: character #x{exc.character:04x} is not allowed", file=doc.file,
+                    line=line, column=col) from None
+    except yaml.YAMLError as exc:
+        raise error(f"invalid YAML: {exc}".splitlines()[0], file=doc.file, line=1, column=1) from None
     except (ValueError, TypeError, OverflowError) as exc:  # e.g. a malformed timestamp scalar
-        raise error(f"invalid YAML value: {exc}", file=doc.file) from None
+        raise error(f"invalid YAML value: {exc}", file=doc.file, line=1, column=1) from None
+    except RecursionError:  # unreachable within MAX_YAML_DEPTH; kept so it can never become a traceback
+        raise error("YAML nested too deeply", file=doc.file, line=1, column=1) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     if not isinstance(doc.data, dict):
         kind = type(doc.data).__name__ if doc.data is not None else "null"
         line, col = doc.mark(())
@@ -119,16 +236,50 @@ def parse_yaml(text: str, file: str | Path, *, error: type[InputError] = InputEr
     return doc
 
 
-def load_yaml(path: str | Path, *, error: type[InputError] = InputError) -> SourcedYaml:
-    """Read and parse a YAML file; a missing or unreadable file is an ``error`` too."""
+def _position(text: str, index: int) -> tuple[int, int]:
+    before = text[:index]
+    return before.count("\n") + 1, index - (before.rfind("\n") + 1) + 1
+
+
+def read_text(path: str | Path, *, error: type[InputError] = InputError,
+              max_bytes: int = limits.MAX_FILE_BYTES) -> str:
+    """Read a UTF-8 text file given by a user: a regular file (a FIFO or a device is refused without
+    blocking), at most ``max_bytes`` long (refused before it is read whole)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         raise error("no such file", file=path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(f"cannot read file: {exc.__class__.__name__}", file=path) from None
-    return parse_yaml(text, path, error=error)
+    except IsADirectoryError:
+        raise error("is a directory, not a file", file=path) from None
+    except (OSError, ValueError) as exc:   # ValueError: a NUL in the name
+        raise error(f"cannot open file: {getattr(exc, 'strerror', None) or exc}", file=path) from None
+    with os.fdopen(fd, "rb") as stream:
+        info = os.fstat(stream.fileno())
+        if stat.S_ISDIR(info.st_mode):
+            raise error("is a directory, not a file", file=path)
+        if not stat.S_ISREG(info.st_mode):
+            raise error("is not a regular file (a FIFO, socket or device)", file=path)
+        if info.st_size > max_bytes:
+            raise error(f"the file is {info.st_size} bytes; files are limited to {max_bytes} bytes",
+                        file=path, line=1, column=1)
+        try:
+            data = stream.read(max_bytes + 1)
+        except OSError as exc:
+            raise error(f"cannot read file: {exc.strerror}", file=path) from None
+    if len(data) > max_bytes:
+        raise error(f"the file is larger than {max_bytes} bytes", file=path, line=1, column=1)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise error("the file is not valid UTF-8", file=path, line=line, column=column) from None
+
+
+def load_yaml(path: str | Path, *, error: type[InputError] = InputError) -> SourcedYaml:
+    """Read and parse a YAML file; a missing, unreadable, oversized or non-regular file is an ``error``."""
+    return parse_yaml(read_text(path, error=error), path, error=error)
 
 
 def _describe(err: dict[str, Any]) -> str:

@@ -23,11 +23,13 @@ import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import pydantic
 
+from iauv import limits
 from iauv.errors import MissionError
 from iauv.executive import registry
 from iauv.executive.conditions import AllOf, AnyOf, Comparison, Condition, Not, check_comparison
@@ -47,6 +49,9 @@ from iauv.executive.model import (
 )
 from iauv.yamlsrc import SourcedYaml, load_yaml, parse_yaml
 
+#: ``include: [iauv:lib/docking.yaml]`` names a file of the bundled missions (package ``iauv.missions``).
+PACKAGE_PREFIX = "iauv:"
+BUNDLED_DIR = Path(str(resources.files("iauv.missions"))).resolve()
 _REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)$")
 _REASON = re.compile(REASON_PATTERN)
 Path_ = tuple[str | int, ...]
@@ -91,6 +96,7 @@ def load_library(path: str | Path) -> list[str]:
     loader.files.append(doc.file)
     loader._add_subtrees(library, doc)
     loader._includes(library, doc, stack=[Path(path).resolve()])
+    _Measure(loader.subtrees).every_subtree()
     for name, definition in library.subtrees.items():
         if not any(decl.required for decl in definition.parameters.values()):
             call = {"call": {"subtree": name}}
@@ -126,6 +132,12 @@ class _Loader:
         self.overrides = dict(overrides or {})
         self.subtrees: dict[str, _Subtree] = {}
         self.files: list[str] = []
+        top = path.resolve()
+        self._read: set[Path] = {top}               # resolved paths of every file read
+        # The folder each file's relative includes must stay in: the bundled missions' own folder for the
+        # files of the package (wherever the mission including them lives), else the mission's folder.
+        in_package = top.is_relative_to(BUNDLED_DIR)
+        self._roots: dict[Path, Path] = {top: BUNDLED_DIR if in_package else self.root_dir}
 
     # -- files ---------------------------------------------------------------------------------------
     def load(self, doc: SourcedYaml) -> Mission:
@@ -133,6 +145,9 @@ class _Loader:
         self.files.append(doc.file)
         self._add_subtrees(top, doc)
         self._includes(top, doc, stack=[self.path.resolve()])
+        measure = _Measure(self.subtrees)
+        measure.every_subtree()
+        measure.node(doc, top.tree, ("tree",), depth=1)
         values = self._mission_parameters(top, doc)
         scope = _Scope(values, f"mission '{top.mission}'")
         tree = self._node(doc, top.tree, ("tree",), scope, calls=(), parent_kind=None)
@@ -147,31 +162,59 @@ class _Loader:
 
     def _includes(self, model: LibraryFile, doc: SourcedYaml, stack: list[Path]) -> None:
         here = Path(doc.file).parent
+        root = self._roots.get(Path(doc.file).resolve(), self.root_dir)
         for index, include in enumerate(model.include):
             where = ("include", index)
-            target = here / include
-            resolved = target.resolve()
-            try:
-                resolved.relative_to(self.root_dir)
-            except ValueError:
-                raise doc.error(
-                    MissionError,
-                    f"include '{include}' leaves the mission's folder "
-                    f"(includes must stay under the top mission file's directory)",
-                    where,
-                ) from None
+            target, resolved, target_root = self._resolve_include(include, here, root, doc, where)
             if resolved in stack:
                 chain = " -> ".join(p.name for p in [*stack[stack.index(resolved) :], resolved])
                 raise doc.error(MissionError, f"include cycle: {chain}", where)
-            if not resolved.is_file():
-                raise doc.error(MissionError, f"include '{include}': no such file", where)
-            if str(target) in self.files:
-                continue  # the same library reached twice (not a cycle): read once
-            sub_doc = load_yaml(Path(os.path.normpath(target)), error=MissionError)
+            if resolved in self._read:
+                continue  # the same library reached twice, by any spelling (not a cycle): read once
+            if len(self._read) >= limits.MAX_INCLUDES:
+                raise doc.error(MissionError, f"more than {limits.MAX_INCLUDES} files included "
+                                f"(a limit, docs/missions.md)", where)
+            self._read.add(resolved)
+            self._roots[resolved] = target_root
+            sub_doc = load_yaml(target, error=MissionError)
             library = self._validate(LibraryFile, sub_doc, sub_doc.data, (), "included file")
             self.files.append(sub_doc.file)
             self._add_subtrees(library, sub_doc)
             self._includes(library, sub_doc, [*stack, resolved])
+
+    def _resolve_include(self, include: str, here: Path, root: Path, doc: SourcedYaml,
+                         where: Path_) -> tuple[Path, Path, Path]:
+        """The file an ``include`` entry names, its resolved path, and the folder it must stay in.
+
+        ``iauv:lib/docking.yaml`` names a file of the bundled missions (the ``iauv.missions`` package),
+        which must stay inside that package; anything else is relative to the including file and must stay
+        under the folder of the file's root (the top mission's folder, or the package's)."""
+        if PACKAGE_PREFIX and include.startswith(PACKAGE_PREFIX):
+            root, base, name = BUNDLED_DIR, BUNDLED_DIR, include[len(PACKAGE_PREFIX):]
+        else:
+            base, name = here, include
+        try:
+            target = Path(os.path.normpath(base / name))
+            resolved = target.resolve(strict=False)
+            inside = resolved.is_relative_to(root)
+            is_file = inside and resolved.is_file()
+        except (OSError, RuntimeError, ValueError) as exc:   # a NUL in the name, a symlink loop ...
+            reason = "a symlink loop" if isinstance(exc, RuntimeError) or getattr(exc, "errno", 0) == 40 \
+                else exc.__class__.__name__
+            raise doc.error(MissionError, f"include {include!r}: cannot resolve the path ({reason})",
+                            where) from None
+        if not inside:
+            if root == BUNDLED_DIR:
+                raise doc.error(MissionError, f"include '{include}' leaves the bundled missions", where)
+            raise doc.error(
+                MissionError,
+                f"include '{include}' leaves the mission's folder "
+                f"(includes must stay under the top mission file's directory)",
+                where,
+            )
+        if not is_file:
+            raise doc.error(MissionError, f"include '{include}': no such file", where)
+        return target, resolved, root
 
     def _add_subtrees(self, model: LibraryFile, doc: SourcedYaml) -> None:
         for name, definition in model.subtrees.items():
@@ -646,6 +689,89 @@ class _Loader:
         elif not spec.explicit_name:
             spec.name = model.subtree
         return spec
+
+
+class _Measure:
+    """The size and height of a tree once every subtree call is expanded, measured on the raw YAML
+    *before* anything is expanded, so that the limits of :mod:`iauv.limits` hold whatever the file asks
+    for: each subtree is measured once (memoized), so subtrees that each call the next twice cost linear
+    time here instead of exponential time in the loader. Every defined subtree is measured, called or not,
+    so a subtree that calls itself is an error even when nothing calls it. Malformed nodes count as
+    nothing: the loader reports them, with their place, afterwards."""
+
+    def __init__(self, subtrees: Mapping[str, _Subtree]) -> None:
+        self.subtrees = subtrees
+        self.memo: dict[str, tuple[int, int]] = {}
+        self.active: list[str] = []
+
+    def every_subtree(self) -> None:
+        for name, sub in self.subtrees.items():
+            self.subtree(name, 1, sub.doc, (*sub.path, "tree"))
+
+    def subtree(self, name: str, depth: int, doc: SourcedYaml, where: Path_) -> tuple[int, int]:
+        if name in self.memo:
+            return self.memo[name]
+        if name in self.active:
+            chain = " -> ".join([*self.active[self.active.index(name):], name])
+            raise doc.error(MissionError, f"call: subtree '{name}' calls itself ({chain})", where)
+        if len(self.active) >= limits.MAX_CALL_DEPTH:
+            raise doc.error(MissionError, f"subtree calls nested more than {limits.MAX_CALL_DEPTH} deep "
+                            f"(a limit, docs/missions.md)", where)
+        sub = self.subtrees[name]
+        self.active.append(name)
+        measured = self.node(sub.doc, sub.definition.tree, (*sub.path, "tree"), depth)
+        self.active.pop()
+        self.memo[name] = measured
+        return measured
+
+    def node(self, doc: SourcedYaml, raw: Any, path: Path_, depth: int) -> tuple[int, int]:
+        """(expanded node count, height) of the node ``raw`` found at ``path``, sitting at ``depth``."""
+        if not isinstance(raw, dict):
+            return 0, 0
+        kinds = [k for k in raw if k not in COMMON_KEYS]
+        if len(kinds) != 1:
+            return 0, 0
+        kind = kinds[0]
+        body = raw[kind]
+        if kind == "call":
+            callee = body.get("subtree") if isinstance(body, dict) else None
+            if not isinstance(callee, str) or callee not in self.subtrees:
+                return 0, 0
+            size, height = self.subtree(callee, depth, doc, (*path, kind, "subtree"))
+            if depth - 1 + height > limits.MAX_TREE_DEPTH:
+                raise doc.error(MissionError, f"the tree is nested more than {limits.MAX_TREE_DEPTH} "
+                                f"levels deep once subtree '{callee}' is expanded (a limit, "
+                                f"docs/missions.md)", path)
+            return size, height
+        if depth > limits.MAX_TREE_DEPTH:
+            raise doc.error(MissionError, f"the tree is nested more than {limits.MAX_TREE_DEPTH} levels "
+                            f"deep (a limit, docs/missions.md)", path)
+        size, height = 1, 0
+        for child, child_path in _children(kind, body, (*path, kind)):
+            child_size, child_height = self.node(doc, child, child_path, depth + 1)
+            size += child_size
+            height = max(height, child_height)
+            if size > limits.MAX_TREE_NODES:
+                raise doc.error(MissionError, f"the tree expands to more than {limits.MAX_TREE_NODES} "
+                                f"nodes after subtree calls (a limit, docs/missions.md)", path)
+        return size, height + 1
+
+
+def _children(kind: str, body: Any, path: Path_) -> list[tuple[Any, Path_]]:
+    """The raw child nodes of a node of ``kind`` whose body is ``body`` (found at ``path``)."""
+    if kind in ("sequence", "reactive_sequence", "selector", "reactive_selector"):
+        return [(c, (*path, i)) for i, c in enumerate(body)] if isinstance(body, list) else []
+    if not isinstance(body, dict):
+        return []
+    if kind == "parallel":
+        children = body.get("children")
+        return [(c, (*path, "children", i)) for i, c in enumerate(children)] if isinstance(children, list) \
+            else []
+    if kind == "try":
+        return [(body[k], (*path, k)) for k in ("body", "cleanup") if k in body]
+    if kind in CONSTRUCTS and "child" in body:
+        return [(body["child"], (*path, "child"))]
+    return []
 
 
 def _is_data_key(data: Any, key: str) -> bool:
