@@ -29,6 +29,7 @@ import yaml
 
 from iauv import limits
 from iauv.errors import ConfigError, InputError
+from iauv.numbers import first_out_of_range
 
 Path_ = tuple[str | int, ...]
 M = TypeVar("M", bound=pydantic.BaseModel)
@@ -306,9 +307,17 @@ def validation_error(exc: pydantic.ValidationError, doc: SourcedYaml, error: typ
 
 def validate(model: type[M], doc: SourcedYaml, *, error: type[InputError] = InputError,
              data: Any = None, prefix: Sequence[str | int] = ()) -> M:
-    """Validate ``doc.data`` (or ``data``, found at ``prefix`` in the file) against a pydantic ``model``."""
+    """Validate ``doc.data`` (or ``data``, found at ``prefix`` in the file) against a pydantic ``model``.
+
+    Validation is strict (``true`` is not a number, ``'5'`` is not a duration) and every number must be
+    within the magnitude its unit allows (:mod:`iauv.numbers`)."""
+    data = doc.data if data is None else data
+    problem = first_out_of_range(data)
+    if problem is not None:
+        where, message = problem
+        raise doc.error(error, message, (*prefix, *where))
     try:
-        return model.model_validate(doc.data if data is None else data)
+        return model.model_validate(data, strict=True)
     except pydantic.ValidationError as exc:
         raise validation_error(exc, doc, error, prefix) from None
 

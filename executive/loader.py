@@ -47,6 +47,7 @@ from iauv.executive.model import (
     describe_validation_error,
     first_error,
 )
+from iauv.numbers import first_out_of_range
 from iauv.yamlsrc import SourcedYaml, load_yaml, parse_yaml
 
 #: ``include: [iauv:lib/docking.yaml]`` names a file of the bundled missions (package ``iauv.missions``).
@@ -300,7 +301,7 @@ class _Loader:
         refs: Mapping[Path_, str] | None = None,
     ) -> Any:
         try:
-            return model.model_validate(data)
+            return model.model_validate(data, strict=True)
         except pydantic.ValidationError as exc:
             err = first_error(exc)
             loc = tuple(
@@ -328,6 +329,19 @@ class _Loader:
             raise doc.error(
                 MissionError, f"{what}: {message}", path, key=err["type"] == "extra_forbidden"
             ) from None
+
+    @staticmethod
+    def _check_numbers(
+        doc: SourcedYaml, data: Any, path: Path_, what: str, refs: Mapping[Path_, str]
+    ) -> None:
+        """Every number finite and within its unit's magnitude (:mod:`iauv.numbers`), where it is used."""
+        problem = first_out_of_range(data)
+        if problem is None:
+            return
+        where, message = problem
+        full = (*path, *where)
+        ref = next((refs[full[:n]] for n in range(len(full), len(path), -1) if full[:n] in refs), None)
+        raise doc.error(MissionError, f"{what}: {message}" + (f" (from ${ref})" if ref else ""), full)
 
     def _substitute(
         self, value: Any, doc: SourcedYaml, path: Path_, scope: _Scope, refs: dict[Path_, str]
@@ -471,6 +485,7 @@ class _Loader:
             k: (v if k in node_fields else self._substitute(v, doc, (*path, k), scope, refs))
             for k, v in body.items()
         }
+        self._check_numbers(doc, {k: v for k, v in data.items() if k not in node_fields}, path, kind, refs)
         model = self._validate(BODY_MODELS[kind], doc, data, path, kind, refs)
         if kind == "parallel":
             spec.options["success"] = model.success
@@ -597,8 +612,9 @@ class _Loader:
         refs: dict[Path_, str] = {}
         data = self._substitute(body, doc, path, scope, refs)
         params_model = cls.Params
+        self._check_numbers(doc, data, path, kind, refs)
         try:
-            params = params_model.model_validate(data)
+            params = params_model.model_validate(data, strict=True)
         except pydantic.ValidationError as exc:
             err = first_error(exc)
             if err["type"] == "extra_forbidden":

@@ -31,6 +31,7 @@ from iauv.executive import registry
 from iauv.executive.display import FORMATS, render
 from iauv.executive.loader import check_file, load_mission
 from iauv.executive.model import mission_json_schema
+from iauv.numbers import UNIT_BOUNDS
 
 VehicleFactory = Callable[..., Any]
 
@@ -68,8 +69,9 @@ def _positive_s(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0") from None
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0")
+    if not (0 < value <= UNIT_BOUNDS["s"]):
+        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds in (0, "
+                                         f"{UNIT_BOUNDS['s']:g}]")
     return value
 
 
