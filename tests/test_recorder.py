@@ -133,7 +133,7 @@ def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
         sink.flush()
     sink.close()
     with open(tmp_path / "library.mcap", "wb") as stream:
-        writer = Writer(stream, compression=CompressionType.NONE, use_chunking=False)
+        writer = Writer(stream, compression=CompressionType.NONE, use_chunking=False, enable_data_crcs=True)
         writer.start(profile="", library="iauv")
         channels = {}
         for topic in TOPICS:

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from iauv.errors import CommandLineError
+from iauv.tools.logcheck import log_content
 
 PAPER_SIGMA = {"x": 0.0207, "y": 0.0376, "z": 0.019, "yaw": math.radians(0.76)}   # sec. VIII
 PAPER_MEAN_DOCKING_S = 115.0
@@ -512,13 +513,15 @@ def main(args: Any) -> int:
         raise CommandLineError(f"--out: no such directory '{out.parent}'")
     if args.log is not None and not Path(args.log).is_file():
         raise CommandLineError(f"no such log file '{args.log}'")
-    if args.seed < 0 or not args.duration_s > 0:
-        raise CommandLineError("--seed must be >= 0 and --duration-s > 0")
+    if not 0 <= args.seed < 2**63 or not 0 < args.duration_s <= 3600:
+        raise CommandLineError("--seed must be in [0, 2^63) and --duration-s in (0, 3600]")
     _pyplot()
     out.mkdir(exist_ok=True)
     figures: list[Path] = []
     if args.log is not None:
-        figures += run_figures(trajectory_from_log(args.log), out)
+        with log_content(args.log, "plot"):
+            trajectory = trajectory_from_log(args.log)
+        figures += run_figures(trajectory, out)
     if args.static_test:
         from iauv.vehicles.stub.stereo_camera import static_test
 

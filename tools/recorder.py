@@ -50,6 +50,7 @@ import binascii
 import contextlib
 import copy
 import json
+import os
 import signal
 import struct
 import zlib
@@ -79,7 +80,8 @@ LOG_FORMAT_VERSION = 1
 TOPIC_TREE = "/iauv/tree"
 TOPIC_TRUTH = "/iauv/truth"
 TOPIC_TICK = "/iauv/tick"
-TOPICS = (TOPIC_TREE, TOPIC_TRUTH, TOPIC_TICK)
+TOPIC_CHECK = "/iauv/check"       # after each segment: the CRC-32 of every byte before it (tools/logcheck.py)
+TOPICS = (TOPIC_TREE, TOPIC_TRUTH, TOPIC_TICK, TOPIC_CHECK)
 
 
 class RunInterrupted(Exception):  # noqa: N818 - it is a request, not an error
@@ -566,8 +568,9 @@ class McapSink:
             channel.write(builder)
             self._channel_records.append(channel)
             self._channels[topic] = channel.id
-        self._file.write(_MCAP_MAGIC)
-        self._file.write(builder.end())
+        self._crc = 0                           # CRC-32 of every byte written, for the data end record
+        self._write(_MCAP_MAGIC)
+        self._write(builder.end())
         self._metadata_index: list[Any] = []
         self._counts: dict[int, int] = {}       # messages per channel, in the order of their first message
         self._start_ns: int | None = None
@@ -583,7 +586,7 @@ class McapSink:
         Metadata(name=name, metadata=dict(data)).write(builder)
         record = builder.end()
         self._metadata_index.append(MetadataIndex(offset=self._file.tell(), length=len(record), name=name))
-        self._file.write(record)
+        self._write(record)
         self._file.flush()
 
     def write(self, topic: str, t_s: float, message: Mapping[str, Any] | bytes) -> None:
@@ -592,14 +595,22 @@ class McapSink:
         self._sequence += 1
         data = message if type(message) is bytes else _json(message)
         channel = self._channels[topic]
-        self._file.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED + len(data), channel,
-                                            self._sequence, stamp, stamp) + data)
+        self._write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED + len(data), channel,
+                                       self._sequence, stamp, stamp) + data)
         counts = self._counts
         counts[channel] = counts.get(channel, 0) + 1
         if self._start_ns is None or stamp < self._start_ns:
             self._start_ns = stamp
         if stamp > self._end_ns:
             self._end_ns = stamp
+
+    def checkpoint(self) -> None:
+        """Write the CRC-32 of every byte so far, so that a log cut short is checked up to here."""
+        self.write(TOPIC_CHECK, self._end_ns / 1e9, {"offset": self._file.tell(), "crc": self._crc})
+
+    def _write(self, data: bytes) -> None:
+        self._crc = zlib.crc32(data, self._crc)
+        self._file.write(data)
 
     def flush(self) -> None:
         self._file.flush()
@@ -620,7 +631,7 @@ class McapSink:
 
         out = self._file
         builder = RecordBuilder()
-        DataEnd(data_section_crc=0).write(builder)
+        DataEnd(data_section_crc=self._crc).write(builder)   # MCAP's data section CRC
         out.write(builder.end())
         summary_start = out.tell()
         summary = RecordBuilder()
@@ -844,6 +855,7 @@ class Recorder:
             msg["reads"] = seg.reads          # one message per segment: the inputs ride with the tick
             sink.write(TOPIC_TICK, t_s, _json(msg))
             del msg["reads"]
+            sink.checkpoint()
             sink.flush()
         if self.keep:
             self.segments.append({"inputs": {"segment": seg.index, "reads": seg.reads}, "truth": truth,
@@ -1049,49 +1061,78 @@ def _decode_metadata(data: Mapping[str, str]) -> dict[str, Any]:
 
 
 def read_log(path: str | Path) -> RecordedLog:
-    """Read a log written by :class:`Recorder`; a truncated log is read up to its last complete segment."""
-    from mcap.records import Channel, Message, Metadata
+    """Read a log written by :class:`Recorder`; a truncated log is read up to its last complete segment.
+
+    A log is untrusted input: its CRCs, summary and every record are checked (:mod:`iauv.tools.logcheck`),
+    and any corruption but a cut at the very end is an :class:`iauv.errors.InputError`."""
+    from mcap.exceptions import EndOfFile
+    from mcap.records import Channel, Message, Metadata, Statistics
     from mcap.stream_reader import StreamReader
 
     from iauv.errors import InputError
+    from iauv.tools import logcheck
 
     path = Path(path)
+    finished = logcheck.check_integrity(path)
     metadata: dict[str, Any] = {}
     tree: list[dict[str, Any]] = []
     channels: dict[int, str] = {}
     pending_truth: Any = None
     inputs, truths, ticks = [], [], []
-    try:
-        stream = open(path, "rb")  # noqa: SIM115
-    except OSError as exc:
-        raise InputError(f"cannot read log: {exc.strerror}", file=str(path)) from None
-    with stream:
-        reader = StreamReader(stream, record_size_limit=1 << 28)
+    messages = 0
+    expected_messages = None
+    checkpoints: list[Any] = []
+    with open(path, "rb") as stream:
+        reader = StreamReader(stream, record_size_limit=1 << 28, validate_crcs=True)
         try:
             for record in reader.records:
                 if isinstance(record, Channel):
                     channels[record.id] = record.topic
+                elif isinstance(record, Statistics):
+                    expected_messages = record.message_count
                 elif isinstance(record, Metadata) and record.name == "iauv":
                     metadata = _decode_metadata(record.metadata)
                 elif isinstance(record, Message):
+                    messages += 1
                     topic = channels.get(record.channel_id)
                     if topic is None:
-                        continue
-                    data = json.loads(record.data)
+                        raise logcheck.corrupt(path, "a message on an undeclared channel")
+                    try:
+                        data = json.loads(record.data)
+                    except ValueError:
+                        raise logcheck.corrupt(path, f"a {topic} message is not JSON") from None
                     if topic == TOPIC_TREE:
-                        tree = data["nodes"]
+                        if not isinstance(data, dict):
+                            raise logcheck.corrupt(path, "the tree message is not a mapping")
+                        tree = logcheck.check_tree(data.get("nodes"), path)
+                    elif topic == TOPIC_CHECK:
+                        checkpoints.append(data)
                     elif topic == TOPIC_TRUTH:
-                        pending_truth = data.get("truth")
+                        pending_truth = data.get("truth") if isinstance(data, dict) else None
                     elif topic == TOPIC_TICK:
-                        inputs.append({"segment": data.get("segment"), "reads": data.pop("reads", {})})
+                        if not tree:
+                            raise logcheck.corrupt(path, "a tick before the tree")
+                        logcheck.check_tick(data, len(tree), path)
+                        reads = logcheck.check_inputs(data.pop("reads", {}), path)
+                        inputs.append({"segment": data.get("segment"), "reads": reads})
                         truths.append(pending_truth)
                         ticks.append(data)
                         pending_truth = None
-        except Exception as exc:  # noqa: BLE001 - a truncated file ends in a partial record
-            if not ticks and not tree:
-                raise InputError(f"not a readable iauv log ({type(exc).__name__})", file=str(path)) from None
+        except InputError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a record the reader cannot read
+            at_end = isinstance(exc, EndOfFile) or stream.tell() >= os.fstat(stream.fileno()).st_size
+            if finished or not at_end:
+                raise logcheck.corrupt(path, f"unreadable record ({type(exc).__name__})") from None
+            # else a run cut short: the file ends inside its last record
+    logcheck.check_checkpoints(path, checkpoints)
+    if finished and expected_messages is not None and expected_messages != messages:
+        raise logcheck.corrupt(path, f"the summary counts {expected_messages} messages, the file holds "
+                                     f"{messages}")
     if not tree:
         raise InputError("not an iauv log: no /iauv/tree message", file=str(path))
+    if not isinstance(metadata, dict):
+        raise logcheck.corrupt(path, "the metadata is malformed")
     complete = bool(ticks) and ticks[-1].get("kind") == "end"
     return RecordedLog(metadata=metadata, tree=tree, inputs=inputs, truths=truths, ticks=ticks,
                        complete=complete, path=str(path))

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from iauv.errors import CommandLineError, InputError
+from iauv.tools.logcheck import corrupt, log_content, stored_name, write_stored_files
 from iauv.tools.recorder import (
     OUTCOMES,
     RecordedLog,
@@ -275,15 +276,14 @@ def load_recorded_mission(log: RecordedLog, folder: str | Path) -> Any:
 
     texts = log.metadata.get("mission_texts") or {}
     name = log.metadata.get("mission_file")
-    if not texts or name not in texts:
+    if not isinstance(texts, dict) or not texts or not isinstance(name, str) or name not in texts:
         raise InputError("the log holds no mission text; give --mission", file=log.path)
     root = Path(folder)
-    for rel, text in texts.items():
-        target = root / rel
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(text, encoding="utf-8")
+    write_stored_files(root, texts, log.path)     # every stored name confined to the folder
     params = log.metadata.get("mission_parameters") or None
-    return load_mission(root / name, overrides=params)
+    if params is not None and not isinstance(params, dict):
+        raise corrupt(log.path, "the recorded mission parameters are malformed")
+    return load_mission(root.joinpath(*stored_name(name, log.path).parts), overrides=params)
 
 
 def replay(log: RecordedLog | str | Path, mission: Any = None,
@@ -362,13 +362,11 @@ def _recorded_overrides(log: RecordedLog, folder: str | Path) -> dict[str, Any]:
 
     recorded = log.metadata.get("mission_parameters") or {}
     texts, name = log.metadata.get("mission_texts") or {}, log.metadata.get("mission_file")
-    if not recorded or name not in texts:
+    if not isinstance(recorded, dict) or not recorded or not isinstance(texts, dict) or name not in texts:
         return {}
     root = Path(folder) / "recorded-defaults"
-    for rel, text in texts.items():
-        (root / rel).parent.mkdir(parents=True, exist_ok=True)
-        (root / rel).write_text(text, encoding="utf-8")
-    defaults = load_mission(root / name).parameters
+    write_stored_files(root, texts, log.path)
+    defaults = load_mission(root.joinpath(*stored_name(name, log.path).parts)).parameters
     return {k: v for k, v in recorded.items() if defaults.get(k, _NOTHING) != v}
 
 
@@ -563,11 +561,14 @@ def run_command(args: argparse.Namespace, out: Callable[[str], None] = print) ->
         raise CommandLineError(f"--mission: no such file '{args.mission}'")
     log = read_log(path)
     if args.timeline:
-        for line in timeline(log):
+        with log_content(path, "timeline"):
+            lines = timeline(log)
+        for line in lines:
             out(line)
         if not (args.verify or args.mission):
             return 0
-    result = replay(log, args.mission)
+    with log_content(path, "replay"):
+        result = replay(log, args.mission)
     if args.json:
         out(json.dumps(_as_json(result), indent=2))
     else:

@@ -1,0 +1,162 @@
+"""Logs are untrusted input (tools/logcheck.py): a crafted log writes nothing outside the replay's folder,
+corruption anywhere but at the very end is reported as corruption, and replay, timeline and plot answer
+every bad log with one line and exit 2."""
+
+from __future__ import annotations
+
+import json
+import random
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+from iauv.executive.loader import load_mission
+from iauv.tools.cli import main
+from iauv.tools.recorder import RecordedRun, read_log
+from iauv.vehicles.stub.vehicle import make_stub_vehicle
+
+ROOT = Path(__file__).resolve().parents[1]
+CHECKED_IN = ROOT / "tests" / "data" / "logs" / "dock_homing_blackout.mcap"
+
+
+def rewrite(source: Path, target: Path, *, metadata=None, message=None) -> Path:
+    """Copy a log through the MCAP library's writer (with its CRCs), editing the metadata or messages:
+    what a crafted log looks like (valid MCAP, valid checksums, hostile content)."""
+    with open(source, "rb") as src, open(target, "wb") as out:
+        writer = Writer(out, compression=CompressionType.NONE, use_chunking=False, enable_data_crcs=True)
+        writer.start(profile="", library="iauv")
+        schemas, topics = {}, {}
+        for record in StreamReader(src).records:
+            if isinstance(record, Schema) and record.id not in schemas:
+                schemas[record.id] = writer.register_schema(record.name, record.encoding, record.data)
+            elif isinstance(record, Channel) and record.id not in topics:
+                topics[record.id] = (writer.register_channel(record.topic, record.message_encoding,
+                                                             schemas[record.schema_id]), record.topic)
+            elif isinstance(record, Metadata):
+                data = dict(record.metadata)
+                if metadata is not None:
+                    metadata(data)
+                writer.add_metadata(record.name, data)
+            elif isinstance(record, Message):
+                channel, topic = topics[record.channel_id]
+                data = record.data
+                if message is not None:
+                    data = message(topic, json.loads(data))
+                    data = json.dumps(data).encode()
+                writer.add_message(channel, record.log_time, data, record.publish_time, record.sequence)
+        writer.finish()
+    return target
+
+
+def run_cli(args, capsys) -> tuple[int, str]:
+    code = main(args)
+    err = capsys.readouterr().err.strip()
+    return code, err
+
+
+@pytest.mark.parametrize("name", ["../../escaped.yaml", "/tmp/iauv-escaped-abs.yaml", "a/../../escaped.yaml",
+                                  "~/escaped.yaml", "a\x00b.yaml", "lib\\..\\..\\escaped.yaml", ""])
+def test_a_stored_file_name_leaving_the_folder_is_refused_and_nothing_is_written(name, tmp_path, capsys):
+    def craft(data):
+        texts = json.loads(data["mission_texts"])
+        texts[name] = "mission: evil\ntree: {succeed: }\n"
+        data["mission_texts"] = json.dumps(texts)
+
+    work = tmp_path / "a" / "b"
+    work.mkdir(parents=True)
+    log = rewrite(CHECKED_IN, work / "crafted.mcap", metadata=craft)
+    before = set(tmp_path.rglob("*"))
+    code, err = run_cli(["replay", "--verify", str(log)], capsys)
+    assert code == 2
+    assert err.startswith(f"{log}: corrupted log: stored file name") and "\n" not in err
+    assert set(tmp_path.rglob("*")) == before
+    assert not Path("/tmp/iauv-escaped-abs.yaml").exists()
+
+
+def test_a_crafted_mission_file_name_is_confined_too(tmp_path, capsys):
+    def craft(data):
+        data["mission_file"] = json.dumps("../../../etc/passwd")
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", metadata=craft)
+    code, err = run_cli(["replay", "--verify", str(log)], capsys)
+    assert code == 2 and "\n" not in err
+
+
+def test_the_rewritten_log_itself_still_verifies(tmp_path, capsys):
+    log = rewrite(CHECKED_IN, tmp_path / "copy.mcap")
+    code = main(["replay", "--verify", str(log)])
+    assert code == 0
+    assert "verify: identical" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", [["replay", "--verify"], ["replay", "--timeline"], ["plot", "--out"]])
+def test_bit_flips_anywhere_in_a_finished_log_are_reported_as_corruption(command, tmp_path, capsys):
+    data = rewrite(CHECKED_IN, tmp_path / "copy.mcap").read_bytes()
+    rng = random.Random(13)
+    for trial in range(12):
+        flipped = bytearray(data)
+        position = rng.randrange(len(data))
+        flipped[position] ^= 1 << rng.randrange(8)
+        path = tmp_path / f"flip{trial}.mcap"
+        path.write_bytes(bytes(flipped))
+        args = [*command, str(tmp_path / "plots")] if command[0] == "plot" else list(command)
+        args.append(str(path))
+        code, err = run_cli(args, capsys)
+        assert code == 2, (position, err)
+        assert err.startswith(str(path)) and "\n" not in err
+
+
+def recorded(tmp_path) -> Path:
+    """A short run recorded by the recorder itself (with its checkpoints)."""
+    path = tmp_path / "run.mcap"
+    mission = load_mission(ROOT / "missions" / "dock.yaml")
+    RecordedRun(mission, make_stub_vehicle(2, perception="model"), np.random.default_rng([2, 1]), seed=2,
+                log_path=path, timeout_s=6.0).run()
+    return path
+
+
+def test_corruption_in_the_middle_of_a_cut_short_log_is_corruption_but_the_cut_is_not(tmp_path, capsys):
+    data = recorded(tmp_path).read_bytes()
+    cut = data[: len(data) * 3 // 4]
+    (tmp_path / "cut.mcap").write_bytes(cut)
+    log = read_log(tmp_path / "cut.mcap")
+    assert not log.complete and log.ticks
+    # A digit changed inside a tick message in the first half: valid JSON, valid MCAP, but not what was
+    # written; the recorder's checkpoints give it away.
+    middle = cut.index(b'"t_s":', len(cut) // 3) + 6
+    while not chr(cut[middle]).isdigit():
+        middle += 1
+    changed = bytearray(cut)
+    changed[middle] = ord("7") if changed[middle] != ord("7") else ord("8")
+    (tmp_path / "changed.mcap").write_bytes(bytes(changed))
+    code, err = run_cli(["replay", "--timeline", str(tmp_path / "changed.mcap")], capsys)
+    assert code == 2 and "corrupted log" in err
+
+
+@pytest.mark.parametrize("edit", [
+    lambda m: {**m, "status": [[10_000, "RUNNING"]]},
+    lambda m: {**m, "status": "RUNNING"},
+    lambda m: {**m, "t_s": "soon"},
+    lambda m: {**m, "outputs": [["motion.request", {"kind": "pose"}]]},
+    lambda m: {**m, "reads": {"nav": [[0, {"t_s": "x"}]]}},
+    lambda m: {**m, "reads": {"nav": "nothing"}},
+    lambda m: [],
+])
+def test_malformed_records_in_a_valid_file_give_one_line_and_exit_2(edit, tmp_path, capsys):
+    def craft(topic, message):
+        if topic == "/iauv/tick" and message.get("segment") == 5:
+            return edit(message)
+        return message
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=craft)
+    code, err = run_cli(["replay", "--verify", str(log)], capsys)
+    assert code in (1, 2) and err.count("\n") == 0, err      # refused, or a divergence reported
+    # The timeline and the plot may not read the edited value at all; when they do, one line and exit 2.
+    for command in (["replay", "--timeline", str(log)], ["plot", "--out", str(tmp_path / "plots"), str(log)]):
+        code, err = run_cli(command, capsys)
+        assert code in (0, 2) and err.count("\n") == 0, (command, err)
+        assert (code == 2) == bool(err), (command, err)
