@@ -63,6 +63,9 @@ from typing import Any
 import numpy as np
 
 from iauv.errors import CommandLineError
+from iauv.numbers import UNIT_BOUNDS
+from iauv.tools.lifeline import die_with_parent
+from iauv.yamlsrc import read_text
 
 # The paper's tank results (Palomeras et al., IROS 2014, sec. VIII; PARAMETERS.md).
 PAPER = {
@@ -86,6 +89,10 @@ COLUMNS = (
 _FLOAT_COLUMNS = ("sim_time_s", "docking_time_s", "homing_x_m", "homing_y_m", "homing_z_m", "homing_yaw_rad",
                   "start_x_m", "start_y_m", "start_z_m", "start_yaw_rad", "wall_time_s")
 _INT_COLUMNS = ("seed", "dockings", "docking_attempts")
+#: Bounds of a campaign's command-line values and of the runs.csv it reads back.
+MAX_RUNS = 1_000_000
+MAX_WORKERS = 256
+MAX_RUNS_CSV_BYTES = 1 << 30
 Z_95 = 1.959963984540054   # the 97.5th percentile of the standard normal
 
 
@@ -230,15 +237,25 @@ def format_row(row: Mapping[str, Any]) -> str:
 
 def _parse(name: str, text: str) -> Any:
     if name in _FLOAT_COLUMNS:
-        return float(text) if text != "" else None
+        if text == "":
+            return None
+        value = float(text)
+        if not math.isfinite(value):
+            raise ValueError(f"'{name}' is not a finite number: {text[:40]!r}")
+        return value
     if name in _INT_COLUMNS:
         return int(text)
     return text
 
 
 def read_rows(path: str | Path) -> list[dict[str, Any]]:
-    """The complete rows of a ``runs.csv``; a last line cut short (a killed campaign) is left out."""
-    text = Path(path).read_text(encoding="utf-8")
+    """The complete rows of a ``runs.csv``; a last line cut short (a killed campaign) is left out.
+
+    The file is checked as any user input: valid UTF-8, the header of this version, every cell of the
+    right type (finite numbers, seeds in [0, 2^63)), one row a seed. A seed found twice with the same
+    result (the same run written twice) is kept once; twice with different results is refused, naming both
+    lines (remove one, or start over with ``--fresh``)."""
+    text = read_text(path, error=CommandLineError, max_bytes=MAX_RUNS_CSV_BYTES)
     lines = text.splitlines(keepends=True)
     if not lines:
         return []
@@ -246,16 +263,31 @@ def read_rows(path: str | Path) -> list[dict[str, Any]]:
     if tuple(header) != COLUMNS:
         raise CommandLineError(f"{path}: not a runs.csv of this version (columns {','.join(header)})")
     rows = []
+    first_line: dict[int, int] = {}
     for number, line in enumerate(lines[1:], start=2):
         if not line.endswith("\n"):
             break   # the row being written when the campaign was killed
-        cells = next(csv.reader([line]))
+        try:
+            cells = next(csv.reader([line]))
+        except (csv.Error, StopIteration):
+            raise CommandLineError(f"{path}:{number}: not a CSV row") from None
         if len(cells) != len(COLUMNS):
             raise CommandLineError(f"{path}:{number}: expected {len(COLUMNS)} cells, got {len(cells)}")
         try:
-            rows.append({c: _parse(c, v) for c, v in zip(COLUMNS, cells, strict=True)})
+            row = {c: _parse(c, v) for c, v in zip(COLUMNS, cells, strict=True)}
         except ValueError as exc:
             raise CommandLineError(f"{path}:{number}: {exc}") from None
+        seed = row["seed"]
+        if not 0 <= seed < 2**63 or not row["status"]:
+            raise CommandLineError(f"{path}:{number}: a seed in [0, 2^63) and a status are needed")
+        if seed in first_line:
+            previous = rows[[r["seed"] for r in rows].index(seed)]
+            if deterministic_rows([previous]) != deterministic_rows([row]):
+                raise CommandLineError(f"{path}:{number}: seed {seed} is also on line {first_line[seed]} "
+                                       f"with a different result; remove one of them or use --fresh")
+            continue   # the same run written twice: counted once
+        first_line[seed] = number
+        rows.append(row)
     return rows
 
 
@@ -468,8 +500,10 @@ def _clock(seconds: float) -> str:
     return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
 
-def _worker_init() -> None:
-    """Workers leave Ctrl-C to the campaign process, which stops handing out trials and shuts them down."""
+def _worker_init(campaign_pid: int) -> None:
+    """Workers leave Ctrl-C to the campaign process, which stops handing out trials and shuts them down,
+    and die with the campaign process however it ends (tools/lifeline.py)."""
+    die_with_parent(campaign_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -498,7 +532,7 @@ def _local_results(jobs: Sequence[tuple], workers: int) -> Iterator[dict[str, An
         return
     size = _chunk_size(jobs, workers)
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_worker_init)
+                               initializer=_worker_init, initargs=(os.getpid(),))
     try:
         queue = [list(jobs[i:i + size]) for i in range(0, len(jobs), size)]
         running = set()
@@ -579,6 +613,8 @@ def _prepare_dir(out_dir: Path, spec: CampaignSpec, fresh: bool) -> list[dict[st
         except ValueError:
             raise CommandLineError(f"{spec_path}: not a campaign description; "
                                    "use --fresh to start over") from None
+        if not isinstance(previous, dict):
+            raise CommandLineError(f"{spec_path}: not a campaign description; use --fresh to start over")
         if previous != spec.key():
             changed = sorted(k for k in spec.key() if previous.get(k) != spec.key()[k])
             raise CommandLineError(f"--out: '{out_dir}' holds a different campaign ({', '.join(changed)} "
@@ -603,10 +639,10 @@ def run_campaign(spec: CampaignSpec, runs: int, out_dir: str | Path, *, workers:
     ``workers`` local processes. ``stop_after`` stops after that many new runs, as an interruption would
     (the result has ``interrupted=True``; a later call resumes). ``on_row`` is called with each new row.
     """
-    if runs < 1:
-        raise CommandLineError(f"--runs: expected at least 1 run, got {runs}")
-    if workers < 1:
-        raise CommandLineError(f"--workers: expected at least 1 worker, got {workers}")
+    if not 1 <= runs <= MAX_RUNS:
+        raise CommandLineError(f"--runs: expected 1 to {MAX_RUNS} runs, got {runs}")
+    if not 1 <= workers <= MAX_WORKERS:
+        raise CommandLineError(f"--workers: expected 1 to {MAX_WORKERS} workers, got {workers}")
     _check_inputs(spec)
     out = Path(out_dir)
     seeds = [spec.first_seed + i for i in range(runs)]
@@ -690,8 +726,9 @@ def _check_inputs(spec: CampaignSpec) -> None:
         if not Path(scenario).is_file():
             raise CommandLineError(f"--scenario: no such file '{scenario}'")
         _scenario(str(scenario))
-    if spec.timeout_s is not None and not spec.timeout_s > 0:
-        raise CommandLineError(f"--timeout-s: expected seconds > 0, got {spec.timeout_s}")
+    if spec.timeout_s is not None and not 0 < spec.timeout_s <= UNIT_BOUNDS["s"]:
+        raise CommandLineError(f"--timeout-s: expected seconds in (0, {UNIT_BOUNDS['s']:g}], "
+                               f"got {spec.timeout_s}")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -716,8 +753,8 @@ def add_arguments(parser: Any) -> None:
 
 def main(args: Any) -> int:
     """``iauv campaign``: 0 when every run succeeded, 1 otherwise, 2 on bad input (raised)."""
-    if args.seed < 0:
-        raise CommandLineError(f"--seed: expected a whole number >= 0, got {args.seed}")
+    if not 0 <= args.seed < 2**63:
+        raise CommandLineError(f"--seed: expected a whole number in [0, 2^63), got {args.seed}")
     spec = CampaignSpec(mission=args.mission, scenarios=tuple(args.scenario), perception=args.perception,
                         first_seed=args.seed, timeout_s=args.timeout_s)
     def on_term(signum: int, frame: Any) -> None:
