@@ -169,6 +169,12 @@ class MissionRunner:
         self.tree: BuiltTree = build_tree(mission, self.context, substitutions)
         self.observers: list[Callable[[TickInfo], None]] = []
         self.ticks = 0
+        #: True once the tree has ended and the runner halts, runs the cleanups and stops the vehicle.
+        self.finishing = False
+        #: Cleanup ticks run while finishing, and a limit on them set by :meth:`cut_cleanups` (None: the
+        #: configured ``cleanup_timeout_s`` alone bounds them).
+        self.cleanup_ticks = 0
+        self.cleanup_tick_limit: int | None = None
         self._ran = False
         self._phase_lines = 0
 
@@ -271,8 +277,19 @@ class MissionRunner:
             return "DEPTH_LIMIT", f"depth {depth_m:.2f} m beyond the {cfg.max_depth_m:g} m limit"
         return None
 
+    def cut_cleanups(self) -> None:
+        """Shorten the clean stop: run no more cleanup ticks than have run so far (safe to call from a
+        signal handler; the vehicle is still made safe and the summary written). A replay repeats the cut
+        by setting :attr:`cleanup_tick_limit` to the recorded count."""
+        if self.cleanup_tick_limit is None:
+            self.cleanup_tick_limit = self.cleanup_ticks
+
+    def _cleanups_allowed(self) -> bool:
+        return self.cleanup_tick_limit is None or self.cleanup_ticks < self.cleanup_tick_limit
+
     def _finish(self, tracker: _PhaseTracker, dt_s: float, watchdog_abort: bool, status: Status) -> float:
         """Halt, finish cleanups, make the vehicle safe. Returns the mission time at the end."""
+        self.finishing = True
         try:
             if self.root.status == Status.RUNNING:
                 halt(self.root)
@@ -282,11 +299,13 @@ class MissionRunner:
                     halt(cleanup)
                 self.context.cleanups.clear()
             deadline_s = self.context.now_s() + self.config.cleanup_timeout_s
-            while self.context.cleanups and self.context.now_s() < deadline_s - 1e-9:
+            while (self.context.cleanups and self.context.now_s() < deadline_s - 1e-9
+                   and self._cleanups_allowed()):
                 self.context.events = list(self.vehicle.events())
                 if self._watchdogs(self.context.now_s()) is not None:
                     break
                 self._tick_cleanups()
+                self.cleanup_ticks += 1
                 if self.context.cleanups:
                     self._advance(dt_s, time.perf_counter())
             for cleanup in self.context.cleanups:

@@ -213,12 +213,16 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         result = recorded.run(handle_signals=True)
     else:
         from iauv.tools.faults import FaultInjector
+        from iauv.tools.stopping import CleanStop
 
         runner = MissionRunner(mission, vehicle, rng, seed=args.seed, timeout_s=args.timeout_s,
                                progress=progress)
         scenario = getattr(vehicle, "scenario", None)
         runner.add_observer(FaultInjector(vehicle, getattr(scenario, "triggered_faults", ()), runner=runner))
-        result = runner.run()
+        stop = CleanStop(runner)              # SIGINT/SIGTERM stop the run cleanly (tools/stopping.py)
+        runner.add_observer(stop)
+        with stop.signals():
+            result = stop.run()
     text = json.dumps(result.summary, indent=2)
     if args.json == "-":
         print(text)

@@ -51,10 +51,9 @@ import contextlib
 import copy
 import json
 import os
-import signal
 import struct
 import zlib
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,6 +63,7 @@ import orjson
 import py_trees
 from py_trees.behaviour import Behaviour
 
+from iauv.tools.stopping import CleanStop, RunInterrupted, interrupted_result
 from iauv.vehicles.hal import (
     ArmState,
     Detection,
@@ -82,10 +82,6 @@ TOPIC_TRUTH = "/iauv/truth"
 TOPIC_TICK = "/iauv/tick"
 TOPIC_CHECK = "/iauv/check"       # after each segment: the CRC-32 of every byte before it (tools/logcheck.py)
 TOPICS = (TOPIC_TREE, TOPIC_TRUTH, TOPIC_TICK, TOPIC_CHECK)
-
-
-class RunInterrupted(Exception):  # noqa: N818 - it is a request, not an error
-    """Raised from the recorder's observer to end a run at a tick boundary (SIGINT, SIGTERM)."""
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -876,9 +872,10 @@ class Recorder:
             active = []
             with contextlib.suppress(Exception):
                 active = [encode_request(r) for r in self.vehicle.inner.motion.active_requests()]
-            self._flush("end", tick=None, t_s=self._now(), phase=None,
-                        extra={"result": {"status": final, "summary": _plain(summary)},
-                               "active_requests_after": active})
+            extra = {"result": {"status": final, "summary": _plain(summary)}, "active_requests_after": active}
+            if getattr(self.runner, "cleanup_tick_limit", None) is not None:
+                extra["cleanup_tick_limit"] = self.runner.cleanup_tick_limit   # a signal shortened the stop
+            self._flush("end", tick=None, t_s=self._now(), phase=None, extra=extra)
         finally:
             if self.sink is not None:
                 self.sink.close()
@@ -903,53 +900,11 @@ def generator_from_state(state: Mapping[str, Any]) -> np.random.Generator:
     return np.random.Generator(bit_generator)
 
 
-@contextlib.contextmanager
-def stop_on_signals(recorder: Recorder) -> Iterator[None]:
+def stop_on_signals(recorder: Recorder) -> Any:
     """While inside, SIGINT and SIGTERM ask the run to stop at the next tick boundary (the runner then halts
-    the tree, makes the vehicle safe and the recorder closes the log). A second signal raises
-    KeyboardInterrupt at once (the runner's safe end still runs, and the log is closed)."""
-    def handler(signum: int, frame: Any) -> None:
-        if recorder.stop_requested is not None:   # asked twice: stop now (the runner still stops safe)
-            raise KeyboardInterrupt(signal.Signals(signum).name)
-        recorder.stop_requested = signal.Signals(signum).name
-
-    previous = {}
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        try:
-            previous[sig] = signal.signal(sig, handler)
-        except ValueError:   # not the main thread: signals stay as they are
-            pass
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
-
-
-@dataclass
-class InterruptedResult:
-    """What :meth:`RecordedRun.run` returns when a signal stopped the run."""
-
-    status: str
-    summary: dict[str, Any]
-    report: Any = None
-
-    @property
-    def succeeded(self) -> bool:
-        return False
-
-
-def interrupted_result(runner: Any, vehicle: Any, signame: str) -> InterruptedResult:
-    """Record the failure ``INTERRUPTED`` of a run a signal stopped, and summarise it like the runner."""
-    now_s = float(runner.context.now_s())
-    runner.report.add_failure(node="runner", reason="INTERRUPTED", message=f"stopped by {signame}", t_s=now_s)
-    truth = getattr(vehicle, "truth", None)
-    report = runner.report.as_dict()
-    summary = _plain({"mission": runner.mission.name, "status": "INTERRUPTED", "seed": runner.seed,
-                      "sim_time_s": now_s, "ticks": runner.ticks, "phases": report["phases"],
-                      "dockings": report["dockings"], "failures": report["failures"],
-                      "world": truth() if callable(truth) else {}})
-    return InterruptedResult(status="INTERRUPTED", summary=summary, report=runner.report)
+    the tree, makes the vehicle safe and the recorder closes the log); a further signal shortens that clean
+    stop without abandoning it (:mod:`iauv.tools.stopping`)."""
+    return CleanStop(recorder.runner, target=recorder).signals()
 
 
 class RecordedRun:

@@ -329,6 +329,9 @@ def replay(log: RecordedLog | str | Path, mission: Any = None,
                                substitutions=substitutions)
         recorder = Recorder(runner, vehicle, sink=None, metadata=meta, keep=True,
                             on_segment=served.next_segment)
+        end = log.end or {}
+        if isinstance(end.get("cleanup_tick_limit"), int):
+            runner.cleanup_tick_limit = end["cleanup_tick_limit"]   # the recorded run's stop was shortened
         stop_tick, signame = _interruption(log)
         if stop_tick is not None:
             def stopper(info: Any) -> None:

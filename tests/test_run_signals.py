@@ -1,0 +1,60 @@
+"""``iauv run`` stops cleanly on SIGTERM and SIGINT, with or without ``--log``: exit 130, a JSON summary
+with status INTERRUPTED, the vehicle stopped; a second signal during the clean stop shortens it but the
+summary is still written and the log still verifies (tools/stopping.py)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from iauv.tools.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCK = ROOT / "missions" / "dock.yaml"
+
+
+def start_run(tmp_path: Path, log: bool) -> subprocess.Popen:
+    code = "import sys; from iauv.tools.cli import main; sys.exit(main(sys.argv[1:]))"
+    args = ["run", str(DOCK), "--perception", "images", "--json", str(tmp_path / "summary.json")]
+    if log:
+        args += ["--log", str(tmp_path / "run.mcap")]
+    return subprocess.Popen([sys.executable, "-c", code, *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+
+
+def wait_until_running(proc: subprocess.Popen) -> None:
+    """Until the run has printed its first progress line (the tree is ticking)."""
+    for line in proc.stderr:
+        if line.startswith("["):
+            return
+    raise AssertionError("the run ended before it started ticking")
+
+
+@pytest.mark.parametrize("log", [False, True], ids=["unrecorded", "recorded"])
+@pytest.mark.parametrize("signals", [[signal.SIGTERM], [signal.SIGINT], [signal.SIGINT, signal.SIGINT],
+                                     [signal.SIGTERM, signal.SIGTERM, signal.SIGINT]],
+                         ids=["term", "int", "int-twice", "three"])
+def test_a_signal_stops_the_run_cleanly_with_a_summary_and_a_log_that_verifies(signals, log, tmp_path,
+                                                                                capsys):
+    proc = start_run(tmp_path, log)
+    try:
+        wait_until_running(proc)
+        for signum in signals:
+            proc.send_signal(signum)
+        proc.stderr.read()
+        assert proc.wait(timeout=300) == 130
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    summary = json.loads((tmp_path / "summary.json").read_text(encoding="utf-8"))
+    assert summary["status"] == "INTERRUPTED"
+    assert summary["failures"][-1]["reason"] == "INTERRUPTED"
+    if log:
+        assert main(["replay", "--verify", str(tmp_path / "run.mcap")]) == 0
+        assert "verify: identical" in capsys.readouterr().out
