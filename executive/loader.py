@@ -74,10 +74,25 @@ class _Scope:
     owner: str  # "mission 'x'" or "subtree 'y'", for messages
 
 
-def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Mission:
-    """Read, check and resolve the mission file at ``path``; ``overrides`` replace parameter defaults."""
+class MissionErrors(MissionError):
+    """Several problems of one file (``iauv check`` reports up to :data:`iauv.limits.MAX_REPORTED_ERRORS`
+    of them). ``str()`` is the first; ``errors`` holds them all, in file order of discovery."""
+
+    def __init__(self, errors: Sequence[MissionError]) -> None:
+        first = errors[0]
+        super().__init__(first.message, file=first.file, line=first.line, column=first.column)
+        self.errors = list(errors)
+
+
+def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None, *,
+                 all_errors: bool = False) -> Mission:
+    """Read, check and resolve the mission file at ``path``; ``overrides`` replace parameter defaults.
+    With ``all_errors``, problems in separate branches of the tree are all collected (up to a limit) and
+    raised together as :class:`MissionErrors`."""
     doc = load_yaml(path, error=MissionError)
-    return _Loader(Path(path), overrides).load(doc)
+    loader = _Loader(Path(path), overrides)
+    loader.collect = all_errors
+    return loader.finish(loader.load(doc))
 
 
 def parse_mission(
@@ -93,6 +108,7 @@ def load_library(path: str | Path) -> list[str]:
     parameters all have defaults, expanded with them. Returns the names of the subtrees it defines."""
     doc = load_yaml(path, error=MissionError)
     loader = _Loader(Path(path), None)
+    loader.collect = True
     library = loader._validate(LibraryFile, doc, doc.data, (), "library file")
     loader.files.append(doc.file)
     loader._add_subtrees(library, doc)
@@ -101,7 +117,9 @@ def load_library(path: str | Path) -> list[str]:
     for name, definition in library.subtrees.items():
         if not any(decl.required for decl in definition.parameters.values()):
             call = {"call": {"subtree": name}}
-            loader._node(doc, call, ("subtrees", name), _Scope({}, f"library '{doc.file}'"), (), None)
+            loader.collecting(lambda call=call, name=name: loader._node(
+                doc, call, ("subtrees", name), _Scope({}, f"library '{doc.file}'"), (), None))
+    loader.finish(None)
     return list(library.subtrees)
 
 
@@ -111,7 +129,7 @@ def check_file(path: str | Path) -> str:
     if "mission" not in doc.data and "tree" not in doc.data and "subtrees" in doc.data:
         names = load_library(path)
         return f"ok (library, subtrees: {', '.join(names) or 'none'})"
-    mission = load_mission(path)
+    mission = load_mission(path, all_errors=True)
     return f"ok (mission '{mission.name}', {sum(1 for _ in mission.tree.walk())} nodes)"
 
 
@@ -133,12 +151,33 @@ class _Loader:
         self.overrides = dict(overrides or {})
         self.subtrees: dict[str, _Subtree] = {}
         self.files: list[str] = []
+        self.collect = False                  # collect errors of separate branches (iauv check)
+        self.errors: list[MissionError] = []
         top = path.resolve()
         self._read: set[Path] = {top}               # resolved paths of every file read
         # The folder each file's relative includes must stay in: the bundled missions' own folder for the
         # files of the package (wherever the mission including them lives), else the mission's folder.
         in_package = top.is_relative_to(BUNDLED_DIR)
         self._roots: dict[Path, Path] = {top: BUNDLED_DIR if in_package else self.root_dir}
+
+    # -- errors --------------------------------------------------------------------------------------
+    def collecting(self, build: Any) -> Any:
+        """``build()``; when collecting, a MissionError is kept (once) and None returned instead."""
+        try:
+            return build()
+        except MissionError as exc:
+            if not self.collect or isinstance(exc, MissionErrors):
+                raise
+            if str(exc) not in {str(e) for e in self.errors}:
+                self.errors.append(exc)
+            if len(self.errors) >= limits.MAX_REPORTED_ERRORS:
+                raise MissionErrors(self.errors) from None
+            return None
+
+    def finish(self, result: Any) -> Any:
+        if self.errors:
+            raise MissionErrors(self.errors)
+        return result
 
     # -- files ---------------------------------------------------------------------------------------
     def load(self, doc: SourcedYaml) -> Mission:
@@ -438,9 +477,10 @@ class _Loader:
                     f"{kind}: expected a non-empty list of child nodes, got {_type_word(body)}",
                     body_path,
                 )
-            spec.children = [
-                self._node(doc, c, (*body_path, i), scope, calls, kind) for i, c in enumerate(body)
-            ]
+            children = [self.collecting(lambda c=c, i=i: self._node(doc, c, (*body_path, i), scope, calls,
+                                                                   kind))
+                        for i, c in enumerate(body)]
+            spec.children = [c for c in children if c is not None]
         elif kind == "condition":
             spec.condition = self._condition(doc, body, body_path, scope)
         elif kind in CONSTRUCTS:
@@ -489,10 +529,10 @@ class _Loader:
         model = self._validate(BODY_MODELS[kind], doc, data, path, kind, refs)
         if kind == "parallel":
             spec.options["success"] = model.success
-            spec.children = [
-                self._node(doc, c, (*path, "children", i), scope, calls, kind)
-                for i, c in enumerate(model.children)
-            ]
+            children = [self.collecting(lambda c=c, i=i: self._node(doc, c, (*path, "children", i), scope,
+                                                                   calls, kind))
+                        for i, c in enumerate(model.children)]
+            spec.children = [c for c in children if c is not None]
             return
         if kind == "try":
             spec.children = [

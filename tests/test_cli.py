@@ -75,7 +75,7 @@ def test_run_timeout_option_sets_the_mission_timeout(capsys, tmp_path):
         (["run", BASIC, "--scenario", "no/such/scenario.yaml"], "--scenario: no such file"),
         (["run", BASIC, "--json", "no/such/dir/out.json"], "--json: no such directory"),
         (["show", BASIC, "--format", "png"], "iauv show: argument --format: invalid choice: 'png'"),
-        (["check"], "iauv check: the following arguments are required: MISSION"),
+        (["check"], "iauv check: give at least one file"),
         (["fly"], "iauv: argument command: invalid choice: 'fly'"),
         ([], "iauv: the following arguments are required: command"),
     ],

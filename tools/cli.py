@@ -29,7 +29,7 @@ import numpy as np
 from iauv.errors import CommandLineError, InputError
 from iauv.executive import registry
 from iauv.executive.display import FORMATS, render
-from iauv.executive.loader import check_file, load_mission
+from iauv.executive.loader import load_mission
 from iauv.executive.model import mission_json_schema
 from iauv.numbers import UNIT_BOUNDS
 
@@ -96,14 +96,17 @@ def make_parser() -> argparse.ArgumentParser:
     from iauv.tools.replay import add_arguments as add_replay_arguments
 
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
-    check = sub.add_parser("check", help="validate mission files")
-    check.add_argument("missions", nargs="+", metavar="MISSION")
+    check = sub.add_parser("check", help="validate mission, library and scenario files")
+    check.add_argument("missions", nargs="*", metavar="FILE", help="files, checked as what they hold")
+    check.add_argument("--scenario", action="append", default=[], metavar="FILE",
+                       help="a scenario file (also recognised by its content)")
     show = sub.add_parser("show", help="draw a mission tree")
     show.add_argument("mission")
     show.add_argument("--format", choices=FORMATS, default="unicode")
     behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
     behaviours.add_argument("--json", action="store_true", help="as JSON")
-    sub.add_parser("schema", help="print the JSON Schema of mission files")
+    schema = sub.add_parser("schema", help="print the JSON Schema of mission files")
+    schema.add_argument("--scenario", action="store_true", help="of scenario files instead")
     from iauv.tools import campaign, plots  # campaign and plot sub-commands live in their own modules
 
     campaign.add_arguments(sub.add_parser("campaign", help="run a Monte Carlo campaign of seeded runs"))
@@ -121,7 +124,7 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
 
             return run_command(args)
         if args.command == "check":
-            return _check(args.missions)
+            return _check(args.missions, args.scenario)
         if args.command == "show":
             print(render(load_mission(args.mission), args.format), end="")
             return 0
@@ -131,6 +134,11 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
             from iauv.tools import campaign, plots
 
             return (campaign if args.command == "campaign" else plots).main(args)
+        if getattr(args, "scenario", False):
+            from iauv.tools.checking import scenario_json_schema
+
+            print(json.dumps(scenario_json_schema(), indent=2))
+            return 0
         print(json.dumps(mission_json_schema(), indent=2))
         return 0
     except InputError as exc:
@@ -145,13 +153,18 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         return 0
 
 
-def _check(paths: Sequence[str]) -> int:
+def _check(paths: Sequence[str], scenarios: Sequence[str] = ()) -> int:
+    from iauv.tools.checking import check_path, errors_of
+
+    if not paths and not scenarios:
+        raise CommandLineError("iauv check: give at least one file")
     bad = 0
-    for path in paths:
+    for path, is_scenario in [*((p, False) for p in paths), *((p, True) for p in scenarios)]:
         try:
-            description = check_file(path)
+            description = check_path(path, scenario=is_scenario)
         except InputError as exc:
-            print(str(exc), file=sys.stderr)
+            for error in errors_of(exc):
+                print(str(error), file=sys.stderr)
             bad += 1
             continue
         print(f"{path}: {description}")

@@ -1,0 +1,69 @@
+"""``iauv check`` reports every problem of a file (up to a limit), checks scenario files (by content or
+with --scenario, including what only the world can check), and ``iauv schema --scenario`` prints the
+JSON Schema scenario files follow."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jsonschema
+import pytest
+import yaml
+
+from iauv import limits
+from iauv.tools.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_check_reports_the_errors_of_every_branch_of_a_mission(tmp_path, capsys):
+    path = write(tmp_path / "m.yaml", "mission: m\ntree:\n  sequence:\n    - wait: {duration_s: -1}\n"
+                 "    - aproach: {}\n    - push: {force_n: true}\n"
+                 "    - retry: {attempts: 0, child: {succeed: }}\n")
+    assert main(["check", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split(": ")[0] for line in lines] == [f"{path}:4:26", f"{path}:5:7", f"{path}:6:23",
+                                                        f"{path}:7:25"]
+
+
+def test_check_stops_at_the_error_limit(tmp_path, capsys):
+    n = limits.MAX_REPORTED_ERRORS + 5
+    children = "".join(f"    - wait: {{duration_s: -{i + 1}}}\n" for i in range(n))
+    path = write(tmp_path / "m.yaml", "mission: m\ntree:\n  sequence:\n" + children)
+    assert main(["check", str(path)]) == 2
+    assert len(capsys.readouterr().err.splitlines()) == limits.MAX_REPORTED_ERRORS
+
+
+def test_check_recognises_a_scenario_by_its_content(capsys):
+    path = ROOT / "vehicles/stub/scenarios/tank_current.yaml"
+    assert main(["check", str(path)]) == 0
+    assert "ok (scenario" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("text", "expected"), [
+    ("name: s\nstart: {frame: world, x_m: 500, y_m: 0, z_m: 2}\n", ":2:8: start pose"),
+    ("name: s\nfaults:\n  - {kind: thruster_failure, at_s: 1, params: {thruster: 99}}\n",
+     ":3:5: faults.0 (thruster_failure): thruster index 99 out of range"),
+    ("name: s\nseed: true\n", ":2:7: 'seed': Input should be a valid integer"),
+])
+def test_check_scenario_reports_what_the_run_would_refuse(text, expected, tmp_path, capsys):
+    path = write(tmp_path / "s.yaml", text)
+    assert main(["check", "--scenario", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(str(path)) and expected in err and err.count("\n") == 1
+
+
+def test_schema_scenario_is_a_json_schema_the_bundled_scenarios_satisfy(capsys):
+    assert main(["schema", "--scenario"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    for path in sorted((ROOT / "vehicles/stub/scenarios").glob("*.yaml")):
+        jsonschema.validate(yaml.safe_load(path.read_text(encoding="utf-8")), schema)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({"name": "s", "bogus": 1}, schema)
