@@ -338,3 +338,15 @@ def test_truth_reports_the_valve_the_connector_and_the_arm():
     assert truth["connector"]["plugged"] and not truth["connector"]["held"]
     assert truth["connector"]["in_panel_m"] == pytest.approx(SEAT_P.tolist())
     assert len(truth["arm"]["q_true_rad"]) == 4 and len(truth["arm"]["tool_position_m"]) == 3
+
+
+def test_an_injected_valve_stuck_with_a_duration_clears_after_it():
+    # A node-triggered fault reaches the vehicle through inject(): its duration_s is counted there too.
+    vehicle = docked_vehicle()
+    drive_tool(vehicle, VALVE_P)
+    vehicle.inject(Fault.make("valve_stuck", duration_s=1.5))
+    assert vehicle.truth()["valve"]["stuck"]
+    assert rotate_jaw(vehicle, 0.3, 1.0) == pytest.approx(0.0, abs=1e-9)
+    vehicle.advance(0.6)
+    assert not vehicle.truth()["valve"]["stuck"]
+    assert rotate_jaw(vehicle, 0.3, 1.0) > 0.2

@@ -26,12 +26,13 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from iauv.errors import CommandLineError, InputError
+from iauv.errors import CommandLineError, InputError, ScenarioError
 from iauv.executive import registry
 from iauv.executive.display import FORMATS, render
 from iauv.executive.loader import load_mission
 from iauv.executive.model import mission_json_schema
 from iauv.numbers import UNIT_BOUNDS
+from iauv.yamlsrc import load_yaml
 
 VehicleFactory = Callable[..., Any]
 
@@ -75,13 +76,22 @@ def _positive_s(text: str) -> float:
     return value
 
 
+def scenario_seed(path: str | None) -> int:
+    """The ``seed:`` of the scenario file at ``path`` (0 without one); the scenario loader validates it."""
+    if path is None:
+        return 0
+    seed = load_yaml(path, error=ScenarioError).data.get("seed")
+    return seed if isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < 2**63 else 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="iauv", description="Behaviour-tree missions for intervention AUVs.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="run a mission on the simulated Girona 500")
     run.add_argument("mission", nargs="?", help="mission file (default: the bundled TRITON or dock mission)")
     run.add_argument("--scenario", help="scenario file (start pose, currents, noise, faults)")
-    run.add_argument("--seed", type=_seed, default=0, help="seed of the run's random generator (default 0)")
+    run.add_argument("--seed", type=_seed, default=None,
+                     help="seed of the run's random generator (default: the scenario's seed, else 0)")
     run.add_argument(
         "--perception",
         choices=("images", "model"),
@@ -206,6 +216,8 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         json_out = Path(args.json)
         if not json_out.parent.is_dir():
             raise CommandLineError(f"--json: no such directory '{json_out.parent}'")
+    if args.seed is None:    # the command line's explicit seed wins, else the scenario's, else 0
+        args.seed = scenario_seed(args.scenario)
     factory = vehicle_factory or _stub_factory()
     vehicle = factory(args.seed, args.scenario, perception=args.perception)
     # The run's generator is derived from the seed but independent of the vehicle's own streams.

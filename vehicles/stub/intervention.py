@@ -163,7 +163,7 @@ class Intervention:
         self._valve_stops = (min(v.initial_angle_rad, v.initial_angle_rad + v.turn_angle_rad),
                              max(v.initial_angle_rad, v.initial_angle_rad + v.turn_angle_rad))
         self._valve_centre_P = np.asarray(v.position_m, dtype=float)
-        self._stuck_faults: list[Any] = []
+        self._stuck_faults: list[tuple[Any, float]] = []   # (fault, the world time it ends)
         # The hot stab: its pose in P while not held (the seat when plugged), in the tool frame while held.
         self.receptacle_offset_m = np.zeros(3)
         self._T_P_seat_nominal = T_panel_connector(self.panel)
@@ -211,7 +211,9 @@ class Intervention:
 
     @property
     def valve_stuck(self) -> bool:
-        return bool(self.panel.valve.stuck or self._stuck_faults or self._v.world.fault_active(VALVE_STUCK))
+        now_s = self._v.world.t_s + 1e-9
+        return bool(self.panel.valve.stuck or any(ends_s > now_s for _, ends_s in self._stuck_faults)
+                    or self._v.world.fault_active(VALVE_STUCK))
 
     # ------------------------------------------------------------------------------------------------------
     # Called by the vehicle every physics step
@@ -446,11 +448,14 @@ class Intervention:
         return getattr(fault, "kind", None) == VALVE_STUCK
 
     def inject(self, fault: Any) -> None:
-        if not any(f is fault for f in self._stuck_faults):
-            self._stuck_faults.append(fault)
+        """Hold the valve from now, for the fault's ``duration_s`` (None: until cleared)."""
+        if not any(f is fault for f, _ in self._stuck_faults):
+            duration_s = getattr(fault, "duration_s", None)
+            ends_s = self._v.world.t_s + duration_s if duration_s is not None else math.inf
+            self._stuck_faults.append((fault, ends_s))
 
     def clear(self, fault: Any) -> None:
-        self._stuck_faults = [f for f in self._stuck_faults if f is not fault]
+        self._stuck_faults = [(f, e) for f, e in self._stuck_faults if f is not fault]
 
     def truth(self) -> dict[str, Any]:
         v = self.panel.valve
