@@ -37,6 +37,7 @@ class EkfConfig(Strict):
     landmark_initial_rpy_std_floor_rad: NonNeg = 0.0
     gate_probability: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.999
     relock_after_rejections: Annotated[int, Field(ge=0)] = 3
+    remap_after_rejections: Annotated[int, Field(ge=1)] = 15
     pd_check_interval: Annotated[int, Field(ge=1)] = 50
     min_eigenvalue: Positive = 1e-12
 

@@ -45,6 +45,14 @@ gate_probability: 0.999
 # a spike from a real change such as the vehicle hitting the panel, which must not lock the filter out.
 relock_after_rejections: 3
 
+# The panel is mapped again from the current detection after this many panel detections in a row were
+# rejected by the gate: the map and the detections keep disagreeing, so the map is wrong (it was made
+# during a navigation transient, or the panel moved). The paper's EKF-SLAM keeps updating the landmark
+# (sec. III); a gated filter needs this to do so after a large change. Source: this project's choice:
+# 15 detections (3 s at the front camera's 5 Hz, cameras.yaml) tell a persistent disagreement from a few outliers
+# (the homing's close-up detections, the worst case of the gate, are rejected a few in a row at most).
+remap_after_rejections: 15
+
 # Covariance hygiene: the fast path keeps P exactly symmetric; every this many steps P is symmetrised (for
 # the reference path) and checked by Cholesky, and if the check fails its eigenvalues are floored at
 # min_eigenvalue. Source: this project's choice (a 12-state filter in double precision almost never needs

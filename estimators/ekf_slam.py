@@ -51,11 +51,13 @@ What this filter adds to the paper, all of it standard EKF practice:
   state is dropped (``dropped_stale``): there is no re-filtering of the past.
 - **Outliers.** Every update is gated on its Mahalanobis distance ``d^2 = y^T S^-1 y`` against the
   chi-square quantile of ``gate_probability`` (``rejected_outliers``). The landmark's first detection
-  cannot be gated (there is nothing to compare it with). DVL, depth and GPS readings are applied anyway
+  cannot be gated (there is nothing to compare it with). After ``remap_after_rejections`` panel detections
+  in a row were rejected, the panel is mapped again from the current one (``remaps``): the map was made
+  during a navigation transient, or the panel moved. DVL, depth and GPS readings are applied anyway
   after ``relock_after_rejections`` rejections in a row (``forced_updates``), so a real jump (a collision
   with the panel) cannot lock the filter out; landmark detections never are: a wrong detection must not
   corrupt the map, and a panel that really moved shows as ``landmark_rejections_in_a_row`` growing, for
-  the caller to :meth:`~EkfSlam.forget_landmark` and re-map.
+  the filter maps it again itself after ``remap_after_rejections`` of them.
 - **Angles** are wrapped in residuals and in the state.
 
 Two implementations of the same equations are selectable with ``structured``:
@@ -280,6 +282,7 @@ class EkfSlam(ExtendedKalmanFilter):
         self._mapped = False
         self.dropped_stale = 0
         self.rejected_outliers = 0
+        self.remaps = 0                      # times the panel was mapped again (remap_after_rejections)
         self.forced_updates = 0
         self._rejections_in_a_row = {1: 0, 2: 0, 3: 0, 6: 0}
         self.covariance_repairs = 0
@@ -460,14 +463,22 @@ class EkfSlam(ExtendedKalmanFilter):
             self._initialise_landmark(z, self.R_landmark if R is None else R, rpy_rad)
             return True
         if not self.structured:
-            R_eff = self.landmark_noise(z, rpy_rad, R)
-            y = _landmark_residual(z, self.landmark_prediction(rpy_rad))
-            return self._update(z, self.landmark_jacobian(rpy_rad), R_eff, y=y)
-        roll, pitch, yaw = _angles(rpy_rad)
-        status, d2, y, S = kernels.update_landmark(
-            self.P, self.x, roll, pitch, yaw, z, self.R_landmark if R is None else R, self._sigma_a2,
-            self._ahrs_noise, self._threshold(6))
-        return self._applied(status, d2, y, S)
+            applied = self._update(z, self.landmark_jacobian(rpy_rad), self.landmark_noise(z, rpy_rad, R),
+                                   y=_landmark_residual(z, self.landmark_prediction(rpy_rad)))
+        else:
+            roll, pitch, yaw = _angles(rpy_rad)
+            status, d2, y, S = kernels.update_landmark(
+                self.P, self.x, roll, pitch, yaw, z, self.R_landmark if R is None else R, self._sigma_a2,
+                self._ahrs_noise, self._threshold(6))
+            applied = self._applied(status, d2, y, S)
+        if not applied and self._rejections_in_a_row[6] >= self.config.remap_after_rejections \
+                and np.isfinite(z).all():
+            # The map and the detections keep disagreeing: map the panel again from this detection.
+            self.forget_landmark()
+            self._initialise_landmark(z, self.R_landmark if R is None else R, rpy_rad)
+            self.remaps += 1
+            return True
+        return applied
 
     def _initialise_landmark(self, z: Array, R: Array, rpy_rad: ArrayLike) -> None:
         """Map the panel: l_p = p + Rot z_p, l_a = z_a, with the covariance of that function."""

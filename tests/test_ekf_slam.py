@@ -184,18 +184,23 @@ def test_a_grossly_wrong_detection_is_rejected_and_leaves_the_estimate_unchanged
     assert ekf.landmark_rejections_in_a_row == 0
 
 
-def test_landmark_detections_are_never_forced_through_the_gate():
+def test_landmark_detections_are_never_forced_through_the_gate_but_a_persistent_disagreement_remaps():
     ekf = _mapped_filter()
+    n = ekf.config.remap_after_rejections
     z_wrong = landmark_observation(inv_T(pose_to_T([2.0, 0.0, 3.0], RPY)) @ PANEL_T, RPY)
     z_wrong[0] += 1.0
     lx_before = ekf.x[6:9].copy()
-    for _ in range(29):
+    for _ in range(n - 1):
         t = ekf.t_s + 0.2
         ekf.update_dvl(DvlReading(t, np.zeros(3), 0.003), RPY)
         ekf.update_depth(DepthReading(t, 3.0, 0.01))
         assert ekf.update_landmark(t, z_wrong, None, RPY) is False
-    assert ekf.rejected_outliers == 29 and ekf.forced_updates == 0
+    assert ekf.rejected_outliers == n - 1 and ekf.forced_updates == 0 and ekf.remaps == 0
     np.testing.assert_allclose(ekf.x[6:9], lx_before, atol=0.01)   # moved only by the good DVL/depth
+    # The n-th disagreeing detection in a row: the map is wrong, the panel is mapped again from it.
+    assert ekf.update_landmark(ekf.t_s + 0.2, z_wrong, None, RPY) is True
+    assert ekf.remaps == 1 and ekf.mapped
+    np.testing.assert_allclose(ekf.x[6, 0] - lx_before[0, 0], 1.0, atol=0.05)
 
 
 def test_forgetting_the_landmark_lets_the_next_detection_map_it_afresh():

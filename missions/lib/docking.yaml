@@ -10,6 +10,8 @@ subtrees:
       push_force_n: {type: float, default: 35.0, description: forward force of the push (N)}
       homing_timeout_s: {type: float, default: 90.0, description: an attempt's homing gives up after this (s)}
       mapping_timeout_s: {type: float, default: 20.0, description: each look for the panel gives up after this (s)}
+      approach_timeout_s: {type: float, default: 120.0, description: an attempt's approach gives up after this (s)}
+      push_timeout_s: {type: float, default: 20.0, description: the push gives up if not seated by then (s)}
     tree:
       name: Dock
       sequence:
@@ -32,7 +34,7 @@ subtrees:
               sequence:
                 - phase: Approach
                   timeout:
-                    timeout_s: 120
+                    timeout_s: $approach_timeout_s
                     child: {go_to_approach_waypoint: {}}
                 - face_panel: {}
                 - phase: Homing
@@ -45,4 +47,4 @@ subtrees:
                         timeout_s: $homing_timeout_s
                         child: {home: {}}
                 - phase: Push
-                  push: {force_n: $push_force_n, timeout_s: 20}
+                  push: {force_n: $push_force_n, timeout_s: $push_timeout_s}
