@@ -160,3 +160,18 @@ def test_malformed_records_in_a_valid_file_give_one_line_and_exit_2(edit, tmp_pa
         code, err = run_cli(command, capsys)
         assert code in (0, 2) and err.count("\n") == 0, (command, err)
         assert (code == 2) == bool(err), (command, err)
+
+
+@pytest.mark.parametrize("text", ["\x1b[2J\x1b[31mowned", "\ud800"])
+def test_control_characters_and_surrogates_in_recorded_text_are_refused(text, tmp_path, capsys):
+    def craft(topic, message):
+        if topic == "/iauv/tree":
+            message["nodes"][0]["name"] = text
+        return message
+
+    def dump(topic, message):
+        return craft(topic, message)
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=dump)
+    code, err = run_cli(["replay", "--timeline", str(log)], capsys)
+    assert code == 2 and "corrupted log" in err and "\x1b" not in err

@@ -140,6 +140,22 @@ def _is_num(value: Any) -> bool:
     return (_is_int(value) or isinstance(value, float)) and math.isfinite(value)
 
 
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def _text_ok(value: Any, depth: int = 0) -> bool:
+    """No control characters (a crafted log must not drive the terminal that prints its timeline)."""
+    if isinstance(value, str):
+        return not _CONTROL.search(value)
+    if depth > 20:
+        return False
+    if isinstance(value, dict):
+        return all(_text_ok(k, depth + 1) and _text_ok(v, depth + 1) for k, v in value.items())
+    if isinstance(value, list):
+        return all(_text_ok(v, depth + 1) for v in value)
+    return True
+
+
 def check_tree(nodes: Any, path: str | Path) -> list[dict[str, Any]]:
     """The ``/iauv/tree`` message's nodes: pre-order, each with its index, names and parent."""
     if not isinstance(nodes, list) or not nodes:
@@ -156,6 +172,8 @@ def check_tree(nodes: Any, path: str | Path) -> list[dict[str, Any]]:
         for key in ("phase", "source"):
             if node.get(key) is not None and not isinstance(node.get(key), str):
                 raise corrupt(path, f"tree node {i}: '{key}' is not text")
+        if not _text_ok(node):
+            raise corrupt(path, f"tree node {i}: control characters in its text")
     return nodes
 
 
@@ -194,6 +212,9 @@ def check_tick(message: Any, n_nodes: int, path: str | Path) -> dict[str, Any]:
         raise corrupt(path, f"{where}: the blackboard is not a mapping")
     if "result" in message and not isinstance(message["result"], dict):
         raise corrupt(path, f"{where}: the result is not a mapping")
+    if not all(_text_ok(message.get(k)) for k in ("kind", "phase", "failures", "faults", "blackboard",
+                                                   "result")):
+        raise corrupt(path, f"{where}: control characters in its text")
     return message
 
 

@@ -1053,7 +1053,7 @@ def read_log(path: str | Path) -> RecordedLog:
                     if topic is None:
                         raise logcheck.corrupt(path, "a message on an undeclared channel")
                     try:
-                        data = json.loads(record.data)
+                        data = orjson.loads(record.data)   # strict: no NaN, infinity or lone surrogates
                     except ValueError:
                         raise logcheck.corrupt(path, f"a {topic} message is not JSON") from None
                     if topic == TOPIC_TREE:
