@@ -36,7 +36,7 @@ UNIT_BOUNDS: dict[str, float] = {
     "rad": 1e3,      # about 160 turns
     "radps": 1e3,
     "deg": 1e5,
-    "hz": 1e5,
+    "hz": 1e3,       # the fastest sensor of the bundled configuration runs at 20 Hz
     "kg": 1e6,
     "kgm2": 1e6,
     "px": 1e6,

@@ -5,10 +5,10 @@
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
              [--timeout-s S] [--quiet] [--log PATH]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
-    iauv check MISSION...
+    iauv check FILE... [--scenario FILE]
     iauv show MISSION [--format ascii|unicode|dot|svg]
     iauv behaviours [--json]
-    iauv schema
+    iauv schema [--scenario]
 
 Exit status: 0 success, 1 the mission failed, 2 invalid input (a bad mission, scenario, file name, seed or
 option), reported as one line on stderr without a traceback.
