@@ -175,3 +175,14 @@ def test_control_characters_and_surrogates_in_recorded_text_are_refused(text, tm
     log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=dump)
     code, err = run_cli(["replay", "--timeline", str(log)], capsys)
     assert code == 2 and "corrupted log" in err and "\x1b" not in err
+
+
+@pytest.mark.parametrize("runner", [{"tick_rate_hz": 0}, {"tick_rate_hz": "fast"}, {"config": {"x": 1}},
+                                    "nothing"])
+def test_crafted_runner_settings_in_the_metadata_give_one_line(runner, tmp_path, capsys):
+    def craft(data):
+        data["runner"] = json.dumps(runner)
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", metadata=craft)
+    code, err = run_cli(["replay", "--verify", str(log)], capsys)
+    assert code in (0, 1, 2) and err.count("\n") == 0, err     # never an exception out of main

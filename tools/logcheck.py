@@ -234,7 +234,8 @@ def log_content(path: str | Path, what: str = "log") -> Iterator[None]:
     record checks above, e.g. a navigation estimate missing a field) into one located line."""
     try:
         yield
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as exc:
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, ArithmeticError,
+            RecursionError) as exc:
         if isinstance(exc, InputError):
             raise
         detail = type(exc).__name__
