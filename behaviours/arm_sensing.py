@@ -29,6 +29,7 @@ seen within ``timeout_s`` (the jaw's rotation is then the only evidence).
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 import numpy as np
 from py_trees.common import Status
@@ -105,22 +106,24 @@ class WaitForDetection(ArmBehaviour):
     detectors = ()
 
     class Params(ArmParams):
-        kind: DetectionKind = Field(description="panel, valve, connector or jaw_marker.")
+        kind: Literal["panel", "valve", "connector", "jaw_marker"] = Field(
+            description="panel, valve, connector or jaw_marker.")
         timeout_s: float = Field(default=5.0, gt=0, description="Give up after this long (s).")
 
     def start(self) -> None:
-        self.enable_detectors((self.params.kind,))
+        self._kind = DetectionKind(self.params.kind)
+        self.enable_detectors((self._kind,))
         self._start_s = self.now_s()
 
     def step(self, dt_s: float) -> Status:
         self.stop_arm()
-        det = self.vehicle.perception.latest(self.params.kind)
+        det = self.vehicle.perception.latest(self._kind)
         if det is not None and det.t_s > self._start_s:
             return Status.SUCCESS
         if self.now_s() - self._start_s > self.params.timeout_s:
-            return self.fail("NOT_DETECTED", f"no {self.params.kind.value} detection within "
+            return self.fail("NOT_DETECTED", f"no {self.params.kind} detection within "
                                              f"{self.params.timeout_s:g} s")
-        self.feedback_message = f"waiting for the {self.params.kind.value}"
+        self.feedback_message = f"waiting for the {self.params.kind}"
         return Status.RUNNING
 
 

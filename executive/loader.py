@@ -23,11 +23,13 @@ import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import pydantic
 
+from iauv import limits
 from iauv.errors import MissionError
 from iauv.executive import registry
 from iauv.executive.conditions import AllOf, AnyOf, Comparison, Condition, Not, check_comparison
@@ -45,8 +47,12 @@ from iauv.executive.model import (
     describe_validation_error,
     first_error,
 )
+from iauv.numbers import first_out_of_range
 from iauv.yamlsrc import SourcedYaml, load_yaml, parse_yaml
 
+#: ``include: [iauv:lib/docking.yaml]`` names a file of the bundled missions (package ``iauv.missions``).
+PACKAGE_PREFIX = "iauv:"
+BUNDLED_DIR = Path(str(resources.files("iauv.missions"))).resolve()
 _REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)$")
 _REASON = re.compile(REASON_PATTERN)
 Path_ = tuple[str | int, ...]
@@ -68,10 +74,25 @@ class _Scope:
     owner: str  # "mission 'x'" or "subtree 'y'", for messages
 
 
-def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Mission:
-    """Read, check and resolve the mission file at ``path``; ``overrides`` replace parameter defaults."""
+class MissionErrors(MissionError):
+    """Several problems of one file (``iauv check`` reports up to :data:`iauv.limits.MAX_REPORTED_ERRORS`
+    of them). ``str()`` is the first; ``errors`` holds them all, in file order of discovery."""
+
+    def __init__(self, errors: Sequence[MissionError]) -> None:
+        first = errors[0]
+        super().__init__(first.message, file=first.file, line=first.line, column=first.column)
+        self.errors = list(errors)
+
+
+def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None, *,
+                 all_errors: bool = False) -> Mission:
+    """Read, check and resolve the mission file at ``path``; ``overrides`` replace parameter defaults.
+    With ``all_errors``, problems in separate branches of the tree are all collected (up to a limit) and
+    raised together as :class:`MissionErrors`."""
     doc = load_yaml(path, error=MissionError)
-    return _Loader(Path(path), overrides).load(doc)
+    loader = _Loader(Path(path), overrides)
+    loader.collect = all_errors
+    return loader.finish(loader.load(doc))
 
 
 def parse_mission(
@@ -87,14 +108,18 @@ def load_library(path: str | Path) -> list[str]:
     parameters all have defaults, expanded with them. Returns the names of the subtrees it defines."""
     doc = load_yaml(path, error=MissionError)
     loader = _Loader(Path(path), None)
+    loader.collect = True
     library = loader._validate(LibraryFile, doc, doc.data, (), "library file")
     loader.files.append(doc.file)
     loader._add_subtrees(library, doc)
     loader._includes(library, doc, stack=[Path(path).resolve()])
+    _Measure(loader.subtrees).every_subtree()
     for name, definition in library.subtrees.items():
         if not any(decl.required for decl in definition.parameters.values()):
             call = {"call": {"subtree": name}}
-            loader._node(doc, call, ("subtrees", name), _Scope({}, f"library '{doc.file}'"), (), None)
+            loader.collecting(lambda call=call, name=name: loader._node(
+                doc, call, ("subtrees", name), _Scope({}, f"library '{doc.file}'"), (), None))
+    loader.finish(None)
     return list(library.subtrees)
 
 
@@ -104,7 +129,7 @@ def check_file(path: str | Path) -> str:
     if "mission" not in doc.data and "tree" not in doc.data and "subtrees" in doc.data:
         names = load_library(path)
         return f"ok (library, subtrees: {', '.join(names) or 'none'})"
-    mission = load_mission(path)
+    mission = load_mission(path, all_errors=True)
     return f"ok (mission '{mission.name}', {sum(1 for _ in mission.tree.walk())} nodes)"
 
 
@@ -126,6 +151,33 @@ class _Loader:
         self.overrides = dict(overrides or {})
         self.subtrees: dict[str, _Subtree] = {}
         self.files: list[str] = []
+        self.collect = False                  # collect errors of separate branches (iauv check)
+        self.errors: list[MissionError] = []
+        top = path.resolve()
+        self._read: set[Path] = {top}               # resolved paths of every file read
+        # The folder each file's relative includes must stay in: the bundled missions' own folder for the
+        # files of the package (wherever the mission including them lives), else the mission's folder.
+        in_package = top.is_relative_to(BUNDLED_DIR)
+        self._roots: dict[Path, Path] = {top: BUNDLED_DIR if in_package else self.root_dir}
+
+    # -- errors --------------------------------------------------------------------------------------
+    def collecting(self, build: Any) -> Any:
+        """``build()``; when collecting, a MissionError is kept (once) and None returned instead."""
+        try:
+            return build()
+        except MissionError as exc:
+            if not self.collect or isinstance(exc, MissionErrors):
+                raise
+            if str(exc) not in {str(e) for e in self.errors}:
+                self.errors.append(exc)
+            if len(self.errors) >= limits.MAX_REPORTED_ERRORS:
+                raise MissionErrors(self.errors) from None
+            return None
+
+    def finish(self, result: Any) -> Any:
+        if self.errors:
+            raise MissionErrors(self.errors)
+        return result
 
     # -- files ---------------------------------------------------------------------------------------
     def load(self, doc: SourcedYaml) -> Mission:
@@ -133,6 +185,9 @@ class _Loader:
         self.files.append(doc.file)
         self._add_subtrees(top, doc)
         self._includes(top, doc, stack=[self.path.resolve()])
+        measure = _Measure(self.subtrees)
+        measure.every_subtree()
+        measure.node(doc, top.tree, ("tree",), depth=1)
         values = self._mission_parameters(top, doc)
         scope = _Scope(values, f"mission '{top.mission}'")
         tree = self._node(doc, top.tree, ("tree",), scope, calls=(), parent_kind=None)
@@ -147,31 +202,59 @@ class _Loader:
 
     def _includes(self, model: LibraryFile, doc: SourcedYaml, stack: list[Path]) -> None:
         here = Path(doc.file).parent
+        root = self._roots.get(Path(doc.file).resolve(), self.root_dir)
         for index, include in enumerate(model.include):
             where = ("include", index)
-            target = here / include
-            resolved = target.resolve()
-            try:
-                resolved.relative_to(self.root_dir)
-            except ValueError:
-                raise doc.error(
-                    MissionError,
-                    f"include '{include}' leaves the mission's folder "
-                    f"(includes must stay under the top mission file's directory)",
-                    where,
-                ) from None
+            target, resolved, target_root = self._resolve_include(include, here, root, doc, where)
             if resolved in stack:
                 chain = " -> ".join(p.name for p in [*stack[stack.index(resolved) :], resolved])
                 raise doc.error(MissionError, f"include cycle: {chain}", where)
-            if not resolved.is_file():
-                raise doc.error(MissionError, f"include '{include}': no such file", where)
-            if str(target) in self.files:
-                continue  # the same library reached twice (not a cycle): read once
-            sub_doc = load_yaml(Path(os.path.normpath(target)), error=MissionError)
+            if resolved in self._read:
+                continue  # the same library reached twice, by any spelling (not a cycle): read once
+            if len(self._read) >= limits.MAX_INCLUDES:
+                raise doc.error(MissionError, f"more than {limits.MAX_INCLUDES} files included "
+                                f"(a limit, docs/missions.md)", where)
+            self._read.add(resolved)
+            self._roots[resolved] = target_root
+            sub_doc = load_yaml(target, error=MissionError)
             library = self._validate(LibraryFile, sub_doc, sub_doc.data, (), "included file")
             self.files.append(sub_doc.file)
             self._add_subtrees(library, sub_doc)
             self._includes(library, sub_doc, [*stack, resolved])
+
+    def _resolve_include(self, include: str, here: Path, root: Path, doc: SourcedYaml,
+                         where: Path_) -> tuple[Path, Path, Path]:
+        """The file an ``include`` entry names, its resolved path, and the folder it must stay in.
+
+        ``iauv:lib/docking.yaml`` names a file of the bundled missions (the ``iauv.missions`` package),
+        which must stay inside that package; anything else is relative to the including file and must stay
+        under the folder of the file's root (the top mission's folder, or the package's)."""
+        if PACKAGE_PREFIX and include.startswith(PACKAGE_PREFIX):
+            root, base, name = BUNDLED_DIR, BUNDLED_DIR, include[len(PACKAGE_PREFIX):]
+        else:
+            base, name = here, include
+        try:
+            target = Path(os.path.normpath(base / name))
+            resolved = target.resolve(strict=False)
+            inside = resolved.is_relative_to(root)
+            is_file = inside and resolved.is_file()
+        except (OSError, RuntimeError, ValueError) as exc:   # a NUL in the name, a symlink loop ...
+            reason = "a symlink loop" if isinstance(exc, RuntimeError) or getattr(exc, "errno", 0) == 40 \
+                else exc.__class__.__name__
+            raise doc.error(MissionError, f"include {include!r}: cannot resolve the path ({reason})",
+                            where) from None
+        if not inside:
+            if root == BUNDLED_DIR:
+                raise doc.error(MissionError, f"include '{include}' leaves the bundled missions", where)
+            raise doc.error(
+                MissionError,
+                f"include '{include}' leaves the mission's folder "
+                f"(includes must stay under the top mission file's directory)",
+                where,
+            )
+        if not is_file:
+            raise doc.error(MissionError, f"include '{include}': no such file", where)
+        return target, resolved, root
 
     def _add_subtrees(self, model: LibraryFile, doc: SourcedYaml) -> None:
         for name, definition in model.subtrees.items():
@@ -257,7 +340,7 @@ class _Loader:
         refs: Mapping[Path_, str] | None = None,
     ) -> Any:
         try:
-            return model.model_validate(data)
+            return model.model_validate(data, strict=True)
         except pydantic.ValidationError as exc:
             err = first_error(exc)
             loc = tuple(
@@ -285,6 +368,19 @@ class _Loader:
             raise doc.error(
                 MissionError, f"{what}: {message}", path, key=err["type"] == "extra_forbidden"
             ) from None
+
+    @staticmethod
+    def _check_numbers(
+        doc: SourcedYaml, data: Any, path: Path_, what: str, refs: Mapping[Path_, str]
+    ) -> None:
+        """Every number finite and within its unit's magnitude (:mod:`iauv.numbers`), where it is used."""
+        problem = first_out_of_range(data)
+        if problem is None:
+            return
+        where, message = problem
+        full = (*path, *where)
+        ref = next((refs[full[:n]] for n in range(len(full), len(path), -1) if full[:n] in refs), None)
+        raise doc.error(MissionError, f"{what}: {message}" + (f" (from ${ref})" if ref else ""), full)
 
     def _substitute(
         self, value: Any, doc: SourcedYaml, path: Path_, scope: _Scope, refs: dict[Path_, str]
@@ -381,9 +477,10 @@ class _Loader:
                     f"{kind}: expected a non-empty list of child nodes, got {_type_word(body)}",
                     body_path,
                 )
-            spec.children = [
-                self._node(doc, c, (*body_path, i), scope, calls, kind) for i, c in enumerate(body)
-            ]
+            children = [self.collecting(lambda c=c, i=i: self._node(doc, c, (*body_path, i), scope, calls,
+                                                                   kind))
+                        for i, c in enumerate(body)]
+            spec.children = [c for c in children if c is not None]
         elif kind == "condition":
             spec.condition = self._condition(doc, body, body_path, scope)
         elif kind in CONSTRUCTS:
@@ -428,13 +525,14 @@ class _Loader:
             k: (v if k in node_fields else self._substitute(v, doc, (*path, k), scope, refs))
             for k, v in body.items()
         }
+        self._check_numbers(doc, {k: v for k, v in data.items() if k not in node_fields}, path, kind, refs)
         model = self._validate(BODY_MODELS[kind], doc, data, path, kind, refs)
         if kind == "parallel":
             spec.options["success"] = model.success
-            spec.children = [
-                self._node(doc, c, (*path, "children", i), scope, calls, kind)
-                for i, c in enumerate(model.children)
-            ]
+            children = [self.collecting(lambda c=c, i=i: self._node(doc, c, (*path, "children", i), scope,
+                                                                   calls, kind))
+                        for i, c in enumerate(model.children)]
+            spec.children = [c for c in children if c is not None]
             return
         if kind == "try":
             spec.children = [
@@ -554,8 +652,9 @@ class _Loader:
         refs: dict[Path_, str] = {}
         data = self._substitute(body, doc, path, scope, refs)
         params_model = cls.Params
+        self._check_numbers(doc, data, path, kind, refs)
         try:
-            params = params_model.model_validate(data)
+            params = params_model.model_validate(data, strict=True)
         except pydantic.ValidationError as exc:
             err = first_error(exc)
             if err["type"] == "extra_forbidden":
@@ -646,6 +745,89 @@ class _Loader:
         elif not spec.explicit_name:
             spec.name = model.subtree
         return spec
+
+
+class _Measure:
+    """The size and height of a tree once every subtree call is expanded, measured on the raw YAML
+    *before* anything is expanded, so that the limits of :mod:`iauv.limits` hold whatever the file asks
+    for: each subtree is measured once (memoized), so subtrees that each call the next twice cost linear
+    time here instead of exponential time in the loader. Every defined subtree is measured, called or not,
+    so a subtree that calls itself is an error even when nothing calls it. Malformed nodes count as
+    nothing: the loader reports them, with their place, afterwards."""
+
+    def __init__(self, subtrees: Mapping[str, _Subtree]) -> None:
+        self.subtrees = subtrees
+        self.memo: dict[str, tuple[int, int]] = {}
+        self.active: list[str] = []
+
+    def every_subtree(self) -> None:
+        for name, sub in self.subtrees.items():
+            self.subtree(name, 1, sub.doc, (*sub.path, "tree"))
+
+    def subtree(self, name: str, depth: int, doc: SourcedYaml, where: Path_) -> tuple[int, int]:
+        if name in self.memo:
+            return self.memo[name]
+        if name in self.active:
+            chain = " -> ".join([*self.active[self.active.index(name):], name])
+            raise doc.error(MissionError, f"call: subtree '{name}' calls itself ({chain})", where)
+        if len(self.active) >= limits.MAX_CALL_DEPTH:
+            raise doc.error(MissionError, f"subtree calls nested more than {limits.MAX_CALL_DEPTH} deep "
+                            f"(a limit, docs/missions.md)", where)
+        sub = self.subtrees[name]
+        self.active.append(name)
+        measured = self.node(sub.doc, sub.definition.tree, (*sub.path, "tree"), depth)
+        self.active.pop()
+        self.memo[name] = measured
+        return measured
+
+    def node(self, doc: SourcedYaml, raw: Any, path: Path_, depth: int) -> tuple[int, int]:
+        """(expanded node count, height) of the node ``raw`` found at ``path``, sitting at ``depth``."""
+        if not isinstance(raw, dict):
+            return 0, 0
+        kinds = [k for k in raw if k not in COMMON_KEYS]
+        if len(kinds) != 1:
+            return 0, 0
+        kind = kinds[0]
+        body = raw[kind]
+        if kind == "call":
+            callee = body.get("subtree") if isinstance(body, dict) else None
+            if not isinstance(callee, str) or callee not in self.subtrees:
+                return 0, 0
+            size, height = self.subtree(callee, depth, doc, (*path, kind, "subtree"))
+            if depth - 1 + height > limits.MAX_TREE_DEPTH:
+                raise doc.error(MissionError, f"the tree is nested more than {limits.MAX_TREE_DEPTH} "
+                                f"levels deep once subtree '{callee}' is expanded (a limit, "
+                                f"docs/missions.md)", path)
+            return size, height
+        if depth > limits.MAX_TREE_DEPTH:
+            raise doc.error(MissionError, f"the tree is nested more than {limits.MAX_TREE_DEPTH} levels "
+                            f"deep (a limit, docs/missions.md)", path)
+        size, height = 1, 0
+        for child, child_path in _children(kind, body, (*path, kind)):
+            child_size, child_height = self.node(doc, child, child_path, depth + 1)
+            size += child_size
+            height = max(height, child_height)
+            if size > limits.MAX_TREE_NODES:
+                raise doc.error(MissionError, f"the tree expands to more than {limits.MAX_TREE_NODES} "
+                                f"nodes after subtree calls (a limit, docs/missions.md)", path)
+        return size, height + 1
+
+
+def _children(kind: str, body: Any, path: Path_) -> list[tuple[Any, Path_]]:
+    """The raw child nodes of a node of ``kind`` whose body is ``body`` (found at ``path``)."""
+    if kind in ("sequence", "reactive_sequence", "selector", "reactive_selector"):
+        return [(c, (*path, i)) for i, c in enumerate(body)] if isinstance(body, list) else []
+    if not isinstance(body, dict):
+        return []
+    if kind == "parallel":
+        children = body.get("children")
+        return [(c, (*path, "children", i)) for i, c in enumerate(children)] if isinstance(children, list) \
+            else []
+    if kind == "try":
+        return [(body[k], (*path, k)) for k in ("body", "cleanup") if k in body]
+    if kind in CONSTRUCTS and "child" in body:
+        return [(body["child"], (*path, "child"))]
+    return []
 
 
 def _is_data_key(data: Any, key: str) -> bool:

@@ -52,7 +52,7 @@ from iauv.vehicles.hal import (
 )
 
 WIRE_EXPIRY_S = 0.3        # cola2's request timeout: about three control periods at 10 Hz (hal.MotionRequest)
-SURFACE_TWIST_MPS = -0.3   # the stub's ascent request (vehicles/stub/vehicle.py: surface)
+SURFACE_TWIST_MPS = -0.3   # the ascent the vehicle stack requests on surface() (stack/vehicle.py)
 SURFACE_TIMEOUT_S = 60.0   # as long as the stub's ascent request lasts
 SURFACE_DEPTH_M = 0.5      # this project's choice: near enough the surface to stop renewing the ascent
 CONNECT_TIMEOUT_S = 15.0   # wall time to wait for the first navigation and arm state

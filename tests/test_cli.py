@@ -80,7 +80,7 @@ def test_run_timeout_option_sets_the_mission_timeout(capsys, tmp_path):
         (["run", BASIC, "--scenario", "no/such/scenario.yaml"], "--scenario: no such file"),
         (["run", BASIC, "--json", "no/such/dir/out.json"], "--json: no such directory"),
         (["show", BASIC, "--format", "png"], "iauv show: argument --format: invalid choice: 'png'"),
-        (["check"], "iauv check: the following arguments are required: MISSION"),
+        (["check"], "iauv check: give at least one file"),
         (["fly"], "iauv: argument command: invalid choice: 'fly'"),
         ([], "iauv: the following arguments are required: command"),
     ],
@@ -264,7 +264,7 @@ def test_version_prints_the_installed_package_version():
 
 
 @pytest.mark.parametrize(("command", "argument", "words"), [
-    ("check", "MISSION", "mission or subtree library files"),
+    ("check", "FILE", "mission, subtree library or scenario files"),
     ("show", "mission", "mission file (YAML) whose tree to draw"),
 ])
 def test_the_positional_arguments_are_described_in_help(command, argument, words, capsys):

@@ -7,6 +7,7 @@ import argparse
 from typing import NoReturn
 
 from iauv.errors import CommandLineError
+from iauv.numbers import UNIT_BOUNDS
 
 
 class Parser(argparse.ArgumentParser):
@@ -28,11 +29,12 @@ def seed(text: str) -> int:
 
 
 def positive_seconds(text: str) -> float:
-    """A duration in seconds: finite and > 0."""
+    """A duration in seconds: > 0 and within the bound of durations (:data:`iauv.numbers.UNIT_BOUNDS`)."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0") from None
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds > 0")
+    if not (0 < value <= UNIT_BOUNDS["s"]):
+        raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds in (0, "
+                                         f"{UNIT_BOUNDS['s']:g}]")
     return value

@@ -53,13 +53,12 @@ from iauv.tools.recorder import (
     McapSink,
     Recorder,
     RecordingVehicle,
-    RunInterrupted,
     generator_state,
-    interrupted_result,
     run_metadata,
     stop_on_signals,
 )
 from iauv.tools.simulated import make_stub_vehicle
+from iauv.tools.stopping import CleanStop, RunInterrupted, interrupted_result
 from iauv.vehicles.hal import SimulationControl
 from iauv.vehicles.stub.scenario import Fault, Scenario, load_scenario
 
@@ -115,12 +114,23 @@ class Run:
         """Schedule a fault before :meth:`run` (see :meth:`iauv.tools.faults.FaultInjector.inject`)."""
         return self.injector.inject(kind, params, **when)
 
-    def run(self, *, handle_signals: bool = False) -> Any:
-        """Run to the end. Recorded runs stop cleanly on SIGINT/SIGTERM when ``handle_signals`` (the result
-        is then ``INTERRUPTED``) and always close their log, also when the run raises."""
+    def run(self, *, handle_signals: bool = False, on_start: Callable[[], None] | None = None) -> Any:
+        """Run to the end. With ``handle_signals``, SIGINT/SIGTERM stop the run cleanly at a tick boundary
+        (the result is then ``INTERRUPTED``; a further signal shortens the clean stop, :mod:`iauv.tools.
+        stopping`). A recorded run always closes its log, also when the run raises. ``on_start`` is called
+        once the run is ready to go (signals handled, log header written), just before the first tick."""
+        start = on_start or (lambda: None)
         recorder = self.recorder
         if recorder is None:
-            self.result = self.runner.run()
+            if not handle_signals:
+                start()
+                self.result = self.runner.run()
+                return self.result
+            stop = CleanStop(self.runner)     # SIGINT/SIGTERM stop the run cleanly (tools/stopping.py)
+            self.runner.add_observer(stop)
+            with stop.signals():
+                start()
+                self.result = stop.run()
             return self.result
         recorder.metadata["faults"] = [f.describe() for f in self.injector.pending]
         recorder.write_header()
@@ -128,6 +138,7 @@ class Run:
         result: Any = None
         try:
             with ctx:
+                start()
                 try:
                     result = self.runner.run()
                 except RunInterrupted as exc:

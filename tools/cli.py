@@ -10,10 +10,10 @@
     iauv sim --ros [--ros-mode cola2|devices] [--scenario F] [--seed N] [--perception images|model] [--rate X]
     iauv replay LOG [--verify] [--timeline] [--mission FILE] [--json]
     iauv monitor LOG [--port N] [--host H]
-    iauv check MISSION...
+    iauv check FILE... [--scenario FILE]
     iauv show MISSION [--format ascii|unicode|dot|svg] [--log LOG --at T]
     iauv behaviours [--json]
-    iauv schema
+    iauv schema [--scenario]
     iauv campaign MISSION --runs N --out DIR ...    (tools/campaign.py)
     iauv plot [LOG] --out DIR ...                   (tools/plots.py)
 
@@ -40,18 +40,19 @@ import argcomplete
 from argcomplete.completers import FilesCompleter
 
 from iauv import missions
-from iauv.errors import CommandLineError, InputError
+from iauv.errors import CommandLineError, InputError, ScenarioError
 from iauv.executive import registry
 from iauv.executive.display import FORMATS
-from iauv.executive.loader import check_file
 from iauv.executive.schema import mission_json_schema
 from iauv.tools import campaign, live, plots, ros_run, ros_sim
 from iauv.tools.arguments import Parser, positive_seconds, seed
 from iauv.tools.assembly import RunSpec, VehicleFactory, assemble
+from iauv.tools.checking import check_path, errors_of, scenario_json_schema
 from iauv.tools.console import run_header, run_output, scenario_entry
 from iauv.tools.monitor import command as monitor
 from iauv.tools.replay import add_arguments as add_replay_arguments
 from iauv.tools.replay import run_command as replay_command
+from iauv.yamlsrc import load_yaml
 
 YAML_FILES = FilesCompleter(allowednames=("yaml", "yml"))
 
@@ -67,6 +68,16 @@ def default_mission() -> Path:
     return triton if triton.is_file() else folder / "dock.yaml"
 
 
+def scenario_seed(path: str | None) -> int:
+    """The ``seed:`` of the scenario file at ``path`` (0 without one); the scenario loader validates it."""
+    if path is None:
+        return 0
+    if not Path(path).is_file():
+        raise CommandLineError(f"--scenario: no such file '{path}'")
+    seed = load_yaml(path, error=ScenarioError).data.get("seed")
+    return seed if isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < 2**63 else 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = Parser(prog="iauv", description="Behaviour-tree missions for intervention AUVs.")
     parser.add_argument("--version", action="version", version=f"iauv {package_version()}")
@@ -76,7 +87,8 @@ def make_parser() -> argparse.ArgumentParser:
                      ).completer = YAML_FILES
     run.add_argument("--scenario", help="scenario file (start pose, currents, noise, faults)"
                      ).completer = YAML_FILES
-    run.add_argument("--seed", type=seed, default=0, help="seed of the run's random generator (default 0)")
+    run.add_argument("--seed", type=seed, default=None,
+                     help="seed of the run's random generator (default: the scenario's seed, else 0)")
     run.add_argument(
         "--perception",
         choices=("images", "model"),
@@ -97,11 +109,13 @@ def make_parser() -> argparse.ArgumentParser:
     ros_sim.add_arguments(sub.add_parser("sim", help="serve the stub vehicle over ROS 1 (docs/ros.md)"), seed)
     add_replay_arguments(sub.add_parser("replay", help="replay a recorded run without the simulator"))
     monitor.add_arguments(sub.add_parser("monitor", help="replay a recorded run in the monitor page"))
-    check = sub.add_parser("check", help="validate mission files")
-    check.add_argument("missions", nargs="+", metavar="MISSION",
-                       help="mission or subtree library files (YAML); each is loaded with its includes and "
-                            "reported as 'FILE: description' or as 'file:line:col: message' lines"
+    check = sub.add_parser("check", help="validate mission, library and scenario files")
+    check.add_argument("missions", nargs="*", metavar="FILE",
+                       help="mission, subtree library or scenario files (YAML), each checked as what it "
+                            "holds and reported as 'FILE: description' or as 'file:line:col: message' lines"
                        ).completer = YAML_FILES
+    check.add_argument("--scenario", action="append", default=[], metavar="FILE",
+                       help="a scenario file (also recognised by its content)").completer = YAML_FILES
     show = sub.add_parser("show", help="draw a mission tree")
     show.add_argument("mission", help="mission file (YAML) whose tree to draw, subtrees expanded"
                       ).completer = YAML_FILES
@@ -109,10 +123,12 @@ def make_parser() -> argparse.ArgumentParser:
     monitor.add_show_arguments(show)
     behaviours = sub.add_parser("behaviours", help="list the registered behaviours and their parameters")
     behaviours.add_argument("--json", action="store_true", help="as JSON")
-    sub.add_parser("schema", help="print the JSON Schema of mission files",
-                   description="Print the JSON Schema (2020-12) of mission and subtree library files on "
-                               "stdout, for editor validation, completion and hover (docs/missions.md, "
-                               "'Editor support'). It takes no arguments.")
+    schema = sub.add_parser("schema", help="print the JSON Schema of mission files",
+                            description="Print the JSON Schema (2020-12) of mission and subtree library "
+                                        "files (or, with --scenario, of scenario files) on stdout, for "
+                                        "editor validation, completion and hover (docs/missions.md, 'Editor "
+                                        "support').")
+    schema.add_argument("--scenario", action="store_true", help="of scenario files instead")
     campaign.add_arguments(sub.add_parser("campaign", help="run a Monte Carlo campaign of seeded runs"))
     plots.add_arguments(sub.add_parser("plot", help="draw the figures of a recorded run"))
     return parser
@@ -135,7 +151,7 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         if args.command == "replay":
             return replay_command(args)
         if args.command == "check":
-            return _check(args.missions)
+            return _check(args.missions, args.scenario)
         if args.command == "show":
             return monitor.show(args)
         if args.command == "monitor":
@@ -144,6 +160,9 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
             return _behaviours(args.json)
         if args.command in ("campaign", "plot"):
             return (campaign if args.command == "campaign" else plots).main(args)
+        if getattr(args, "scenario", False):
+            print(json.dumps(scenario_json_schema(), indent=2))
+            return 0
         print(json.dumps(mission_json_schema(), indent=2))
         return 0
     except InputError as exc:
@@ -158,13 +177,16 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         return 0
 
 
-def _check(paths: Sequence[str]) -> int:
+def _check(paths: Sequence[str], scenarios: Sequence[str] = ()) -> int:
+    if not paths and not scenarios:
+        raise CommandLineError("iauv check: give at least one file")
     bad = 0
-    for path in paths:
+    for path, is_scenario in [*((p, False) for p in paths), *((p, True) for p in scenarios)]:
         try:
-            description = check_file(path)
+            description = check_path(path, scenario=is_scenario)
         except InputError as exc:
-            print(str(exc), file=sys.stderr)
+            for error in errors_of(exc):
+                print(str(error), file=sys.stderr)
             bad += 1
             continue
         print(f"{path}: {description}")
@@ -194,6 +216,8 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         json_out = Path(args.json)
         if not json_out.parent.is_dir():
             raise CommandLineError(f"--json: no such directory '{json_out.parent}'")
+    if args.seed is None:    # the command line's explicit seed wins, else the scenario's, else 0
+        args.seed = scenario_seed(args.scenario)
     watch = monitor.RunWatch(monitor_port=args.monitor, paused=args.paused, speed=args.speed,
                              quiet=args.quiet)
     # Progress lines and the mission's log lines: one format, one switch; none while the live tree draws.
@@ -211,10 +235,11 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
         if sinks:   # served live (tools/live.py): paced for a person to watch
             run.runner.add_observer(live.Pacer(args.rate))
             live.announce(sinks)
-        if progress is not None:   # the input is checked: the run starts
-            progress(run_header(run.mission.name, scenario, args.seed, args.perception))
-        # Recorded runs stop cleanly on SIGINT/SIGTERM at a tick boundary (tools/recorder.py).
-        result = watch.run(run.runner, run.vehicle, lambda: run.run(handle_signals=spec.recorded))
+        header = run_header(run.mission.name, scenario, args.seed, args.perception)
+        # the input is checked and signals are handled: the run starts
+        # SIGINT/SIGTERM stop the run cleanly at a tick boundary, recorded or not (tools/stopping.py).
+        result = watch.run(run.runner, run.vehicle, lambda: run.run(
+            handle_signals=True, on_start=None if progress is None else lambda: progress(header)))
     result.summary["scenario"] = scenario
     result.summary["perception"] = args.perception
     text = json.dumps(result.summary, indent=2)

@@ -149,7 +149,18 @@ TRUTH_SCHEMA: dict[str, Any] = {
     "required": ["segment", "truth"],
 }
 
+CHECK_SCHEMA: dict[str, Any] = {
+    "$schema": _DRAFT,
+    "title": "iauv checkpoint",
+    "description": "After each segment: the CRC-32 of every byte of the file before this message "
+                   "(tools/logcheck.py), so that a log cut short is checked up to its last checkpoint.",
+    "type": "object",
+    "properties": {"offset": {"type": "integer", "minimum": 0}, "crc": {"type": "integer", "minimum": 0}},
+    "required": ["offset", "crc"],
+}
+
 SCHEMAS: dict[str, dict[str, Any]] = {
+    "/iauv/check": CHECK_SCHEMA,
     "/iauv/tree": TREE_SCHEMA,
     "/iauv/tick": TICK_SCHEMA,
     "/iauv/truth": TRUTH_SCHEMA,

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from iauv.errors import CommandLineError
+from iauv.tools.logcheck import log_content
 from iauv.tools.recorder import read_log
 from iauv.tools.start_pose import panel_in_view
 from iauv.vehicles.stub.stereo_camera import repeatability_mm, static_test
@@ -514,8 +515,8 @@ def main(args: Any) -> int:
         raise CommandLineError(f"--out: '{out}' is not a directory")
     if args.log is not None and not Path(args.log).is_file():
         raise CommandLineError(f"no such log file '{args.log}'")
-    if args.seed < 0 or not args.duration_s > 0:
-        raise CommandLineError("--seed must be >= 0 and --duration-s > 0")
+    if not 0 <= args.seed < 2**63 or not 0 < args.duration_s <= 3600:
+        raise CommandLineError("--seed must be in [0, 2^63) and --duration-s in (0, 3600]")
     _pyplot()
     try:
         out.mkdir(parents=True, exist_ok=True)   # plots/run1 with no plots/ yet: both are made
@@ -523,7 +524,9 @@ def main(args: Any) -> int:
         raise CommandLineError(f"--out: cannot create '{out}': {exc.strerror}") from None
     figures: list[Path] = []
     if args.log is not None:
-        figures += run_figures(trajectory_from_log(args.log), out)
+        with log_content(args.log, "plot"):
+            trajectory = trajectory_from_log(args.log)
+        figures += run_figures(trajectory, out)
     if args.static_test:
         result = static_test(np.random.default_rng(args.seed), args.duration_s)
         figures.append(static_test_figure(result, out / "static_test.png", args.duration_s))
