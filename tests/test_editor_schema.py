@@ -212,7 +212,7 @@ def test_a_node_offers_every_behaviour_and_construct_once_with_its_documentation
     items = _complete(editor, uri, 6, 6)          # after "    - " on the last line
     labels = [item["label"] for item in items]
     assert len(labels) == len(set(labels)), sorted(labels)        # no duplicates
-    assert {"sequence", "selector", "retry", "guard", "try", "call", "wait", "push", "home", "turn_valve",
+    assert {"sequence", "selector", "retry", "guard", "try", "call", "wait", "push", "home", "rotate_jaw",
             "name", "phase", "on_failure"} <= set(labels)
     kinds = mission_json_schema()["$defs"]["node"]["properties"]
     assert sorted(labels) == sorted(kinds)   # the kinds and the common keys, and nothing else
