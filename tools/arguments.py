@@ -38,3 +38,14 @@ def positive_seconds(text: str) -> float:
         raise argparse.ArgumentTypeError(f"invalid duration '{text}': expected seconds in (0, "
                                          f"{UNIT_BOUNDS['s']:g}]")
     return value
+
+
+def port(text: str) -> int:
+    """A TCP port to listen on: 0 (a free one the system chooses) to 65535."""
+    try:
+        value = int(text, 10)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"invalid port '{text}': expected a whole number in [0, 65535]")
+    return value

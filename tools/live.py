@@ -30,6 +30,7 @@ import foxglove
 import orjson
 
 from iauv.errors import CommandLineError
+from iauv.tools.arguments import port
 from iauv.tools.foxglove_channels import FoxgloveOptions
 from iauv.tools.log_schemas import SCHEMAS
 
@@ -165,17 +166,6 @@ def announce(sinks: Sequence[Any]) -> None:
             report(f"serving the run to Foxglove on ws://{sink.host}:{sink.port}")
 
 
-def port_number(text: str) -> int:
-    """``--live PORT``: 0 (any free port) to 65535."""
-    try:
-        value = int(text, 10)
-    except ValueError:
-        value = -1
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"invalid port '{text}': expected a whole number 0-65535")
-    return value
-
-
 def rate(text: str) -> float:
     """``--rate R``: mission seconds per wall-clock second, > 0."""
     try:
@@ -192,7 +182,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--live",
         nargs="?",
-        type=port_number,
+        type=port,
         const=DEFAULT_PORT,
         default=None,
         metavar="PORT",

@@ -22,23 +22,12 @@ from rich.console import Console
 from iauv.errors import CommandLineError
 from iauv.executive.display import build_for_display, describe_nodes, render, text_tree
 from iauv.executive.loader import load_mission
+from iauv.tools.arguments import port
 from iauv.tools.monitor.live import LiveMonitor, RunControl
 from iauv.tools.monitor.playback import Playback
 from iauv.tools.monitor.server import MonitorServer
 from iauv.tools.monitor.terminal import LiveTree, status_lines
 from iauv.tools.recorder import read_log
-
-
-def port(text: str) -> int:
-    """A TCP port for the monitor (0: a free one)."""
-    try:
-        value = int(text, 10)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid port '{text}': expected a whole number in [0, 65535]") \
-            from None
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"invalid port '{text}': expected a whole number in [0, 65535]")
-    return value
 
 
 def speed(text: str) -> float:
