@@ -154,8 +154,14 @@ class CascadeController:
         return now_s - req.stamp_s > min(req.expiry_s, self.gains.max_request_age_s)
 
     def _prune(self, now_s: float) -> None:
-        for key in [k for k, r in self._requests.items() if self._expired(r, now_s)]:
-            del self._requests[key]
+        requests = self._requests
+        for r in requests.values():
+            if self._expired(r, now_s):
+                break
+        else:
+            return                  # the usual case: nothing expired, nothing to rebuild
+        for key in [k for k, r in requests.items() if self._expired(r, now_s)]:
+            del requests[key]
 
     def request(self, req: MotionRequest) -> None:
         """Send or renew a request (keyed by requester and kind); it expires after ``req.expiry_s``.
@@ -168,9 +174,10 @@ class CascadeController:
         self._prune(req.stamp_s)
         key = (req.requester, req.kind)
         others = [r for k, r in self._requests.items() if k != key]
-        conflicts = find_conflicts(others + [req], pose_tolerance=self.gains.pose_conflict_tolerance)
-        if conflicts:
-            raise RequestConflictError("; ".join(conflicts))
+        if others:                  # (a request alone cannot conflict)
+            conflicts = find_conflicts(others + [req], pose_tolerance=self.gains.pose_conflict_tolerance)
+            if conflicts:
+                raise RequestConflictError("; ".join(conflicts))
         self._requests[key] = req
 
     def cancel(self, requester: str) -> None:

@@ -181,7 +181,10 @@ def _R_and_W(rpy_rad: ArrayLike) -> tuple[Array, Array, tuple[float, ...]]:
 def _angles(rpy_rad: ArrayLike) -> tuple[float, float, float]:
     """Roll, pitch, yaw as Python floats for the kernels (whatever the caller's sequence holds, so that
     integer angles do not make numba compile another version)."""
-    roll, pitch, yaw = rpy_rad
+    if type(rpy_rad) is np.ndarray:
+        roll, pitch, yaw = rpy_rad.tolist()       # one call for the three (the usual case, AHRS arrays)
+    else:
+        roll, pitch, yaw = rpy_rad
     return float(roll), float(pitch), float(yaw)
 
 

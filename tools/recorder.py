@@ -597,6 +597,7 @@ class McapSink:
             self._add_channel(builder, topic, topic.strip("/").replace("/", "."), "jsonschema",
                               json.dumps(SCHEMAS[topic]).encode(), "json")
         self._crc = 0                           # CRC-32 of every byte written, for the data end record
+        self._offset = 0                        # bytes written so far (the file's position)
         self._write(_MCAP_MAGIC)
         self._write(builder.end())
         self._metadata_index: list[Any] = []
@@ -636,31 +637,35 @@ class McapSink:
         builder = RecordBuilder()
         Metadata(name=name, metadata=dict(data)).write(builder)
         record = builder.end()
-        self._metadata_index.append(MetadataIndex(offset=self._file.tell(), length=len(record), name=name))
+        self._metadata_index.append(MetadataIndex(offset=self._offset, length=len(record), name=name))
         self._write(record)
         self._file.flush()
 
     def write(self, topic: str, t_s: float, message: Mapping[str, Any] | bytes) -> None:
         """Write one message (plain data, or its JSON bytes)."""
-        stamp = int(round(t_s * 1e9)) if t_s > 0.0 else 0
-        self._sequence += 1
         data = message if type(message) is bytes else _json(message)
-        channel = self._channels[topic]
+        self._message(self._channels[topic], int(round(t_s * 1e9)) if t_s > 0.0 else 0, data)
+
+    def _message(self, channel: int, stamp_ns: int, data: bytes) -> None:
+        self._sequence += 1
         self._write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED + len(data), channel,
-                                       self._sequence, stamp, stamp) + data)
+                                       self._sequence, stamp_ns, stamp_ns) + data)
         counts = self._counts
         counts[channel] = counts.get(channel, 0) + 1
-        if self._start_ns is None or stamp < self._start_ns:
-            self._start_ns = stamp
-        if stamp > self._end_ns:
-            self._end_ns = stamp
+        if self._start_ns is None or stamp_ns < self._start_ns:
+            self._start_ns = stamp_ns
+        if stamp_ns > self._end_ns:
+            self._end_ns = stamp_ns
 
     def checkpoint(self) -> None:
-        """Write the CRC-32 of every byte so far, so that a log cut short is checked up to here."""
-        self.write(TOPIC_CHECK, self._end_ns / 1e9, {"offset": self._file.tell(), "crc": self._crc})
+        """Write the CRC-32 of every byte so far, so that a log cut short is checked up to here (the JSON
+        ``{"offset": ..., "crc": ...}``, formatted directly: this runs after every segment)."""
+        self._message(self._channels[TOPIC_CHECK], self._end_ns,
+                      b'{"offset":%d,"crc":%d}' % (self._offset, self._crc))
 
     def _write(self, data: bytes) -> None:
         self._crc = zlib.crc32(data, self._crc)
+        self._offset += len(data)
         self._file.write(data)
 
     def flush(self) -> None:

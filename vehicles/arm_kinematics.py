@@ -241,7 +241,7 @@ class ArmKinematics:
         self.lower_rad = cfg.lower_rad
         self.upper_rad = cfg.upper_rad
         self._T_4_ee = make_T(np.eye(3), [0.0, 0.0, cfg.tool.offset_along_axis_m])
-        self._fk_cache: dict[bytes, Array] = {}
+        self._fk_cache: dict[bytes, list[Array]] = {}
         j2, j3, j4 = cfg.joints[1], cfg.joints[2], cfg.joints[3]
         d_tool = j4.d_m + cfg.tool.offset_along_axis_m
         # Elbow-to-tool vector in frame 2, after the elbow's rotation: a3 x3 + d x(z3), a fixed length at a
@@ -271,29 +271,39 @@ class ArmKinematics:
         """``T_base_ee``: the tool frame (origin at the V-shaped tool point, z along the forearm axis).
         The results of the last few configurations are kept: callers ask for the same ones several times a
         step (the true and the estimated joints, for the stub's truth)."""
+        return self._frames(q)[-1].copy()
+
+    def _frames(self, q: ArrayLike) -> list[Array]:
+        """:meth:`fk_all`, kept for the last few configurations (read-only: callers copy what they
+        return)."""
         q = self._q(q)
         key = q.tobytes()
-        T = self._fk_cache.get(key)
-        if T is None:
-            T = self.fk_all(q)[-1]
+        frames = self._fk_cache.get(key)
+        if frames is None:
+            frames = self.fk_all(q)
             if len(self._fk_cache) >= _FK_CACHE_SIZE:
                 del self._fk_cache[next(iter(self._fk_cache))]   # the oldest
-            self._fk_cache[key] = T
-        return T.copy()
+            self._fk_cache[key] = frames
+        return frames
 
     def jacobian(self, q: ArrayLike) -> Array:
         """Geometric Jacobian (6 x 4) at the tool point: rows ``[vx vy vz wx wy wz]`` in the base frame.
 
         Column i is ``[z_{i-1} x (p_ee - o_{i-1}); z_{i-1}]`` for revolute joint i.
         """
-        frames = self.fk_all(q)
-        p_ee = frames[-1][:3, 3]
+        frames = self._frames(q)
+        px, py, pz = frames[-1][:3, 3].tolist()
         J = np.zeros((6, N_JOINTS))
         for i in range(N_JOINTS):
-            z = frames[i][:3, 2]
-            o = frames[i][:3, 3]
-            J[:3, i] = np.cross(z, p_ee - o)
-            J[3:, i] = z
+            F = frames[i]
+            zx, zy, zz = F[:3, 2].tolist()
+            ox, oy, oz = F[:3, 3].tolist()
+            dx, dy, dz = px - ox, py - oy, pz - oz
+            # z x (p_ee - o), written out: numpy's cross costs more than the rest of the column.
+            J[0, i] = zy * dz - zz * dy
+            J[1, i] = zz * dx - zx * dz
+            J[2, i] = zx * dy - zy * dx
+            J[3, i], J[4, i], J[5, i] = zx, zy, zz
         return J
 
     def position_jacobian(self, q: ArrayLike) -> Array:

@@ -56,6 +56,8 @@ ECA's.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -72,12 +74,15 @@ def shape_joint_speeds(qdot_radps: ArrayLike, cfg: ArmConfig) -> Array:
     Per joint: ``|cmd| < deadband`` gives 0; ``deadband <= |cmd| < min`` gives ``sign(cmd) * min``;
     ``|cmd| > max`` gives ``sign(cmd) * max``; anything else is applied as commanded.
     """
-    cmd = np.asarray(qdot_radps, dtype=float).reshape(N_JOINTS)
-    mag = np.abs(cmd)
-    out = np.clip(mag, cfg.min_speed_radps, cfg.max_speed_radps)
-    out[mag < cfg.deadband_radps] = 0.0
-    out[~np.isfinite(cmd)] = 0.0
-    return np.sign(np.nan_to_num(cmd)) * out
+    cmd = np.asarray(qdot_radps, dtype=float).reshape(N_JOINTS).tolist()
+    out = [0.0] * N_JOINTS
+    for i, (c, joint) in enumerate(zip(cmd, cfg.joints, strict=True)):
+        mag = abs(c)
+        if c == 0.0 or mag < joint.deadband_radps or not math.isfinite(c):
+            continue
+        speed = min(max(mag, joint.min_speed_radps), joint.max_speed_radps)
+        out[i] = speed if c > 0.0 else -speed
+    return np.array(out)
 
 
 def perturbed_kinematics(cfg: ArmConfig, rng: np.random.Generator) -> ArmConfig:
