@@ -646,13 +646,20 @@ class EkfSlam(ExtendedKalmanFilter):
         return NavigationEstimate(
             t_s=self.t_s,
             position_m=x[POS].copy(),
-            rpy_rad=np.asarray(rpy_rad, dtype=float).reshape(3).copy(),
+            rpy_rad=_vector3(rpy_rad),
             velocity_mps=x[VEL].copy(),
-            angular_velocity_radps=np.asarray(angular_velocity, dtype=float).reshape(3).copy(),
+            angular_velocity_radps=_vector3(angular_velocity),
             position_covariance=P[POS, POS].copy(),
             velocity_covariance=P[VEL, VEL].copy(),
             landmark=landmark,
         )
+
+
+def _vector3(v: ArrayLike) -> Array:
+    """A float copy of a 3-vector (a plain copy when it already is one)."""
+    if type(v) is np.ndarray and v.dtype == np.float64 and v.shape == (3,):
+        return v.copy()
+    return np.asarray(v, dtype=float).reshape(3).copy()
 
 
 def _landmark_residual(a: Array, b: Array) -> Array:

@@ -225,11 +225,11 @@ def dh_transform(a_m: float, alpha_rad: float, d_m: float, theta_rad: float) -> 
     ct, st = math.cos(theta_rad), math.sin(theta_rad)
     ca, sa = math.cos(alpha_rad), math.sin(alpha_rad)
     return np.array([
-        [ct, -st * ca, st * sa, a_m * ct],
-        [st, ct * ca, -ct * sa, a_m * st],
-        [0.0, sa, ca, d_m],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
+        ct, -st * ca, st * sa, a_m * ct,
+        st, ct * ca, -ct * sa, a_m * st,
+        0.0, sa, ca, d_m,
+        0.0, 0.0, 0.0, 1.0,
+    ]).reshape(4, 4)          # (a flat list: cheaper to convert than nested rows)
 
 
 class ArmKinematics:

@@ -107,6 +107,11 @@ class PistonTransmission:
 
     def __init__(self, cfg: ArmConfig) -> None:
         self.cfg = cfg
+        # The driver's linear law per joint, (q_mid, L(q_mid), dL/dq at q_mid): constants of the arm.
+        self._linear = [None if j.piston is None else
+                        (j.mid_rad, float(j.piston.length_m(j.mid_rad, j.mid_rad)),
+                         j.piston.dlength_dq(j.mid_rad, j.mid_rad))
+                        for j in cfg.joints]
 
     def piston_length_m(self, q_rad: ArrayLike) -> Array:
         """Piston length of each joint (NaN for the direct-drive jaw rotation)."""
@@ -119,10 +124,10 @@ class PistonTransmission:
 
     def length_to_angle(self, i: int, length_m: float) -> float:
         """The driver's linear law for joint i: tangent of L(q) at the middle of the range."""
-        j = self.cfg.joints[i]
-        assert j.piston is not None
-        L_mid = float(j.piston.length_m(j.mid_rad, j.mid_rad))
-        return j.mid_rad + (length_m - L_mid) / j.piston.dlength_dq(j.mid_rad, j.mid_rad)
+        law = self._linear[i]
+        assert law is not None
+        mid_rad, L_mid, dL_dq = law
+        return mid_rad + (length_m - L_mid) / dL_dq
 
     def reading_rad(self, q_rad: ArrayLike, length_noise_m: ArrayLike | None = None,
                     angle_noise_rad: float = 0.0) -> Array:
