@@ -160,7 +160,8 @@ class StubArm:
         self.kin = ArmKinematics(self.true_cfg)   # the arm's true kinematics, not the nominal model
         self.transmission = PistonTransmission(cfg)
         q0 = np.asarray(cfg.stowed_q_rad if q0_rad is None else q0_rad, dtype=float).reshape(N_JOINTS)
-        self._q = np.clip(q0, cfg.lower_rad, cfg.upper_rad)
+        self._lower_rad, self._upper_rad = cfg.lower_rad, cfg.upper_rad   # (properties that build arrays)
+        self._q = np.clip(q0, self._lower_rad, self._upper_rad)
         self._qdot = np.zeros(N_JOINTS)
         self._cmd = np.zeros(N_JOINTS)
         self._t = float(t0_s)
@@ -187,11 +188,11 @@ class StubArm:
             return
         cmd = self._cmd if self._t - self._cmd_t <= self.cfg.command_timeout_s + 1e-12 else np.zeros(N_JOINTS)
         v = shape_joint_speeds(cmd, self.cfg)
-        q_new = np.clip(self._q + v * dt_s, self.cfg.lower_rad, self.cfg.upper_rad)
+        q_new = np.minimum(np.maximum(self._q + v * dt_s, self._lower_rad), self._upper_rad)   # (= np.clip)
         self._qdot = (q_new - self._q) / dt_s
         self._q = q_new
         rate = dt_s / self.cfg.jaw.actuation_time_s
-        self._jaw += float(np.clip(self._jaw_target - self._jaw, -rate, rate))
+        self._jaw += min(max(self._jaw_target - self._jaw, -rate), rate)
         self._t += dt_s
 
     def read_encoders(self) -> JointEncoderReading:
