@@ -72,6 +72,7 @@ class _Scope:
 
     values: dict[str, Any]
     owner: str  # "mission 'x'" or "subtree 'y'", for messages
+    broken: frozenset[str] = frozenset()   # declared but in error (already reported); "*": all of them
 
 
 class MissionErrors(MissionError):
@@ -82,6 +83,15 @@ class MissionErrors(MissionError):
         first = errors[0]
         super().__init__(first.message, file=first.file, line=first.line, column=first.column)
         self.errors = list(errors)
+
+
+class _Skipped(MissionError):
+    """Raised (while collecting only) by a part of the tree that uses something already reported as wrong:
+    a parameter whose declaration is in error, a subtree whose definition is, or one that may be defined in
+    an include that could not be read. The part is skipped instead of reported a second time."""
+
+    def __init__(self) -> None:
+        super().__init__("skipped: depends on an error reported already")
 
 
 def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None, *,
@@ -96,11 +106,14 @@ def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None, *
 
 
 def parse_mission(
-    text: str, file: str | Path = "<mission>", overrides: Mapping[str, Any] | None = None
+    text: str, file: str | Path = "<mission>", overrides: Mapping[str, Any] | None = None, *,
+    all_errors: bool = False,
 ) -> Mission:
     """Like :func:`load_mission` for text in memory; includes resolve relative to ``file``'s folder."""
     doc = parse_yaml(text, file, error=MissionError)
-    return _Loader(Path(file), overrides).load(doc)
+    loader = _Loader(Path(file), overrides)
+    loader.collect = all_errors
+    return loader.finish(loader.load(doc))
 
 
 def load_library(path: str | Path) -> list[str]:
@@ -109,11 +122,12 @@ def load_library(path: str | Path) -> list[str]:
     doc = load_yaml(path, error=MissionError)
     loader = _Loader(Path(path), None)
     loader.collect = True
-    library = loader._validate(LibraryFile, doc, doc.data, (), "library file")
+    library = loader._validate_file(LibraryFile, doc, "library file")
     loader.files.append(doc.file)
     loader._add_subtrees(library, doc)
     loader._includes(library, doc, stack=[Path(path).resolve()])
-    _Measure(loader.subtrees).every_subtree()
+    if loader.collecting(lambda: _Measure(loader.subtrees).every_subtree() or True) is None:
+        return loader.finish([])          # a limit was broken: expanding would be the attack it bounds
     for name, definition in library.subtrees.items():
         if not any(decl.required for decl in definition.parameters.values()):
             call = {"call": {"subtree": name}}
@@ -153,6 +167,10 @@ class _Loader:
         self.files: list[str] = []
         self.collect = False                  # collect errors of separate branches (iauv check)
         self.errors: list[MissionError] = []
+        # While collecting: what is in error and was left out, so that what uses it is not reported again.
+        self._broken_subtrees: set[str] = set()      # "*": an include could not be read
+        self._broken_parameters: set[str] = set()    # "*": the whole 'parameters' section
+        self._no_tree = False                         # the mission's 'tree' is missing or not a mapping
         top = path.resolve()
         self._read: set[Path] = {top}               # resolved paths of every file read
         # The folder each file's relative includes must stay in: the bundled missions' own folder for the
@@ -165,32 +183,48 @@ class _Loader:
         """``build()``; when collecting, a MissionError is kept (once) and None returned instead."""
         try:
             return build()
+        except _Skipped:
+            return None
         except MissionError as exc:
             if not self.collect or isinstance(exc, MissionErrors):
                 raise
-            if str(exc) not in {str(e) for e in self.errors}:
-                self.errors.append(exc)
-            if len(self.errors) >= limits.MAX_REPORTED_ERRORS:
-                raise MissionErrors(self.errors) from None
+            self._record(exc)
             return None
+
+    def _record(self, exc: MissionError) -> None:
+        """Keep one error (once); at :data:`iauv.limits.MAX_REPORTED_ERRORS` of them, stop looking."""
+        if str(exc) not in {str(e) for e in self.errors}:
+            self.errors.append(exc)
+        if len(self.errors) >= limits.MAX_REPORTED_ERRORS:
+            raise MissionErrors(self._in_file_order()) from None
+
+    def _in_file_order(self) -> list[MissionError]:
+        """The errors by file (in the order the files were read), then line and column."""
+        files = list(dict.fromkeys(e.file for e in self.errors))
+        return sorted(self.errors, key=lambda e: (files.index(e.file), e.line or 0, e.column or 0))
 
     def finish(self, result: Any) -> Any:
         if self.errors:
-            raise MissionErrors(self.errors)
+            raise MissionErrors(self._in_file_order())
         return result
 
     # -- files ---------------------------------------------------------------------------------------
     def load(self, doc: SourcedYaml) -> Mission:
-        top = self._validate(MissionFile, doc, doc.data, (), "mission file")
+        top = self._validate_file(MissionFile, doc, "mission file")
         self.files.append(doc.file)
         self._add_subtrees(top, doc)
         self._includes(top, doc, stack=[self.path.resolve()])
         measure = _Measure(self.subtrees)
-        measure.every_subtree()
-        measure.node(doc, top.tree, ("tree",), depth=1)
+        measured = self.collecting(lambda: measure.every_subtree() or measure.node(doc, top.tree, ("tree",),
+                                                                                   depth=1))
         values = self._mission_parameters(top, doc)
-        scope = _Scope(values, f"mission '{top.mission}'")
-        tree = self._node(doc, top.tree, ("tree",), scope, calls=(), parent_kind=None)
+        tree = None
+        if measured is not None and not self._no_tree:   # else a limit was broken, or there is no tree
+            scope = _Scope(values, f"mission '{top.mission}'", frozenset(self._broken_parameters))
+            tree = self.collecting(lambda: self._node(doc, top.tree, ("tree",), scope, calls=(),
+                                                      parent_kind=None))
+        self.finish(None)
+        assert tree is not None   # every reason for no tree is an error, raised by finish()
         return Mission(
             name=top.mission,
             description=top.description,
@@ -201,26 +235,37 @@ class _Loader:
         )
 
     def _includes(self, model: LibraryFile, doc: SourcedYaml, stack: list[Path]) -> None:
+        # The entries as written, so that an entry's place stays its index when a bad one (not a string,
+        # reported by _validate_file) is left out of the model.
+        written = doc.data.get("include") if isinstance(doc.data, dict) else None
+        entries = [(i, e) for i, e in enumerate(written) if isinstance(e, str)] \
+            if isinstance(written, list) else []
+        assert [e for _, e in entries] == list(model.include)
+        for index, include in entries:
+            if self.collecting(lambda index=index, include=include:
+                               self._include(include, doc, ("include", index), stack) or True) is None:
+                self._broken_subtrees.add("*")   # what the file defines is unknown: calls are not checked
+        return None
+
+    def _include(self, include: str, doc: SourcedYaml, where: Path_, stack: list[Path]) -> None:
         here = Path(doc.file).parent
         root = self._roots.get(Path(doc.file).resolve(), self.root_dir)
-        for index, include in enumerate(model.include):
-            where = ("include", index)
-            target, resolved, target_root = self._resolve_include(include, here, root, doc, where)
-            if resolved in stack:
-                chain = " -> ".join(p.name for p in [*stack[stack.index(resolved) :], resolved])
-                raise doc.error(MissionError, f"include cycle: {chain}", where)
-            if resolved in self._read:
-                continue  # the same library reached twice, by any spelling (not a cycle): read once
-            if len(self._read) >= limits.MAX_INCLUDES:
-                raise doc.error(MissionError, f"more than {limits.MAX_INCLUDES} files included "
-                                f"(a limit, docs/missions.md)", where)
-            self._read.add(resolved)
-            self._roots[resolved] = target_root
-            sub_doc = load_yaml(target, error=MissionError)
-            library = self._validate(LibraryFile, sub_doc, sub_doc.data, (), "included file")
-            self.files.append(sub_doc.file)
-            self._add_subtrees(library, sub_doc)
-            self._includes(library, sub_doc, [*stack, resolved])
+        target, resolved, target_root = self._resolve_include(include, here, root, doc, where)
+        if resolved in stack:
+            chain = " -> ".join(p.name for p in [*stack[stack.index(resolved) :], resolved])
+            raise doc.error(MissionError, f"include cycle: {chain}", where)
+        if resolved in self._read:
+            return  # the same library reached twice, by any spelling (not a cycle): read once
+        if len(self._read) >= limits.MAX_INCLUDES:
+            raise doc.error(MissionError, f"more than {limits.MAX_INCLUDES} files included "
+                            f"(a limit, docs/missions.md)", where)
+        self._read.add(resolved)
+        self._roots[resolved] = target_root
+        sub_doc = load_yaml(target, error=MissionError)
+        library = self._validate_file(LibraryFile, sub_doc, "included file")
+        self.files.append(sub_doc.file)
+        self._add_subtrees(library, sub_doc)
+        self._includes(library, sub_doc, [*stack, resolved])
 
     def _resolve_include(self, include: str, here: Path, root: Path, doc: SourcedYaml,
                          where: Path_) -> tuple[Path, Path, Path]:
@@ -258,32 +303,40 @@ class _Loader:
 
     def _add_subtrees(self, model: LibraryFile, doc: SourcedYaml) -> None:
         for name, definition in model.subtrees.items():
-            if name in self.subtrees:
-                other = self.subtrees[name]
-                line, _ = other.doc.mark(other.path, key=True)
-                raise doc.error(
-                    MissionError,
-                    f"subtree '{name}' is already defined at {other.doc.file}:{line}",
-                    ("subtrees", name),
-                    key=True,
+            added = self.collecting(lambda name=name, definition=definition:
+                                    self._add_subtree(name, definition, doc) or True)
+            if added is None and name not in self.subtrees:
+                self._broken_subtrees.add(name)
+
+    def _add_subtree(self, name: str, definition: SubtreeDef, doc: SourcedYaml) -> None:
+        """Register one subtree definition of ``doc``: its name free, its parameters' defaults of their
+        declared types."""
+        if name in self.subtrees:
+            other = self.subtrees[name]
+            line, _ = other.doc.mark(other.path, key=True)
+            raise doc.error(
+                MissionError,
+                f"subtree '{name}' is already defined at {other.doc.file}:{line}",
+                ("subtrees", name),
+                key=True,
+            )
+        if registry.get(name) is not None or name in CONSTRUCTS:
+            raise doc.error(
+                MissionError,
+                f"subtree name '{name}' is taken by a behaviour or keyword",
+                ("subtrees", name),
+                key=True,
+            )
+        for pname, decl in definition.parameters.items():
+            if not decl.required:
+                self._check_type(
+                    decl,
+                    decl.default,
+                    doc,
+                    ("subtrees", name, "parameters", pname, "default"),
+                    f"subtree '{name}': parameter '{pname}' default",
                 )
-            if registry.get(name) is not None or name in CONSTRUCTS:
-                raise doc.error(
-                    MissionError,
-                    f"subtree name '{name}' is taken by a behaviour or keyword",
-                    ("subtrees", name),
-                    key=True,
-                )
-            for pname, decl in definition.parameters.items():
-                if not decl.required:
-                    self._check_type(
-                        decl,
-                        decl.default,
-                        doc,
-                        ("subtrees", name, "parameters", pname, "default"),
-                        f"subtree '{name}': parameter '{pname}' default",
-                    )
-            self.subtrees[name] = _Subtree(name, definition, doc, ("subtrees", name))
+        self.subtrees[name] = _Subtree(name, definition, doc, ("subtrees", name))
 
     def _mission_parameters(self, top: MissionFile, doc: SourcedYaml) -> dict[str, Any]:
         unknown = sorted(set(self.overrides) - set(top.parameters))
@@ -297,19 +350,23 @@ class _Loader:
             )
         values = {}
         for name, decl in top.parameters.items():
-            where = ("parameters", name)
-            if name in self.overrides:
-                value = self.overrides[name]
-                values[name] = self._check_type(decl, value, doc, where, f"parameter '{name}' override")
-            elif decl.required:
-                raise doc.error(
-                    MissionError, f"parameter '{name}' has no default and was not given", where, key=True
-                )
+            value = self.collecting(lambda name=name, decl=decl: (self._parameter_value(name, decl, doc),))
+            if value is None:
+                self._broken_parameters.add(name)
             else:
-                values[name] = self._check_type(
-                    decl, decl.default, doc, (*where, "default"), f"parameter '{name}' default"
-                )
+                values[name] = value[0]
         return values
+
+    def _parameter_value(self, name: str, decl: ParameterDecl, doc: SourcedYaml) -> Any:
+        where = ("parameters", name)
+        if name in self.overrides:
+            value = self.overrides[name]
+            return self._check_type(decl, value, doc, where, f"parameter '{name}' override")
+        if decl.required:
+            raise doc.error(
+                MissionError, f"parameter '{name}' has no default and was not given", where, key=True
+            )
+        return self._check_type(decl, decl.default, doc, (*where, "default"), f"parameter '{name}' default")
 
     @staticmethod
     def _check_type(decl: ParameterDecl, value: Any, doc: SourcedYaml, where: Path_, what: str) -> Any:
@@ -330,6 +387,58 @@ class _Loader:
         return float(value) if decl.type == "float" else value
 
     # -- validation helpers ---------------------------------------------------------------------------
+    def _validate_file(self, model: type[pydantic.BaseModel], doc: SourcedYaml, what: str) -> Any:
+        """A file's top level as ``model`` (:class:`MissionFile` or :class:`LibraryFile`).
+
+        When collecting, every problem of the top level is reported, not only the first: each section in
+        error is left out (an unknown key, an entry of ``subtrees``, ``parameters`` or ``include``, or the
+        whole section when it is not a mapping or a list) and the rest is validated again, so that the
+        rest of the file is still checked; what uses a left-out parameter or subtree is not reported a
+        second time (:class:`_Skipped`)."""
+        try:
+            return model.model_validate(doc.data, strict=True)
+        except pydantic.ValidationError as exc:
+            if not self.collect:
+                raise self._validation_error(doc, doc.data, (), what, None, first_error(exc)) from None
+            problems = exc.errors(include_url=False)
+        data = dict(doc.data) if isinstance(doc.data, dict) else {}
+        found = [(self._validation_error(doc, doc.data, (), what, None, err), err["loc"], err["type"])
+                 for err in problems]
+        for error, loc, err_type in sorted(found, key=lambda f: (f[0].line or 0, f[0].column or 0)):
+            self._record(error)
+            self._leave_out(data, loc, err_type)
+        try:
+            return model.model_validate(data, strict=True)
+        except pydantic.ValidationError:   # pragma: no cover - what is left is valid by construction
+            raise MissionErrors(self._in_file_order()) from None
+
+    def _leave_out(self, data: dict[str, Any], loc: tuple[Any, ...], err_type: str) -> None:
+        """Take the part of a file's top level where pydantic found an error of ``err_type`` at ``loc``
+        out of ``data``."""
+        if not loc:
+            return
+        section = loc[0]
+        entries = data.get(section)
+        if section in ("subtrees", "parameters") and len(loc) >= 2 and isinstance(entries, dict):
+            data[section] = {k: v for k, v in entries.items() if k != loc[1]}
+            broken = self._broken_subtrees if section == "subtrees" else self._broken_parameters
+            broken.add(str(loc[1]))
+        elif section == "include" and len(loc) >= 2 and isinstance(entries, list):
+            data[section] = [e for e in entries if isinstance(e, str)]   # _includes skips the others too
+        elif section == "mission":
+            data[section] = "_"             # any valid name: the file is in error whatever it is
+        elif section == "tree" and err_type != "extra_forbidden":    # a mission's tree: missing, or bad
+            data[section] = {}
+            self._no_tree = True
+        else:
+            data.pop(section, None)
+            if section == "subtrees":
+                self._broken_subtrees.add("*")
+            elif section == "parameters":
+                self._broken_parameters.add("*")
+            elif section == "tree":
+                self._no_tree = True
+
     @staticmethod
     def _validate(
         model: type[pydantic.BaseModel],
@@ -342,32 +451,39 @@ class _Loader:
         try:
             return model.model_validate(data, strict=True)
         except pydantic.ValidationError as exc:
-            err = first_error(exc)
-            loc = tuple(
-                p
-                for p in err["loc"]
-                if not (
-                    isinstance(p, str)
-                    and not _is_data_key(data, p)
-                    and p in ("int", "float", "str", "constrained-int")
-                )
+            raise _Loader._validation_error(doc, data, prefix, what, refs, first_error(exc)) from None
+
+    @staticmethod
+    def _validation_error(doc: SourcedYaml, data: Any, prefix: Path_, what: str,
+                          refs: Mapping[Path_, str] | None, err: Any) -> MissionError:
+        """One pydantic error as a located MissionError (``prefix``: where ``data`` sits in ``doc``)."""
+        loc = tuple(
+            p
+            for p in err["loc"]
+            if not (
+                isinstance(p, str)
+                and not _is_data_key(data, p)
+                and p in ("int", "float", "str", "constrained-int")
             )
-            loc = tuple(
-                p for p in loc if not (isinstance(p, str) and p.startswith(("literal[", "function-")))
+        )
+        loc = tuple(
+            p for p in loc if not (isinstance(p, str) and p.startswith(("literal[", "function-")))
+        )
+        on_key = err["type"] == "extra_forbidden"
+        if loc and loc[-1] == "[key]":              # a mapping's key (a name) is what is wrong
+            loc, on_key = loc[:-1], True
+            err = {**err, "loc": loc}
+        path = prefix + loc
+        message = describe_validation_error(err)
+        if refs:
+            ref = next(
+                (refs[path[:n]] for n in range(len(path), len(prefix), -1) if path[:n] in refs), None
             )
-            path = prefix + loc
-            message = describe_validation_error(err)
-            if refs:
-                ref = next(
-                    (refs[path[:n]] for n in range(len(path), len(prefix), -1) if path[:n] in refs), None
+            if ref:
+                message = message.replace(
+                    f"'{'.'.join(map(str, loc))}'", f"'{'.'.join(map(str, loc))}' (from ${ref})", 1
                 )
-                if ref:
-                    message = message.replace(
-                        f"'{'.'.join(map(str, loc))}'", f"'{'.'.join(map(str, loc))}' (from ${ref})", 1
-                    )
-            raise doc.error(
-                MissionError, f"{what}: {message}", path, key=err["type"] == "extra_forbidden"
-            ) from None
+        return doc.error(MissionError, f"{what}: {message}", path, key=on_key)
 
     @staticmethod
     def _check_numbers(
@@ -391,6 +507,8 @@ class _Loader:
             match = _REF.match(value)
             if match:
                 name = match.group(1)
+                if name not in scope.values and (name in scope.broken or "*" in scope.broken):
+                    raise _Skipped()
                 if name not in scope.values:
                     declared = ", ".join(f"${k}" for k in scope.values) or "none"
                     raise doc.error(
@@ -698,6 +816,8 @@ class _Loader:
         }
         model = self._validate(BODY_MODELS["call"], doc, data, path, "call", refs)
         subtree = self.subtrees.get(model.subtree)
+        if subtree is None and (model.subtree in self._broken_subtrees or "*" in self._broken_subtrees):
+            raise _Skipped()
         if subtree is None:
             known = ", ".join(sorted(self.subtrees)) or "none"
             raise doc.error(

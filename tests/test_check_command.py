@@ -67,3 +67,83 @@ def test_schema_scenario_is_a_json_schema_the_bundled_scenarios_satisfy(capsys):
         jsonschema.validate(yaml.safe_load(path.read_text(encoding="utf-8")), schema)
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate({"name": "s", "bogus": 1}, schema)
+
+
+MANY_ERRORS = """\
+mission: bad-name
+descripton: a typo in a top-level key
+parameters:
+  speed: {type: flot, default: 1.0}
+  count: {type: int, default: 2}
+  9lives: {type: int, default: 3}
+include: [42, lib.yaml]
+subtrees:
+  good:
+    tree: {wait: {duration_s: -1}}
+  broken:
+    tree: 3
+  bad_default:
+    parameters: {x: {type: int, default: 1.5}}
+    tree: {succeed: {}}
+tree:
+  sequence:
+    - call: {subtree: broken}
+    - wait: {duration_s: $speed}
+    - call: {subtree: good}
+    - wait: {duration_s: $count, extra: 1}
+"""
+
+
+def test_check_reports_every_top_level_error_of_a_file_each_at_its_place(tmp_path, capsys):
+    path = write(tmp_path / "m.yaml", MANY_ERRORS)
+    lib = write(tmp_path / "lib.yaml", "subtrees:\n  fine: {tree: {succeed: {}}}\n  odd: {tree: {}, x: 1}\n")
+    assert main(["check", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    where = [line.split(": ")[0] for line in lines]
+    assert where == [f"{path}:1:10", f"{path}:2:1", f"{path}:4:17", f"{path}:6:3", f"{path}:7:11",
+                     f"{path}:10:31", f"{path}:12:11", f"{path}:14:42", f"{path}:21:34", f"{lib}:3:19"]
+    text = "\n".join(lines)
+    for expected in ("'mission'", "unknown key 'descripton'", "'parameters.speed.type'",
+                     "'parameters.9lives'",
+                     "'include.0': Input should be a valid string", "'duration_s' must be >= 0",
+                     "'subtrees.broken.tree'", "parameter 'x' default must be of type int",
+                     "unknown parameter 'extra'", "unknown key 'x'"):
+        assert expected in text
+    # What uses a parameter or subtree already in error is not reported again.
+    assert "$speed" not in text and "unknown subtree" not in text
+
+
+def test_a_run_still_stops_at_the_first_error(tmp_path, capsys):
+    path = write(tmp_path / "m.yaml", MANY_ERRORS)
+    write(tmp_path / "lib.yaml", "subtrees: {}\n")
+    assert main(["run", str(path), "--perception", "model", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{path}:")
+
+
+def test_top_level_errors_stop_at_the_error_limit_too(tmp_path, capsys):
+    n = limits.MAX_REPORTED_ERRORS + 10
+    keys = "".join(f"unknown_{i}: 1\n" for i in range(n))
+    path = write(tmp_path / "m.yaml", "mission: m\n" + keys + "tree: {succeed: {}}\n")
+    assert main(["check", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == limits.MAX_REPORTED_ERRORS
+    assert lines[0] == f"{path}:2:1: mission file: unknown key 'unknown_0'"
+
+
+def test_a_library_reports_its_errors_together(tmp_path, capsys):
+    path = write(tmp_path / "lib.yaml", "subtrees:\n  a: {tree: {wait: {duration_s: -1}}}\n"
+                 "  b: {parameters: {p: {type: nope}}, tree: {succeed: {}}}\n  c: {tree: {aproach: {}}}\n"
+                 "extra: 1\n")
+    assert main(["check", str(path)]) == 2
+    where = [line.split(": ")[0] for line in capsys.readouterr().err.splitlines()]
+    assert where == [f"{path}:2:33", f"{path}:3:30", f"{path}:4:14", f"{path}:5:1"]
+
+
+def test_an_unreadable_include_does_not_make_its_subtrees_unknown(tmp_path, capsys):
+    path = write(tmp_path / "m.yaml", "mission: m\ninclude: [missing.yaml]\n"
+                 "tree:\n  sequence:\n    - call: {subtree: from_missing}\n    - wait: {duration_s: -1}\n")
+    assert main(["check", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split(": ")[0] for line in lines] == [f"{path}:2:11", f"{path}:6:26"]
+    assert "no such file" in lines[0]

@@ -1,6 +1,7 @@
 """Fuzzing the mission loader and the scenario loader (hypothesis, a bounded example count): whatever the
 text, loading either succeeds or raises the project's located error (MissionError, ScenarioError with a
-file); any other exception, a RecursionError included, fails the test."""
+file; with every error collected, as ``iauv check`` does, each of them located); any other exception, a
+RecursionError included, fails the test."""
 
 from __future__ import annotations
 
@@ -10,9 +11,10 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from iauv import limits
 from iauv.errors import MissionError, ScenarioError
 from iauv.executive import registry
-from iauv.executive.loader import parse_mission
+from iauv.executive.loader import MissionErrors, parse_mission
 from iauv.executive.model import CONSTRUCTS
 from iauv.vehicles.stub.scenario import parse_scenario
 
@@ -67,10 +69,16 @@ def dump(document) -> str | None:
 
 
 def load_mission_or_located_error(text: str) -> None:
-    try:
-        parse_mission(text, "fuzz.yaml")
-    except MissionError as exc:
-        assert exc.file == "fuzz.yaml" and "\n" not in str(exc)
+    """As a run loads it (the first error), and as ``iauv check`` does (every error, up to the limit)."""
+    for all_errors in (False, True):
+        try:
+            parse_mission(text, "fuzz.yaml", all_errors=all_errors)
+        except MissionErrors as exc:
+            assert all_errors and 1 <= len(exc.errors) <= limits.MAX_REPORTED_ERRORS
+            for error in exc.errors:
+                assert error.file == "fuzz.yaml" and error.line is not None and "\n" not in str(error)
+        except MissionError as exc:
+            assert exc.file == "fuzz.yaml" and "\n" not in str(exc)
 
 
 def load_scenario_or_located_error(text: str) -> None:
@@ -91,6 +99,21 @@ def test_mutated_bundled_missions_load_or_give_a_located_error(data):
        subtrees=st.dictionaries(st.text(max_size=6), values, max_size=3))
 def test_generated_mission_documents_load_or_give_a_located_error(tree, parameters, subtrees):
     text = dump({"mission": "fuzz", "parameters": parameters, "subtrees": subtrees, "tree": tree})
+    if text is not None:
+        load_mission_or_located_error(text)
+
+
+@FUZZ
+@given(top=st.dictionaries(st.sampled_from(["mission", "description", "parameters", "subtrees", "tree",
+                                            "include", "extra"]), values, max_size=6))
+def test_generated_top_levels_load_or_give_located_errors(top):
+    """Every top-level section of any shape (``include`` only as a list of non-strings, which is refused
+    before any path is looked at)."""
+    if isinstance(top.get("include"), list):
+        top["include"] = [v for v in top["include"] if not isinstance(v, str)]
+    else:
+        top.pop("include", None)
+    text = dump(top)
     if text is not None:
         load_mission_or_located_error(text)
 
