@@ -39,6 +39,7 @@ class EkfConfig(Strict):
     gate_probability: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.999
     relock_after_rejections: Annotated[int, Field(ge=0)] = 3
     remap_after_rejections: Annotated[int, Field(ge=1)] = 15
+    remap_after_transient_rejections: Annotated[int, Field(ge=1)] = 3
     pd_check_interval: Annotated[int, Field(ge=1)] = 50
     min_eigenvalue: Positive = 1e-12
 

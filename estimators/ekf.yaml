@@ -62,6 +62,21 @@ relock_after_rejections: 3
 # (the homing's close-up detections, the worst case of the gate, are rejected a few in a row at most).
 remap_after_rejections: 15
 
+# Navigation transients. A depth or GPS reading forced through the gate (after relock_after_rejections)
+# is the filter's own evidence that its position estimate was wrong by more than its covariance allowed:
+# a depth sensor that read a spike and came back, a GPS fix after a long dive. The mapped panel was placed
+# by that same estimate plus what the camera saw, so it is moved with the vehicle by the same correction
+# (the camera's geometry, the panel relative to the vehicle, is kept; estimators/ekf_slam.py,
+# "Navigation transients"). Without this a 5 s depth spike of 1 m at the start of the dock mission left
+# the panel mapped 1 m off; the approach then steered the vehicle 1 m below the panel, out of the camera's
+# view, and all three attempts ended PANEL_LOST (8 of 40 seeds, 300-339; docs/scenarios.md). After such a
+# transient the map is in doubt until a detection agrees with it, and this many rejected detections in a
+# row map the panel again (instead of remap_after_rejections), so that a map the shift did not put right
+# is replaced while the panel is still in view. Source: this project's choice, the same count as
+# relock_after_rejections (3 detections: 0.6 s at the front camera's 5 Hz), since the forced update
+# already says something changed.
+remap_after_transient_rejections: 3
+
 # Covariance hygiene: the fast path keeps P exactly symmetric; every this many steps P is symmetrised (for
 # the reference path) and checked by Cholesky, and if the check fails its eigenvalues are floored at
 # min_eigenvalue. Source: this project's choice (a 12-state filter in double precision almost never needs

@@ -58,6 +58,13 @@ What this filter adds to the paper, all of it standard EKF practice:
   with the panel) cannot lock the filter out; landmark detections never are: a wrong detection must not
   corrupt the map, and a panel that really moved shows as ``landmark_rejections_in_a_row`` growing, for
   the filter maps it again itself after ``remap_after_rejections`` of them.
+- **Navigation transients.** A depth or GPS update forced through the gate means the vehicle's position
+  estimate was wrong by more than its covariance allowed (a depth sensor that read a spike and came back,
+  a GPS fix after a long dive). The panel was mapped from that estimate, so it is moved with the vehicle
+  by the same correction (``map_shifts``): the camera's geometry, the panel relative to the vehicle, is
+  kept. The correlations the EKF would have carried it with had faded while the sensor that jumped was
+  trusted. From then until a detection agrees with the map (``map_in_doubt``),
+  ``remap_after_transient_rejections`` rejected detections in a row are enough to map the panel again.
 - **Angles** are wrapped in residuals and in the state.
 
 Two implementations of the same equations are selectable, by ``implementation`` in ``ekf.yaml``
@@ -286,6 +293,8 @@ class EkfSlam(ExtendedKalmanFilter):
         self.dropped_stale = 0
         self.rejected_outliers = 0
         self.remaps = 0                      # times the panel was mapped again (remap_after_rejections)
+        self._map_in_doubt = False           # a position update forced through the gate since the map agreed
+        self.map_shifts = 0                  # forced position updates that moved the mapped panel along
         self.forced_updates = 0
         self._rejections_in_a_row = {1: 0, 2: 0, 3: 0, 6: 0}
         self.covariance_repairs = 0
@@ -376,7 +385,7 @@ class EkfSlam(ExtendedKalmanFilter):
             return False
         self.predict_to(reading.t_s, self._last_rpy)
         R = np.array([[float(reading.std_m) ** 2]])
-        return self._update(z, H_DEPTH, R, cols=slice(2, 3))
+        return self._position_update(z, H_DEPTH, R, slice(2, 3))
 
     def update_gps(self, reading: GpsReading) -> bool:
         """GPS north-east [x y]: H = [I2 0 ...] (only at the surface). Predicted with the last attitude."""
@@ -385,7 +394,26 @@ class EkfSlam(ExtendedKalmanFilter):
             return False
         self.predict_to(reading.t_s, self._last_rpy)
         R = np.eye(2) * float(reading.std_m) ** 2
-        return self._update(z, H_GPS, R, cols=slice(0, 2))
+        return self._position_update(z, H_GPS, R, slice(0, 2))
+
+    def _position_update(self, z: Array, H: Array, R: Array, cols: slice) -> bool:
+        """A depth or GPS update. When it is forced through the gate (``relock_after_rejections``) with the
+        panel mapped, it is a navigation transient: the vehicle's position estimate was wrong by the
+        correction, and so was the mapped panel, which was placed by that estimate plus what the camera
+        saw. The panel is moved with the vehicle (its position relative to the vehicle, the camera's
+        geometry, is kept; the covariance is the update's) and the map is in doubt until a detection
+        agrees with it (``remap_after_transient_rejections``)."""
+        m = z.shape[0]
+        if not self._mapped or self._rejections_in_a_row[m] < self.config.relock_after_rejections:
+            return self._update(z, H, R, cols=cols)     # cannot be forced: the usual gated update
+        forced_before = self.forced_updates
+        p_before, l_before = self.x[POS, 0].copy(), self.x[LPOS, 0].copy()
+        applied = self._update(z, H, R, cols=cols)
+        if self.forced_updates != forced_before:
+            self.x[LPOS, 0] = l_before + (self.x[POS, 0] - p_before)
+            self._map_in_doubt = True
+            self.map_shifts += 1
+        return applied
 
     @property
     def mapped(self) -> bool:
@@ -474,14 +502,28 @@ class EkfSlam(ExtendedKalmanFilter):
                 self.P, self.x, roll, pitch, yaw, z, self.R_landmark if R is None else R, self._sigma_a2,
                 self._ahrs_noise, self._threshold(6))
             applied = self._applied(status, d2, y, S)
-        if not applied and self._rejections_in_a_row[6] >= self.config.remap_after_rejections \
-                and np.isfinite(z).all():
+        if applied:
+            self._map_in_doubt = False
+        elif self._rejections_in_a_row[6] >= self._remap_after() and np.isfinite(z).all():
             # The map and the detections keep disagreeing: map the panel again from this detection.
             self.forget_landmark()
             self._initialise_landmark(z, self.R_landmark if R is None else R, rpy_rad)
             self.remaps += 1
             return True
         return applied
+
+    def _remap_after(self) -> int:
+        """Panel detections rejected in a row that make the panel be mapped again: fewer while the map is in
+        doubt (a depth or GPS update was forced through the gate since a detection last agreed with it)."""
+        if self._map_in_doubt:
+            return self.config.remap_after_transient_rejections
+        return self.config.remap_after_rejections
+
+    @property
+    def map_in_doubt(self) -> bool:
+        """Whether the vehicle's position was forced through the gate since a detection last agreed with the
+        map (see ``remap_after_transient_rejections`` in ``ekf.yaml``)."""
+        return self._map_in_doubt
 
     def _initialise_landmark(self, z: Array, R: Array, rpy_rad: ArrayLike) -> None:
         """Map the panel: l_p = p + Rot z_p, l_a = z_a, with the covariance of that function."""
@@ -511,6 +553,7 @@ class EkfSlam(ExtendedKalmanFilter):
         P[0:6, LPOS] = P[0:6, POS]
         P[6:12, 6:12] = P_ll
         self._mapped = True
+        self._map_in_doubt = False
 
     def _update(self, z: Array, H: Array, R: Array, *, cols: slice | None = None,
                 y: Array | None = None) -> bool:
@@ -592,6 +635,7 @@ class EkfSlam(ExtendedKalmanFilter):
         self.P[6:12, 6:12] = np.eye(6)
         self.x[6:12] = 0.0
         self._rejections_in_a_row[6] = 0
+        self._map_in_doubt = False
 
     def _applied(self, status: int, d2: float, y: Array, S: Array) -> bool:
         """Book-keeping after a compiled update (:mod:`estimators.ekf_kernels`): the gate's counters, the

@@ -203,6 +203,65 @@ def test_landmark_detections_are_never_forced_through_the_gate_but_a_persistent_
     np.testing.assert_allclose(ekf.x[6, 0] - lx_before[0, 0], 1.0, atol=0.05)
 
 
+def _force_a_depth_jump(ekf: EkfSlam, depth_m: float) -> None:
+    """Depth readings that jump by a metre: rejected, then forced through the gate (relock)."""
+    for k in range(ekf.config.relock_after_rejections + 1):
+        applied = ekf.update_depth(DepthReading(ekf.t_s + 0.2, depth_m, 0.01))
+        assert applied is (k == ekf.config.relock_after_rejections)
+
+
+def _disagreeing_detection() -> np.ndarray:
+    z = landmark_observation(inv_T(pose_to_T([2.0, 0.0, 3.0], RPY)) @ PANEL_T, RPY)
+    z[0] += 1.0
+    return z
+
+
+@pytest.mark.parametrize("structured", [True, False])
+def test_after_a_navigation_transient_a_few_disagreeing_detections_remap_the_panel(structured):
+    ekf = _mapped_filter(structured)
+    assert not ekf.map_in_doubt
+    relative_before = ekf.x[6:9, 0] - ekf.x[0:3, 0]
+    _force_a_depth_jump(ekf, 4.0)
+    assert ekf.forced_updates == 1 and ekf.map_in_doubt and ekf.map_shifts == 1
+    # The mapped panel moved with the vehicle: where it is relative to the vehicle is what it was (but
+    # for the few predictions on the way).
+    assert ekf.x[2, 0] > 3.3
+    np.testing.assert_allclose(ekf.x[6:9, 0] - ekf.x[0:3, 0], relative_before, atol=0.01)   # 1 m jump
+    n = ekf.config.remap_after_transient_rejections
+    assert n < ekf.config.remap_after_rejections
+    z_wrong = _disagreeing_detection()
+    for _ in range(n - 1):
+        assert ekf.update_landmark(ekf.t_s + 0.2, z_wrong, None, RPY) is False
+    assert ekf.remaps == 0
+    assert ekf.update_landmark(ekf.t_s + 0.2, z_wrong, None, RPY) is True
+    assert ekf.remaps == 1 and not ekf.map_in_doubt
+    # Mapped again from that detection: the panel is where it says, relative to the vehicle's estimate.
+    z_p = np.asarray(z_wrong, dtype=float).reshape(6)[0:3]
+    np.testing.assert_allclose(ekf.x[6:9, 0] - ekf.x[0:3, 0], rpy_to_R(RPY) @ z_p, atol=1e-9)
+
+
+def test_a_detection_that_agrees_with_the_map_ends_the_doubt():
+    ekf = _mapped_filter()
+    _force_a_depth_jump(ekf, 4.0)
+    assert ekf.map_in_doubt
+    t = ekf.t_s + 0.2
+    ekf.predict_to(t, RPY)
+    assert ekf.update_landmark(t, ekf.landmark_prediction(RPY), None, RPY) is True
+    assert not ekf.map_in_doubt
+    z_wrong = _disagreeing_detection()
+    for _ in range(ekf.config.remap_after_transient_rejections):
+        assert ekf.update_landmark(ekf.t_s + 0.2, z_wrong, None, RPY) is False
+    assert ekf.remaps == 0
+
+
+def test_a_forced_velocity_update_leaves_the_map_trusted():
+    """A DVL relock (the vehicle hitting the panel) is no jump of the position estimate."""
+    ekf = _mapped_filter()
+    for _ in range(ekf.config.relock_after_rejections + 1):
+        ekf.update_dvl(DvlReading(ekf.t_s + 0.2, np.array([-0.5, 0.0, 0.0]), 0.003), RPY)
+    assert ekf.forced_updates == 1 and not ekf.map_in_doubt and ekf.map_shifts == 0
+
+
 def test_forgetting_the_landmark_lets_the_next_detection_map_it_afresh():
     ekf = _mapped_filter()
     moved = PANEL_T @ pose_to_T([0.0, 0.5, 0.0], [0.0, 0.0, 0.0])

@@ -1,6 +1,16 @@
-"""Recoverable transients end in SUCCESS on the bundled docking mission: a panel that moves during homing
-is mapped again by the filter once its detections keep disagreeing with the map (ekf.yaml
-remap_after_rejections), and a 10 s AHRS dropout before mapping is ridden out."""
+"""Recoverable transients end in SUCCESS on the bundled missions (issue: the red-team fault table).
+
+- A 5 s depth spike at the start: the panel is mapped from the spiked depth; when the reading comes back
+  the filter forces it through its gate and moves the mapped panel with the vehicle, and a few detections
+  disagreeing with the map right after such a transient map the panel again (estimators/ekf.yaml,
+  remap_after_transient_rejections). Seeds 305 and 308 failed all three attempts before.
+- A 10 s AHRS dropout before mapping is ridden out.
+- A panel that moves during homing is mapped again by the filter once its detections keep disagreeing
+  with the map (remap_after_rejections).
+
+Each runs through ``iauv run`` with a scenario file of ``tests/data/scenarios``, on seeds the suite uses
+nowhere else. Without any transient, the transient handling never acts (a normal run is unchanged).
+"""
 
 from __future__ import annotations
 
@@ -9,23 +19,49 @@ from pathlib import Path
 
 import pytest
 
+from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "tests" / "data" / "scenarios"
 
-TRANSIENTS = {
-    "panel_moved": "  - {kind: panel_moved, when: {node_started: Homing, after_s: 1.0},\n"
-                   "     params: {delta_position_m: [0.0, 0.3, 0.0], delta_yaw_rad: 0.1}}\n",
-    "ahrs_dropout": "  - {kind: sensor_dropout, at_s: 0.0, duration_s: 10.0, params: {sensor: ahrs}}\n",
-}
+CASES = [
+    ("dock", "depth_spike_at_start", 305),
+    ("dock", "depth_spike_at_start", 308),
+    ("triton", "depth_spike_at_start", 305),
+    ("dock", "ahrs_dropout_before_mapping", 305),
+    ("dock", "panel_moved_during_homing", 305),
+    ("triton", "panel_moved_during_homing", 308),
+]
 
 
-@pytest.mark.parametrize("name", sorted(TRANSIENTS))
-def test_a_recoverable_transient_ends_in_success(name, tmp_path, capsys):
-    scenario = tmp_path / "s.yaml"
-    scenario.write_text(f"name: {name}\nfaults:\n{TRANSIENTS[name]}", encoding="utf-8")
-    code = main(["run", str(ROOT / "missions" / "dock.yaml"), "--scenario", str(scenario), "--perception",
-                 "model", "--quiet", "--json", "-"])
+@pytest.mark.parametrize(("mission", "scenario", "seed"), CASES)
+def test_a_recoverable_transient_ends_in_success(mission, scenario, seed, capsys):
+    code = main(["run", str(ROOT / "missions" / f"{mission}.yaml"), "--scenario",
+                 str(SCENARIOS / f"{scenario}.yaml"), "--seed", str(seed), "--perception", "model", "--quiet",
+                 "--json", "-"])
     summary = json.loads(capsys.readouterr().out)
     assert summary["status"] == "SUCCESS", summary["failures"]
     assert code == 0
+    assert summary["dockings"] and summary["dockings"][-1]["status"] == "SUCCESS"
+
+
+def test_the_depth_spike_is_put_right_by_the_filter_not_by_luck():
+    """The filter saw the transient (forced depth updates moved the mapped panel) and ends with the panel
+    mapped where it is: within 5 cm of the truth in depth."""
+    run = assemble(RunSpec(mission=ROOT / "missions" / "dock.yaml",
+                           scenario=SCENARIOS / "depth_spike_at_start.yaml", seed=305, perception="model"))
+    result = run.run()
+    assert result.status == "SUCCESS"
+    ekf = run.vehicle.stack.navigation.ekf
+    assert ekf.map_shifts >= 1 and ekf.forced_updates >= 1
+    panel_z_m = run.vehicle.truth()["panel"]["position_m"][2]
+    assert abs(ekf.x[8, 0] - panel_z_m) < 0.05
+
+
+@pytest.mark.parametrize("mission", ["dock", "triton"])
+def test_without_a_transient_the_map_is_never_moved_or_remade(mission):
+    run = assemble(RunSpec(mission=ROOT / "missions" / f"{mission}.yaml", seed=306, perception="model"))
+    assert run.run().status == "SUCCESS"
+    ekf = run.vehicle.stack.navigation.ekf
+    assert ekf.map_shifts == 0 and ekf.remaps == 0 and not ekf.map_in_doubt
