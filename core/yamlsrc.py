@@ -255,12 +255,13 @@ def read_text(path: str | Path, *, error: type[InputError] = InputError,
         raise error("is a directory, not a file", file=path) from None
     except (OSError, ValueError) as exc:   # ValueError: a NUL in the name
         raise error(f"cannot open file: {getattr(exc, 'strerror', None) or exc}", file=path) from None
-    with os.fdopen(fd, "rb") as stream:
-        info = os.fstat(stream.fileno())
+    info = os.fstat(fd)     # before fdopen, which refuses a directory with an OSError of its own
+    if not stat.S_ISREG(info.st_mode):
+        os.close(fd)
         if stat.S_ISDIR(info.st_mode):
             raise error("is a directory, not a file", file=path)
-        if not stat.S_ISREG(info.st_mode):
-            raise error("is not a regular file (a FIFO, socket or device)", file=path)
+        raise error("is not a regular file (a FIFO, socket or device)", file=path)
+    with os.fdopen(fd, "rb") as stream:
         if info.st_size > max_bytes:
             raise error(f"the file is {info.st_size} bytes; files are limited to {max_bytes} bytes",
                         file=path, line=1, column=1)

@@ -95,11 +95,12 @@ class _Skipped(MissionError):
 
 
 def load_mission(path: str | Path, overrides: Mapping[str, Any] | None = None, *,
-                 all_errors: bool = False) -> Mission:
+                 all_errors: bool = False, doc: SourcedYaml | None = None) -> Mission:
     """Read, check and resolve the mission file at ``path``; ``overrides`` replace parameter defaults.
-    With ``all_errors``, problems in separate branches of the tree are all collected (up to a limit) and
-    raised together as :class:`MissionErrors`."""
-    doc = load_yaml(path, error=MissionError)
+    With ``all_errors``, every problem of the file is collected (up to a limit) and raised together as
+    :class:`MissionErrors`. ``doc``: the file already parsed (a large file is parsed once)."""
+    if doc is None:
+        doc = load_yaml(path, error=MissionError)
     loader = _Loader(Path(path), overrides)
     loader.collect = all_errors
     return loader.finish(loader.load(doc))
@@ -116,10 +117,12 @@ def parse_mission(
     return loader.finish(loader.load(doc))
 
 
-def load_library(path: str | Path) -> list[str]:
+def load_library(path: str | Path, *, doc: SourcedYaml | None = None) -> list[str]:
     """Check a library file (``subtrees:`` only): its structure, its includes, and every subtree whose
-    parameters all have defaults, expanded with them. Returns the names of the subtrees it defines."""
-    doc = load_yaml(path, error=MissionError)
+    parameters all have defaults, expanded with them. Returns the names of the subtrees it defines.
+    ``doc``: the file already parsed."""
+    if doc is None:
+        doc = load_yaml(path, error=MissionError)
     loader = _Loader(Path(path), None)
     loader.collect = True
     library = loader._validate_file(LibraryFile, doc, "library file")
@@ -137,13 +140,15 @@ def load_library(path: str | Path) -> list[str]:
     return list(library.subtrees)
 
 
-def check_file(path: str | Path) -> str:
-    """Check a mission file, or a library file (one without ``mission:``); return a one-line description."""
-    doc = load_yaml(path, error=MissionError)
+def check_file(path: str | Path, *, doc: SourcedYaml | None = None) -> str:
+    """Check a mission file, or a library file (one without ``mission:``); return a one-line description.
+    The file is parsed once (``doc``: already parsed): parsing is most of the time a large file takes."""
+    if doc is None:
+        doc = load_yaml(path, error=MissionError)
     if "mission" not in doc.data and "tree" not in doc.data and "subtrees" in doc.data:
-        names = load_library(path)
+        names = load_library(path, doc=doc)
         return f"ok (library, subtrees: {', '.join(names) or 'none'})"
-    mission = load_mission(path, all_errors=True)
+    mission = load_mission(path, all_errors=True, doc=doc)
     return f"ok (mission '{mission.name}', {sum(1 for _ in mission.tree.walk())} nodes)"
 
 

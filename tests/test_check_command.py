@@ -147,3 +147,10 @@ def test_an_unreadable_include_does_not_make_its_subtrees_unknown(tmp_path, caps
     lines = capsys.readouterr().err.splitlines()
     assert [line.split(": ")[0] for line in lines] == [f"{path}:2:11", f"{path}:6:26"]
     assert "no such file" in lines[0]
+
+
+@pytest.mark.parametrize("command", [["check"], ["run", "--quiet"], ["show"]])
+def test_a_directory_given_as_a_file_is_one_line(command, tmp_path, capsys):
+    assert main([*command, str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"{tmp_path}: is a directory, not a file"

@@ -17,6 +17,7 @@ with the scenario's own seed (or 0): a start distribution partly outside the tan
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from iauv.errors import InputError, MissionError, ScenarioError
 from iauv.executive.loader import MissionErrors, check_file
@@ -27,7 +28,10 @@ from iauv.yamlsrc import load_yaml
 
 def kind_of(path: str | Path) -> str:
     """'mission', 'library' or 'scenario', from the file's top-level keys."""
-    data = load_yaml(path, error=InputError).data
+    return _kind(load_yaml(path, error=InputError).data)
+
+
+def _kind(data: Any) -> str:
     if "mission" in data or "tree" in data:
         return "mission"
     if "subtrees" in data or "include" in data:
@@ -45,9 +49,12 @@ def check_scenario(path: str | Path) -> str:
 
 def check_path(path: str | Path, *, scenario: bool = False) -> str:
     """Check one file; return its one-line description, or raise the InputError(s) found."""
-    if scenario or kind_of(path) == "scenario":
+    if scenario:
         return check_scenario(path)
-    return check_file(path)
+    doc = load_yaml(path, error=InputError)     # parsed once for a mission or library
+    if _kind(doc.data) == "scenario":
+        return check_scenario(path)
+    return check_file(path, doc=doc)
 
 
 def errors_of(exc: InputError) -> list[InputError]:
