@@ -11,6 +11,7 @@ from iauv.errors import ScenarioError
 from iauv.executive.loader import parse_mission
 from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.faults import ALIASES, FaultInjector, make_fault
+from iauv.tools.replay import timeline
 from iauv.vehicles.stub.scenario import FAULT_KINDS, load_scenario
 
 WAITS = """\
@@ -199,3 +200,16 @@ def test_iauv_run_fires_the_scenarios_node_triggered_faults_without_a_log(tmp_pa
     assert data["failures"][0]["reason"] == "PANEL_LOST" and data["failures"][0]["node"] == "guard"
     assert {"kind": "camera_blackout", "params": {"camera": "front"},
             "when": {"node_started": "Homing", "after_s": 1.0}} in data["world"]["active_faults"]
+
+
+def test_the_timeline_ends_a_node_triggered_valve_stuck_after_its_duration(tmp_path):
+    """The valve holds a node-triggered valve_stuck itself (not the world): the truth lists it as active
+    for its duration all the same, so the timeline ends it when it ends, not at the next truth sample."""
+    run = recorded(waits_mission(tmp_path))
+    run.inject("valve_stuck", when_node_started="second", duration_s=1.0)
+    run.run()
+    lines = timeline(run.trace)
+    (injected,) = [line for line in lines if "fault injected: valve_stuck" in line]
+    (ended,) = [line for line in lines if "fault ended: valve_stuck" in line]
+    t_injected, t_ended = (float(line.split(" s ")[0]) for line in (injected, ended))
+    assert t_ended - t_injected >= 1.0 - 1e-6

@@ -218,5 +218,8 @@ class StubDevices:
         """The true world: vehicle, panel, contact, thrusters, faults, valve, hot stab and arm."""
         truth = self.world.truth()
         truth.update(self.intervention.truth())
+        held = self.intervention.active_faults()   # a node-triggered valve_stuck is held by the valve
+        if held:
+            truth["active_faults"] = [*truth["active_faults"], *(f.describe() for f in held)]
         return truth
 

@@ -431,6 +431,11 @@ class Intervention:
     def clear(self, fault: Any) -> None:
         self._stuck_faults = [(f, e) for f, e in self._stuck_faults if f is not fault]
 
+    def active_faults(self) -> list[Any]:
+        """The faults injected here that are active now (the world lists its own)."""
+        now_s = self.world.t_s + 1e-9
+        return [f for f, ends_s in self._stuck_faults if ends_s > now_s]
+
     def truth(self) -> dict[str, Any]:
         """The true state of the valve, the hot stab and the arm (the arm's estimates are the stack's, so
         they are not here)."""
