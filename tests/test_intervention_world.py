@@ -121,7 +121,8 @@ def test_stuck_valve_stalls_the_jaw_until_the_fault_is_cleared():
     fault = Fault.make("valve_stuck")
     vehicle.inject(fault)
     assert vehicle.truth()["valve"]["stuck"]
-    assert not any(f["kind"] == "valve_stuck" for f in vehicle.truth()["active_faults"])  # not the world's
+    assert not any(f.kind == "valve_stuck" for f in vehicle.world.active_faults)   # the valve holds it ...
+    assert any(f["kind"] == "valve_stuck" for f in vehicle.truth()["active_faults"])  # ... the truth lists it
     assert rotate_jaw(vehicle, 0.3, 1.0) == pytest.approx(0.0, abs=1e-9)
     assert vehicle.truth()["valve"]["angle_rad"] == 0.0
     vehicle.clear(fault)
