@@ -14,8 +14,11 @@ What behaviours call, and what goes over the wire (topic names: :mod:`iauv.ros.t
 - ``motion.cancel(requester)``: the requester's requests withdrawn at once with fully disabled requests.
 - ``perception``: detections from ``iauv/perception/detections``; ``enable()`` publishes the set of needed
   detectors (latched) on ``iauv/perception/enabled``.
-- ``arm``: state from ``iauv/arm/state``; joint-velocity requests, the jaw and the initialisation on
-  ``iauv/arm/*``.
+- ``arm``: state from ``iauv/arm/state``; joint-velocity, tool-point and joint-target requests on
+  ``iauv/arm/req`` (one topic, so they are applied in order), their progress from ``iauv/arm/goal_status``;
+  the jaw and the initialisation on ``iauv/arm/*``; ``config()`` from the ROS parameter
+  ``iauv/arm/config``; ``camera_calibration()`` from the latched ``iauv/arm/camera_calibration``, and
+  ``calibrate_camera()`` asks on ``iauv/arm/calibrate_camera`` and waits for the answer there.
 - ``docked()`` and ``events()``: ``iauv/docked`` and ``iauv/events``.
 - ``clock``: ROS time (:class:`iauv.ros.clock.RosClock`); the runner's ``simulation`` is a
   :class:`RosTime`, whose ``advance()`` renews the requests and waits for the next tick.
@@ -27,6 +30,7 @@ vehicle is near the surface or :data:`SURFACE_TIMEOUT_S` has passed).
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections import deque
@@ -39,7 +43,9 @@ from iauv.geometry import Array
 from iauv.ros import convert, topics
 from iauv.ros.clock import RosClock
 from iauv.ros.messages import load_messages, require_ros
+from iauv.vehicles.arm_kinematics import ArmConfig
 from iauv.vehicles.hal import (
+    ArmGoalStatus,
     ArmState,
     Detection,
     DetectionKind,
@@ -56,6 +62,8 @@ SURFACE_TWIST_MPS = -0.3   # the ascent the vehicle stack requests on surface() 
 SURFACE_TIMEOUT_S = 60.0   # as long as the stub's ascent request lasts
 SURFACE_DEPTH_M = 0.5      # this project's choice: near enough the surface to stop renewing the ascent
 CONNECT_TIMEOUT_S = 15.0   # wall time to wait for the first navigation and arm state
+CALIBRATION_TIMEOUT_S = 10.0   # wall time to wait for the vehicle's answer to a calibration request
+ARM_ZERO_TIMEOUT_S = 10.0      # wall time to wait for the vehicle to apply the arm's initialisation
 
 
 class _Navigation:
@@ -108,8 +116,14 @@ class _Motion:
 
 
 class _Arm:
+    """The arm over ``iauv/arm/*``. Every request goes out on one topic (``iauv/arm/req``), so the vehicle
+    applies them in the order they were sent; ``goal_status`` answers from the vehicle's latest status only
+    when it is about the target this executive sent last (else None: not yet known, as before the first
+    control update)."""
+
     def __init__(self, v: Cola2Vehicle) -> None:
         self._v = v
+        self._last: tuple[str, str, Array, float | None] | None = None  # requester, kind, target, jaw
 
     def state(self) -> ArmState:
         with self._v._lock:
@@ -117,19 +131,57 @@ class _Arm:
         assert state is not None      # waited for in the constructor
         return state
 
-    def request_joint_velocities(self, qdot_radps: Array, requester: str) -> None:
+    def _send(self, requester: str, kind: str, values: Array, jaw_angle_rad: float | None = None) -> None:
         v = self._v
-        msg = v.msgs.iauv.JointVelocityReq()
-        msg.header.stamp = convert.stamp(v.ros, v.clock.now_s())
-        msg.requester = requester
-        msg.velocities = [float(x) for x in np.asarray(qdot_radps, dtype=float)]
-        v._pub_arm.publish(msg)
+        values = np.asarray(values, dtype=float).ravel().copy()
+        v._pub_arm.publish(convert.arm_request_to_msg(v.ros, v.msgs, v.clock.now_s(), requester, kind,
+                                                      values, jaw_angle_rad))
+        self._last = (requester, kind, values, jaw_angle_rad)
+
+    def request_joint_velocities(self, qdot_radps: Array, requester: str) -> None:
+        self._send(requester, "velocities", qdot_radps)
+
+    def request_tool(self, target_base_m: Array, requester: str, jaw_angle_rad: float | None = None) -> None:
+        self._send(requester, "tool", np.asarray(target_base_m, dtype=float).reshape(3),
+                   None if jaw_angle_rad is None else float(jaw_angle_rad))
+
+    def request_joints(self, q_rad: Array, requester: str) -> None:
+        self._send(requester, "joints", q_rad)
+
+    def goal_status(self, requester: str) -> ArmGoalStatus | None:
+        last = self._last
+        if last is None or last[0] != requester or last[1] == "velocities":
+            return None
+        with self._v._lock:
+            msg = self._v._goal_status
+        if msg is None:
+            return None
+        status, target, jaw = convert.msg_to_goal_status(msg)
+        if (status.requester, status.kind) != last[:2] or jaw != last[3] or not np.array_equal(target,
+                                                                                               last[2]):
+            return None
+        return status
 
     def set_jaw(self, closed: bool) -> None:
         self._v._pub_jaw.publish(self._v.ros.std_msgs.Bool(data=bool(closed)))
 
     def set_zero(self) -> None:
-        self._v._pub_zero.publish(self._v.ros.std_msgs.Empty())
+        """Ask for the initialisation and wait until the vehicle's arm state shows it applied (so the next
+        ``state()`` is of the initialised arm); RuntimeError when that does not come within
+        :data:`ARM_ZERO_TIMEOUT_S` of wall time."""
+        self._v._set_zero()
+
+    def config(self) -> ArmConfig:
+        return self._v._arm_config
+
+    def camera_calibration(self) -> Array:
+        with self._v._lock:
+            return self._v._T_base_camera
+
+    def calibrate_camera(self, since_s: float) -> Array:
+        """Ask the vehicle for eq. (12) and wait for its answer (RuntimeError when it refuses, or when none
+        comes within :data:`CALIBRATION_TIMEOUT_S` of wall time)."""
+        return self._v._calibrate(since_s)
 
 
 class Cola2Vehicle:
@@ -150,6 +202,11 @@ class Cola2Vehicle:
         self._estimate_cache: tuple[Any, Any, Any, NavigationEstimate] | None = None
         self._detections: dict[DetectionKind, Detection] = {}
         self._arm_state: ArmState | None = None
+        self._arm_zero_id = 0
+        self._goal_status: Any = None
+        self._T_base_camera: Array | None = None
+        self._calibration_answers: dict[int, Any] = {}
+        self._calibration_cond = threading.Condition(self._lock)
         self._docked = False
         self._events: deque[Event] = deque()
         self._enabled: set[DetectionKind] = {DetectionKind.PANEL}
@@ -168,15 +225,21 @@ class Cola2Vehicle:
         }
         self._pub_enabled = rospy.Publisher(name(topics.DETECTORS_ENABLED), i.DetectorsEnabled, queue_size=1,
                                             latch=True)
-        self._pub_arm = rospy.Publisher(name(topics.ARM_VELOCITY_REQ), i.JointVelocityReq, queue_size=10)
+        self._pub_arm = rospy.Publisher(name(topics.ARM_REQ), i.ArmReq, queue_size=10)
+        self._pub_calibrate = rospy.Publisher(name(topics.ARM_CALIBRATE), i.CameraCalibrationReq,
+                                              queue_size=10)
         self._pub_jaw = rospy.Publisher(name(topics.ARM_JAW), std.Bool, queue_size=10)
-        self._pub_zero = rospy.Publisher(name(topics.ARM_SET_ZERO), std.Empty, queue_size=10)
+        self._pub_zero = rospy.Publisher(name(topics.ARM_SET_ZERO), std.UInt32, queue_size=10)
         self._subs = [
             rospy.Subscriber(name(topics.NAV_STS), c.NavSts, self._on_nav, queue_size=10),
             rospy.Subscriber(name(topics.NAV_COVARIANCE), i.NavCovariance, self._on_nav_cov, queue_size=10),
             rospy.Subscriber(name(topics.LANDMARK), i.LandmarkEstimate, self._on_landmark, queue_size=10),
             rospy.Subscriber(name(topics.DETECTIONS), i.Detection, self._on_detection, queue_size=50),
             rospy.Subscriber(name(topics.ARM_STATE), i.ArmState, self._on_arm, queue_size=10),
+            rospy.Subscriber(name(topics.ARM_GOAL_STATUS), i.ArmGoalStatus, self._on_goal_status,
+                             queue_size=10),
+            rospy.Subscriber(name(topics.ARM_CAMERA_CALIBRATION), i.CameraCalibration, self._on_calibration,
+                             queue_size=10),
             rospy.Subscriber(name(topics.DOCKED), std.Bool, self._on_docked, queue_size=10),
             rospy.Subscriber(name(topics.EVENTS), i.VehicleEvent, self._on_event, queue_size=50),
         ]
@@ -185,6 +248,7 @@ class Cola2Vehicle:
         self.motion = _Motion(self)
         self.arm = _Arm(self)
         self._wait_connected(connect_timeout_s, master_uri)
+        self._arm_config = self._read_arm_config(topics.resolve(topics.ARM_CONFIG_PARAM, namespace))
         # Read use_sim_time once the vehicle is there: a simulator sets it before it publishes.
         self.clock = RosClock(ros)
         self._publish_enabled()     # announces the executive: the served stub starts its clock on it
@@ -211,6 +275,64 @@ class Cola2Vehicle:
         state = convert.msg_to_arm_state(msg)
         with self._lock:
             self._arm_state = state
+            self._arm_zero_id = int(msg.zero_id)
+            self._calibration_cond.notify_all()
+
+    def _set_zero(self) -> None:
+        zero_id = _request_id()
+        self._pub_zero.publish(self.ros.std_msgs.UInt32(data=zero_id))
+        deadline = time.monotonic() + ARM_ZERO_TIMEOUT_S
+        with self._calibration_cond:
+            while self._arm_zero_id != zero_id:
+                left_s = deadline - time.monotonic()
+                if left_s <= 0:
+                    raise RuntimeError(f"the vehicle did not apply the arm's initialisation within "
+                                       f"{ARM_ZERO_TIMEOUT_S:g} s")
+                self._calibration_cond.wait(timeout=left_s)
+
+    def _on_goal_status(self, msg: Any) -> None:
+        with self._lock:
+            self._goal_status = msg
+
+    def _on_calibration(self, msg: Any) -> None:
+        with self._lock:
+            if msg.ok:
+                self._T_base_camera = convert.transform_to_T(msg.T_base_camera)
+            if msg.request_id:
+                self._calibration_answers[int(msg.request_id)] = msg
+            self._calibration_cond.notify_all()
+
+    def _calibrate(self, since_s: float) -> Array:
+        request_id = _request_id()
+        msg = self.msgs.iauv.CameraCalibrationReq()
+        msg.header.stamp = convert.stamp(self.ros, self.clock.now_s())
+        msg.id = request_id
+        msg.since = convert.stamp(self.ros, since_s)
+        self._pub_calibrate.publish(msg)
+        deadline = time.monotonic() + CALIBRATION_TIMEOUT_S
+        with self._calibration_cond:
+            while request_id not in self._calibration_answers:
+                left_s = deadline - time.monotonic()
+                if left_s <= 0:
+                    raise RuntimeError(f"no answer from the vehicle to the calibration request within "
+                                       f"{CALIBRATION_TIMEOUT_S:g} s")
+                self._calibration_cond.wait(timeout=left_s)
+            answer = self._calibration_answers.pop(request_id)
+        if not answer.ok:
+            raise RuntimeError(answer.error)
+        return convert.transform_to_T(answer.T_base_camera)
+
+    def _read_arm_config(self, param: str) -> ArmConfig:
+        rospy = self.ros.rospy
+        try:
+            text = rospy.get_param(param)
+        except KeyError:
+            raise CommandLineError(f"--vehicle ros: the vehicle sets no arm description (ROS parameter "
+                                   f"{param})") from None
+        try:
+            return convert.text_to_arm_config(str(text))
+        except ValueError as exc:
+            raise CommandLineError(f"--vehicle ros: ROS parameter {param}: {exc}") from None
 
     def _on_docked(self, msg: Any) -> None:
         self._docked = bool(msg.data)
@@ -222,12 +344,14 @@ class Cola2Vehicle:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             with self._lock:
-                if self._nav is not None and self._arm_state is not None:
+                if (self._nav is not None and self._arm_state is not None
+                        and self._T_base_camera is not None):
                     return
             time.sleep(0.02)
-        missing = "navigation" if self._nav is None else "arm state"
-        where = topics.NAV_STS.resolve(self.namespace) if self._nav is None else \
-            topics.ARM_STATE.resolve(self.namespace)
+        missing, topic = (("navigation", topics.NAV_STS) if self._nav is None else
+                          ("arm state", topics.ARM_STATE) if self._arm_state is None else
+                          ("camera calibration", topics.ARM_CAMERA_CALIBRATION))
+        where = topic.resolve(self.namespace)
         raise CommandLineError(f"--vehicle ros: no {missing} on {where} within {timeout_s:g} s from the ROS "
                                f"master at {master_uri}; is the vehicle (or `iauv sim --ros`) running, "
                                f"under that namespace (--ros-namespace)?")
@@ -330,6 +454,12 @@ class RosTime:
 
     def clear(self, fault: Any) -> None:
         self.inject(fault)
+
+
+def _request_id() -> int:
+    """A request's id, echoed in the vehicle's answer: random, so that two executives in turn on one vehicle
+    cannot take each other's answers (0 means "none" on the wire)."""
+    return int.from_bytes(os.urandom(4), "little") or 1
 
 
 def _check_master(ros: Any) -> str:

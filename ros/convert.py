@@ -13,17 +13,24 @@ Conventions on the wire (``docs/ros.md``):
   float32 (cola2's ``RPY``): about 1e-7 rad of rounding.
 - Detections: ``geometry_msgs/PoseWithCovariance`` holds ``T_camera_object`` and its covariance on
   ``[x, y, z, rx, ry, rz]``, the same layout as :class:`iauv.vehicles.hal.Detection`.
+- The arm: one ``iauv_msgs/ArmReq`` carries joint-velocity, tool-point and joint-target requests (so they
+  arrive in the order sent); ``iauv_msgs/ArmGoalStatus`` echoes the target it is about; the camera's pose in
+  the arm base (eq. 15) is a ``geometry_msgs/Transform``; the arm's description is JSON text (a ROS
+  parameter), validated by :class:`iauv.vehicles.arm_kinematics.ArmConfig` on arrival.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
 import numpy as np
 
 from iauv.geometry import Array
+from iauv.vehicles.arm_kinematics import ArmConfig
 from iauv.vehicles.hal import (
+    ArmGoalStatus,
     ArmState,
     Detection,
     DetectionKind,
@@ -228,8 +235,9 @@ def msg_to_detection(msg: Any) -> Detection:
                      extras={k: float(v) for k, v in zip(msg.extra_keys, msg.extra_values, strict=True)})
 
 
-def arm_state_to_msg(ros: Any, msgs: Any, state: ArmState, joint_names: list[str]) -> Any:
+def arm_state_to_msg(ros: Any, msgs: Any, state: ArmState, joint_names: list[str], zero_id: int = 0) -> Any:
     msg = msgs.iauv.ArmState()
+    msg.zero_id = int(zero_id)
     msg.header.stamp = stamp(ros, state.t_s)
     msg.joint_names = list(joint_names)
     msg.joint_positions = [float(x) for x in state.joint_positions_rad]
@@ -258,3 +266,77 @@ def event_to_msg(ros: Any, msgs: Any, event: Event) -> Any:
 
 def msg_to_event(msg: Any) -> Event:
     return Event(kind=VehicleEvent(msg.kind), t_s=to_s(msg.header.stamp), detail=msg.detail)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The arm's goals, calibration and description
+
+ARM_REQUEST_KINDS = ("velocities", "tool", "joints")
+
+
+def arm_request_to_msg(ros: Any, msgs: Any, t_s: float, requester: str, kind: str, values: Array,
+                       jaw_angle_rad: float | None = None) -> Any:
+    """An arm request (``kind``: ``velocities``, ``tool`` or ``joints``) as an ``iauv_msgs/ArmReq``."""
+    if kind not in ARM_REQUEST_KINDS:
+        raise ValueError(f"arm request kind must be one of {ARM_REQUEST_KINDS}, got '{kind}'")
+    msg = msgs.iauv.ArmReq()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.requester = requester
+    msg.kind = kind
+    msg.values = [float(x) for x in np.asarray(values, dtype=float).ravel()]
+    msg.has_jaw_angle = jaw_angle_rad is not None
+    msg.jaw_angle = float(jaw_angle_rad) if jaw_angle_rad is not None else 0.0
+    return msg
+
+
+def goal_status_to_msg(ros: Any, msgs: Any, t_s: float, status: ArmGoalStatus, target: Array,
+                       jaw_angle_rad: float | None) -> Any:
+    msg = msgs.iauv.ArmGoalStatus()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.requester = status.requester
+    msg.kind = status.kind
+    msg.target = [float(x) for x in np.asarray(target, dtype=float).ravel()]
+    msg.has_jaw_angle = jaw_angle_rad is not None
+    msg.jaw_angle = float(jaw_angle_rad) if jaw_angle_rad is not None else 0.0
+    msg.reached = bool(status.reached)
+    msg.stalled = bool(status.stalled)
+    msg.position_error = float(status.position_error_m)
+    msg.jaw_error = float(status.jaw_error_rad)
+    return msg
+
+
+def msg_to_goal_status(msg: Any) -> tuple[ArmGoalStatus, Array, float | None]:
+    """The status, and the target and jaw angle it is about."""
+    status = ArmGoalStatus(requester=msg.requester, kind=msg.kind, reached=bool(msg.reached),
+                           stalled=bool(msg.stalled), position_error_m=float(msg.position_error),
+                           jaw_error_rad=float(msg.jaw_error))
+    return status, np.array(msg.target, dtype=float), (float(msg.jaw_angle) if msg.has_jaw_angle else None)
+
+
+def T_to_transform(T: Array, out: Any) -> Any:
+    """A 4 x 4 transform into a ``geometry_msgs/Transform`` (``out``, returned)."""
+    T = np.asarray(T, dtype=float)
+    out.translation.x, out.translation.y, out.translation.z = (float(x) for x in T[:3, 3])
+    q = out.rotation
+    q.x, q.y, q.z, q.w = _quaternion(T[:3, :3])
+    return out
+
+
+def transform_to_T(tf: Any) -> Array:
+    T = np.eye(4)
+    q = tf.rotation
+    T[:3, :3] = _rotation(q.x, q.y, q.z, q.w)
+    T[:3, 3] = (tf.translation.x, tf.translation.y, tf.translation.z)
+    return T
+
+
+def arm_config_to_text(config: ArmConfig) -> str:
+    return json.dumps(config.model_dump(mode="json"))
+
+
+def text_to_arm_config(text: str) -> ArmConfig:
+    """The arm's description from the vehicle's parameter; ValueError when it is not a valid one."""
+    try:
+        return ArmConfig.model_validate(json.loads(text))
+    except (ValueError, TypeError) as exc:      # JSONDecodeError and pydantic's ValidationError
+        raise ValueError(f"not a valid arm description: {str(exc).splitlines()[0]}") from None

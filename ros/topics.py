@@ -22,10 +22,15 @@ class Topic:
     description: str
 
     def resolve(self, namespace: str) -> str:
-        if self.name.startswith("/"):   # global (/clock)
-            return self.name
-        ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-        return f"{ns}/{self.name}"
+        return resolve(self.name, namespace)
+
+
+def resolve(name: str, namespace: str) -> str:
+    """A topic's or parameter's full name under ``namespace`` (a global name, such as /clock, as it is)."""
+    if name.startswith("/"):
+        return name
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    return f"{ns}/{name}"
 
 
 # cola2's navigator and controller.
@@ -49,11 +54,18 @@ DETECTORS_ENABLED = Topic("iauv/perception/enabled", "iauv_msgs/DetectorsEnabled
 ARM_STATE = Topic("iauv/arm/state", "iauv_msgs/ArmState", "in", "joint estimates, encoders, jaw")
 ARM_JOINT_STATES = Topic("iauv/arm/joint_states", "sensor_msgs/JointState", "in",
                          "the joint estimates for standard ROS tools")
-ARM_VELOCITY_REQ = Topic("iauv/arm/joint_velocity_req", "iauv_msgs/JointVelocityReq", "out",
-                         "joint velocity requests (expire unless renewed)")
+ARM_REQ = Topic("iauv/arm/req", "iauv_msgs/ArmReq", "out",
+                "joint-velocity, tool-point and joint-target requests (expire unless renewed)")
+ARM_GOAL_STATUS = Topic("iauv/arm/goal_status", "iauv_msgs/ArmGoalStatus", "in",
+                        "the arm control's progress on the current tool or joint request")
+ARM_CALIBRATE = Topic("iauv/arm/calibrate_camera", "iauv_msgs/CameraCalibrationReq", "out",
+                      "asks for the camera-to-arm calibration of eq. 12")
+ARM_CAMERA_CALIBRATION = Topic("iauv/arm/camera_calibration", "iauv_msgs/CameraCalibration", "in",
+                               "the camera's pose in the arm base in use, and calibration answers (latched)")
 ARM_JAW = Topic("iauv/arm/jaw_req", "std_msgs/Bool", "out", "close (true) or open the jaw")
-ARM_SET_ZERO = Topic("iauv/arm/set_zero", "std_msgs/Empty", "out",
-                     "arm initialisation: the encoders' readings become the limit angles")
+ARM_SET_ZERO = Topic("iauv/arm/set_zero", "std_msgs/UInt32", "out",
+                     "arm initialisation (an id, echoed in iauv/arm/state): the encoders' readings become "
+                     "the limit angles")
 DOCKED = Topic("iauv/docked", "std_msgs/Bool", "in", "contact sensing: all probes seated")
 EVENTS = Topic("iauv/events", "iauv_msgs/VehicleEvent", "in", "docked, undocked, fault")
 
@@ -62,5 +74,9 @@ CLOCK = Topic("/clock", "rosgraph_msgs/Clock", "in", "simulated time (when use_s
 
 COLA2_TOPICS: tuple[Topic, ...] = (NAV_STS, WORLD_WAYPOINT_REQ, BODY_VELOCITY_REQ, BODY_FORCE_REQ,
                                    THRUSTERS_DATA, NAV_COVARIANCE, LANDMARK, DETECTIONS, DETECTORS_ENABLED,
-                                   ARM_STATE, ARM_JOINT_STATES, ARM_VELOCITY_REQ, ARM_JAW, ARM_SET_ZERO,
-                                   DOCKED, EVENTS)
+                                   ARM_STATE, ARM_JOINT_STATES, ARM_REQ, ARM_GOAL_STATUS, ARM_CALIBRATE,
+                                   ARM_CAMERA_CALIBRATION, ARM_JAW, ARM_SET_ZERO, DOCKED, EVENTS)
+
+#: ROS parameter (relative to the namespace): the arm's description (``iauv.vehicles.arm_kinematics.
+#: ArmConfig``) as JSON text, set by the vehicle (the served stub) for ``vehicle.arm.config()``.
+ARM_CONFIG_PARAM = "iauv/arm/config"

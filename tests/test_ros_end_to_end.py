@@ -65,13 +65,7 @@ def phases(summary: dict) -> list[tuple[str, str]]:
     return [(p["name"], p["status"]) for p in summary["phases"]]
 
 
-# The manipulation subtrees ask the vehicle's arm for tool and joint goals (request_tool, request_joints,
-# goal_status, config); the cola2 vehicle's arm does not carry those over ROS yet, so TRITON fails there.
-ARM_GOALS_NOT_OVER_ROS = pytest.mark.xfail(strict=True, reason="the arm's tool and joint goals are not "
-                                           "carried over ROS yet (docs/ros.md)")
-
-
-@pytest.mark.parametrize("mission", [DOCK, pytest.param(TRITON, marks=ARM_GOALS_NOT_OVER_ROS)])
+@pytest.mark.parametrize("mission", [DOCK, TRITON])
 def test_a_mission_over_ros_succeeds_with_the_outcome_and_phases_of_the_in_process_run(tmp_path,
                                                                                       mission):
     seed = ("--seed", "1", "--perception", "model")

@@ -16,7 +16,9 @@ from ros_master import ROOT, require_ros
 from iauv.ros import convert
 from iauv.ros.messages import load_messages, md5sums
 from iauv.ros.messages import require_ros as ros_modules
+from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.hal import (
+    ArmGoalStatus,
     ArmState,
     Detection,
     DetectionKind,
@@ -146,3 +148,27 @@ def test_detections_arm_state_and_events_cross_the_wire(msgs):
     assert back.at_limits == arm.at_limits and back.initialised and not back.jaw_closed
     event = Event(VehicleEvent.FAULT, 9.0, "thrusters failed: surge_port")
     assert convert.msg_to_event(roundtrip(convert.event_to_msg(ros, msgs, event))) == event
+
+
+def test_the_arms_requests_goal_status_calibration_and_description_cross_the_wire(msgs):
+    ros = ros_modules()
+    target = np.array([0.5, 0.1, 0.7])
+    req = roundtrip(convert.arm_request_to_msg(ros, msgs, 2.0, "Approach valve", "tool", target, 0.25))
+    assert (req.requester, req.kind, list(req.values)) == ("Approach valve", "tool", [0.5, 0.1, 0.7])
+    assert req.has_jaw_angle and req.jaw_angle == 0.25
+    with pytest.raises(ValueError, match="arm request kind"):
+        convert.arm_request_to_msg(ros, msgs, 2.0, "x", "wave", np.zeros(4))
+    status = ArmGoalStatus("Approach valve", "tool", reached=False, stalled=True, position_error_m=0.004,
+                           jaw_error_rad=-0.01)
+    back, target, jaw = convert.msg_to_goal_status(roundtrip(convert.goal_status_to_msg(
+        ros, msgs, 2.5, status, np.array([0.5, 0.1, 0.7]), None)))
+    assert back == status and np.array_equal(target, [0.5, 0.1, 0.7]) and jaw is None
+    c, s = math.cos(1.1), math.sin(1.1)
+    T = np.array([[1, 0, 0, 0.2], [0, c, -s, -0.1], [0, s, c, 0.35], [0, 0, 0, 1.0]])
+    answer = msgs.iauv.CameraCalibration()
+    convert.T_to_transform(T, answer.T_base_camera)
+    assert np.allclose(convert.transform_to_T(roundtrip(answer).T_base_camera), T, atol=1e-12)
+    config = load_arm_config()
+    assert convert.text_to_arm_config(convert.arm_config_to_text(config)) == config
+    with pytest.raises(ValueError, match="not a valid arm description"):
+        convert.text_to_arm_config('{"joints": 3}')

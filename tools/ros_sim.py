@@ -105,6 +105,7 @@ class Cola2Server:
         self._n_joints = n_joints
         self._joint_names = [f"arm_joint_{i + 1}" for i in range(n_joints)]
         self._last_landmark: Any = None
+        self._zero_id = 0            # the last arm initialisation applied (iauv/arm/set_zero)
 
         def name(topic: topics.Topic) -> str:
             return topic.resolve(namespace)
@@ -121,15 +122,22 @@ class Cola2Server:
         self._pub_docked = pub(name(topics.DOCKED), std.Bool, queue_size=10, latch=True)
         self._pub_events = pub(name(topics.EVENTS), i.VehicleEvent, queue_size=50)
         self._pub_thrusters = pub(name(topics.THRUSTERS_DATA), c.Setpoints, queue_size=10)
+        self._pub_goal = pub(name(topics.ARM_GOAL_STATUS), i.ArmGoalStatus, queue_size=10)
+        self._pub_calibration = pub(name(topics.ARM_CAMERA_CALIBRATION), i.CameraCalibration, queue_size=10,
+                                    latch=True)
+        rospy.set_param(topics.resolve(topics.ARM_CONFIG_PARAM, namespace),
+                        convert.arm_config_to_text(vehicle.arm.config()))
+        self._publish_calibration(0, True, "")
         sub = rospy.Subscriber
         self._subs = [
             sub(name(topics.WORLD_WAYPOINT_REQ), c.WorldWaypointReq, self._put, "pose", queue_size=50),
             sub(name(topics.BODY_VELOCITY_REQ), c.BodyVelocityReq, self._put, "twist", queue_size=50),
             sub(name(topics.BODY_FORCE_REQ), c.BodyForceReq, self._put, "wrench", queue_size=50),
             sub(name(topics.DETECTORS_ENABLED), i.DetectorsEnabled, self._put, "enabled", queue_size=10),
-            sub(name(topics.ARM_VELOCITY_REQ), i.JointVelocityReq, self._put, "arm", queue_size=50),
+            sub(name(topics.ARM_REQ), i.ArmReq, self._put, "arm", queue_size=50),
+            sub(name(topics.ARM_CALIBRATE), i.CameraCalibrationReq, self._put, "calibrate", queue_size=10),
             sub(name(topics.ARM_JAW), std.Bool, self._put, "jaw", queue_size=10),
-            sub(name(topics.ARM_SET_ZERO), std.Empty, self._put, "zero", queue_size=10),
+            sub(name(topics.ARM_SET_ZERO), std.UInt32, self._put, "zero", queue_size=10),
         ]
         self.stop_requested = False
 
@@ -177,15 +185,56 @@ class Cola2Server:
                     v.perception.enable(kind, kind.value in wanted)
                 self._started = True
             elif what == "arm":
-                qdot = np.asarray(msg.velocities, dtype=float)
-                if qdot.size == 0:            # a withdrawal: the arm still
-                    qdot = np.zeros(self._n_joints)
-                if qdot.size == self._n_joints:
-                    v.arm.request_joint_velocities(qdot, msg.requester)
+                self._apply_arm(msg)
+            elif what == "calibrate":
+                try:
+                    v.arm.calibrate_camera(convert.to_s(msg.since))
+                    self._publish_calibration(msg.id, True, "")
+                except RuntimeError as exc:
+                    self._publish_calibration(msg.id, False, str(exc))
             elif what == "jaw":
                 v.arm.set_jaw(bool(msg.data))
             elif what == "zero":
                 v.arm.set_zero()
+                self._zero_id = int(msg.data)
+
+    def _apply_arm(self, msg: Any) -> None:
+        """One ``iauv_msgs/ArmReq``: a malformed one (wrong number of values) is refused with a warning."""
+        arm, values = self.vehicle.arm, np.asarray(msg.values, dtype=float)
+        n = {"velocities": self._n_joints, "tool": 3, "joints": self._n_joints}.get(msg.kind)
+        if msg.kind == "velocities" and values.size == 0:       # a withdrawal: the arm still
+            values = np.zeros(self._n_joints)
+        if n is None or values.size != n or not np.all(np.isfinite(values)):
+            self.ros.rospy.logwarn(f"arm request from '{msg.requester}' refused: kind '{msg.kind}' with "
+                                   f"{values.size} values")
+            return
+        if msg.kind == "velocities":
+            arm.request_joint_velocities(values, msg.requester)
+        elif msg.kind == "tool":
+            jaw_angle_rad = msg.jaw_angle if msg.has_jaw_angle else None
+            arm.request_tool(values, msg.requester, jaw_angle_rad=jaw_angle_rad)
+        else:
+            arm.request_joints(values, msg.requester)
+
+    def _publish_calibration(self, request_id: int, ok: bool, error: str) -> None:
+        arm = self.vehicle.arm
+        msg = self.msgs.iauv.CameraCalibration()
+        msg.header.stamp = convert.stamp(self.ros, self.vehicle.world.t_s)
+        msg.request_id = int(request_id)
+        msg.ok = bool(ok)
+        msg.error = error
+        msg.calibrated = arm.T_base_camera_calibrated is not None
+        convert.T_to_transform(arm.camera_calibration(), msg.T_base_camera)
+        self._pub_calibration.publish(msg)
+
+    def _publish_goal_status(self) -> None:
+        req = self.vehicle.arm.request
+        if req is None or req.kind == "qdot" or req.target is None:
+            return
+        status = self.vehicle.arm.goal_status(req.requester)
+        if status is not None:
+            self._pub_goal.publish(convert.goal_status_to_msg(self.ros, self.msgs, self.vehicle.world.t_s,
+                                                              status, req.target, req.jaw_angle_rad))
 
     def _publish(self) -> None:
         ros, msgs, v = self.ros, self.msgs, self.vehicle
@@ -206,12 +255,14 @@ class Cola2Server:
                 self._pub_det.publish(convert.detection_to_msg(ros, msgs, det))
                 self._published[kind] = det
         state = v.arm.state()
-        self._pub_arm.publish(convert.arm_state_to_msg(ros, msgs, state, self._joint_names))
+        self._pub_arm.publish(convert.arm_state_to_msg(ros, msgs, state, self._joint_names,
+                                                         self._zero_id))
         joints = ros.sensor_msgs.JointState()
         joints.header.stamp = clock.clock
         joints.name = self._joint_names
         joints.position = [float(x) for x in state.joint_positions_rad]
         self._pub_joints.publish(joints)
+        self._publish_goal_status()
         self._pub_docked.publish(ros.std_msgs.Bool(data=bool(v.docked())))
         for event in v.events():
             self._pub_events.publish(convert.event_to_msg(ros, msgs, event))
