@@ -27,14 +27,19 @@ from typing import Any
 
 import numpy as np
 
-from iauv.geometry import Array
+from iauv.geometry import Array, R_to_rpy, rpy_to_R
 from iauv.vehicles.arm_kinematics import ArmConfig
 from iauv.vehicles.hal import (
+    AhrsReading,
     ArmGoalStatus,
     ArmState,
+    DepthReading,
     Detection,
     DetectionKind,
+    DvlReading,
     Event,
+    GpsReading,
+    JointEncoderReading,
     LandmarkEstimate,
     MotionRequest,
     NavigationEstimate,
@@ -340,3 +345,114 @@ def text_to_arm_config(text: str) -> ArmConfig:
         return ArmConfig.model_validate(json.loads(text))
     except (ValueError, TypeError) as exc:      # JSONDecodeError and pydantic's ValidationError
         raise ValueError(f"not a valid arm description: {str(exc).splitlines()[0]}") from None
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Raw devices (``--ros-mode devices``): the sensors' readings and the actuators' commands
+
+def dvl_to_msg(ros: Any, reading: DvlReading) -> Any:
+    """A DVL reading as ``geometry_msgs/TwistWithCovarianceStamped``: the body velocity ``[u, v, w]`` in
+    ``twist.linear`` (x forward, y starboard, z down), its noise variance on the linear diagonal."""
+    msg = ros.geometry_msgs.TwistWithCovarianceStamped()
+    msg.header.stamp = stamp(ros, reading.t_s)
+    msg.header.frame_id = "dvl"
+    lin = msg.twist.twist.linear
+    lin.x, lin.y, lin.z = (float(x) for x in reading.velocity_mps)
+    cov = [0.0] * 36
+    cov[0] = cov[7] = cov[14] = float(reading.std_mps) ** 2
+    msg.twist.covariance = cov
+    return msg
+
+
+def msg_to_dvl(msg: Any) -> DvlReading:
+    lin = msg.twist.twist.linear
+    return DvlReading(t_s=to_s(msg.header.stamp), velocity_mps=np.array([lin.x, lin.y, lin.z], dtype=float),
+                      std_mps=math.sqrt(max(0.0, float(msg.twist.covariance[0]))))
+
+
+def ahrs_to_msg(ros: Any, reading: AhrsReading) -> Any:
+    """An AHRS reading as ``sensor_msgs/Imu``: the attitude (roll, pitch, yaw of the body in NED, ZYX) as a
+    quaternion, the body angular velocity ``[p, q, r]``, the attitude's noise variance on the orientation
+    diagonal; no linear acceleration (``linear_acceleration_covariance[0] = -1``, ROS's "not given")."""
+    msg = ros.sensor_msgs.Imu()
+    msg.header.stamp = stamp(ros, reading.t_s)
+    msg.header.frame_id = "ahrs"
+    q = msg.orientation
+    q.x, q.y, q.z, q.w = _quaternion(rpy_to_R(reading.rpy_rad))
+    w = msg.angular_velocity
+    w.x, w.y, w.z = (float(x) for x in reading.angular_velocity_radps)
+    var = float(reading.std_rad) ** 2
+    msg.orientation_covariance = [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
+    msg.linear_acceleration_covariance = [-1.0] + [0.0] * 8
+    return msg
+
+
+def msg_to_ahrs(msg: Any) -> AhrsReading:
+    q, w = msg.orientation, msg.angular_velocity
+    return AhrsReading(t_s=to_s(msg.header.stamp), rpy_rad=R_to_rpy(_rotation(q.x, q.y, q.z, q.w)),
+                       angular_velocity_radps=np.array([w.x, w.y, w.z], dtype=float),
+                       std_rad=math.sqrt(max(0.0, float(msg.orientation_covariance[0]))))
+
+
+def depth_to_msg(ros: Any, msgs: Any, reading: DepthReading) -> Any:
+    msg = msgs.iauv.Depth()
+    msg.header.stamp = stamp(ros, reading.t_s)
+    msg.depth = float(reading.depth_m)
+    msg.variance = float(reading.std_m) ** 2
+    return msg
+
+
+def msg_to_depth(msg: Any) -> DepthReading:
+    return DepthReading(t_s=to_s(msg.header.stamp), depth_m=float(msg.depth),
+                        std_m=math.sqrt(max(0.0, float(msg.variance))))
+
+
+def fix_to_msg(ros: Any, msgs: Any, t_s: float, position_m: Array, std_m: float) -> Any:
+    """A position fix (a GPS fix: north, east, depth 0; or the initial acoustic fix) as PositionFix."""
+    msg = msgs.iauv.PositionFix()
+    msg.header.stamp = stamp(ros, t_s)
+    p = [float(x) for x in np.asarray(position_m, dtype=float).ravel()] + [0.0]
+    msg.north, msg.east, msg.depth = p[0], p[1], p[2]
+    msg.std = float(std_m)
+    return msg
+
+
+def gps_to_msg(ros: Any, msgs: Any, reading: GpsReading) -> Any:
+    return fix_to_msg(ros, msgs, reading.t_s, reading.north_east_m, reading.std_m)
+
+
+def msg_to_gps(msg: Any) -> GpsReading:
+    return GpsReading(t_s=to_s(msg.header.stamp), north_east_m=np.array([msg.north, msg.east], dtype=float),
+                      std_m=float(msg.std))
+
+
+def encoders_to_msg(ros: Any, msgs: Any, t_s: float, reading: JointEncoderReading, names: list[str],
+                    jaw_closed: bool, zero_id: int) -> Any:
+    msg = msgs.iauv.JointEncoders()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.names = list(names)
+    msg.hall_counts = [float(x) for x in reading.hall_counts_rad]
+    msg.jaw_closed = bool(jaw_closed)
+    msg.zero_id = int(zero_id)
+    return msg
+
+
+def msg_to_encoders(msg: Any) -> JointEncoderReading:
+    return JointEncoderReading(t_s=to_s(msg.header.stamp), hall_counts_rad=np.array(msg.hall_counts,
+                                                                                    dtype=float))
+
+
+def joint_command_to_msg(ros: Any, t_s: float, names: list[str], qdot_radps: Array) -> Any:
+    """Joint velocities for the arm's drivers as ``sensor_msgs/JointState`` (``velocity``; no positions)."""
+    msg = ros.sensor_msgs.JointState()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.name = list(names)
+    msg.velocity = [float(x) for x in np.asarray(qdot_radps, dtype=float)]
+    return msg
+
+
+def setpoints_to_msg(ros: Any, msgs: Any, t_s: float, setpoints: Array) -> Any:
+    msg = msgs.cola2.Setpoints()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.setpoints = [float(x) for x in np.asarray(setpoints, dtype=float)]
+    return msg

@@ -69,6 +69,29 @@ ARM_SET_ZERO = Topic("iauv/arm/set_zero", "std_msgs/UInt32", "out",
 DOCKED = Topic("iauv/docked", "std_msgs/Bool", "in", "contact sensing: all probes seated")
 EVENTS = Topic("iauv/events", "iauv_msgs/VehicleEvent", "in", "docked, undocked, fault")
 
+# The raw devices (--ros-mode devices): the sensors' readings in, the actuators' commands out; the vehicle
+# stack (iauv.stack) runs in the executive. thrusters_data, jaw_req, set_zero and joint_states are the
+# ones above (thrusters_data goes out in this mode; set_zero's id is echoed in arm/encoders).
+DVL = Topic("iauv/sensors/dvl", "geometry_msgs/TwistWithCovarianceStamped", "in",
+            "DVL: body velocity [u, v, w] and its noise variance")
+AHRS = Topic("iauv/sensors/ahrs", "sensor_msgs/Imu", "in", "AHRS: attitude, body angular velocity")
+DEPTH = Topic("iauv/sensors/depth", "iauv_msgs/Depth", "in", "the pressure sensor's depth")
+GPS = Topic("iauv/sensors/gps", "iauv_msgs/PositionFix", "in", "GPS fixes (north, east), at the surface only")
+INITIAL_FIX = Topic("iauv/sensors/initial_fix", "iauv_msgs/PositionFix", "in",
+                    "the acoustic fix the filter starts from (latched)")
+CAMERA_TRIGGER = Topic("iauv/sensors/camera_trigger", "iauv_msgs/CameraTrigger", "out",
+                       "asks the simulated detection sensor for a frame of a camera")
+MODELLED_DETECTIONS = Topic("iauv/sensors/modelled_detections", "iauv_msgs/DetectionFrame", "in",
+                            "the simulated detection sensor's frames (--perception model)")
+THRUSTER_STATUS = Topic("iauv/thrusters/status", "iauv_msgs/ThrusterStatus", "in",
+                        "the thrusters' names, fault flags and applied setpoints")
+ARM_ENCODERS = Topic("iauv/arm/encoders", "iauv_msgs/JointEncoders", "in",
+                     "hall encoders, jaw switch, the last initialisation applied")
+STEP_DONE = Topic("iauv/sensors/step_done", "iauv_msgs/StepDone", "in",
+                  "a simulator's end of a physics step: the readings published so far")
+ARM_JOINT_VELOCITY_CMD = Topic("iauv/arm/joint_velocity_cmd", "sensor_msgs/JointState", "out",
+                               "joint velocities for the arm's drivers (expire unless renewed)")
+
 # Simulated time.
 CLOCK = Topic("/clock", "rosgraph_msgs/Clock", "in", "simulated time (when use_sim_time is set)")
 
@@ -76,6 +99,11 @@ COLA2_TOPICS: tuple[Topic, ...] = (NAV_STS, WORLD_WAYPOINT_REQ, BODY_VELOCITY_RE
                                    THRUSTERS_DATA, NAV_COVARIANCE, LANDMARK, DETECTIONS, DETECTORS_ENABLED,
                                    ARM_STATE, ARM_JOINT_STATES, ARM_REQ, ARM_GOAL_STATUS, ARM_CALIBRATE,
                                    ARM_CAMERA_CALIBRATION, ARM_JAW, ARM_SET_ZERO, DOCKED, EVENTS)
+
+DEVICES_TOPICS: tuple[Topic, ...] = (DVL, AHRS, DEPTH, GPS, INITIAL_FIX, CAMERA_TRIGGER, MODELLED_DETECTIONS,
+                                     THRUSTER_STATUS,
+                                     THRUSTERS_DATA, ARM_ENCODERS, ARM_JOINT_STATES, ARM_JOINT_VELOCITY_CMD,
+                                     ARM_JAW, ARM_SET_ZERO, STEP_DONE)
 
 #: ROS parameter (relative to the namespace): the arm's description (``iauv.vehicles.arm_kinematics.
 #: ArmConfig``) as JSON text, set by the vehicle (the served stub) for ``vehicle.arm.config()``.

@@ -1,5 +1,6 @@
-"""The stub vehicle served over ROS 1: ``iauv sim --ros [--ros-mode cola2] [--scenario F] [--seed N]
-[--perception images|model] [--rate X] [--ros-namespace NS]``.
+"""The stub vehicle served over ROS 1: ``iauv sim --ros [--ros-mode cola2|devices] [--scenario F] [--seed N]
+[--perception images|model] [--rate X] [--ros-namespace NS]``. ``devices`` mode serves the stub's raw
+devices instead (:mod:`iauv.tools.ros_devices_server`); this module is cola2 mode and the command.
 
 A ROS node that speaks cola2's topics (:mod:`iauv.ros.topics`) for the in-process stub vehicle
 (:class:`iauv.tools.simulated.SimulatedVehicle`: the stub's devices under iauv's vehicle stack), which
@@ -41,8 +42,11 @@ from iauv.ros import convert, topics
 from iauv.ros.cola2_vehicle import WIRE_EXPIRY_S
 from iauv.ros.messages import load_messages, require_ros
 from iauv.stack.perception import PERCEPTION_MODES
+from iauv.tools.ros_devices_server import DevicesServer
 from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.hal import DetectionKind, RequestKind
+from iauv.vehicles.stub.devices import StubDevices
+from iauv.vehicles.stub.scenario import load_scenario
 
 ROS_MODES = ("cola2", "devices")
 IDLE_PUBLISH_PERIOD_S = 0.1   # wall time between publications of the initial state before an executive
@@ -280,23 +284,30 @@ def default_loopback() -> None:
 
 def main(args: argparse.Namespace) -> int:
     """``iauv sim --ros``: serve the stub until SIGINT/SIGTERM (or ``--duration-s``)."""
-    if args.ros_mode != "cola2":
-        raise CommandLineError("iauv sim --ros --ros-mode devices is not available yet; use --ros-mode cola2")
+    if args.ros_mode == "devices" and args.perception != "model":
+        raise CommandLineError("iauv sim --ros --ros-mode devices serves the simulated detection sensor, not "
+                               "camera images: add --perception model")
     if args.scenario is not None and not os.path.isfile(args.scenario):
         raise CommandLineError(f"--scenario: no such file '{args.scenario}'")
     default_loopback()
     require_ros()
     load_messages()
-    vehicle = make_stub_vehicle(args.seed, args.scenario, perception=args.perception)
-    server = Cola2Server(vehicle, args.ros_namespace, rate=args.rate)
+    server: Cola2Server | DevicesServer
+    if args.ros_mode == "devices":
+        scenario = load_scenario(args.scenario) if args.scenario is not None else None
+        server = DevicesServer(StubDevices(args.seed, scenario), args.ros_namespace, rate=args.rate)
+    else:
+        vehicle = make_stub_vehicle(args.seed, args.scenario, perception=args.perception)
+        server = Cola2Server(vehicle, args.ros_namespace, rate=args.rate)
 
     def stop(signum: int, frame: Any) -> None:
         server.stop_requested = True
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
-    print(f"iauv sim: serving the stub (seed {args.seed}, {args.perception} perception) over ROS at "
-          f"{server.ros.rosgraph.get_master_uri()}, {args.rate:g}x real time", file=sys.stderr, flush=True)
+    print(f"iauv sim: serving the stub (seed {args.seed}, {args.perception} perception, {args.ros_mode} "
+          f"mode) over ROS at {server.ros.rosgraph.get_master_uri()}, {args.rate:g}x real time",
+          file=sys.stderr, flush=True)
     server.run(args.duration_s)
     server.ros.rospy.signal_shutdown("iauv sim stopped")
     return 0
