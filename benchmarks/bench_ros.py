@@ -1,11 +1,12 @@
 """The dock mission over ROS 1: ``iauv run missions/dock.yaml --vehicle ros`` against ``iauv sim --ros``
-through a real ``roscore`` (started here on 127.0.0.1 with a free port, stopped at the end).
+through a real ``roscore`` (started here on 127.0.0.1 with a free port, stopped at the end), in both modes.
 
-``ros_mission_rtf`` = simulated seconds of the mission per wall-clock second, the served stub publishing
-``/clock`` at ``--rate`` :data:`RATE` (modelled perception, seed 1). Target: at least 5. The stub and the
-executive are two processes, so this uses up to two cores. Only the run is timed (the runner's own
-``wall_time_s``: not the processes' start-up). A run that fails reports 0, so that a broken mission cannot
-look fast. Without ROS installed the benchmark reports 0 and says why on stderr.
+``ros_mission_rtf`` (cola2 mode) and ``ros_mission_rtf_devices`` (devices mode: iauv's vehicle stack in the
+executive over the stub's raw sensor topics) = simulated seconds of the mission per wall-clock second, the
+served stub publishing ``/clock`` at ``--rate`` :data:`RATE` (modelled perception, seed 1). Target: at least
+5. The stub and the executive are two processes, so this uses up to two cores. Only the run is timed (the
+runner's own ``wall_time_s``: not the processes' start-up). A run that fails reports 0, so that a broken
+mission cannot look fast. Without ROS installed the benchmark reports 0 and says why on stderr.
 """
 
 from __future__ import annotations
@@ -46,9 +47,9 @@ def _stop(proc: subprocess.Popen) -> None:
     proc.wait()
 
 
-def ros_mission_rtf() -> float:
+def mission_rtf(mode: str) -> float:
     if not ros_available():
-        print(f"ros_mission_rtf: {INSTALL_HINT}", file=sys.stderr)
+        print(f"ros_mission_rtf ({mode}): {INSTALL_HINT}", file=sys.stderr)
         return 0.0
     rosgraph = require_ros().rosgraph
     with tempfile.TemporaryDirectory() as tmp:
@@ -63,11 +64,12 @@ def ros_mission_rtf() -> float:
             deadline = time.monotonic() + 60
             while not rosgraph.is_master_online(env["ROS_MASTER_URI"]) and time.monotonic() < deadline:
                 time.sleep(0.2)
-            stub = subprocess.Popen([sys.executable, "-c", IAUV, "sim", "--ros", "--rate", str(RATE),
-                                     "--seed", "1", "--perception", "model"], **spawn)
+            stub = subprocess.Popen([sys.executable, "-c", IAUV, "sim", "--ros", "--ros-mode", mode, "--rate",
+                                     str(RATE), "--seed", "1", "--perception", "model"], **spawn)
             out = Path(tmp) / "summary.json"
-            subprocess.run([sys.executable, "-c", IAUV, "run", str(DOCK), "--vehicle", "ros", "--quiet",
-                            "--json", str(out)], env=env, cwd=ROOT, timeout=600, check=False)
+            subprocess.run([sys.executable, "-c", IAUV, "run", str(DOCK), "--vehicle", "ros", "--ros-mode",
+                            mode, "--quiet", "--json", str(out)], env=env, cwd=ROOT, timeout=600,
+                           check=False)
             if not out.is_file():
                 return 0.0
             summary = json.loads(out.read_text())
@@ -80,4 +82,5 @@ def ros_mission_rtf() -> float:
     return float(summary["sim_time_s"]) / float(summary["wall_time_s"])
 
 
-METRICS = {"ros_mission_rtf": ros_mission_rtf}
+METRICS = {"ros_mission_rtf": lambda: mission_rtf("cola2"),
+           "ros_mission_rtf_devices": lambda: mission_rtf("devices")}

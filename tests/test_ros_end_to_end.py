@@ -1,8 +1,10 @@
 """Missions over ROS 1 end to end: ``iauv run --vehicle ros`` against ``iauv sim --ros`` through a real
-``roscore``, compared with the in-process run of the same seed (docs/ros.md says what differs and why).
+``roscore``, in both modes (``cola2``: the stub's vehicle stack behind cola2's topics; ``devices``: iauv's
+vehicle stack in the executive over the stub's raw sensor and actuator topics), compared with the
+in-process run of the same seed (docs/ros.md says what differs and why).
 
 Each test starts the served stub and the executive as child processes and stops them; the roscore is the
-session's (tests/ros_master.py).
+session's (tests/ros_master.py). The in-process runs are made once per mission and arguments.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from ros_master import IAUV, ROOT, require_ros, roscore, start_iauv, stop  # noq
 
 from iauv.ros import topics
 from iauv.ros.cola2_vehicle import WIRE_EXPIRY_S
+from iauv.ros.devices import COMMAND_EXPIRY_S
 from iauv.ros.messages import load_messages
 from iauv.ros.messages import require_ros as ros_modules
 from iauv.tools.cli import main
@@ -34,29 +37,41 @@ RATE = "10"                    # simulated seconds per wall second for the serve
 CONTROL_PERIOD_S = 0.1         # the stub's controller runs at 10 Hz (stack/stack.yaml)
 PHYSICS_STEP_S = 0.05          # the served stub publishes /clock once per physics step
 
+MODES = ("cola2", "devices")
+
 pytestmark = pytest.mark.usefixtures("roscore")
 
 
 @contextmanager
-def served_stub(tmp_path: Path, *args: str, rate: str = RATE) -> Iterator[subprocess.Popen]:
-    proc = start_iauv("sim", "--ros", "--rate", rate, *args, log_path=tmp_path / "sim.log")
+def served_stub(tmp_path: Path, *args: str, rate: str = RATE,
+                mode: str = "cola2") -> Iterator[subprocess.Popen]:
+    proc = start_iauv("sim", "--ros", "--ros-mode", mode, "--rate", rate, *args,
+                      log_path=tmp_path / "sim.log")
     try:
         yield proc
     finally:
         stop(proc)
 
 
+_IN_PROCESS: dict[tuple[str, ...], tuple[int, dict]] = {}
+
+
 def run_in_process(tmp_path: Path, mission: str, *args: str) -> tuple[int, dict]:
-    out = tmp_path / "in_process.json"
-    code = main(["run", mission, *args, "--json", str(out), "--quiet"])
-    return code, json.loads(out.read_text())
+    key = (mission, *args)
+    if key not in _IN_PROCESS:
+        out = tmp_path / "in_process.json"
+        code = main(["run", mission, *args, "--json", str(out), "--quiet"])
+        _IN_PROCESS[key] = (code, json.loads(out.read_text()))
+    return _IN_PROCESS[key]
 
 
-def run_over_ros(tmp_path: Path, mission: str, sim_args: tuple[str, ...]) -> tuple[int, dict]:
+def run_over_ros(tmp_path: Path, mission: str, sim_args: tuple[str, ...],
+                 mode: str = "cola2") -> tuple[int, dict]:
     out = tmp_path / "ros.json"
-    with served_stub(tmp_path, *sim_args):
-        done = subprocess.run([sys.executable, "-c", IAUV, "run", mission, "--vehicle", "ros", "--json",
-                               str(out), "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=900)
+    with served_stub(tmp_path, *sim_args, mode=mode):
+        done = subprocess.run([sys.executable, "-c", IAUV, "run", mission, "--vehicle", "ros", "--ros-mode",
+                               mode, "--json", str(out), "--quiet"], cwd=ROOT, capture_output=True,
+                              text=True, timeout=900)
     assert out.is_file(), done.stderr[-3000:] + (tmp_path / "sim.log").read_text()[-3000:]
     return done.returncode, json.loads(out.read_text())
 
@@ -65,23 +80,25 @@ def phases(summary: dict) -> list[tuple[str, str]]:
     return [(p["name"], p["status"]) for p in summary["phases"]]
 
 
+@pytest.mark.parametrize("mode", MODES)
 @pytest.mark.parametrize("mission", [DOCK, TRITON])
-def test_a_mission_over_ros_succeeds_with_the_outcome_and_phases_of_the_in_process_run(tmp_path,
-                                                                                      mission):
+def test_a_mission_over_ros_succeeds_with_the_outcome_and_phases_of_the_in_process_run(tmp_path, mission,
+                                                                                      mode):
     seed = ("--seed", "1", "--perception", "model")
     code, local = run_in_process(tmp_path, mission, *seed)
-    ros_code, remote = run_over_ros(tmp_path, mission, seed)
+    ros_code, remote = run_over_ros(tmp_path, mission, seed, mode)
     assert code == ros_code == 0, remote["failures"]
     assert remote["status"] == local["status"] == "SUCCESS"
     assert phases(remote) == phases(local)
     assert [d["status"] for d in remote["dockings"]] == [d["status"] for d in local["dockings"]]
 
 
+@pytest.mark.parametrize("mode", MODES)
 def test_a_camera_blackout_during_homing_over_ros_gives_the_panel_lost_branch_of_the_in_process_run(
-        tmp_path):
+        tmp_path, mode):
     args = ("--seed", "1", "--perception", "model", "--scenario", BLACKOUT)
     code, local = run_in_process(tmp_path, DOCK, *args)
-    ros_code, remote = run_over_ros(tmp_path, DOCK, args)
+    ros_code, remote = run_over_ros(tmp_path, DOCK, args, mode)
     reasons = [f["reason"] for f in remote["failures"]]
     assert "PANEL_LOST" in reasons
     assert reasons == [f["reason"] for f in local["failures"]]
@@ -90,9 +107,11 @@ def test_a_camera_blackout_during_homing_over_ros_gives_the_panel_lost_branch_of
 
 
 class Watch:
-    """This process's own node: the served stub's clock and thruster setpoints as they arrive."""
+    """This process's own node: the served stub's clock and thruster setpoints as they arrive (cola2 mode:
+    what its controller commands, on thrusters_data; devices mode: what its thrusters apply, on
+    iauv/thrusters/status)."""
 
-    def __init__(self) -> None:
+    def __init__(self, mode: str = "cola2") -> None:
         self.ros = ros = ros_modules()
         msgs = load_messages()
         if not ros.rospy.core.is_initialized():
@@ -100,10 +119,11 @@ class Watch:
         self.lock = threading.Lock()
         self.clock_s = 0.0
         self.setpoints: list[tuple[float, float]] = []    # (stamp, max |setpoint|)
+        watched = (topics.THRUSTERS_DATA, msgs.cola2.Setpoints) if mode == "cola2" else \
+            (topics.THRUSTER_STATUS, msgs.iauv.ThrusterStatus)
         self.subs = [
             ros.rospy.Subscriber("/clock", ros.rosgraph_msgs.Clock, self._on_clock, queue_size=100),
-            ros.rospy.Subscriber(topics.THRUSTERS_DATA.resolve(""), msgs.cola2.Setpoints, self._on_sp,
-                                 queue_size=100),
+            ros.rospy.Subscriber(watched[0].resolve(""), watched[1], self._on_sp, queue_size=100),
         ]
 
     def _on_clock(self, msg) -> None:
@@ -130,12 +150,13 @@ def wait_for_line(proc: subprocess.Popen, pattern: str, timeout_s: float = 300.0
     raise AssertionError(f"the executive never printed '{pattern}'")
 
 
+@pytest.mark.parametrize("mode", MODES)
 def test_an_executive_killed_mid_push_leaves_the_served_stub_with_zero_thrust_within_the_request_expiry(
-        tmp_path):
-    watch = Watch()
+        tmp_path, mode):
+    watch = Watch(mode)
     try:
-        with served_stub(tmp_path, "--seed", "1", "--perception", "model", rate="4"):
-            executive = start_iauv("run", DOCK, "--vehicle", "ros")
+        with served_stub(tmp_path, "--seed", "1", "--perception", "model", rate="4", mode=mode):
+            executive = start_iauv("run", DOCK, "--vehicle", "ros", "--ros-mode", mode)
             try:
                 wait_for_line(executive, r"phase Push started")
                 time.sleep(0.3)                                     # mid-push, in wall time
@@ -162,10 +183,14 @@ def test_an_executive_killed_mid_push_leaves_the_served_stub_with_zero_thrust_wi
     assert pushing and max(pushing) > 0.05            # the thrusters were pushing when it was killed
     zero_at = [t for t, m in after if m == 0.0]
     assert zero_at, "thrust never dropped to zero after the executive died"
-    # The last request was sent before the executive died; the stub applies it at its next physics step,
-    # drops it WIRE_EXPIRY_S later and zeroes the setpoints at the controller's next update (one control
-    # period). This process's view of the clock lags the stub's by up to one /clock message (one step).
-    assert zero_at[0] - kill_s <= WIRE_EXPIRY_S + CONTROL_PERIOD_S + 2 * PHYSICS_STEP_S + 1e-6
+    # cola2 mode: the last request was sent before the executive died; the stub applies it at its next
+    # physics step, drops it WIRE_EXPIRY_S later and zeroes the setpoints at the controller's next update
+    # (one control period). devices mode: the stub holds the last setpoints COMMAND_EXPIRY_S, then applies
+    # zero at its next step. This process's view of the clock lags the stub's by up to one /clock message
+    # (one step).
+    bound_s = (WIRE_EXPIRY_S + CONTROL_PERIOD_S if mode == "cola2" else COMMAND_EXPIRY_S + PHYSICS_STEP_S) \
+        + 2 * PHYSICS_STEP_S
+    assert zero_at[0] - kill_s <= bound_s + 1e-6
     assert all(m == 0.0 for t, m in after if t >= zero_at[0])     # and it stays zero
 
 
@@ -183,16 +208,23 @@ def test_navigation_that_stops_arriving_fails_the_mission_with_nav_stale(tmp_pat
     assert summary["failures"][-1]["reason"] == "NAV_STALE"
 
 
-def documented_topics() -> dict[str, str]:
-    """The topic table of docs/ros.md: ``| `name` | `type` | ...``."""
+TABLES = {"cola2": "## Topics in cola2 mode", "devices": "## Topics in devices mode"}
+
+
+def documented_topics(mode: str) -> dict[str, str]:
+    """The topic table of docs/ros.md for ``mode``: ``| `name` | `type` | ...`` under its heading."""
     text = (ROOT / "docs" / "ros.md").read_text(encoding="utf-8")
-    return dict(re.findall(r"^\| `([^`]+)` \| `([^`]+)` \|", text, flags=re.M))
+    section = text.split(TABLES[mode] + "\n", 1)[1].split("\n## ", 1)[0]
+    return dict(re.findall(r"^\| `([^`]+)` \| `([^`]+)` \|", section, flags=re.M))
 
 
-def test_rostopic_sees_the_documented_topics_with_the_documented_types(tmp_path):
-    documented = documented_topics()
-    assert documented == {t.name: t.type for t in (*topics.COLA2_TOPICS, topics.CLOCK)}
-    with served_stub(tmp_path, "--seed", "1", "--perception", "model", "--ros-namespace", "/girona500"):
+@pytest.mark.parametrize("mode", MODES)
+def test_rostopic_sees_the_documented_topics_with_the_documented_types(tmp_path, mode):
+    documented = documented_topics(mode)
+    listed_here = topics.COLA2_TOPICS if mode == "cola2" else topics.DEVICES_TOPICS
+    assert documented == {t.name: t.type for t in (*listed_here, topics.CLOCK)}
+    with served_stub(tmp_path, "--seed", "1", "--perception", "model", "--ros-namespace", "/girona500",
+                     mode=mode):
         deadline = time.monotonic() + 60.0
         while True:
             listed = subprocess.run(["rostopic", "list", "-v"], capture_output=True, text=True, timeout=60)
