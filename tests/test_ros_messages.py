@@ -18,11 +18,16 @@ from iauv.ros.messages import load_messages, md5sums
 from iauv.ros.messages import require_ros as ros_modules
 from iauv.vehicles.arm_kinematics import load_arm_config
 from iauv.vehicles.hal import (
+    AhrsReading,
     ArmGoalStatus,
     ArmState,
+    DepthReading,
     Detection,
     DetectionKind,
+    DvlReading,
     Event,
+    GpsReading,
+    JointEncoderReading,
     LandmarkEstimate,
     MotionRequest,
     NavigationEstimate,
@@ -172,3 +177,27 @@ def test_the_arms_requests_goal_status_calibration_and_description_cross_the_wir
     assert convert.text_to_arm_config(convert.arm_config_to_text(config)) == config
     with pytest.raises(ValueError, match="not a valid arm description"):
         convert.text_to_arm_config('{"joints": 3}')
+
+
+def test_the_raw_devices_readings_and_commands_cross_the_wire(msgs):
+    ros = ros_modules()
+    dvl = DvlReading(1.25, np.array([0.3, -0.02, 0.01]), 0.003)
+    back = convert.msg_to_dvl(roundtrip(convert.dvl_to_msg(ros, dvl)))
+    assert back.t_s == pytest.approx(1.25, abs=1e-9) and np.array_equal(back.velocity_mps, dvl.velocity_mps)
+    assert back.std_mps == pytest.approx(0.003, rel=1e-12)
+    ahrs = AhrsReading(1.3, np.array([0.01, -0.02, 2.9]), np.array([0.001, 0.0, -0.05]), 0.0087)
+    back = convert.msg_to_ahrs(roundtrip(convert.ahrs_to_msg(ros, ahrs)))
+    assert np.allclose(back.rpy_rad, ahrs.rpy_rad, atol=1e-12)        # through a quaternion
+    assert np.array_equal(back.angular_velocity_radps, ahrs.angular_velocity_radps)
+    assert back.std_rad == pytest.approx(0.0087, rel=1e-12)
+    depth = DepthReading(1.4, 2.75, 0.01)
+    assert convert.msg_to_depth(roundtrip(convert.depth_to_msg(ros, msgs, depth))).depth_m == 2.75
+    gps = GpsReading(2.0, np.array([3.5, -1.25]), 0.5)
+    back = convert.msg_to_gps(roundtrip(convert.gps_to_msg(ros, msgs, gps)))
+    assert np.array_equal(back.north_east_m, gps.north_east_m) and back.std_m == 0.5
+    reading = JointEncoderReading(3.0, np.array([0.1, -0.2, 0.3, 1.5]))
+    enc = roundtrip(convert.encoders_to_msg(ros, msgs, 3.0, reading, list("abcd"), True, 7))
+    assert np.array_equal(convert.msg_to_encoders(enc).hall_counts_rad, reading.hall_counts_rad)
+    assert enc.jaw_closed and enc.zero_id == 7
+    cmd = roundtrip(convert.joint_command_to_msg(ros, 3.0, list("abcd"), np.array([0.1, 0.0, -0.1, 0.6])))
+    assert list(cmd.velocity) == [0.1, 0.0, -0.1, 0.6] and list(cmd.name) == list("abcd")
