@@ -73,16 +73,16 @@ COMMAND_EXPIRY_S = 0.3
 CYCLE_S = 0.05
 CONNECT_TIMEOUT_S = 15.0      # wall time to wait for the vehicle's first messages
 FRAME_TIMEOUT_S = 2.0         # wall time to wait for a triggered frame
-STEP_WAIT_S = 0.2             # wall time to wait for a step's last message after /clock reached it
+STEP_WAIT_S = 0.2             # wall time to wait for a step to be complete after /clock reached it
 STAMP_TOLERANCE_S = 1e-6      # step times and ROS stamps (whole nanoseconds) this close are the same
 MAX_LAG_S = 2.0               # this project's choice: how far behind ROS time the ticks may fall
 ZERO_TIMEOUT_S = 10.0         # wall time to wait for the drivers to apply the encoders' initialisation
 SURFACE_DEPTH_M = 0.5         # as in cola2 mode (iauv.ros.cola2_vehicle)
+SURFACE_TIMEOUT_S = 60.0
 #: Frames triggered (and discarded) on connecting, before the clock starts: the first frame of each camera
 #: costs the served stub about half a second of wall time (its detection model's compiled code loads).
 WARM_UP_FRAMES = (("front", (DetectionKind.PANEL,)),
                   ("stereo", (DetectionKind.VALVE, DetectionKind.CONNECTOR, DetectionKind.JAW_MARKER)))
-SURFACE_TIMEOUT_S = 60.0
 
 
 class RosDevices:
@@ -391,9 +391,10 @@ class StackCycle:
     def advance(self, dt_s: float) -> None:
         """The cycles up to the next tick, ``dt_s`` of step time after the last one. The step at k is at
         ``k * CYCLE_S``, as the stub's clock counts its steps (so the stack and the behaviours see the
-        same times as in process). Steps are never skipped: an executive behind ROS time (a loaded
-        machine) does not wait until it has caught up, ticking the tree at its rate in step time; one more
-        than :data:`MAX_LAG_S` behind jumps its ticks ahead (the cycles in between still run, in order)."""
+        same times as in process). An executive behind ROS time (a served stub running on without it, a
+        loaded machine) does not wait while it catches up, ticking the tree at its rate in step time; one
+        more than :data:`MAX_LAG_S` behind jumps to the present step (the readings of the steps in between
+        are still fed to the filter, in order, at the next ``sense()``)."""
         clock = self.devices.clock
         now = clock.now_s()
         if self._k is None or now - self._k * CYCLE_S > MAX_LAG_S:

@@ -5,20 +5,25 @@ executive (:mod:`iauv.ros.devices`).
 :class:`DevicesServer` holds the stub's devices (:class:`iauv.vehicles.stub.devices.StubDevices`) and
 nothing of the stack. On every physics step (0.05 s) it:
 
-1. applies what arrived since the last step: thruster setpoints (``cola2_control/thrusters_data``) and
-   joint velocities (``iauv/arm/joint_velocity_cmd``) are stamped with the stub's time on arrival and held
-   for :data:`iauv.ros.devices.COMMAND_EXPIRY_S` only, then zero: an executive that stops sending, however
-   it stopped, leaves the thrusters and the arm still; the jaw (``iauv/arm/jaw_req``) and the encoders'
-   initialisation (``iauv/arm/set_zero``, whose id the encoders' message echoes from then on);
-2. advances the devices by one step;
-3. publishes the navigation readings taken in the step (DVL, depth, GPS, AHRS), the thrusters' status
+1. applies what arrives (as it arrives, while it paces itself): thruster setpoints
+   (``cola2_control/thrusters_data``) and joint velocities (``iauv/arm/joint_velocity_cmd``) are stamped
+   with the stub's time on arrival and held for :data:`iauv.ros.devices.COMMAND_EXPIRY_S` only, then
+   zero: an executive that stops sending, however it stopped, leaves the thrusters and the arm still;
+   the jaw (``iauv/arm/jaw_req``) and the encoders' initialisation (``iauv/arm/set_zero``, whose id the
+   encoders' message echoes from then on);
+2. waits until the executive has acted on the present step (its end-of-act markers on both command
+   topics, :meth:`iauv.ros.devices.RosDevices.acted`; at most :data:`SYNC_TIMEOUT_S` of wall time, then it
+   runs on by itself until the markers show the executive in step again), so that each step is taken with
+   that step's commands, as in process, however the two processes are scheduled;
+3. advances the devices by one step;
+4. publishes the navigation readings taken in the step (DVL, depth, GPS, AHRS), the thrusters' status
    with the setpoints applied, the arm's encoders and jaw switch (``iauv/arm/encoders``, and
    ``iauv/arm/joint_states`` for standard tools), ``iauv/sensors/step_done`` (the stamp of each sensor's
    last reading published, so the executive knows when it has the whole step), then ``/clock``.
 
 Frames of the simulated detection sensor (``--perception model``) are triggered
-(``iauv/sensors/camera_trigger``): at the first step boundary after a trigger arrives, the sensor takes the
-frame of that camera for the kinds asked for (computed from the true geometry under the same visibility
+(``iauv/sensors/camera_trigger``): when a trigger arrives, the sensor takes the frame of that camera at
+once, at the present step, for the kinds asked for (computed from the true geometry under the same visibility
 rules as in process; none during a ``camera_blackout``, none of a detector a ``detection_dropout`` fault
 silences) and publishes it on ``iauv/sensors/modelled_detections`` with the trigger's id.
 
