@@ -194,9 +194,11 @@ def test_an_executive_killed_mid_push_leaves_the_served_stub_with_zero_thrust_wi
     assert all(m == 0.0 for t, m in after if t >= zero_at[0])     # and it stays zero
 
 
-def test_navigation_that_stops_arriving_fails_the_mission_with_nav_stale(tmp_path):
-    with served_stub(tmp_path, "--seed", "1", "--perception", "model") as stub:
-        executive = start_iauv("run", DOCK, "--vehicle", "ros", "--json", str(tmp_path / "ros.json"))
+@pytest.mark.parametrize("mode", MODES)
+def test_navigation_that_stops_arriving_fails_the_mission_with_nav_stale(tmp_path, mode):
+    with served_stub(tmp_path, "--seed", "1", "--perception", "model", mode=mode) as stub:
+        executive = start_iauv("run", DOCK, "--vehicle", "ros", "--ros-mode", mode, "--json",
+                               str(tmp_path / "ros.json"))
         try:
             wait_for_line(executive, r"phase Approach started")
             stub.send_signal(signal.SIGKILL)              # the vehicle's navigation (and its clock) die
