@@ -13,21 +13,33 @@ Conventions on the wire (``docs/ros.md``):
   float32 (cola2's ``RPY``): about 1e-7 rad of rounding.
 - Detections: ``geometry_msgs/PoseWithCovariance`` holds ``T_camera_object`` and its covariance on
   ``[x, y, z, rx, ry, rz]``, the same layout as :class:`iauv.vehicles.hal.Detection`.
+- The arm: one ``iauv_msgs/ArmReq`` carries joint-velocity, tool-point and joint-target requests (so they
+  arrive in the order sent); ``iauv_msgs/ArmGoalStatus`` echoes the target it is about; the camera's pose in
+  the arm base (eq. 15) is a ``geometry_msgs/Transform``; the arm's description is JSON text (a ROS
+  parameter), validated by :class:`iauv.vehicles.arm_kinematics.ArmConfig` on arrival.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
 import numpy as np
 
-from iauv.geometry import Array
+from iauv.geometry import Array, R_to_rpy, rpy_to_R
+from iauv.vehicles.arm_kinematics import ArmConfig
 from iauv.vehicles.hal import (
+    AhrsReading,
+    ArmGoalStatus,
     ArmState,
+    DepthReading,
     Detection,
     DetectionKind,
+    DvlReading,
     Event,
+    GpsReading,
+    JointEncoderReading,
     LandmarkEstimate,
     MotionRequest,
     NavigationEstimate,
@@ -228,8 +240,9 @@ def msg_to_detection(msg: Any) -> Detection:
                      extras={k: float(v) for k, v in zip(msg.extra_keys, msg.extra_values, strict=True)})
 
 
-def arm_state_to_msg(ros: Any, msgs: Any, state: ArmState, joint_names: list[str]) -> Any:
+def arm_state_to_msg(ros: Any, msgs: Any, state: ArmState, joint_names: list[str], zero_id: int = 0) -> Any:
     msg = msgs.iauv.ArmState()
+    msg.zero_id = int(zero_id)
     msg.header.stamp = stamp(ros, state.t_s)
     msg.joint_names = list(joint_names)
     msg.joint_positions = [float(x) for x in state.joint_positions_rad]
@@ -258,3 +271,188 @@ def event_to_msg(ros: Any, msgs: Any, event: Event) -> Any:
 
 def msg_to_event(msg: Any) -> Event:
     return Event(kind=VehicleEvent(msg.kind), t_s=to_s(msg.header.stamp), detail=msg.detail)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The arm's goals, calibration and description
+
+ARM_REQUEST_KINDS = ("velocities", "tool", "joints")
+
+
+def arm_request_to_msg(ros: Any, msgs: Any, t_s: float, requester: str, kind: str, values: Array,
+                       jaw_angle_rad: float | None = None) -> Any:
+    """An arm request (``kind``: ``velocities``, ``tool`` or ``joints``) as an ``iauv_msgs/ArmReq``."""
+    if kind not in ARM_REQUEST_KINDS:
+        raise ValueError(f"arm request kind must be one of {ARM_REQUEST_KINDS}, got '{kind}'")
+    msg = msgs.iauv.ArmReq()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.requester = requester
+    msg.kind = kind
+    msg.values = [float(x) for x in np.asarray(values, dtype=float).ravel()]
+    msg.has_jaw_angle = jaw_angle_rad is not None
+    msg.jaw_angle = float(jaw_angle_rad) if jaw_angle_rad is not None else 0.0
+    return msg
+
+
+def goal_status_to_msg(ros: Any, msgs: Any, t_s: float, status: ArmGoalStatus, target: Array,
+                       jaw_angle_rad: float | None) -> Any:
+    msg = msgs.iauv.ArmGoalStatus()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.requester = status.requester
+    msg.kind = status.kind
+    msg.target = [float(x) for x in np.asarray(target, dtype=float).ravel()]
+    msg.has_jaw_angle = jaw_angle_rad is not None
+    msg.jaw_angle = float(jaw_angle_rad) if jaw_angle_rad is not None else 0.0
+    msg.reached = bool(status.reached)
+    msg.stalled = bool(status.stalled)
+    msg.position_error = float(status.position_error_m)
+    msg.jaw_error = float(status.jaw_error_rad)
+    return msg
+
+
+def msg_to_goal_status(msg: Any) -> tuple[ArmGoalStatus, Array, float | None]:
+    """The status, and the target and jaw angle it is about."""
+    status = ArmGoalStatus(requester=msg.requester, kind=msg.kind, reached=bool(msg.reached),
+                           stalled=bool(msg.stalled), position_error_m=float(msg.position_error),
+                           jaw_error_rad=float(msg.jaw_error))
+    return status, np.array(msg.target, dtype=float), (float(msg.jaw_angle) if msg.has_jaw_angle else None)
+
+
+def T_to_transform(T: Array, out: Any) -> Any:
+    """A 4 x 4 transform into a ``geometry_msgs/Transform`` (``out``, returned)."""
+    T = np.asarray(T, dtype=float)
+    out.translation.x, out.translation.y, out.translation.z = (float(x) for x in T[:3, 3])
+    q = out.rotation
+    q.x, q.y, q.z, q.w = _quaternion(T[:3, :3])
+    return out
+
+
+def transform_to_T(tf: Any) -> Array:
+    T = np.eye(4)
+    q = tf.rotation
+    T[:3, :3] = _rotation(q.x, q.y, q.z, q.w)
+    T[:3, 3] = (tf.translation.x, tf.translation.y, tf.translation.z)
+    return T
+
+
+def arm_config_to_text(config: ArmConfig) -> str:
+    return json.dumps(config.model_dump(mode="json"))
+
+
+def text_to_arm_config(text: str) -> ArmConfig:
+    """The arm's description from the vehicle's parameter; ValueError when it is not a valid one."""
+    try:
+        return ArmConfig.model_validate(json.loads(text))
+    except (ValueError, TypeError) as exc:      # JSONDecodeError and pydantic's ValidationError
+        raise ValueError(f"not a valid arm description: {str(exc).splitlines()[0]}") from None
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Raw devices (``--ros-mode devices``): the sensors' readings and the actuators' commands
+
+def dvl_to_msg(ros: Any, reading: DvlReading) -> Any:
+    """A DVL reading as ``geometry_msgs/TwistWithCovarianceStamped``: the body velocity ``[u, v, w]`` in
+    ``twist.linear`` (x forward, y starboard, z down), its noise variance on the linear diagonal."""
+    msg = ros.geometry_msgs.TwistWithCovarianceStamped()
+    msg.header.stamp = stamp(ros, reading.t_s)
+    msg.header.frame_id = "dvl"
+    lin = msg.twist.twist.linear
+    lin.x, lin.y, lin.z = (float(x) for x in reading.velocity_mps)
+    cov = [0.0] * 36
+    cov[0] = cov[7] = cov[14] = float(reading.std_mps) ** 2
+    msg.twist.covariance = cov
+    return msg
+
+
+def msg_to_dvl(msg: Any) -> DvlReading:
+    lin = msg.twist.twist.linear
+    return DvlReading(t_s=to_s(msg.header.stamp), velocity_mps=np.array([lin.x, lin.y, lin.z], dtype=float),
+                      std_mps=math.sqrt(max(0.0, float(msg.twist.covariance[0]))))
+
+
+def ahrs_to_msg(ros: Any, reading: AhrsReading) -> Any:
+    """An AHRS reading as ``sensor_msgs/Imu``: the attitude (roll, pitch, yaw of the body in NED, ZYX) as a
+    quaternion, the body angular velocity ``[p, q, r]``, the attitude's noise variance on the orientation
+    diagonal; no linear acceleration (``linear_acceleration_covariance[0] = -1``, ROS's "not given")."""
+    msg = ros.sensor_msgs.Imu()
+    msg.header.stamp = stamp(ros, reading.t_s)
+    msg.header.frame_id = "ahrs"
+    q = msg.orientation
+    q.x, q.y, q.z, q.w = _quaternion(rpy_to_R(reading.rpy_rad))
+    w = msg.angular_velocity
+    w.x, w.y, w.z = (float(x) for x in reading.angular_velocity_radps)
+    var = float(reading.std_rad) ** 2
+    msg.orientation_covariance = [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var]
+    msg.linear_acceleration_covariance = [-1.0] + [0.0] * 8
+    return msg
+
+
+def msg_to_ahrs(msg: Any) -> AhrsReading:
+    q, w = msg.orientation, msg.angular_velocity
+    return AhrsReading(t_s=to_s(msg.header.stamp), rpy_rad=R_to_rpy(_rotation(q.x, q.y, q.z, q.w)),
+                       angular_velocity_radps=np.array([w.x, w.y, w.z], dtype=float),
+                       std_rad=math.sqrt(max(0.0, float(msg.orientation_covariance[0]))))
+
+
+def depth_to_msg(ros: Any, msgs: Any, reading: DepthReading) -> Any:
+    msg = msgs.iauv.Depth()
+    msg.header.stamp = stamp(ros, reading.t_s)
+    msg.depth = float(reading.depth_m)
+    msg.variance = float(reading.std_m) ** 2
+    return msg
+
+
+def msg_to_depth(msg: Any) -> DepthReading:
+    return DepthReading(t_s=to_s(msg.header.stamp), depth_m=float(msg.depth),
+                        std_m=math.sqrt(max(0.0, float(msg.variance))))
+
+
+def fix_to_msg(ros: Any, msgs: Any, t_s: float, position_m: Array, std_m: float) -> Any:
+    """A position fix (a GPS fix: north, east, depth 0; or the initial acoustic fix) as PositionFix."""
+    msg = msgs.iauv.PositionFix()
+    msg.header.stamp = stamp(ros, t_s)
+    p = [float(x) for x in np.asarray(position_m, dtype=float).ravel()] + [0.0]
+    msg.north, msg.east, msg.depth = p[0], p[1], p[2]
+    msg.std = float(std_m)
+    return msg
+
+
+def gps_to_msg(ros: Any, msgs: Any, reading: GpsReading) -> Any:
+    return fix_to_msg(ros, msgs, reading.t_s, reading.north_east_m, reading.std_m)
+
+
+def msg_to_gps(msg: Any) -> GpsReading:
+    return GpsReading(t_s=to_s(msg.header.stamp), north_east_m=np.array([msg.north, msg.east], dtype=float),
+                      std_m=float(msg.std))
+
+
+def encoders_to_msg(ros: Any, msgs: Any, t_s: float, reading: JointEncoderReading, names: list[str],
+                    jaw_closed: bool, zero_id: int) -> Any:
+    msg = msgs.iauv.JointEncoders()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.names = list(names)
+    msg.hall_counts = [float(x) for x in reading.hall_counts_rad]
+    msg.jaw_closed = bool(jaw_closed)
+    msg.zero_id = int(zero_id)
+    return msg
+
+
+def msg_to_encoders(msg: Any) -> JointEncoderReading:
+    return JointEncoderReading(t_s=to_s(msg.header.stamp), hall_counts_rad=np.array(msg.hall_counts,
+                                                                                    dtype=float))
+
+
+def joint_command_to_msg(ros: Any, t_s: float, names: list[str], qdot_radps: Array) -> Any:
+    """Joint velocities for the arm's drivers as ``sensor_msgs/JointState`` (``velocity``; no positions)."""
+    msg = ros.sensor_msgs.JointState()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.name = list(names)
+    msg.velocity = [float(x) for x in np.asarray(qdot_radps, dtype=float)]
+    return msg
+
+
+def setpoints_to_msg(ros: Any, msgs: Any, t_s: float, setpoints: Array) -> Any:
+    msg = msgs.cola2.Setpoints()
+    msg.header.stamp = stamp(ros, t_s)
+    msg.setpoints = [float(x) for x in np.asarray(setpoints, dtype=float)]
+    return msg

@@ -22,10 +22,15 @@ class Topic:
     description: str
 
     def resolve(self, namespace: str) -> str:
-        if self.name.startswith("/"):   # global (/clock)
-            return self.name
-        ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-        return f"{ns}/{self.name}"
+        return resolve(self.name, namespace)
+
+
+def resolve(name: str, namespace: str) -> str:
+    """A topic's or parameter's full name under ``namespace`` (a global name, such as /clock, as it is)."""
+    if name.startswith("/"):
+        return name
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    return f"{ns}/{name}"
 
 
 # cola2's navigator and controller.
@@ -49,18 +54,57 @@ DETECTORS_ENABLED = Topic("iauv/perception/enabled", "iauv_msgs/DetectorsEnabled
 ARM_STATE = Topic("iauv/arm/state", "iauv_msgs/ArmState", "in", "joint estimates, encoders, jaw")
 ARM_JOINT_STATES = Topic("iauv/arm/joint_states", "sensor_msgs/JointState", "in",
                          "the joint estimates for standard ROS tools")
-ARM_VELOCITY_REQ = Topic("iauv/arm/joint_velocity_req", "iauv_msgs/JointVelocityReq", "out",
-                         "joint velocity requests (expire unless renewed)")
+ARM_REQ = Topic("iauv/arm/req", "iauv_msgs/ArmReq", "out",
+                "joint-velocity, tool-point and joint-target requests (expire unless renewed)")
+ARM_GOAL_STATUS = Topic("iauv/arm/goal_status", "iauv_msgs/ArmGoalStatus", "in",
+                        "the arm control's progress on the current tool or joint request")
+ARM_CALIBRATE = Topic("iauv/arm/calibrate_camera", "iauv_msgs/CameraCalibrationReq", "out",
+                      "asks for the camera-to-arm calibration of eq. 12")
+ARM_CAMERA_CALIBRATION = Topic("iauv/arm/camera_calibration", "iauv_msgs/CameraCalibration", "in",
+                               "the camera's pose in the arm base in use, and calibration answers (latched)")
 ARM_JAW = Topic("iauv/arm/jaw_req", "std_msgs/Bool", "out", "close (true) or open the jaw")
-ARM_SET_ZERO = Topic("iauv/arm/set_zero", "std_msgs/Empty", "out",
-                     "arm initialisation: the encoders' readings become the limit angles")
+ARM_SET_ZERO = Topic("iauv/arm/set_zero", "std_msgs/UInt32", "out",
+                     "arm initialisation (an id, echoed in iauv/arm/state): the encoders' readings become "
+                     "the limit angles")
 DOCKED = Topic("iauv/docked", "std_msgs/Bool", "in", "contact sensing: all probes seated")
 EVENTS = Topic("iauv/events", "iauv_msgs/VehicleEvent", "in", "docked, undocked, fault")
+
+# The raw devices (--ros-mode devices): the sensors' readings in, the actuators' commands out; the vehicle
+# stack (iauv.stack) runs in the executive. thrusters_data, jaw_req, set_zero and joint_states are the
+# ones above (thrusters_data goes out in this mode; set_zero's id is echoed in arm/encoders).
+DVL = Topic("iauv/sensors/dvl", "geometry_msgs/TwistWithCovarianceStamped", "in",
+            "DVL: body velocity [u, v, w] and its noise variance")
+AHRS = Topic("iauv/sensors/ahrs", "sensor_msgs/Imu", "in", "AHRS: attitude, body angular velocity")
+DEPTH = Topic("iauv/sensors/depth", "iauv_msgs/Depth", "in", "the pressure sensor's depth")
+GPS = Topic("iauv/sensors/gps", "iauv_msgs/PositionFix", "in", "GPS fixes (north, east), at the surface only")
+INITIAL_FIX = Topic("iauv/sensors/initial_fix", "iauv_msgs/PositionFix", "in",
+                    "the acoustic fix the filter starts from (latched)")
+CAMERA_TRIGGER = Topic("iauv/sensors/camera_trigger", "iauv_msgs/CameraTrigger", "out",
+                       "asks the simulated detection sensor for a frame of a camera")
+MODELLED_DETECTIONS = Topic("iauv/sensors/modelled_detections", "iauv_msgs/DetectionFrame", "in",
+                            "the simulated detection sensor's frames (--perception model)")
+THRUSTER_STATUS = Topic("iauv/thrusters/status", "iauv_msgs/ThrusterStatus", "in",
+                        "the thrusters' names, fault flags and applied setpoints")
+ARM_ENCODERS = Topic("iauv/arm/encoders", "iauv_msgs/JointEncoders", "in",
+                     "hall encoders, jaw switch, the last initialisation applied")
+STEP_DONE = Topic("iauv/sensors/step_done", "iauv_msgs/StepDone", "in",
+                  "a simulator's end of a physics step: the readings published so far")
+ARM_JOINT_VELOCITY_CMD = Topic("iauv/arm/joint_velocity_cmd", "sensor_msgs/JointState", "out",
+                               "joint velocities for the arm's drivers (expire unless renewed)")
 
 # Simulated time.
 CLOCK = Topic("/clock", "rosgraph_msgs/Clock", "in", "simulated time (when use_sim_time is set)")
 
 COLA2_TOPICS: tuple[Topic, ...] = (NAV_STS, WORLD_WAYPOINT_REQ, BODY_VELOCITY_REQ, BODY_FORCE_REQ,
                                    THRUSTERS_DATA, NAV_COVARIANCE, LANDMARK, DETECTIONS, DETECTORS_ENABLED,
-                                   ARM_STATE, ARM_JOINT_STATES, ARM_VELOCITY_REQ, ARM_JAW, ARM_SET_ZERO,
-                                   DOCKED, EVENTS)
+                                   ARM_STATE, ARM_JOINT_STATES, ARM_REQ, ARM_GOAL_STATUS, ARM_CALIBRATE,
+                                   ARM_CAMERA_CALIBRATION, ARM_JAW, ARM_SET_ZERO, DOCKED, EVENTS)
+
+DEVICES_TOPICS: tuple[Topic, ...] = (DVL, AHRS, DEPTH, GPS, INITIAL_FIX, CAMERA_TRIGGER, MODELLED_DETECTIONS,
+                                     THRUSTER_STATUS,
+                                     THRUSTERS_DATA, ARM_ENCODERS, ARM_JOINT_STATES, ARM_JOINT_VELOCITY_CMD,
+                                     ARM_JAW, ARM_SET_ZERO, STEP_DONE)
+
+#: ROS parameter (relative to the namespace): the arm's description (``iauv.vehicles.arm_kinematics.
+#: ArmConfig``) as JSON text, set by the vehicle (the served stub) for ``vehicle.arm.config()``.
+ARM_CONFIG_PARAM = "iauv/arm/config"

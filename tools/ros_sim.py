@@ -1,5 +1,6 @@
-"""The stub vehicle served over ROS 1: ``iauv sim --ros [--ros-mode cola2] [--scenario F] [--seed N]
-[--perception images|model] [--rate X] [--ros-namespace NS]``.
+"""The stub vehicle served over ROS 1: ``iauv sim --ros [--ros-mode cola2|devices] [--scenario F] [--seed N]
+[--perception images|model] [--rate X] [--ros-namespace NS]``. ``devices`` mode serves the stub's raw
+devices instead (:mod:`iauv.tools.ros_devices_server`); this module is cola2 mode and the command.
 
 A ROS node that speaks cola2's topics (:mod:`iauv.ros.topics`) for the in-process stub vehicle
 (:class:`iauv.tools.simulated.SimulatedVehicle`: the stub's devices under iauv's vehicle stack), which
@@ -41,8 +42,11 @@ from iauv.ros import convert, topics
 from iauv.ros.cola2_vehicle import WIRE_EXPIRY_S
 from iauv.ros.messages import load_messages, require_ros
 from iauv.stack.perception import PERCEPTION_MODES
+from iauv.tools.ros_devices_server import DevicesServer
 from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.hal import DetectionKind, RequestKind
+from iauv.vehicles.stub.devices import StubDevices
+from iauv.vehicles.stub.scenario import load_scenario
 
 ROS_MODES = ("cola2", "devices")
 IDLE_PUBLISH_PERIOD_S = 0.1   # wall time between publications of the initial state before an executive
@@ -105,6 +109,7 @@ class Cola2Server:
         self._n_joints = n_joints
         self._joint_names = [f"arm_joint_{i + 1}" for i in range(n_joints)]
         self._last_landmark: Any = None
+        self._zero_id = 0            # the last arm initialisation applied (iauv/arm/set_zero)
 
         def name(topic: topics.Topic) -> str:
             return topic.resolve(namespace)
@@ -121,15 +126,22 @@ class Cola2Server:
         self._pub_docked = pub(name(topics.DOCKED), std.Bool, queue_size=10, latch=True)
         self._pub_events = pub(name(topics.EVENTS), i.VehicleEvent, queue_size=50)
         self._pub_thrusters = pub(name(topics.THRUSTERS_DATA), c.Setpoints, queue_size=10)
+        self._pub_goal = pub(name(topics.ARM_GOAL_STATUS), i.ArmGoalStatus, queue_size=10)
+        self._pub_calibration = pub(name(topics.ARM_CAMERA_CALIBRATION), i.CameraCalibration, queue_size=10,
+                                    latch=True)
+        rospy.set_param(topics.resolve(topics.ARM_CONFIG_PARAM, namespace),
+                        convert.arm_config_to_text(vehicle.arm.config()))
+        self._publish_calibration(0, True, "")
         sub = rospy.Subscriber
         self._subs = [
             sub(name(topics.WORLD_WAYPOINT_REQ), c.WorldWaypointReq, self._put, "pose", queue_size=50),
             sub(name(topics.BODY_VELOCITY_REQ), c.BodyVelocityReq, self._put, "twist", queue_size=50),
             sub(name(topics.BODY_FORCE_REQ), c.BodyForceReq, self._put, "wrench", queue_size=50),
             sub(name(topics.DETECTORS_ENABLED), i.DetectorsEnabled, self._put, "enabled", queue_size=10),
-            sub(name(topics.ARM_VELOCITY_REQ), i.JointVelocityReq, self._put, "arm", queue_size=50),
+            sub(name(topics.ARM_REQ), i.ArmReq, self._put, "arm", queue_size=50),
+            sub(name(topics.ARM_CALIBRATE), i.CameraCalibrationReq, self._put, "calibrate", queue_size=10),
             sub(name(topics.ARM_JAW), std.Bool, self._put, "jaw", queue_size=10),
-            sub(name(topics.ARM_SET_ZERO), std.Empty, self._put, "zero", queue_size=10),
+            sub(name(topics.ARM_SET_ZERO), std.UInt32, self._put, "zero", queue_size=10),
         ]
         self.stop_requested = False
 
@@ -177,15 +189,56 @@ class Cola2Server:
                     v.perception.enable(kind, kind.value in wanted)
                 self._started = True
             elif what == "arm":
-                qdot = np.asarray(msg.velocities, dtype=float)
-                if qdot.size == 0:            # a withdrawal: the arm still
-                    qdot = np.zeros(self._n_joints)
-                if qdot.size == self._n_joints:
-                    v.arm.request_joint_velocities(qdot, msg.requester)
+                self._apply_arm(msg)
+            elif what == "calibrate":
+                try:
+                    v.arm.calibrate_camera(convert.to_s(msg.since))
+                    self._publish_calibration(msg.id, True, "")
+                except RuntimeError as exc:
+                    self._publish_calibration(msg.id, False, str(exc))
             elif what == "jaw":
                 v.arm.set_jaw(bool(msg.data))
             elif what == "zero":
                 v.arm.set_zero()
+                self._zero_id = int(msg.data)
+
+    def _apply_arm(self, msg: Any) -> None:
+        """One ``iauv_msgs/ArmReq``: a malformed one (wrong number of values) is refused with a warning."""
+        arm, values = self.vehicle.arm, np.asarray(msg.values, dtype=float)
+        n = {"velocities": self._n_joints, "tool": 3, "joints": self._n_joints}.get(msg.kind)
+        if msg.kind == "velocities" and values.size == 0:       # a withdrawal: the arm still
+            values = np.zeros(self._n_joints)
+        if n is None or values.size != n or not np.all(np.isfinite(values)):
+            self.ros.rospy.logwarn(f"arm request from '{msg.requester}' refused: kind '{msg.kind}' with "
+                                   f"{values.size} values")
+            return
+        if msg.kind == "velocities":
+            arm.request_joint_velocities(values, msg.requester)
+        elif msg.kind == "tool":
+            jaw_angle_rad = msg.jaw_angle if msg.has_jaw_angle else None
+            arm.request_tool(values, msg.requester, jaw_angle_rad=jaw_angle_rad)
+        else:
+            arm.request_joints(values, msg.requester)
+
+    def _publish_calibration(self, request_id: int, ok: bool, error: str) -> None:
+        arm = self.vehicle.arm
+        msg = self.msgs.iauv.CameraCalibration()
+        msg.header.stamp = convert.stamp(self.ros, self.vehicle.world.t_s)
+        msg.request_id = int(request_id)
+        msg.ok = bool(ok)
+        msg.error = error
+        msg.calibrated = arm.T_base_camera_calibrated is not None
+        convert.T_to_transform(arm.camera_calibration(), msg.T_base_camera)
+        self._pub_calibration.publish(msg)
+
+    def _publish_goal_status(self) -> None:
+        req = self.vehicle.arm.request
+        if req is None or req.kind == "qdot" or req.target is None:
+            return
+        status = self.vehicle.arm.goal_status(req.requester)
+        if status is not None:
+            self._pub_goal.publish(convert.goal_status_to_msg(self.ros, self.msgs, self.vehicle.world.t_s,
+                                                              status, req.target, req.jaw_angle_rad))
 
     def _publish(self) -> None:
         ros, msgs, v = self.ros, self.msgs, self.vehicle
@@ -206,12 +259,14 @@ class Cola2Server:
                 self._pub_det.publish(convert.detection_to_msg(ros, msgs, det))
                 self._published[kind] = det
         state = v.arm.state()
-        self._pub_arm.publish(convert.arm_state_to_msg(ros, msgs, state, self._joint_names))
+        self._pub_arm.publish(convert.arm_state_to_msg(ros, msgs, state, self._joint_names,
+                                                         self._zero_id))
         joints = ros.sensor_msgs.JointState()
         joints.header.stamp = clock.clock
         joints.name = self._joint_names
         joints.position = [float(x) for x in state.joint_positions_rad]
         self._pub_joints.publish(joints)
+        self._publish_goal_status()
         self._pub_docked.publish(ros.std_msgs.Bool(data=bool(v.docked())))
         for event in v.events():
             self._pub_events.publish(convert.event_to_msg(ros, msgs, event))
@@ -229,23 +284,30 @@ def default_loopback() -> None:
 
 def main(args: argparse.Namespace) -> int:
     """``iauv sim --ros``: serve the stub until SIGINT/SIGTERM (or ``--duration-s``)."""
-    if args.ros_mode != "cola2":
-        raise CommandLineError("iauv sim --ros --ros-mode devices is not available yet; use --ros-mode cola2")
+    if args.ros_mode == "devices" and args.perception != "model":
+        raise CommandLineError("iauv sim --ros --ros-mode devices serves the simulated detection sensor, not "
+                               "camera images: add --perception model")
     if args.scenario is not None and not os.path.isfile(args.scenario):
         raise CommandLineError(f"--scenario: no such file '{args.scenario}'")
     default_loopback()
     require_ros()
     load_messages()
-    vehicle = make_stub_vehicle(args.seed, args.scenario, perception=args.perception)
-    server = Cola2Server(vehicle, args.ros_namespace, rate=args.rate)
+    server: Cola2Server | DevicesServer
+    if args.ros_mode == "devices":
+        scenario = load_scenario(args.scenario) if args.scenario is not None else None
+        server = DevicesServer(StubDevices(args.seed, scenario), args.ros_namespace, rate=args.rate)
+    else:
+        vehicle = make_stub_vehicle(args.seed, args.scenario, perception=args.perception)
+        server = Cola2Server(vehicle, args.ros_namespace, rate=args.rate)
 
     def stop(signum: int, frame: Any) -> None:
         server.stop_requested = True
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
-    print(f"iauv sim: serving the stub (seed {args.seed}, {args.perception} perception) over ROS at "
-          f"{server.ros.rosgraph.get_master_uri()}, {args.rate:g}x real time", file=sys.stderr, flush=True)
+    print(f"iauv sim: serving the stub (seed {args.seed}, {args.perception} perception, {args.ros_mode} "
+          f"mode) over ROS at {server.ros.rosgraph.get_master_uri()}, {args.rate:g}x real time",
+          file=sys.stderr, flush=True)
     server.run(args.duration_s)
     server.ros.rospy.signal_shutdown("iauv sim stopped")
     return 0
