@@ -12,7 +12,7 @@ from iauv.vehicles.stub.scenario import Fault, Scenario, parse_scenario
 from iauv.vehicles.stub.sensors import NavigationSensors
 from iauv.vehicles.stub.world import StubWorld
 
-CFG = load_sensors_config()
+CFG = load_sensors_config().ideal()       # white noise only; the imperfections: test_stub_imperfections.py
 DT = 0.02
 ETA = [1.0, -2.0, 3.0, 0.0, 0.0, 3.1]
 NU = [0.3, -0.1, 0.05, 0.0, 0.0, 0.02]
@@ -121,7 +121,8 @@ def test_the_same_seed_gives_the_same_noise_and_another_seed_different_noise():
 
 
 def test_scenario_sensor_overrides_change_rate_and_noise():
-    scenario = parse_scenario("name: noisy\nsensors: {dvl: {rate_hz: 10.0, velocity_std_mps: 0.05}}\n")
+    scenario = parse_scenario("name: noisy\nimperfections: false\n"
+                              "sensors: {dvl: {rate_hz: 10.0, velocity_std_mps: 0.05}}\n")
     world = StubWorld(load_stub_config(), scenario, np.random.default_rng(0),
                       start=RigidBodyState.at([0.0, 0.0, 2.0]))
     for _ in range(int(200.0 / world.dt_s)):

@@ -17,7 +17,7 @@ CONFIG = load_stub_config()
 IDLE = np.zeros(5)
 
 
-def world(text="name: w\n", seed=0, start=None):
+def world(text="name: w\nimperfections: false\n", seed=0, start=None):
     return StubWorld(CONFIG, parse_scenario(text, "w.yaml"), np.random.default_rng(seed), start=start)
 
 

@@ -5,16 +5,35 @@
 dvl:                               # Doppler velocity log: body velocity over the ground
   rate_hz: 5.0                     # PARAMETERS.md: 5 Hz
   velocity_std_mps: 0.003          # PARAMETERS.md: 0.0015 m/s in the scenario, "a few mm/s" as a realistic default
+  bias_std_mps: 0.001              # assumption: a per-run offset of 1 mm/s per axis (the "+-0.1-0.2 cm/s" term of
+                                   # 600 kHz DVL long-term accuracy specifications)
+  scale_error_std: 0.003           # assumption: 0.3 % per axis (the "+-0.2-0.4 % of speed" term of the same specs;
+                                   # a residual misalignment of the DVL head adds to it)
+  dropout_rate_hz: 0.0167          # assumption: bottom lock lost about once a minute (bubbles of the thrusters,
+                                   # wall and floor multipath in a 5 m tank) ...
+  dropout_mean_s: 1.0              # ... for about 1 s (a few pings); readings are missing meanwhile
+  latency_s: 0.0                   # a real DVL's velocity is about half a ping cycle (0.1 s) old on arrival; the
+                                   # vehicle's filter fuses readings at their stamps and does not model that delay:
+                                   # with 0.1 s (or 0.05 s) homing limit-cycles in surge (+-0.5 m/s, ~30 s period)
+                                   # and the dock mission fails (docs/stub.md, "Imperfections"); kept at 0 until the
+                                   # filter handles delayed readings. Set it here to see the effect.
 
 ahrs:                              # attitude and heading reference: roll, pitch, yaw and angular rates
   rate_hz: 20.0                    # PARAMETERS.md: 20 Hz
   roll_pitch_std_rad: 0.0017       # 0.1 deg; this project's choice (a fibre-optic or MEMS AHRS is far better in roll/pitch than in yaw)
   yaw_std_rad: 0.0087              # PARAMETERS.md: about 0.5 deg on yaw
   angular_velocity_std_radps: 0.002  # this project's choice: typical gyro noise at 20 Hz
+  heading_bias_std_rad: 0.0175     # assumption: 1 deg per run (residual magnetic deviation near steel structures)
+  heading_random_walk_rad_per_sqrt_s: 0.00029  # assumption: 1 deg/sqrt(h), the angle random walk of a
+                                   # tactical-grade MEMS or low-grade FOG heading unit
+  latency_s: 0.0                   # assumption: an AHRS delivers within a few ms, below one physics step
 
 depth:                             # pressure sensor
   rate_hz: 5.0                     # PARAMETERS.md: 5 Hz
   std_m: 0.01                      # PARAMETERS.md: about 0.01 m
+  offset_std_m: 0.02               # assumption: per-run zero offset (surface air pressure, water density; 0.01 %
+                                   # full scale of a 200 m sensor)
+  latency_s: 0.05                  # assumption: one physics step (filtering in the sensor's electronics)
 
 gps:                               # fixes only at the surface
   rate_hz: 1.0                     # PARAMETERS.md: 1 Hz, only at the surface

@@ -1,5 +1,6 @@
 """Configuration of the stub vehicle's world: the navigation sensors (``vehicles/config/sensors.yaml``), the
-tank, its current-making thruster and the contact mechanics (``vehicles/config/tank.yaml``), and
+tank, its current-making thruster and the contact mechanics (``vehicles/config/tank.yaml``), how the
+real plant differs from the nominal vehicle parameters (``vehicles/config/plant.yaml``), and
 :class:`StubConfig`, which bundles them with the vehicle parameters, the panel and the vehicle layout.
 
 Every file is validated by the pydantic models below; a malformed file raises
@@ -53,6 +54,11 @@ def _ordered(pair: list[float], what: str) -> None:
 class DvlConfig(Strict):
     rate_hz: Positive
     velocity_std_mps: NonNegative
+    bias_std_mps: NonNegative = 0.0            # per-run constant offset of each axis (1 sigma)
+    scale_error_std: NonNegative = 0.0         # per-run scale-factor error of each axis (1 sigma, fraction)
+    dropout_rate_hz: NonNegative = 0.0         # bottom-lock losses per second while locked
+    dropout_mean_s: NonNegative = 0.0          # mean duration of a loss (exponential)
+    latency_s: NonNegative = 0.0               # a reading measures the state this long before its stamp
 
 
 class AhrsConfig(Strict):
@@ -60,11 +66,16 @@ class AhrsConfig(Strict):
     roll_pitch_std_rad: NonNegative
     yaw_std_rad: NonNegative
     angular_velocity_std_radps: NonNegative
+    heading_bias_std_rad: NonNegative = 0.0    # per-run constant heading offset (1 sigma)
+    heading_random_walk_rad_per_sqrt_s: NonNegative = 0.0   # slow heading drift: a random walk
+    latency_s: NonNegative = 0.0
 
 
 class DepthConfig(Strict):
     rate_hz: Positive
     std_m: NonNegative
+    offset_std_m: NonNegative = 0.0            # per-run constant offset (1 sigma)
+    latency_s: NonNegative = 0.0
 
 
 class GpsConfig(Strict):
@@ -78,6 +89,15 @@ class SensorsConfig(Strict):
     ahrs: AhrsConfig
     depth: DepthConfig
     gps: GpsConfig
+
+    def ideal(self) -> SensorsConfig:
+        """The same sensors with white noise only: no bias, drift, dropout or latency."""
+        zero = {"dvl": ("bias_std_mps", "scale_error_std", "dropout_rate_hz", "dropout_mean_s", "latency_s"),
+                "ahrs": ("heading_bias_std_rad", "heading_random_walk_rad_per_sqrt_s", "latency_s"),
+                "depth": ("offset_std_m", "latency_s")}
+        return self.model_copy(update={
+            name: getattr(self, name).model_copy(update=dict.fromkeys(fields, 0.0))
+            for name, fields in zero.items()})
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -149,11 +169,41 @@ class TankConfig(Strict):
 
 
 # ---------------------------------------------------------------------------------------------------------
+# plant.yaml
+
+
+class ThrusterImperfections(Strict):
+    """How the stub's thrusters differ from the nominal ``thrust = max_thrust_n u |u|`` of girona500.yaml."""
+
+    deadband: Fraction = 0.0              # |u| below this gives no thrust
+    reverse_ratio: Annotated[float, Field(gt=0, le=1)] = 1.0   # reverse thrust / forward thrust at equal |u|
+    gain_std: NonNegative = 0.0           # unit-to-unit spread of the thrust gain (1 sigma, fraction)
+
+
+class PlantSpread(Strict):
+    """Per-run relative spread (1 sigma) of the plant's parameters around girona500.yaml's nominal values;
+    the controllers keep the nominal ones."""
+
+    mass_std: NonNegative = 0.0
+    inertia_std: NonNegative = 0.0
+    added_mass_std: NonNegative = 0.0
+    linear_damping_std: NonNegative = 0.0
+    quadratic_damping_std: NonNegative = 0.0
+    min_factor: Annotated[float, Field(gt=0, le=1)] = 0.5   # a drawn factor is clipped to [min, 2 - min]
+
+
+class PlantConfig(Strict):
+    thrusters: ThrusterImperfections = ThrusterImperfections()
+    spread: PlantSpread = PlantSpread()
+
+
+# ---------------------------------------------------------------------------------------------------------
 # Loaders
 
 
 load_sensors_config = config_loader(SensorsConfig, CONFIG_DIR / "sensors.yaml")
 load_tank_config = config_loader(TankConfig, CONFIG_DIR / "tank.yaml")
+load_plant_config = config_loader(PlantConfig, CONFIG_DIR / "plant.yaml")
 
 
 @dataclass(frozen=True)
@@ -165,10 +215,11 @@ class StubConfig:
     layout: LayoutConfig
     sensors: SensorsConfig
     tank: TankConfig
+    plant: PlantConfig = PlantConfig()
 
 
 def load_stub_config(overrides_dir: str | Path | None = None) -> StubConfig:
-    """Load the five configuration files, each from ``overrides_dir`` if it holds one by that name."""
+    """Load the six configuration files, each from ``overrides_dir`` if it holds one by that name."""
 
     def pick(name: str) -> Path:
         if overrides_dir is not None:
@@ -183,4 +234,5 @@ def load_stub_config(overrides_dir: str | Path | None = None) -> StubConfig:
         layout=load_layout(pick("layout.yaml")),
         sensors=load_sensors_config(pick("sensors.yaml")),
         tank=load_tank_config(pick("tank.yaml")),
+        plant=load_plant_config(pick("plant.yaml")),
     )

@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike
 
 from iauv.geometry import Array
 from iauv.vehicles.params import VehicleParams
+from iauv.vehicles.stub.config import PlantSpread, ThrusterImperfections
 
 
 def _vec6(values: ArrayLike | None) -> Array:
@@ -179,9 +180,32 @@ def dynamics_step(state: RigidBodyState, tau_body: ArrayLike, current_ned_mps: A
     return RigidBodyState(np.array(eta), np.array(nu))
 
 
+def perturbed_params(params: VehicleParams, spread: PlantSpread, rng: np.random.Generator) -> VehicleParams:
+    """A plant drawn around the nominal ``params``: each mass, inertia, added-mass and damping coefficient
+    times its own factor ``1 + std N(0, 1)`` (clipped to ``[min_factor, 2 - min_factor]``), drawn in that
+    order from ``rng``. The thrusters are left as they are (see :class:`ThrusterBank` for theirs)."""
+    lo, hi = spread.min_factor, 2.0 - spread.min_factor
+
+    def scaled(values: list[float], std: float) -> list[float]:
+        f = np.clip(1.0 + std * rng.standard_normal(len(values)), lo, hi)
+        return [float(v * k) for v, k in zip(values, f, strict=True)]
+
+    return params.model_copy(update={
+        "mass_kg": scaled([params.mass_kg], spread.mass_std)[0],
+        "inertia_kgm2": scaled(list(params.inertia_kgm2), spread.inertia_std),
+        "added_mass": scaled(list(params.added_mass), spread.added_mass_std),
+        "linear_damping": scaled(list(params.linear_damping), spread.linear_damping_std),
+        "quadratic_damping": scaled(list(params.quadratic_damping), spread.quadratic_damping_std),
+    })
+
+
 class ThrusterBank:
     """The vehicle's thrusters: setpoints in [-1, 1] with a first-order lag per thruster, thrust
     ``max_thrust_n * u |u|`` and the body wrench through the thruster allocation matrix.
+
+    With ``imperfections`` (``vehicles/config/plant.yaml``) each unit's thrust is ``g_j max_thrust_n u |u|``
+    with its own gain ``g_j = 1 + gain_std N(0, 1)`` (drawn once from ``rng``), times ``reverse_ratio`` when
+    ``u < 0``, and zero while ``|u| < deadband``; the lag acts on the setpoint before these.
 
     The lag is discretised exactly, ``u += (sp - u) (1 - exp(-dt / T))``. The wrench of a step is that of the
     thrusters at mid-step, ``u_mid = u + (sp - u) (1 - exp(-dt / 2T))``: it stands for the thrust over the
@@ -198,10 +222,20 @@ class ThrusterBank:
     280
     """
 
-    def __init__(self, params: VehicleParams) -> None:
+    def __init__(self, params: VehicleParams, imperfections: ThrusterImperfections | None = None,
+                 rng: np.random.Generator | None = None) -> None:
         self.names: tuple[str, ...] = tuple(t.name for t in params.thrusters)
         self.n = len(self.names)
-        self._max = [float(t.max_thrust_n) for t in params.thrusters]
+        imp = imperfections or ThrusterImperfections()
+        gains = [1.0] * self.n
+        if imp.gain_std > 0.0:
+            if rng is None:
+                raise ValueError("a thruster gain spread needs a random generator")
+            gains = np.clip(1.0 + imp.gain_std * rng.standard_normal(self.n), 0.5, 1.5).tolist()
+        self.gains: tuple[float, ...] = tuple(gains)
+        self._max = [float(t.max_thrust_n) * g for t, g in zip(params.thrusters, gains, strict=True)]
+        self._deadband = float(imp.deadband)
+        self._reverse = float(imp.reverse_ratio)
         self._tc = [float(t.time_constant_s) for t in params.thrusters]
         tam = params.thruster_allocation_matrix()
         self.tam: Array = tam
@@ -215,6 +249,14 @@ class ThrusterBank:
         self._alpha_dt = -1.0
         self._alpha = [1.0] * self.n
         self._alpha_mid = [1.0] * self.n
+
+    def _thrust_of(self, j: int, u: float) -> float:
+        """Thrust (N) of unit ``j`` running at setpoint ``u``."""
+        a = abs(u)
+        if a < self._deadband:
+            return 0.0
+        f = self._max[j] * u * a
+        return f * self._reverse if u < 0.0 else f
 
     def index(self, thruster: int | str) -> int:
         """Index of a thruster given by index or name; ValueError if there is no such thruster."""
@@ -280,8 +322,8 @@ class ThrusterBank:
             u_mid = u0 + (s - u0) * self._alpha_mid[j]
             uj = u0 + (s - u0) * self._alpha[j]
             u[j] = uj
-            self._thrust[j] = self._max[j] * uj * abs(uj)
-            f = self._max[j] * u_mid * abs(u_mid)
+            self._thrust[j] = self._thrust_of(j, uj)
+            f = self._thrust_of(j, u_mid)
             for i, k in self._cols[j]:
                 tau[i] += k * f
         return tau

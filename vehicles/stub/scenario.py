@@ -286,6 +286,23 @@ class Fault:
 # The file
 
 
+class Imperfections(Strict):
+    """Which device imperfections a run has (all by default; ``imperfections: false`` switches all off)."""
+
+    sensors: bool = True        # biases, drift, bottom-lock losses, latency (sensors.yaml)
+    thrusters: bool = True      # deadband, reverse asymmetry, gain spread (plant.yaml)
+    plant: bool = True          # mass, inertia, added mass, damping drawn per run (plant.yaml)
+
+    def __bool__(self) -> bool:
+        return self.sensors or self.thrusters or self.plant
+
+
+def _imperfections(value: Any) -> Any:
+    if isinstance(value, bool):
+        return {"sensors": value, "thrusters": value, "plant": value}
+    return value
+
+
 class ScenarioFile(Strict):
     name: Annotated[str, Field(min_length=1)]
     description: str = ""
@@ -294,7 +311,13 @@ class ScenarioFile(Strict):
     currents: Currents = Currents()
     sensors: SensorOverrides = SensorOverrides()
     panel: WorldPose | None = None
+    imperfections: Imperfections = Imperfections()
     faults: list[FaultEntry] = []
+
+    @field_validator("imperfections", mode="before")
+    @classmethod
+    def _as_switches(cls, value: Any) -> Any:
+        return _imperfections(value)
 
 
 @dataclass(frozen=True)
@@ -308,6 +331,7 @@ class Scenario:
     currents: Currents = field(default_factory=Currents)
     sensors: SensorOverrides = field(default_factory=SensorOverrides)
     panel: WorldPose | None = None
+    imperfections: Imperfections = field(default_factory=Imperfections)
     faults: tuple[Fault, ...] = ()
     file: str | None = None
     start_mark: tuple[int, int] | None = None
@@ -366,7 +390,8 @@ def _build(doc: SourcedYaml) -> Scenario:
             after_s=entry.when.after_s if entry.when else 0.0, duration_s=entry.duration_s, index=i,
             file=doc.file, line=line, column=column))
     return Scenario(name=model.name, description=model.description, seed=model.seed, start=model.start,
-                    currents=model.currents, sensors=model.sensors, panel=model.panel, faults=tuple(faults),
+                    currents=model.currents, sensors=model.sensors, panel=model.panel,
+                    imperfections=model.imperfections, faults=tuple(faults),
                     file=doc.file, start_mark=doc.mark(("start",)))
 
 

@@ -14,10 +14,22 @@ What each one measures (the paper's navigation sensors, sec. III):
 - **Depth** (``DepthReading``): ``z`` from the pressure sensor, plus any offset a ``depth_spike`` fault adds.
 - **GPS** (``GpsReading``): north, east, only while the vehicle is within ``max_depth_m`` of the surface.
 
-Simplifications: white noise only (no biases, no drift, no outliers, no latency); the DVL never loses bottom
-lock; a sample is taken at the first physics step at or after its scheduled time (with the stub's 0.05 s
-step every rate of ``sensors.yaml`` falls on a step; a 20 Hz AHRS on a 0.02 s step would alternate 0.04 s
-and 0.06 s intervals).
+Imperfections (``sensors.yaml``; :meth:`SensorsConfig.ideal` switches them off):
+
+- **DVL**: a per-run offset and scale-factor error on each axis, and bottom-lock losses, a two-state process
+  (lost with rate ``dropout_rate_hz`` while locked, back after an exponential time of mean ``dropout_mean_s``)
+  during which no reading is given.
+- **AHRS**: a per-run heading offset and a heading random walk (the slow drift of the heading unit).
+- **Depth**: a per-run zero offset.
+- **Latency**: a reading stamped ``t`` measures the state at ``t - latency_s`` (rounded to physics steps), as
+  when a driver stamps messages on arrival.
+
+The per-run draws and both random processes come from one extra stream spawned after the four noise streams,
+so the white noise of each sensor is the same whether the imperfections are on or off.
+
+Simplifications: no outliers; roll and pitch have white noise only; a sample is taken at the first physics
+step at or after its scheduled time (with the stub's 0.05 s step every rate of ``sensors.yaml`` falls on a
+step; a 20 Hz AHRS on a 0.02 s step would alternate 0.04 s and 0.06 s intervals).
 
 >>> import numpy as np
 >>> from vehicles.stub.config import load_sensors_config
@@ -87,11 +99,29 @@ class _Normals:
 class NavigationSensors:
     """DVL, AHRS, depth and GPS of the stub vehicle. Call :meth:`sample` after every physics step."""
 
-    def __init__(self, cfg: SensorsConfig, rng: np.random.Generator) -> None:
+    def __init__(self, cfg: SensorsConfig, rng: np.random.Generator, *, dt_s: float = 0.05) -> None:
         self.cfg = cfg
         streams = rng.spawn(len(SENSOR_NAMES))
         self._rng = dict(zip(SENSOR_NAMES, streams, strict=True))
         self._noise = {name: _Normals(stream) for name, stream in self._rng.items()}
+        # Imperfections: one further stream (the four above are unchanged by it), split in three.
+        rng_draws, rng_lock, rng_drift = rng.spawn(1)[0].spawn(3)
+        self._rng_lock = rng_lock
+        self._rng_drift = rng_drift
+        d = cfg.dvl
+        self.dvl_bias_mps = rng_draws.normal(0.0, 1.0, 3) * d.bias_std_mps
+        self.dvl_scale = 1.0 + rng_draws.normal(0.0, 1.0, 3) * d.scale_error_std
+        self.heading_bias_rad = float(rng_draws.normal()) * cfg.ahrs.heading_bias_std_rad
+        self.depth_offset_m = float(rng_draws.normal()) * cfg.depth.offset_std_m
+        self.heading_drift_rad = 0.0
+        self.bottom_lock = True
+        self._drift_step = cfg.ahrs.heading_random_walk_rad_per_sqrt_s * math.sqrt(1.0 / cfg.ahrs.rate_hz)
+        period = 1.0 / d.rate_hz
+        self._p_lose = 1.0 - math.exp(-d.dropout_rate_hz * period)
+        self._p_regain = 1.0 - math.exp(-period / d.dropout_mean_s) if d.dropout_mean_s > 0 else 1.0
+        self._lag = {"dvl": round(d.latency_s / dt_s), "ahrs": round(cfg.ahrs.latency_s / dt_s),
+                     "depth": round(cfg.depth.latency_s / dt_s)}
+        self._history: deque = deque(maxlen=max(self._lag.values()) + 1)
         self._schedule = {
             "dvl": _Schedule(cfg.dvl.rate_hz),
             "ahrs": _Schedule(cfg.ahrs.rate_hz),
@@ -107,32 +137,49 @@ class NavigationSensors:
                dropped: Collection[str] = ()) -> None:
         """Take the readings due at ``t_s`` from the true pose ``eta`` and twist ``nu``. Sensors named in
         ``dropped`` take no reading (their samples are lost, not delayed)."""
+        history = self._history
+        if history.maxlen > 1:
+            history.append((eta, nu))
         if t_s < self._next_any_s - 1e-9:
             return
         cfg = self.cfg
         dvl, ahrs, depth, gps = self._schedule_list        # in SENSOR_NAMES order
         # Noise comes from the sensor's own stream (drawn ahead in blocks) and is applied on plain floats.
-        if dvl.due(t_s) and "dvl" not in dropped:
-            std = cfg.dvl.velocity_std_mps
-            n0, n1, n2 = self._noise["dvl"].take(3)
-            self.taken += 1
-            self._buffers["dvl"].append(DvlReading(
-                t_s=t_s, velocity_mps=np.array([nu[0] + n0 * std, nu[1] + n1 * std, nu[2] + n2 * std]),
-                std_mps=std))
-        if ahrs.due(t_s) and "ahrs" not in dropped:
+        if dvl.due(t_s):
+            if self.bottom_lock:
+                if self._p_lose > 0.0 and self._rng_lock.random() < self._p_lose:
+                    self.bottom_lock = False
+            elif self._rng_lock.random() < self._p_regain:
+                self.bottom_lock = True
+            if "dvl" not in dropped and self.bottom_lock:
+                std = cfg.dvl.velocity_std_mps
+                n0, n1, n2 = self._noise["dvl"].take(3)
+                v = self._delayed(history, "dvl", eta, nu)[1]
+                k, b = self.dvl_scale, self.dvl_bias_mps
+                self.taken += 1
+                velocity = np.array([k[0] * v[0] + b[0] + n0 * std, k[1] * v[1] + b[1] + n1 * std,
+                                     k[2] * v[2] + b[2] + n2 * std])
+                self._buffers["dvl"].append(DvlReading(t_s=t_s, velocity_mps=velocity, std_mps=std))
+        ahrs_due = ahrs.due(t_s)
+        if ahrs_due and self._drift_step > 0.0:
+            self.heading_drift_rad += self._drift_step * float(self._rng_drift.standard_normal())
+        if ahrs_due and "ahrs" not in dropped:
             a = cfg.ahrs
             n0, n1, n2, n3, n4, n5 = self._noise["ahrs"].take(6)
             std_rp, std_w = a.roll_pitch_std_rad, a.angular_velocity_std_radps
-            yaw = float(eta[5]) + n2 * a.yaw_std_rad
+            e, w = self._delayed(history, "ahrs", eta, nu)
+            yaw = float(e[5]) + self.heading_bias_rad + self.heading_drift_rad + n2 * a.yaw_std_rad
             yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
             self.taken += 1
             self._buffers["ahrs"].append(AhrsReading(
                 t_s=t_s,
-                rpy_rad=np.array([eta[3] + n0 * std_rp, eta[4] + n1 * std_rp, yaw]),
-                angular_velocity_radps=np.array([nu[3] + n3 * std_w, nu[4] + n4 * std_w, nu[5] + n5 * std_w]),
+                rpy_rad=np.array([e[3] + n0 * std_rp, e[4] + n1 * std_rp, yaw]),
+                angular_velocity_radps=np.array([w[3] + n3 * std_w, w[4] + n4 * std_w, w[5] + n5 * std_w]),
                 std_rad=a.yaw_std_rad))
         if depth.due(t_s) and "depth" not in dropped:
-            d = float(eta[2]) + depth_offset_m + self._noise["depth"].take(1)[0] * cfg.depth.std_m
+            z = self._delayed(history, "depth", eta, nu)[0][2]
+            noise = self._noise["depth"].take(1)[0] * cfg.depth.std_m
+            d = float(z) + self.depth_offset_m + depth_offset_m + noise
             self.taken += 1
             self._buffers["depth"].append(DepthReading(t_s=t_s, depth_m=d, std_m=cfg.depth.std_m))
         if gps.due(t_s) and "gps" not in dropped and float(eta[2]) <= cfg.gps.max_depth_m:
@@ -142,6 +189,14 @@ class NavigationSensors:
             self._buffers["gps"].append(GpsReading(
                 t_s=t_s, north_east_m=np.array([eta[0] + n0 * std, eta[1] + n1 * std]), std_m=std))
         self._next_any_s = min(dvl.next_s, ahrs.next_s, depth.next_s, gps.next_s)
+
+    def _delayed(self, history: deque, name: str, eta: Sequence[float],
+                 nu: Sequence[float]) -> tuple[Sequence[float], Sequence[float]]:
+        """The true state ``latency_s`` before now (the oldest kept one early in a run)."""
+        k = self._lag[name]
+        if k == 0 or not history:
+            return eta, nu
+        return history[max(0, len(history) - 1 - k)]
 
     def _drain(self, name: str) -> list:
         buf = self._buffers[name]

@@ -13,8 +13,14 @@ controllers, cameras, arm and filter. Each :meth:`StubWorld.step` advances the w
 4. time advances, the time-based fault schedule fires and expires faults;
 5. the sensors take the readings due (:mod:`vehicles.stub.sensors`).
 
+Imperfections (unless the scenario says ``imperfections: false``): the plant's mass, inertia, added mass
+and damping are drawn around the nominal values of ``girona500.yaml`` for each run, the thrusters have a
+deadband, a weaker reverse thrust and a unit-to-unit gain spread (``plant.yaml``), and the sensors have
+biases, drift, dropouts and latency (``sensors.yaml``). The vehicle's controllers keep the nominal values.
+
 Determinism: all randomness comes from the Generator handed in (spawned once into the start pose, the tank
-thruster and each sensor), so the same seed gives bit-identical trajectories and readings.
+thruster and the sensors, and once more into the plant and the thruster units), so the same seed gives
+bit-identical trajectories and readings.
 
 >>> import numpy as np
 >>> from vehicles.stub.config import load_stub_config
@@ -42,7 +48,13 @@ from iauv.vehicles.layout import T_world_panel as panel_T
 from iauv.vehicles.stub.config import StubConfig
 from iauv.vehicles.stub.contact import ContactModel, TankWalls
 from iauv.vehicles.stub.current import TankThruster
-from iauv.vehicles.stub.dynamics import RigidBodyState, ThrusterBank, coefficients, step_lists
+from iauv.vehicles.stub.dynamics import (
+    RigidBodyState,
+    ThrusterBank,
+    coefficients,
+    perturbed_params,
+    step_lists,
+)
 from iauv.vehicles.stub.scenario import Fault, Scenario
 from iauv.vehicles.stub.sensors import NavigationSensors
 
@@ -71,12 +83,16 @@ class StubWorld:
         self._substeps = int(tank.physics.contact_substeps)
         self._margin = float(tank.physics.contact_margin_m)
         rng_start, rng_jet, rng_sensors = rng.spawn(3)
+        rng_plant, rng_thrusters = rng.spawn(1)[0].spawn(2)   # a fourth child: the three above are unchanged
+        real = scenario.imperfections
 
         # The scenario's overrides of the configuration.
         sensors_cfg = config.sensors
         for name, values in scenario.sensors.updates().items():
             sensors_cfg = sensors_cfg.model_copy(
                 update={name: getattr(sensors_cfg, name).model_copy(update=values)})
+        if not real.sensors:
+            sensors_cfg = sensors_cfg.ideal()
         self.sensors_config = sensors_cfg
         jet_cfg = tank.thruster
         if scenario.currents.tank_thruster is not None:
@@ -89,13 +105,15 @@ class StubWorld:
         self._T_panel = self._T_panel_base.copy()
         self._T_panel_inv = inv_T(self._T_panel)
 
-        self.params = config.params
-        self._coef = coefficients(config.params)
-        self.thrusters = ThrusterBank(config.params)
+        # The plant: drawn around the nominal parameters (the controllers keep the nominal ones).
+        plant = config.plant
+        self.params = perturbed_params(config.params, plant.spread, rng_plant) if real.plant else config.params
+        self._coef = coefficients(self.params)
+        self.thrusters = ThrusterBank(self.params, plant.thrusters if real.thrusters else None, rng_thrusters)
         self.tank_thruster = TankThruster(jet_cfg, self._T_panel_base, rng_jet)
         self.contact = ContactModel(config.panel, config.layout, tank.contact)
         self.walls = TankWalls(tank)
-        self.sensors = NavigationSensors(sensors_cfg, rng_sensors)
+        self.sensors = NavigationSensors(sensors_cfg, rng_sensors, dt_s=self.dt_s)
 
         s = start if start is not None else scenario.draw_start(rng_start, self._T_panel_base)
         if not self.walls.inside(s.eta[:3]):
