@@ -25,7 +25,7 @@ IDLE = np.zeros(5)
 
 def world_at(x_p, y_p=0.0, z_p=0.0, yaw_p=0.0, *, jet=False, panel_yaw=0.0, seed=0):
     """A world with the vehicle at rest at (x_p, y_p, z_p, yaw_p) in the panel frame P."""
-    text = "name: contact\n"
+    text = "name: contact\nimperfections: false\n"     # the nominal plant: contact mechanics only
     if jet:
         text += "currents: {tank_thruster: {enabled: true}}\n"
     if panel_yaw:

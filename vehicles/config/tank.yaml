@@ -29,12 +29,16 @@ thruster:                          # the current-making thruster beside the pane
   setpoint_range: [0.3, 0.7]       # paper: re-drawn uniformly in 30-70 % of the maximum thrust ...
   redraw_period_s: 20.0            # paper: ... every 20 s
   time_constant_s: 1.0             # this project's choice: spin-up of a 14 kgf thruster, about 1 s
-  nozzle_radius_m: 0.1             # this project's choice: MCT1 duct about 0.2 m across
-  half_angle_rad: 0.2              # this project's choice: a turbulent free jet spreads at about 11-12 deg half-angle
-  decay_length_m: 3.0              # this project's choice: extra decay (entrainment, losses in a closed tank)
-  drag_coefficient: 1.0            # this project's choice: the vehicle absorbs the jet's momentum it intercepts
-  vehicle_projected_area_m2: [0.7, 1.2, 1.0]   # this project's choice: Girona 500 (1.5 x 1.0 x 1.0 m open frame) seen along body x, y, z
-  max_range_m: 10.0                # this project's choice: no effect beyond 10 m
+  # The jet: a turbulent round jet whose momentum flux is the thrust (vehicles/stub/current.py, docs/stub.md).
+  # Its force on the vehicle is the vehicle's own quadratic damping (girona500.yaml) on the relative water
+  # velocity: no separate drag coefficient or area.
+  nozzle_radius_m: 0.1             # assumption: the MCT1's duct is about 0.2 m across
+  spreading_rate: 0.094            # Pope, Turbulent Flows (2000), sec. 5.1 (Hussein et al. 1994): dr_1/2/ds of a
+                                   # round jet
+  turbulence_intensity: [0.25, 0.20]  # Pope fig. 5.8 / Hussein et al. 1994: rms axial and lateral fluctuation
+                                   # over the mean velocity on the jet's axis
+  hull_half_length_m: 0.5          # the jet is averaged over bow, centre and stern 0.5 m apart (Girona 500: 1.5 m long)
+  max_range_m: 7.2                 # the jet meets the tank's far wall 7.2 m from the thruster (tank 8 m wide)
 
 contact:                           # penalty (spring-damper) contact between vehicle and panel; this project's choice:
   stiffness_n_per_m: 15000.0       # a 35 N push compresses a seat by about 0.8 mm (12 N a probe) ...

@@ -16,7 +16,6 @@ Every file is validated by the pydantic models below; a malformed file raises
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
@@ -127,10 +126,9 @@ class TankThrusterConfig(Strict):
     redraw_period_s: Positive
     time_constant_s: NonNegative
     nozzle_radius_m: Positive
-    half_angle_rad: Annotated[float, Field(gt=0, lt=math.pi / 2)]
-    decay_length_m: Positive
-    drag_coefficient: Positive
-    vehicle_projected_area_m2: PositiveVec3
+    spreading_rate: Annotated[float, Field(gt=0, lt=1)]   # growth of the half-velocity radius per metre
+    turbulence_intensity: Annotated[list[Fraction], Field(min_length=2, max_length=2)]   # axial, lateral
+    hull_half_length_m: NonNegative                       # bow and stern points where the jet is sampled
     max_range_m: Positive
 
     @model_validator(mode="after")

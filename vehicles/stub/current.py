@@ -10,21 +10,40 @@ maximum 14kg thrust". :class:`TankThruster` does that: every ``redraw_period_s``
 drawn uniformly in ``setpoint_range`` from the run's Generator, and the thrust follows it through a
 first-order lag.
 
-The jet acts on the vehicle as a body force, not as a velocity field. Simplified model (this project's,
-not a CFD result): the jet is a cone from a nozzle of radius ``nozzle_radius_m`` spreading at
-``half_angle_rad``, so at a distance ``s`` along its axis its radius is ``R(s) = r0 + s tan(half_angle)``.
-Its momentum flux (the thrust ``T``) is spread over that section with a Gaussian profile, so the momentum
-flux density at an off-axis distance ``rho`` is ``T 2 / (pi R^2) exp(-2 rho^2 / R^2)``; it further decays
-as ``exp(-s / decay_length_m)`` (entrainment, losses and the confined tank), and vanishes behind the nozzle
-or beyond ``max_range_m``. A vehicle at the centre of mass position ``p`` intercepts that density over its
-projected area (``vehicle_projected_area_m2`` along body x, y, z, weighted by the jet direction in the
-body), times a drag coefficient, capped at ``T``::
+**The jet.** The thruster makes a turbulent round jet, modelled by its self-similar form (Pope, *Turbulent
+Flows*, 2000, sec. 5.1; Hussein, Capp & George, J. Fluid Mech. 258, 1994). The mean velocity at a distance
+``s`` along the axis and ``rho`` off it is::
 
-    F = min(T, Cd A(d_body) T 2 / (pi R(s)^2) exp(-2 rho^2 / R(s)^2) exp(-s / L)) d
+    U(s, rho) = U_c(s) exp(-ln 2 rho^2 / r_h(s)^2),    r_h(s) = S (s + s_0)
 
-along the jet direction ``d``. The force is applied at the centre of mass (no yaw moment) and is evaluated
-at that one point, so a vehicle partly in the jet feels it all or nothing of its gradient. The water
-itself does not move with the jet (no velocity field, no recirculation).
+with the spreading rate ``S`` (the half-velocity radius grows by S per metre; Pope: 0.094) and the virtual
+origin ``s_0 = r_0 / S`` that makes the half-width equal the nozzle radius ``r_0`` at the nozzle. The
+centreline velocity follows from the conservation of the jet's momentum flux, which is the thrust ``T``::
+
+    T = rho_w int U^2 dA = rho_w U_c^2 pi r_h^2 / (2 ln 2)  =>  U_c(s) = sqrt(2 ln 2 T / (pi rho_w)) / r_h(s)
+
+so ``U_c`` decays as ``1 / s`` (Pope's ``U_c / U_j = B d / (s - s_0)`` with ``B = 1 / (S sqrt(pi / (2 ln 2)))
+= 5.0`` for S = 0.094, against a measured 5.8: the Gaussian profile holds a little more momentum than the
+measured one). Nothing decays otherwise: the water of the tank is entrained, not lost.
+
+**Turbulence.** On top of the mean, each horizontal component carries a fluctuation of ``intensity`` times
+the local mean velocity (Pope fig. 5.8, Hussein et al.: rms axial fluctuation about 0.25 of the centreline
+velocity, lateral about 0.2), a first-order Gauss-Markov process of time constant ``r_h(s) / U_c(s)`` (the
+turnover time of the jet's largest eddies), drawn from a stream spawned from the jet's Generator.
+
+**The force.** The jet is a velocity of the water: the vehicle's dynamics apply their damping (``D(nu_r)
+nu_r`` with ``nu_r = nu - nu_c``, ``vehicles/stub/dynamics.py``) to the velocity relative to it, so the drag
+coefficients and areas are those of the vehicle's quadratic damping, 148 kg/m in surge, sway and heave
+(``girona500.yaml``, from the UWSim model of the Girona 500; ``0.5 rho_w C_d A = 148 kg/m`` is C_d A =
+0.30 m^2). The jet's velocity is averaged over three points of the hull (bow, centre and stern,
+``hull_half_length_m`` apart along the body x axis), so the 1.5 m vehicle does not feel the jet's full
+centreline peak when only its bow is in it.
+
+Simplifications: the jet is free (no wall, floor or surface effects), it ends at ``max_range_m`` (the far
+wall of the tank) and the tank does not recirculate; the self-similar form is used from the nozzle on
+(the near field of a real jet, the first ~6 diameters, has a potential core instead); the hull sees a
+three-point average, not an integral, and no yaw moment from the jet; the turbulence is one process per
+component for the whole vehicle (no spatial structure).
 
 Where the thruster stands (``vehicles/config/tank.yaml``) is given in the panel frame P at the start of the
 run; it does not follow the panel if a ``panel_moved`` fault moves it.
@@ -40,61 +59,58 @@ from numpy.typing import ArrayLike
 from iauv.geometry import Array
 from iauv.vehicles.stub.config import TankThrusterConfig
 
+WATER_DENSITY_KG_M3 = 1000.0          # fresh water of the tank
 
-def jet_force_ned(cfg: TankThrusterConfig, origin_ned_m: ArrayLike, yaw_rad: float, thrust_n: float,
-                  position_ned_m: ArrayLike, vehicle_yaw_rad: float) -> tuple[float, float, float]:
-    """The jet's force (NED, N) on a vehicle at ``position_ned_m`` heading ``vehicle_yaw_rad``, for a
-    thruster at ``origin_ned_m`` blowing horizontally towards ``yaw_rad`` with thrust ``thrust_n``."""
+
+def jet_velocity_ned(cfg: TankThrusterConfig, origin_ned_m: ArrayLike, yaw_rad: float, thrust_n: float,
+                     position_ned_m: ArrayLike) -> tuple[float, float, float]:
+    """The jet's mean water velocity (NED, m/s) at ``position_ned_m`` for a thruster at ``origin_ned_m``
+    blowing horizontally towards ``yaw_rad`` with thrust ``thrust_n``."""
     jet = _Jet(cfg, [float(v) for v in origin_ned_m], yaw_rad)
     p = [float(v) for v in position_ned_m]
-    return jet.force(thrust_n, p[0], p[1], p[2], vehicle_yaw_rad)
+    u, tau = jet.speed(thrust_n, p[0], p[1], p[2])
+    return (u * jet.dx, u * jet.dy, 0.0)
 
 
 class _Jet:
     """The jet's geometry and constants as plain floats (the world's hot path)."""
 
-    __slots__ = ("ox", "oy", "oz", "dx", "dy", "r0", "tan_half", "range_m", "decay_m", "cd2_pi", "ax", "ay")
+    __slots__ = ("ox", "oy", "oz", "dx", "dy", "spread", "s0", "range_m", "k_momentum")
 
     def __init__(self, cfg: TankThrusterConfig, origin: list[float], yaw_rad: float) -> None:
         self.ox, self.oy, self.oz = origin
         self.dx, self.dy = math.cos(yaw_rad), math.sin(yaw_rad)
-        self.r0 = float(cfg.nozzle_radius_m)
-        self.tan_half = math.tan(cfg.half_angle_rad)
+        self.spread = float(cfg.spreading_rate)
+        self.s0 = float(cfg.nozzle_radius_m) / self.spread
         self.range_m = float(cfg.max_range_m)
-        self.decay_m = float(cfg.decay_length_m)
-        self.cd2_pi = 2.0 * float(cfg.drag_coefficient) / math.pi
-        self.ax = float(cfg.vehicle_projected_area_m2[0])
-        self.ay = float(cfg.vehicle_projected_area_m2[1])
+        # U_c r_h = sqrt(2 ln 2 T / (pi rho)) = k_momentum sqrt(T)
+        self.k_momentum = math.sqrt(2.0 * math.log(2.0) / (math.pi * WATER_DENSITY_KG_M3))
 
-    def force(self, thrust_n: float, px: float, py: float, pz: float,
-              vehicle_yaw_rad: float) -> tuple[float, float, float]:
-        dx, dy = self.dx, self.dy
+    def speed(self, thrust_n: float, px: float, py: float, pz: float) -> tuple[float, float]:
+        """Mean speed along the jet at a point (m/s) and the local eddy time scale (s; 0 outside)."""
         rx = px - self.ox
         ry = py - self.oy
-        rz = pz - self.oz
-        s = rx * dx + ry * dy
+        s = rx * self.dx + ry * self.dy
         if s <= 0.0 or s > self.range_m or thrust_n <= 0.0:
-            return (0.0, 0.0, 0.0)
-        ex = rx - s * dx
-        ey = ry - s * dy
+            return 0.0, 0.0
+        ex = rx - s * self.dx
+        ey = ry - s * self.dy
+        rz = pz - self.oz
         rho2 = ex * ex + ey * ey + rz * rz
-        R = self.r0 + s * self.tan_half
-        R2 = R * R
-        if rho2 > 9.0 * R2:   # beyond three jet radii the Gaussian is below 1e-7 of its peak
-            return (0.0, 0.0, 0.0)
-        # Projected area the jet sees: the jet direction in the body frame weights the per-axis areas.
-        c = math.cos(vehicle_yaw_rad)
-        sn = math.sin(vehicle_yaw_rad)
-        area = self.ax * abs(c * dx + sn * dy) + self.ay * abs(-sn * dx + c * dy)
-        f = area * thrust_n * self.cd2_pi / R2 * math.exp(-2.0 * rho2 / R2 - s / self.decay_m)
-        if f > thrust_n:
-            f = thrust_n
-        return (f * dx, f * dy, 0.0)
+        rh = self.spread * (s + self.s0)
+        q = rho2 / (rh * rh)
+        if q > 25.0:               # beyond 5 half-widths the profile is below 3e-8 of its peak
+            return 0.0, 0.0
+        uc = self.k_momentum * math.sqrt(thrust_n) / rh
+        return uc * math.exp(-_LN2 * q), rh / uc
+
+
+_LN2 = math.log(2.0)
 
 
 class TankThruster:
     """The current-making thruster beside the panel. ``update(t_s, dt_s)`` advances its setpoint;
-    ``force_body(eta)`` is its force on the vehicle in the body frame ``[X, Y, Z]``."""
+    ``water_velocity_ned(eta, dt_s)`` is the water velocity its jet gives the hull at pose ``eta``."""
 
     def __init__(self, cfg: TankThrusterConfig, T_world_panel: ArrayLike, rng: np.random.Generator) -> None:
         self.cfg = cfg
@@ -114,6 +130,17 @@ class TankThruster:
         self.setpoint = 0.0
         self._draw(0.0)
         self.setpoint = self.target_setpoint   # already running at the start of the run
+        # Turbulence: its own stream, spawned from the jet's (whose setpoint draws it leaves unchanged).
+        self._rng_turbulence = rng.spawn(1)[0]
+        self._intensity_axial = float(cfg.turbulence_intensity[0])
+        self._intensity_lateral = float(cfg.turbulence_intensity[1])
+        self._turbulence_on = self._intensity_axial > 0.0 or self._intensity_lateral > 0.0
+        self._half_length = float(cfg.hull_half_length_m)
+        self._xi_axial = float(self._rng_turbulence.standard_normal())
+        self._xi_lateral = float(self._rng_turbulence.standard_normal())
+        self._last_tau = 1.0
+        self._normals: list[float] = []
+        self._next = 0
 
     def _draw(self, t_s: float) -> None:
         lo, hi = self.cfg.setpoint_range
@@ -134,17 +161,51 @@ class TankThruster:
     def thrust_n(self) -> float:
         return self.setpoint * self._max_thrust_n if self.enabled else 0.0
 
-    def force_ned(self, position_ned_m: ArrayLike, vehicle_yaw_rad: float) -> tuple[float, float, float]:
-        """The jet's force (NED) on a vehicle at ``position_ned_m`` heading ``vehicle_yaw_rad``."""
+    def mean_velocity_ned(self, position_ned_m: ArrayLike) -> tuple[float, float, float]:
+        """The jet's mean water velocity (NED, m/s) at a point (no turbulence, no hull averaging)."""
         if not self.enabled:
             return (0.0, 0.0, 0.0)
         p = position_ned_m
-        return self._jet.force(self.setpoint * self._max_thrust_n, float(p[0]), float(p[1]), float(p[2]),
-                               float(vehicle_yaw_rad))
+        u, _ = self._jet.speed(self.thrust_n, float(p[0]), float(p[1]), float(p[2]))
+        return (u * self._jet.dx, u * self._jet.dy, 0.0)
 
-    def force_body(self, eta: ArrayLike) -> tuple[float, float, float]:
-        """The jet's force on a vehicle with pose ``eta`` (roll = pitch = 0), in the body frame."""
-        fn, fe, fd = self.force_ned(eta, float(eta[5]))
-        c = math.cos(float(eta[5]))
-        s = math.sin(float(eta[5]))
-        return (c * fn + s * fe, -s * fn + c * fe, fd)
+    def water_velocity_ned(self, eta: ArrayLike, dt_s: float) -> tuple[float, float, float]:
+        """The water velocity (NED, m/s) the hull at pose ``eta`` feels over the next ``dt_s``: the mean jet
+        averaged over bow, centre and stern, plus the turbulence (advanced by ``dt_s``)."""
+        if not self.enabled:
+            return (0.0, 0.0, 0.0)
+        jet = self._jet
+        thrust = self.setpoint * self._max_thrust_n
+        x, y, z, psi = float(eta[0]), float(eta[1]), float(eta[2]), float(eta[5])
+        h = self._half_length
+        cx, cy = h * math.cos(psi), h * math.sin(psi)
+        u0, tau = jet.speed(thrust, x, y, z)
+        u_bow, _ = jet.speed(thrust, x + cx, y + cy, z)
+        u_stern, _ = jet.speed(thrust, x - cx, y - cy, z)
+        u = (u0 + u_bow + u_stern) / 3.0
+        if u <= 0.0:
+            return (0.0, 0.0, 0.0)
+        # Gauss-Markov turbulence, unit variance per component, scaled by the local mean velocity.
+        if self._turbulence_on:
+            if tau <= 0.0:
+                tau = self._last_tau
+            self._last_tau = tau
+            a = math.exp(-dt_s / tau)
+            b = math.sqrt(1.0 - a * a)
+            n0, n1 = self._turbulence_normals()
+            self._xi_axial = a * self._xi_axial + b * n0
+            self._xi_lateral = a * self._xi_lateral + b * n1
+            ua = u * (1.0 + self._intensity_axial * self._xi_axial)
+            ul = u * self._intensity_lateral * self._xi_lateral
+        else:
+            ua, ul = u, 0.0
+        dx, dy = jet.dx, jet.dy
+        return (ua * dx - ul * dy, ua * dy + ul * dx, 0.0)
+
+    def _turbulence_normals(self) -> tuple[float, float]:
+        i = self._next
+        if i + 2 > len(self._normals):
+            self._normals = self._rng_turbulence.standard_normal(512).tolist()
+            i = 0
+        self._next = i + 2
+        return self._normals[i], self._normals[i + 1]

@@ -5,8 +5,9 @@ currents, the contact between them and the navigation sensors, with the scenario
 controllers, cameras, arm and filter. Each :meth:`StubWorld.step` advances the world by ``dt_s``:
 
 1. the thrusters follow their setpoints (lag, saturation; :class:`~vehicles.stub.dynamics.ThrusterBank`);
-2. the tank thruster's jet, any ``current_gust`` and the external wrench of the step (the arm's reaction)
-   are added; the constant current enters the damping (:mod:`vehicles.stub.current`);
+2. the tank thruster's jet (a water velocity at the hull) adds to the constant current, which enters the
+   damping; any ``current_gust`` and the external wrench of the step (the arm's reaction) are added as
+   forces (:mod:`vehicles.stub.current`);
 3. contact with the panel and the tank walls (:mod:`vehicles.stub.contact`) and the rigid-body dynamics
    (:mod:`vehicles.stub.dynamics`) are integrated together, in ``contact_substeps`` sub-steps while a
    contact point is near the panel face (stiff springs), in one step otherwise;
@@ -99,6 +100,7 @@ class StubWorld:
             jet_cfg = jet_cfg.model_copy(update=scenario.currents.tank_thruster.updates())
         self.current_ned_mps: tuple[float, float, float] = tuple(
             float(v) for v in scenario.currents.constant_ned_mps)  # type: ignore[assignment]
+        self.water_velocity_ned_mps = self.current_ned_mps   # at the vehicle, with the jet, last step
 
         self._T_panel_base: Array = scenario.T_world_panel(panel_T(config.panel))
         self._panel = _panel_tuple(self._T_panel_base)
@@ -107,7 +109,8 @@ class StubWorld:
 
         # The plant: drawn around the nominal parameters (the controllers keep the nominal ones).
         plant = config.plant
-        self.params = perturbed_params(config.params, plant.spread, rng_plant) if real.plant else config.params
+        self.params = (perturbed_params(config.params, plant.spread, rng_plant) if real.plant
+                       else config.params)
         self._coef = coefficients(self.params)
         self.thrusters = ThrusterBank(self.params, plant.thrusters if real.thrusters else None, rng_thrusters)
         self.tank_thruster = TankThruster(jet_cfg, self._T_panel_base, rng_jet)
@@ -222,13 +225,16 @@ class StubWorld:
             for i in range(6):
                 tau[i] += ext[i]
                 ext[i] = 0.0
-        # Jet and gusts (NED forces) in the body frame.
+        # The jet is a velocity of the water (it adds to the constant current in the damping); gusts are
+        # NED forces, turned into the body frame.
         jet = self.tank_thruster
         jet.update(self.t_s, dt)
-        fn, fe, _ = jet.force_ned(eta, eta[5]) if jet.enabled else (0.0, 0.0, 0.0)
-        gn, ge, gd = self._gust_ned
-        fn += gn
-        fe += ge
+        cur = self.current_ned_mps
+        if jet.enabled:
+            jn, je, jd = jet.water_velocity_ned(eta, dt)
+            cur = (cur[0] + jn, cur[1] + je, cur[2] + jd)
+        self.water_velocity_ned_mps = cur
+        fn, fe, gd = self._gust_ned
         if fn != 0.0 or fe != 0.0 or gd != 0.0:
             c, s = math.cos(eta[5]), math.sin(eta[5])
             tau[0] += c * fn + s * fe
@@ -239,7 +245,6 @@ class StubWorld:
         near = contact.may_touch(self._panel, eta, self._margin)
         n = self._substeps if near else 1
         h = dt / n
-        cur = self.current_ned_mps
         coef = self._coef
         seated = self.seated
         for _ in range(n):
@@ -377,6 +382,7 @@ class StubWorld:
             "failed_thrusters": [n for n, f in zip(self.thrusters.names, self.thrusters.failed, strict=True)
                                  if f],
             "current_ned_mps": list(self.current_ned_mps),
+            "water_velocity_ned_mps": list(self.water_velocity_ned_mps),
             "tank_thruster": {"enabled": jet.enabled, "setpoint": jet.setpoint if jet.enabled else 0.0,
                               "thrust_n": jet.thrust_n},
             "active_faults": [a.fault.describe() for a in self._active],
