@@ -30,6 +30,10 @@ marker is the marker's own frame. ``extras`` carry what the image detectors repo
 up to ``reference_distance_m`` and falling linearly to zero at ``inliers_zero_distance_m``, as the image
 detector's count does), plus ``modelled = 1`` and ``visible_fraction``.
 
+**Calibration errors.** The front camera is the unit as built (``cameras.yaml`` ``front.calibration_error``):
+its true mount and intrinsics decide what it sees, and the reported pose is what a detector with the nominal
+calibration makes of it (first order: the principal-point error turns it, the focal error scales its depth).
+
 Simplifications: occlusion by the arm or the vehicle itself is not modelled, nor is lighting; noise is
 independent from one call to the next (the image detectors' errors are partly correlated in time, e.g. the
 valve marks' centroid shift the paper reports depends on the vantage point).
@@ -45,7 +49,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from iauv.geometry import Array, inv_T, make_T, transform_points, wrap_angle
+from iauv.geometry import Array, inv_T, make_T, rpy_to_R, transform_points, wrap_angle
 from iauv.perception import modelled_kernels as kernels
 from iauv.perception.markers import T_panel_marker, marker_corners_m
 from iauv.perception.valve import T_panel_valve, snap_quarter_turn, valve_mark_points
@@ -74,9 +78,18 @@ class ModelledPerception:
         self.panel_cfg = panel_cfg
         self.layout_cfg = layout_cfg
         self.cfg = noise_cfg or camera_cfg.modelled
-        self.front = camera_cfg.front.intrinsics()
+        # The front camera as built (its true intrinsics and mount decide what it sees); what a detector
+        # with the nominal calibration would report is :meth:`_as_calibrated`.
+        front = camera_cfg.front
+        self.front = front.true_intrinsics()
         self.stereo = camera_cfg.stereo.intrinsics()
-        self.T_body_front = T_body_front_camera(layout_cfg)
+        self.T_body_front = T_body_front_camera(layout_cfg) @ front.T_nominal_true()
+        e = front.calibration_error
+        nominal = front.intrinsics()
+        self._pp_rotation = make_T(rpy_to_R([-e.principal_point_px[1] / nominal.fx,
+                                             e.principal_point_px[0] / nominal.fx, 0.0]), [0.0, 0.0, 0.0])
+        self._depth_scale = 1.0 / (1.0 + e.focal_rel)
+        self._calibrated = bool(e.focal_rel or any(e.principal_point_px))
         self.T_left_right = make_T(np.eye(3), [layout_cfg.stereo_camera.baseline_m, 0.0, 0.0])
         w, h = panel_cfg.texture.width_m, panel_cfg.texture.height_m
         gy, gz = np.meshgrid(np.linspace(-w / 2, w / 2, _PANEL_GRID[0]),
@@ -217,7 +230,8 @@ class ModelledPerception:
             return None
         if not self._in_range(T_camera_panel, p, T_camera_panel[:3, 0]):   # P's x points into the face
             return None
-        det = self._noisy(DetectionKind.PANEL, "front", T_camera_panel, rng, t_s, p, fraction, None)
+        reported = self._as_calibrated(T_camera_panel) if self._calibrated else T_camera_panel
+        det = self._noisy(DetectionKind.PANEL, "front", reported, rng, t_s, p, fraction, None)
         if det is None:
             return None
         d = math.sqrt(sum(v * v for v in det.T_camera_object[:3, 3].tolist()))
@@ -225,6 +239,14 @@ class ModelledPerception:
         inliers = round(p.nominal_inliers * fraction * min(1.0, max(0.0, falloff)))
         det.extras["inliers"] = float(inliers)
         return det
+
+    def _as_calibrated(self, T_camera_object: Array) -> Array:
+        """The pose a detector with the nominal intrinsics reports for the true ``T_camera_object``, to first
+        order: a principal-point error turns the rays by (du / f, dv / f); a focal error ``e`` makes the
+        object look ``1 + e`` times larger, hence that much nearer along the optical axis."""
+        T = self._pp_rotation @ T_camera_object
+        T[2, 3] *= self._depth_scale
+        return T
 
     def valve(self, T_world_left_camera: ArrayLike, T_world_panel: ArrayLike, valve_angle_rad: float,
               t_s: float, rng: np.random.Generator) -> Detection | None:

@@ -20,7 +20,7 @@ from iauv.vehicles.layout import T_body_stereo, T_world_panel, docking_pose_in_p
 from iauv.vehicles.stub.camera_config import load_camera_config
 from iauv.vehicles.stub.front_camera import FrontCamera
 
-CFG = load_camera_config()
+CFG = load_camera_config().without_calibration_error()   # an exactly calibrated unit
 PANEL = load_panel()
 LAYOUT = load_layout()
 T_WP = T_world_panel(PANEL)

@@ -18,7 +18,7 @@ from iauv.vehicles.stub.camera_config import load_camera_config
 from iauv.vehicles.stub.front_camera import FrontCamera
 from iauv.vehicles.stub.render import draw_polygon, underwater
 
-CFG = load_camera_config()
+CFG = load_camera_config().without_calibration_error()   # an exactly calibrated unit
 PANEL = load_panel()
 T_WP = T_world_panel(PANEL)
 
@@ -286,7 +286,7 @@ def test_close_up_views_with_the_texture_cut_by_the_border_report_a_tilt_uncerta
     from iauv.vehicles.stub.camera_config import load_camera_config
     from iauv.vehicles.stub.front_camera import FrontCamera
 
-    cameras, panel = load_camera_config(), load_panel()
+    cameras, panel = load_camera_config().without_calibration_error(), load_panel()
     camera = FrontCamera(cameras, panel, load_layout())
     detector = PanelDetector.from_config(panel, cameras.front.intrinsics())
     T_wp = T_world_panel(panel)

@@ -24,7 +24,7 @@ from iauv.vehicles.stub.render import (
     warp_planar_texture,
 )
 
-CFG = load_camera_config()
+CFG = load_camera_config().without_calibration_error()   # an exactly calibrated unit
 K = CFG.front.intrinsics().K
 
 

@@ -8,6 +8,12 @@ front:                   # forward-looking camera that sees the textured panel (
   width: 640             # PARAMETERS.md lists 1360 x 1024; we render 640 x 480 to keep the simulation
   height: 480            #   fast (this project's choice); the field of view is kept
   hfov_deg: 55.0         # PARAMETERS.md: 55 deg horizontal field of view
+  calibration_error:     # this unit's residual calibration errors: the stub renders with them, the detectors
+                         # assume the nominal values above and layout.yaml's mount (docs/stub.md). Assumptions:
+    focal_rel: 0.005     #   0.5 % focal error (an in-water checkerboard calibration through a flat port)
+    principal_point_px: [2.0, -1.5]      #   a few pixels of principal point
+    mount_position_m: [0.004, -0.003, 0.005]   # mount measured to about 5 mm ...
+    mount_rpy_rad: [0.003, -0.004, 0.005]      # ... and 0.2-0.3 deg (hand-eye calibration residual)
 
 stereo:                  # down-looking stereo pair (each camera) for valve, connector and jaw marker (sec. V)
   rate_hz: 3.0           # this project's choice: 2-5 Hz, the paper notes the valve detector runs slowly

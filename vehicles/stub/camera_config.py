@@ -20,8 +20,8 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field
 
-from iauv.geometry import Array
-from iauv.vehicles.layout import CONFIG_DIR, Strict
+from iauv.geometry import Array, make_T, rpy_to_R
+from iauv.vehicles.layout import CONFIG_DIR, Strict, Vec2
 from iauv.yamlsrc import config_loader
 
 Positive = Annotated[float, Field(gt=0)]
@@ -64,14 +64,42 @@ class CameraIntrinsics:
         return float(self.K[1, 2])
 
 
+class CalibrationError(Strict):
+    """How this camera unit differs from its nominal calibration (the one its detectors use): the
+    residual errors of its intrinsic and mounting calibrations, fixed for the unit (all zero by default)."""
+
+    focal_rel: float = 0.0                       # true focal length = nominal (1 + focal_rel)
+    principal_point_px: Vec2 = [0.0, 0.0]        # true principal point - nominal (u, v)
+    mount_position_m: Vec3 = [0.0, 0.0, 0.0]     # true camera origin in the nominal camera frame
+    mount_rpy_rad: Vec3 = [0.0, 0.0, 0.0]        # true camera axes in the nominal camera frame
+
+
 class CameraModel(Strict):
     rate_hz: Positive
     width: Annotated[int, Field(ge=16, le=8192)]
     height: Annotated[int, Field(ge=16, le=8192)]
     hfov_deg: Annotated[float, Field(gt=1, lt=179)]
+    calibration_error: CalibrationError = CalibrationError()
 
     def intrinsics(self) -> CameraIntrinsics:
+        """The nominal intrinsics: what the detectors assume."""
         return CameraIntrinsics.from_hfov(self.width, self.height, self.hfov_deg)
+
+    def true_intrinsics(self) -> CameraIntrinsics:
+        """The unit's actual intrinsics: what the stub renders with."""
+        nominal = self.intrinsics()
+        e = self.calibration_error
+        K = nominal.K.copy()
+        K[0, 0] *= 1.0 + e.focal_rel
+        K[1, 1] *= 1.0 + e.focal_rel
+        K[0, 2] += e.principal_point_px[0]
+        K[1, 2] += e.principal_point_px[1]
+        return CameraIntrinsics(K=K, width=nominal.width, height=nominal.height, dist=nominal.dist)
+
+    def T_nominal_true(self) -> Array:
+        """The unit's actual optical frame in its nominal one (the mounting calibration's error)."""
+        e = self.calibration_error
+        return make_T(rpy_to_R(e.mount_rpy_rad), e.mount_position_m)
 
     @property
     def period_s(self) -> float:
@@ -167,6 +195,12 @@ class CameraConfig(Strict):
     underwater: UnderwaterConfig
     panel_detector: PanelDetectorConfig
     modelled: ModelledConfig
+
+    def without_calibration_error(self) -> CameraConfig:
+        """The same cameras as if each unit matched its nominal calibration exactly."""
+        return self.model_copy(update={
+            "front": self.front.model_copy(update={"calibration_error": CalibrationError()}),
+            "stereo": self.stereo.model_copy(update={"calibration_error": CalibrationError()})})
 
 
 load_camera_config = config_loader(CameraConfig, CONFIG_DIR / "cameras.yaml")

@@ -6,7 +6,8 @@ it, the three funnel mouths (muted yellow rings with a dark throat), and the two
 the valve and the connector (plain plates at the valve's depth in x). Everything else is open water.
 From behind the face only the structure's plain back is drawn.
 Pieces are clipped against the camera's near plane and projected with the pinhole intrinsics from
-``vehicles/config/cameras.yaml`` at the mount ``vehicles.layout.T_body_front_camera``, so the field of
+``vehicles/config/cameras.yaml`` at the mount ``vehicles.layout.T_body_front_camera``, both with the unit's
+calibration error (``front.calibration_error``: the detectors assume the nominal values), so the field of
 view is respected: the panel leaves the image when the vehicle turns away and is cut when close.
 The clean image then gets the underwater look (:func:`vehicles.stub.render.underwater`) with a per-pixel
 distance map of the surfaces.
@@ -68,8 +69,10 @@ class FrontCamera:
                  texture: np.ndarray | None = None) -> None:
         self.camera_cfg = camera_cfg
         self.panel_cfg = panel_cfg
-        self.intrinsics: CameraIntrinsics = camera_cfg.front.intrinsics()
-        self.T_body_camera = T_body_front_camera(layout_cfg)
+        # The unit as built: its true intrinsics and mount (cameras.yaml front.calibration_error); the
+        # detectors use the nominal ones.
+        self.intrinsics: CameraIntrinsics = camera_cfg.front.true_intrinsics()
+        self.T_body_camera = T_body_front_camera(layout_cfg) @ camera_cfg.front.T_nominal_true()
         tex = load_panel_texture() if texture is None else texture
         self.texture_size_m = (panel_cfg.texture.width_m, panel_cfg.texture.height_m)
         # Mip-map: level l is the texture downsampled 2^l times (area averaging against aliasing).
