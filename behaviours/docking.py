@@ -383,13 +383,24 @@ class MoveAway(VehicleBehaviour):
                                        description="Range of the drawn x (m).")
         y_range_m: list[float] = Field(default=[-1.0, 1.0], min_length=2, max_length=2,
                                        description="Range of the drawn y (m).")
+        z_range_m: list[float] | None = Field(default=None, min_length=2, max_length=2,
+                                              description="Range of the drawn z (m); none: z_m.")
+        yaw_range_rad: list[float] = Field(default=[0.0, 0.0], min_length=2, max_length=2,
+                                           description="Range of the drawn heading off the panel's (rad).")
         tolerance_m: float = Field(default=0.3, gt=0, description="Position tolerance (m).")
+        yaw_tolerance_rad: float = Field(default=0.1, gt=0,
+                                         description="Heading tolerance, with a drawn heading (rad).")
 
     def initialise(self) -> None:
         p = self.params
+        self._yaw_offset_rad = 0.0
         if p.random:
             rng = self.context.rng
-            self._target_in_panel = np.array([rng.uniform(*p.x_range_m), rng.uniform(*p.y_range_m), p.z_m])
+            x, y = rng.uniform(*p.x_range_m), rng.uniform(*p.y_range_m)
+            z = rng.uniform(*p.z_range_m) if p.z_range_m is not None else p.z_m
+            if p.yaw_range_rad[0] != p.yaw_range_rad[1]:
+                self._yaw_offset_rad = float(rng.uniform(*p.yaw_range_rad))
+            self._target_in_panel = np.array([x, y, z])
         else:
             self._target_in_panel = np.array([p.x_m, p.y_m, p.z_m])
 
@@ -403,9 +414,12 @@ class MoveAway(VehicleBehaviour):
         target = position + np.array([c * x - s * y, s * x + c * y, z])
         est = self.vehicle.navigation.estimate()
         distance_m = float(np.linalg.norm(target - est.position_m))
-        if distance_m < self.params.tolerance_m:
+        heading = wrap_angle(yaw + self._yaw_offset_rad)
+        turned = self._yaw_offset_rad == 0.0 or \
+            abs(wrap_angle(heading - est.yaw_rad)) < self.params.yaw_tolerance_rad
+        if distance_m < self.params.tolerance_m and turned:
             return Status.SUCCESS
-        self.send(RequestKind.POSE, {"x": target[0], "y": target[1], "z": target[2], "yaw": yaw})
+        self.send(RequestKind.POSE, {"x": target[0], "y": target[1], "z": target[2], "yaw": heading})
         self.feedback_message = f"{distance_m:.2f} m to go"
         return Status.RUNNING
 

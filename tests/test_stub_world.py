@@ -171,6 +171,18 @@ def test_a_start_outside_the_tank_is_a_scenario_error_at_the_start_key():
     assert str(info.value).startswith("w.yaml:3:") and "outside the tank" in str(info.value)
 
 
+def test_drawn_starts_outside_the_tank_are_drawn_again_until_one_fits():
+    text = ("name: wide\nstart:\n  frame: world\n  x_m: {uniform: [-12.0, 12.0]}\n"
+            "  y_m: {uniform: [-6.0, 6.0]}\n  z_m: {uniform: [-1.0, 6.0]}\n")
+    redrawn = 0
+    for seed in range(40):
+        w = world(text, seed=seed)
+        assert w.walls.inside(w.state.eta[:3])
+        redrawn += w.start_draws > 1
+    assert redrawn > 10                     # most of that box is outside the tank: redraws happen
+    assert world(text, seed=7).state.eta.tolist() == world(text, seed=7).state.eta.tolist()
+
+
 def test_the_walls_keep_a_runaway_vehicle_in_the_tank():
     w = world(start=RigidBodyState.at([0.0, 0.0, 2.0], math.pi))    # heading south at full surge
     run(w, 30.0, [1.0, 1.0, -1.0, -1.0, 0.0])                      # and up, towards the surface

@@ -59,6 +59,8 @@ from iauv.vehicles.stub.dynamics import (
 from iauv.vehicles.stub.scenario import Fault, Scenario
 from iauv.vehicles.stub.sensors import NavigationSensors
 
+_MAX_START_DRAWS = 1000      # start draws tried before a scenario's start distribution is declared unusable
+
 
 @dataclass
 class ActiveFault:
@@ -118,11 +120,19 @@ class StubWorld:
         self.walls = TankWalls(tank)
         self.sensors = NavigationSensors(sensors_cfg, rng_sensors, dt_s=self.dt_s)
 
+        # A drawn start outside the tank is drawn again (the operators place the vehicle where it fits); a
+        # distribution that (almost) never fits, or a given start outside, is the scenario's error.
         s = start if start is not None else scenario.draw_start(rng_start, self._T_panel_base)
+        draws = 1
+        while start is None and not self.walls.inside(s.eta[:3]) and draws < _MAX_START_DRAWS:
+            s = scenario.draw_start(rng_start, self._T_panel_base)
+            draws += 1
+        self.start_draws = draws
         if not self.walls.inside(s.eta[:3]):
             line, column = scenario.start_mark or (None, None)
+            tried = f" in {draws} draws" if start is None else ""
             raise ScenarioError(
-                f"start pose {np.round(s.eta[:3], 2).tolist()} is outside the tank "
+                f"start pose {np.round(s.eta[:3], 2).tolist()} is outside the tank{tried} "
                 f"(the centre of mass {tank.walls.hull_radius_m} m clear of walls and floor, in the water)",
                 file=scenario.file, line=line, column=column)
         self._eta: list[float] = []
