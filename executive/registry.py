@@ -26,6 +26,7 @@ from iauv.behaviours.base import IauvBehaviour
 #: Modules whose behaviours are registered by importing them.
 BUILTIN_MODULES: tuple[str, ...] = (
     "iauv.behaviours.common", "iauv.behaviours.docking", "iauv.behaviours.manipulation",
+    "iauv.behaviours.search",
 )
 
 #: Keys a behaviour may not be called because the mission language uses them.
