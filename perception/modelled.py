@@ -13,8 +13,13 @@ same rules that make the image detectors succeed or fail, and with their accurac
   the angle between the viewing ray and the object's face normal below ``max_incidence_deg``.
 - **Dropout.** A visible object is still missed with ``dropout_probability`` (one draw per call).
 - **Noise.** The true ``T_camera_object`` gets position noise along the camera axes and a small rotation
-  about them, std ``std * (d / reference_distance_m) ** distance_exponent``. The reported covariance is
-  that noise's, on ``[x, y, z, rx, ry, rz]`` as :mod:`perception.panel` documents.
+  about them, std ``std * (d / reference_distance_m) ** distance_exponent`` (or one exponent per axis,
+  ``distance_exponents``); the panel also gets the image detector's systematic depth error
+  ``depth_bias_m (d / reference_distance_m) ** depth_bias_exponent``.
+- **Reported covariance.** For the panel, what the image detector reports from its own residuals and
+  inliers, ``reported_*_std (d / reference_distance_m) ** reported_distance_exponent`` (fitted on rendered
+  images by :mod:`tools.perception_calibration`), not the true noise; for the other objects, the noise's
+  own std, on ``[x, y, z, rx, ry, rz]`` as :mod:`perception.panel` documents.
 
 Parameters are in ``vehicles/config/cameras.yaml`` ``modelled``; their sources are given there (the
 image-mode panel detector's measured accuracy; the paper's repeatability figures for the valve and the
@@ -203,17 +208,26 @@ class ModelledPerception:
             return None
         cached = self._std.get(id(params))
         if cached is None or cached[0] is not params:
-            cached = (params, np.array([*params.position_std_m, *params.rotation_std_rad]))
+            exponents = np.array(params.distance_exponents if params.distance_exponents is not None
+                                 else [params.distance_exponent] * 6)
+            reported = getattr(params, "reported_position_std_m", None)
+            rep = None if reported is None else np.array([*reported, *params.reported_rotation_std_rad])
+            cached = (params, np.array([*params.position_std_m, *params.rotation_std_rad]), exponents, rep)
             self._std[id(params)] = cached
         d = math.sqrt(sum(v * v for v in T_camera_object[:3, 3].tolist()))
-        std = cached[1] * (d / params.reference_distance_m) ** params.distance_exponent
+        ratio = d / params.reference_distance_m
+        std = cached[1] * ratio ** cached[2]
         noise = rng.standard_normal(6) * std            # position along the camera axes, then rotation
+        bias = getattr(params, "depth_bias_m", 0.0)
+        if bias:
+            noise[2] += bias * ratio ** params.depth_bias_exponent
         T = kernels.perturbed_pose(T_camera_object, noise)
         ex = {"modelled": 1.0, "visible_fraction": fraction}
         if extras:
             ex.update(extras)
+        reported = std if cached[3] is None else cached[3] * ratio ** params.reported_distance_exponent
         return Detection(kind=kind, t_s=float(t_s), camera=camera, T_camera_object=T,
-                         covariance=np.diag(std * std), quality=1.0, extras=ex)
+                         covariance=np.diag(reported * reported), quality=1.0, extras=ex)
 
     # -- the four objects -----------------------------------------------------------------------------
     def panel(self, T_world_body: ArrayLike, T_world_panel: ArrayLike, t_s: float,

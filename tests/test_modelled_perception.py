@@ -105,14 +105,17 @@ def test_panel_noise_matches_the_configured_std_at_the_reference_distance(percep
     T_world_body = vehicle(camera_distance(p.reference_distance_m))
     truth = FrontCamera(CFG, PANEL, LAYOUT).T_camera_panel(T_world_body, T_WP)
     d = np.linalg.norm(truth[:3, 3])
-    expected = np.asarray(p.position_std_m) * (d / p.reference_distance_m) ** p.distance_exponent
+    ratio = d / p.reference_distance_m
+    expected = np.asarray(p.position_std_m) * ratio ** np.asarray(p.distance_exponents[:3])
+    bias = np.array([0.0, 0.0, p.depth_bias_m * ratio ** p.depth_bias_exponent])
     rng = np.random.default_rng(6)
     errors = np.array([perception.panel(T_world_body, T_WP, 0.0, rng).T_camera_object[:3, 3] - truth[:3, 3]
                        for _ in range(2000)])
     assert errors.std(axis=0) == pytest.approx(expected, rel=0.08)
-    assert np.all(np.abs(errors.mean(axis=0)) < 0.15 * expected)
+    assert np.all(np.abs(errors.mean(axis=0) - bias) < 0.15 * expected)
     det = perception.panel(T_world_body, T_WP, 0.0, rng)
-    assert np.sqrt(np.diag(det.covariance)[:3]) == pytest.approx(expected)
+    reported = np.asarray(p.reported_position_std_m) * ratio ** p.reported_distance_exponent
+    assert np.sqrt(np.diag(det.covariance)[:3]) == pytest.approx(reported)
 
 
 def test_noise_grows_with_distance(perception):

@@ -84,13 +84,20 @@ panel_detector:          # ORB panel detection (paper sec. III); values are this
 modelled:                # the modelled perception mode (fast Monte Carlo, no images): same visibility rules
                          # as the image mode, Gaussian pose noise in the camera frame. Noise std at distance d
                          # = std * (d / reference_distance_m) ** distance_exponent.
-  panel:                 # stds: this project's measurements of the image-mode detector on rendered images
-                         # (rms error per axis: 0.2 mm across, 1.2 mm in depth, 0.2 deg of tilt at 2 m;
-                         # 5 mm and 0.6 deg at 4 m; 7 mm and 1-3 deg at 5-6 m)
-    position_std_m: [0.0003, 0.0003, 0.0012]  # camera x, y, z (z along the optical axis: depth is worst)
-    rotation_std_rad: [0.004, 0.004, 0.0005]  # about camera x, y (tilts: the planar pose's weak axes), z
+  panel:                 # noise, bias and reported stds: fitted to the image-mode detector on rendered images
+                         # by `python -m iauv.tools.perception_calibration --samples 6` (seed 0; 360
+                         # samples over 1.5-5.5 m, 0-40 deg incidence, 0-0.15 m aim offsets, image noise
+                         # 3 and 6), checked on other views by tests/test_perception_calibration.py
+    position_std_m: [0.00017, 0.00013, 0.00092]  # camera x, y, z (z along the optical axis) at 2 m
+    rotation_std_rad: [0.00155, 0.00220, 0.00036]  # about camera x, y (tilts), z at 2 m
     reference_distance_m: 2.0
-    distance_exponent: 2.0
+    distance_exponent: 1.0  # unused: distance_exponents below
+    distance_exponents: [-0.26, -0.37, 1.09, 0.71, 0.77, 0.38]   # fitted per axis
+    depth_bias_m: 0.00136   # fitted: the detector reports the panel 1.4 mm too far at 2 m ...
+    depth_bias_exponent: 1.5   # ... growing as d^1.5 (7 mm at 6 m)
+    reported_position_std_m: [0.00030, 0.00025, 0.00442]   # fitted: the stds the image detector reports
+    reported_rotation_std_rad: [0.00677, 0.00608, 0.00164]  #   from its residuals (2-5 x its real error)
+    reported_distance_exponent: 1.66
     min_distance_m: 0.3    # as the image mode's plausibility range (cameras.yaml panel_detector)...
     max_distance_m: 6.5    # ...but capped where the image-mode detector stops finding the panel (6-7 m)
     min_visible_fraction: 0.5   # of the texture in the image: the image mode copes with half of it hidden

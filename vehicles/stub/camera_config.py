@@ -174,12 +174,22 @@ class ModelledObject(Strict):
     max_incidence_deg: Annotated[float, Field(gt=0, le=90)]
     edge_margin_px: NonNegative
     dropout_probability: Probability
+    distance_exponents: Annotated[list[float], Field(min_length=6, max_length=6)] | None = None
+    # per axis [x y z rx ry rz], instead of distance_exponent
 
 
 class ModelledPanel(ModelledObject):
     nominal_inliers: Positive          # modelled inlier count up to the reference distance, whole panel seen
     inliers_zero_distance_m: Positive  # the modelled count falls linearly to zero at this distance
     min_image_coverage: Fraction       # close up: enough texture in view even if most of it is outside
+    # The image detector's systematic depth error: depth_bias_m (d / reference_distance_m) ** exponent.
+    depth_bias_m: float = 0.0
+    depth_bias_exponent: NonNegative = 1.0
+    # The stds the image detector reports (from its residuals and inliers), the same law: the reported
+    # covariance. None: report the noise's own std.
+    reported_position_std_m: Vec3NonNeg | None = None
+    reported_rotation_std_rad: Vec3NonNeg | None = None
+    reported_distance_exponent: NonNegative = 2.0
 
 
 class ModelledConfig(Strict):
