@@ -75,7 +75,7 @@ def test_dock_mission_docks_with_image_perception_the_default(tmp_path):
     assert code == 0 and summary["world"]["docked"] is True
     (docking,) = summary["dockings"]
     for axis, sigma in PAPER_SIGMA.items():
-        assert abs(docking["homing_error"][axis]) < sigma, axis
+        assert abs(docking["homing_error"][axis]) < 3.0 * sigma, axis  # one run: the paper's 3 sigma
 
 
 def test_a_panel_partly_out_of_view_is_found_after_backing_away_for_a_wider_view(tmp_path):
