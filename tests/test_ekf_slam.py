@@ -30,14 +30,17 @@ from iauv.geometry import R_to_rpy, inv_T, make_T, pose_to_T, rpy_to_R, wrap_ang
 from iauv.vehicles.hal import DepthReading, DvlReading, GpsReading, LandmarkEstimate, NavigationEstimate
 from iauv.vehicles.stub.config import load_stub_config
 from iauv.vehicles.stub.dynamics import RigidBodyState
-from iauv.vehicles.stub.scenario import Scenario
+from iauv.vehicles.stub.scenario import Imperfections, Scenario
 from iauv.vehicles.stub.world import StubWorld
 
 CONFIG = load_ekf_config()
 # The filter's AHRS noise set to the stub's (roll/pitch 0.1 deg, yaw 0.5 deg; vehicles/config/sensors.yaml).
 STUB_AHRS_CONFIG = CONFIG.model_copy(update={"ahrs_std_rad": [0.0017, 0.0017, 0.0087]})
 STUB = load_stub_config()
-SCENARIO = Scenario.default()
+# White-noise sensors and the nominal plant: the filter models white noise only, so its consistency (NEES)
+# is checked against that; with the stub's biases and drift (docs/stub.md) it is not consistent.
+SCENARIO = Scenario(name="white_noise", imperfections=Imperfections(sensors=False, thrusters=False,
+                                                                     plant=False))
 DETECTION_PERIOD_S = 0.2      # 5 Hz panel detections (front camera, PARAMETERS.md)
 
 

@@ -2,6 +2,7 @@
 # manipulation on its own.
 name: docked
 description: Start docked in the panel, still water.
+imperfections: false     # the nominal plant and sensors: the manipulation's own accuracy is under test
 start:
   frame: panel
   yaw_from: frame
