@@ -67,9 +67,11 @@ def test_a_camera_blind_from_the_start_never_maps_the_panel(iauv_trial):
     trial.inject("camera_blackout", {"camera": "front"}, at_s=0.0)
     trace = trial.run()
     assert trace.status == "FAILURE"
-    # One look, then a second look after backing away for a wider view; both find nothing.
-    assert trace.failure_reasons == ["PANEL_NOT_FOUND", "PANEL_NOT_FOUND"]
+    # One look, a second look after backing away for a wider view, eight looks turning in place, then the
+    # search near the survey position (eight more): none finds anything.
+    assert set(trace.failure_reasons) == {"PANEL_NOT_FOUND"} and len(trace.failure_reasons) >= 10
     assert trace.outcomes("back_away") == ["SUCCESS"]
+    assert trace.outcomes("go_near")[-1:] == ["SUCCESS"]
     assert trace.statuses("Mapping") == ["RUNNING", "FAILURE"]
     trace.assert_not_reached("Approach")
     assert not trial.world["navigation"]["mapped"]

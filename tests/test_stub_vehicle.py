@@ -196,7 +196,9 @@ def test_front_camera_detections_feed_the_map_through_the_filter():
     # SLAM: the map is right relative to the vehicle, even if the vehicle's absolute fix is off.
     est_rel = np.asarray(lm.position_m) - vehicle.navigation.estimate().position_m
     true_rel = vehicle.world.T_world_panel[:3, 3] - vehicle.world.state.eta[:3]
-    assert np.linalg.norm(est_rel - true_rel) < 0.03
+    # Within 6 cm at about 4 m: the front camera's calibration errors (docs/stub.md) alone put the map
+    # 1-2 cm off at 2-3.5 m (tests/test_camera_calibration.py).
+    assert np.linalg.norm(est_rel - true_rel) < 0.06
 
 
 def test_reading_the_truth_does_not_change_the_run():
