@@ -67,9 +67,11 @@ def test_a_camera_blind_from_the_start_never_maps_the_panel(iauv_trial):
     trial.inject("camera_blackout", {"camera": "front"}, at_s=0.0)
     trace = trial.run()
     assert trace.status == "FAILURE"
-    # One look, then a second look after backing away for a wider view; both find nothing.
-    assert trace.failure_reasons == ["PANEL_NOT_FOUND", "PANEL_NOT_FOUND"]
+    # One look, a second look after backing away for a wider view, eight looks turning in place, then the
+    # search near the survey position (eight more): none finds anything.
+    assert set(trace.failure_reasons) == {"PANEL_NOT_FOUND"} and len(trace.failure_reasons) >= 10
     assert trace.outcomes("back_away") == ["SUCCESS"]
+    assert trace.outcomes("go_near")[-1:] == ["SUCCESS"]
     assert trace.statuses("Mapping") == ["RUNNING", "FAILURE"]
     trace.assert_not_reached("Approach")
     assert not trial.world["navigation"]["mapped"]
@@ -107,8 +109,9 @@ def test_a_lasting_dvl_dropout_makes_homing_lose_the_panel_and_the_vehicle_is_le
                                                                                          iauv_trial):
     # Dead reckoning without the DVL drifts: the vehicle misses the docking waypoint, the panel leaves the
     # camera's view and the guard aborts homing (with this seed; another drift could end the attempt in
-    # one of the docking branch's other failures).
-    trial = iauv_trial(iauv_mission(DOCK, attempts=1), seed=1)
+    # one of the docking branch's other failures: with the device imperfections, seed 1 drifts onto the
+    # panel and ends NOT_SEATED).
+    trial = iauv_trial(iauv_mission(DOCK, attempts=1), seed=2)
     trial.inject("sensor_dropout", {"sensor": "dvl"}, when_node_started="Approach", after_s=2.0)
     trace = trial.run()
     assert trace.status == "FAILURE"

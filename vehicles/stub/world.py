@@ -5,16 +5,23 @@ currents, the contact between them and the navigation sensors, with the scenario
 controllers, cameras, arm and filter. Each :meth:`StubWorld.step` advances the world by ``dt_s``:
 
 1. the thrusters follow their setpoints (lag, saturation; :class:`~vehicles.stub.dynamics.ThrusterBank`);
-2. the tank thruster's jet, any ``current_gust`` and the external wrench of the step (the arm's reaction)
-   are added; the constant current enters the damping (:mod:`vehicles.stub.current`);
+2. the tank thruster's jet (a water velocity at the hull) adds to the constant current, which enters the
+   damping; any ``current_gust`` and the external wrench of the step (the arm's reaction) are added as
+   forces (:mod:`vehicles.stub.current`);
 3. contact with the panel and the tank walls (:mod:`vehicles.stub.contact`) and the rigid-body dynamics
    (:mod:`vehicles.stub.dynamics`) are integrated together, in ``contact_substeps`` sub-steps while a
    contact point is near the panel face (stiff springs), in one step otherwise;
 4. time advances, the time-based fault schedule fires and expires faults;
 5. the sensors take the readings due (:mod:`vehicles.stub.sensors`).
 
+Imperfections (unless the scenario says ``imperfections: false``): the plant's mass, inertia, added mass
+and damping are drawn around the nominal values of ``girona500.yaml`` for each run, the thrusters have a
+deadband, a weaker reverse thrust and a unit-to-unit gain spread (``plant.yaml``), and the sensors have
+biases, drift, dropouts and latency (``sensors.yaml``). The vehicle's controllers keep the nominal values.
+
 Determinism: all randomness comes from the Generator handed in (spawned once into the start pose, the tank
-thruster and each sensor), so the same seed gives bit-identical trajectories and readings.
+thruster and the sensors, and once more into the plant and the thruster units), so the same seed gives
+bit-identical trajectories and readings.
 
 >>> import numpy as np
 >>> from vehicles.stub.config import load_stub_config
@@ -42,9 +49,17 @@ from iauv.vehicles.layout import T_world_panel as panel_T
 from iauv.vehicles.stub.config import StubConfig
 from iauv.vehicles.stub.contact import ContactModel, TankWalls
 from iauv.vehicles.stub.current import TankThruster
-from iauv.vehicles.stub.dynamics import RigidBodyState, ThrusterBank, coefficients, step_lists
+from iauv.vehicles.stub.dynamics import (
+    RigidBodyState,
+    ThrusterBank,
+    coefficients,
+    perturbed_params,
+    step_lists,
+)
 from iauv.vehicles.stub.scenario import Fault, Scenario
 from iauv.vehicles.stub.sensors import NavigationSensors
+
+_MAX_START_DRAWS = 1000      # start draws tried before a scenario's start distribution is declared unusable
 
 
 @dataclass
@@ -71,37 +86,53 @@ class StubWorld:
         self._substeps = int(tank.physics.contact_substeps)
         self._margin = float(tank.physics.contact_margin_m)
         rng_start, rng_jet, rng_sensors = rng.spawn(3)
+        rng_plant, rng_thrusters = rng.spawn(1)[0].spawn(2)   # a fourth child: the three above are unchanged
+        real = scenario.imperfections
 
         # The scenario's overrides of the configuration.
         sensors_cfg = config.sensors
         for name, values in scenario.sensors.updates().items():
             sensors_cfg = sensors_cfg.model_copy(
                 update={name: getattr(sensors_cfg, name).model_copy(update=values)})
+        if not real.sensors:
+            sensors_cfg = sensors_cfg.ideal()
         self.sensors_config = sensors_cfg
         jet_cfg = tank.thruster
         if scenario.currents.tank_thruster is not None:
             jet_cfg = jet_cfg.model_copy(update=scenario.currents.tank_thruster.updates())
         self.current_ned_mps: tuple[float, float, float] = tuple(
             float(v) for v in scenario.currents.constant_ned_mps)  # type: ignore[assignment]
+        self.water_velocity_ned_mps = self.current_ned_mps   # at the vehicle, with the jet, last step
 
         self._T_panel_base: Array = scenario.T_world_panel(panel_T(config.panel))
         self._panel = _panel_tuple(self._T_panel_base)
         self._T_panel = self._T_panel_base.copy()
         self._T_panel_inv = inv_T(self._T_panel)
 
-        self.params = config.params
-        self._coef = coefficients(config.params)
-        self.thrusters = ThrusterBank(config.params)
+        # The plant: drawn around the nominal parameters (the controllers keep the nominal ones).
+        plant = config.plant
+        self.params = (perturbed_params(config.params, plant.spread, rng_plant) if real.plant
+                       else config.params)
+        self._coef = coefficients(self.params)
+        self.thrusters = ThrusterBank(self.params, plant.thrusters if real.thrusters else None, rng_thrusters)
         self.tank_thruster = TankThruster(jet_cfg, self._T_panel_base, rng_jet)
         self.contact = ContactModel(config.panel, config.layout, tank.contact)
         self.walls = TankWalls(tank)
-        self.sensors = NavigationSensors(sensors_cfg, rng_sensors)
+        self.sensors = NavigationSensors(sensors_cfg, rng_sensors, dt_s=self.dt_s)
 
+        # A drawn start outside the tank is drawn again (the operators place the vehicle where it fits); a
+        # distribution that (almost) never fits, or a given start outside, is the scenario's error.
         s = start if start is not None else scenario.draw_start(rng_start, self._T_panel_base)
+        draws = 1
+        while start is None and not self.walls.inside(s.eta[:3]) and draws < _MAX_START_DRAWS:
+            s = scenario.draw_start(rng_start, self._T_panel_base)
+            draws += 1
+        self.start_draws = draws
         if not self.walls.inside(s.eta[:3]):
             line, column = scenario.start_mark or (None, None)
+            tried = f" in {draws} draws" if start is None else ""
             raise ScenarioError(
-                f"start pose {np.round(s.eta[:3], 2).tolist()} is outside the tank "
+                f"start pose {np.round(s.eta[:3], 2).tolist()} is outside the tank{tried} "
                 f"(the centre of mass {tank.walls.hull_radius_m} m clear of walls and floor, in the water)",
                 file=scenario.file, line=line, column=column)
         self._eta: list[float] = []
@@ -204,13 +235,16 @@ class StubWorld:
             for i in range(6):
                 tau[i] += ext[i]
                 ext[i] = 0.0
-        # Jet and gusts (NED forces) in the body frame.
+        # The jet is a velocity of the water (it adds to the constant current in the damping); gusts are
+        # NED forces, turned into the body frame.
         jet = self.tank_thruster
         jet.update(self.t_s, dt)
-        fn, fe, _ = jet.force_ned(eta, eta[5]) if jet.enabled else (0.0, 0.0, 0.0)
-        gn, ge, gd = self._gust_ned
-        fn += gn
-        fe += ge
+        cur = self.current_ned_mps
+        if jet.enabled:
+            jn, je, jd = jet.water_velocity_ned(eta, dt)
+            cur = (cur[0] + jn, cur[1] + je, cur[2] + jd)
+        self.water_velocity_ned_mps = cur
+        fn, fe, gd = self._gust_ned
         if fn != 0.0 or fe != 0.0 or gd != 0.0:
             c, s = math.cos(eta[5]), math.sin(eta[5])
             tau[0] += c * fn + s * fe
@@ -221,7 +255,6 @@ class StubWorld:
         near = contact.may_touch(self._panel, eta, self._margin)
         n = self._substeps if near else 1
         h = dt / n
-        cur = self.current_ned_mps
         coef = self._coef
         seated = self.seated
         for _ in range(n):
@@ -359,6 +392,7 @@ class StubWorld:
             "failed_thrusters": [n for n, f in zip(self.thrusters.names, self.thrusters.failed, strict=True)
                                  if f],
             "current_ned_mps": list(self.current_ned_mps),
+            "water_velocity_ned_mps": list(self.water_velocity_ned_mps),
             "tank_thruster": {"enabled": jet.enabled, "setpoint": jet.setpoint if jet.enabled else 0.0,
                               "thrust_n": jet.thrust_n},
             "active_faults": [a.fault.describe() for a in self._active],
