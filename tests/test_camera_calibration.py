@@ -7,8 +7,8 @@ import pytest
 from iauv.geometry import inv_T, pose_to_T
 from iauv.perception.modelled import ModelledPerception
 from iauv.perception.panel import PanelDetector
-from iauv.vehicles.layout import T_body_front_camera, T_world_panel, load_layout, load_panel
 from iauv.vehicles.cameras import load_camera_config
+from iauv.vehicles.layout import T_body_front_camera, T_world_panel, load_layout, load_panel
 from iauv.vehicles.stub.front_camera import FrontCamera
 
 CFG = load_camera_config()

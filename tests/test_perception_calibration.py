@@ -8,8 +8,8 @@ import pytest
 from iauv.geometry import pose_to_T
 from iauv.perception.modelled import ModelledPerception
 from iauv.tools.perception_calibration import HELD_OUT_VIEWS, compare, fit_from_config, measure
-from iauv.vehicles.layout import T_world_panel, load_layout, load_panel
 from iauv.vehicles.cameras import load_camera_config
+from iauv.vehicles.layout import T_world_panel, load_layout, load_panel
 
 CFG = load_camera_config()
 

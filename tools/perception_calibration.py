@@ -36,8 +36,8 @@ import numpy as np
 
 from iauv.geometry import Array, inv_T, pose_to_T
 from iauv.perception.panel import PanelDetector
-from iauv.vehicles.layout import T_body_front_camera, T_world_panel, load_layout, load_panel
 from iauv.vehicles.cameras import CameraConfig, ModelledPanel, load_camera_config
+from iauv.vehicles.layout import T_body_front_camera, T_world_panel, load_layout, load_panel
 from iauv.vehicles.stub.front_camera import FrontCamera
 
 AXES = ("x_m", "y_m", "z_m", "rx_rad", "ry_rad", "rz_rad")
