@@ -17,9 +17,10 @@ same rules that make the image detectors succeed or fail, and with their accurac
   ``distance_exponents``); the panel also gets the image detector's systematic depth error
   ``depth_bias_m (d / reference_distance_m) ** depth_bias_exponent``.
 - **Reported covariance.** For the panel, what the image detector reports from its own residuals and
-  inliers, ``reported_*_std (d / reference_distance_m) ** reported_distance_exponent`` (fitted on rendered
-  images by :mod:`tools.perception_calibration`), not the true noise; for the other objects, the noise's
-  own std, on ``[x, y, z, rx, ry, rz]`` as :mod:`perception.panel` documents.
+  inliers, ``reported_*_std (d / reference_distance_m) ** reported_distance_exponent`` with ``d`` the
+  detected pose's own distance (the law fitted on rendered images by
+  :mod:`iauv.tools.perception_calibration`), not the true noise; for the other objects, the noise's own std,
+  on ``[x, y, z, rx, ry, rz]`` as :mod:`iauv.perception.panel` documents.
 
 Parameters are in ``vehicles/config/cameras.yaml`` ``modelled``; their sources are given there (the
 image-mode panel detector's measured accuracy; the paper's repeatability figures for the valve and the
@@ -225,7 +226,12 @@ class ModelledPerception:
         ex = {"modelled": 1.0, "visible_fraction": fraction}
         if extras:
             ex.update(extras)
-        reported = std if cached[3] is None else cached[3] * ratio ** params.reported_distance_exponent
+        if cached[3] is None:
+            reported = std
+        else:       # the image detector's law, at the distance the detection itself gives (not the truth's)
+            d_detected = math.sqrt(sum(v * v for v in T[:3, 3].tolist()))
+            ratio_detected = d_detected / params.reference_distance_m
+            reported = cached[3] * ratio_detected ** params.reported_distance_exponent
         return Detection(kind=kind, t_s=float(t_s), camera=camera, T_camera_object=T,
                          covariance=np.diag(reported * reported), quality=1.0, extras=ex)
 

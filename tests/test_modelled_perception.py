@@ -115,7 +115,9 @@ def test_panel_noise_matches_the_configured_std_at_the_reference_distance(percep
     assert np.all(np.abs(errors.mean(axis=0) - bias) < 0.15 * expected)
     det = perception.panel(T_world_body, T_WP, 0.0, rng)
     reported = np.asarray(p.reported_position_std_m) * ratio ** p.reported_distance_exponent
-    assert np.sqrt(np.diag(det.covariance)[:3]) == pytest.approx(reported)
+    # The reported law is evaluated at the detection's own distance (mm from the true one at 2 m).
+    assert np.sqrt(np.diag(det.covariance)[:3]) == pytest.approx(reported, rel=0.01)
+    assert np.sqrt(np.diag(det.covariance)[:3]) != pytest.approx(reported, rel=1e-9)
 
 
 def test_noise_grows_with_distance(perception):
