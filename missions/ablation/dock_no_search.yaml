@@ -1,0 +1,57 @@
+# Ablation of the bundled dock mission (docs/results.md, "Ablation"): the dock subtree of
+# missions/lib/docking.yaml without its search (no turning in place, no look-out near the survey position):
+# look, back away 1.5 m, look again, then PANEL_NOT_FOUND. Everything else as bundled.
+mission: dock_no_search
+description: The bundled dock mission without the search for a panel not in view.
+subtrees:
+  dock_no_search:
+    description: Find and map the panel (look, turn in place, then search near its survey position), then approach, home (guarded by the panel detection) and push; retried.
+    parameters:
+      attempts: {type: int, default: 3, description: docking attempts}
+      panel_lost_s: {type: float, default: 2.0, description: homing aborts when the panel is unseen this long (s)}
+      push_force_n: {type: float, default: 35.0, description: forward force of the push (N)}
+      homing_timeout_s: {type: float, default: 90.0, description: an attempt's homing gives up after this (s)}
+      mapping_timeout_s: {type: float, default: 20.0, description: the first look for the panel gives up after this (s)}
+      approach_timeout_s: {type: float, default: 120.0, description: an attempt's approach gives up after this (s)}
+      push_timeout_s: {type: float, default: 20.0, description: the push gives up if not seated by then (s)}
+      look_s: {type: float, default: 3.0, description: each look of the search gives up after this (s)}
+      panel_survey_ned_m: {type: list, default: [6.0, 0.0, 3.0], description: "where the panel was deployed (NED, m; the stub's panel.yaml pose): the search's look-out point is 4 m from it"}
+    tree:
+      name: Dock
+      sequence:
+        - phase: Mapping
+          name: Find the panel
+          selector:
+            - name: Look
+              map_panel: {timeout_s: $mapping_timeout_s}
+            - on_failure: PANEL_NOT_FOUND
+              name: Look wider
+              sequence:
+                - force_success: {child: {back_away: {distance_m: 1.5}}}
+                - name: Look again
+                  map_panel: {timeout_s: $look_s}
+        - name: Docking attempts
+          retry:
+            attempts: $attempts
+            attempt_key: dock.attempt
+            child:
+              sequence:
+                - phase: Approach
+                  timeout:
+                    timeout_s: $approach_timeout_s
+                    child: {go_to_approach_waypoint: {}}
+                - face_panel: {}
+                - phase: Homing
+                  guard:
+                    condition: {key: detection.panel.age_s, op: "<", value: $panel_lost_s}
+                    reason: PANEL_LOST
+                    message: panel not detected during homing
+                    child:
+                      timeout:
+                        timeout_s: $homing_timeout_s
+                        child: {home: {}}
+                - phase: Push
+                  push: {force_n: $push_force_n, timeout_s: $push_timeout_s}
+tree:
+  name: Docking mission
+  call: {subtree: dock_no_search}
