@@ -1,8 +1,8 @@
 """The stub vehicle's physical world: one fixed-step simulation of the vehicle, the panel, the tank's
 currents, the contact between them and the navigation sensors, with the scenario's faults.
 
-:class:`StubWorld` is the core the stub vehicle (``vehicles/stub/vehicle.py``) composes with its
-controllers, cameras, arm and filter. Each :meth:`StubWorld.step` advances the world by ``dt_s``:
+:class:`StubWorld` is the core of the stub's devices (:class:`~iauv.vehicles.stub.devices.StubDevices`
+composes it with the cameras and the arm; the vehicle's software is the stack's). Each :meth:`StubWorld.step` advances the world by ``dt_s``:
 
 1. the thrusters follow their setpoints (lag, saturation; :class:`~vehicles.stub.dynamics.ThrusterBank`);
 2. the tank thruster's jet (a water velocity at the hull) adds to the constant current, which enters the
@@ -17,7 +17,8 @@ controllers, cameras, arm and filter. Each :meth:`StubWorld.step` advances the w
 Imperfections (unless the scenario says ``imperfections: false``): the plant's mass, inertia, added mass
 and damping are drawn around the nominal values of ``girona500.yaml`` for each run, the thrusters have a
 deadband, a weaker reverse thrust and a unit-to-unit gain spread (``plant.yaml``), and the sensors have
-biases, drift, dropouts and latency (``sensors.yaml``). The vehicle's controllers keep the nominal values.
+biases, drift, dropouts and latency (``sensors.yaml``). The vehicle stack's controllers and filter keep the
+nominal values.
 
 Determinism: all randomness comes from the Generator handed in (spawned once into the start pose, the tank
 thruster and the sensors, and once more into the plant and the thruster units), so the same seed gives
