@@ -125,12 +125,7 @@ def test_triton_succeeds_in_the_tank_current_over_several_seeds():
     assert all(0.0 < t < 3600.0 for t in times), message
 
 
-@pytest.mark.parametrize("seed", [
-    0,
-    pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
-        "known failure with the device imperfections on: the redocking ends PANEL_LOST on every attempt, "
-        "the map and the vehicle's estimate decimetres apart after the move away (docs/results.md)"))),
-])
+@pytest.mark.parametrize("seed", [0, 1])
 def test_triton_succeeds_with_rendered_images_and_the_image_detectors(seed):
     result, vehicle, _ = run_triton(seed, perception="images")
     assert result.succeeded, result.summary["failures"]
