@@ -2,7 +2,8 @@
 currents, the contact between them and the navigation sensors, with the scenario's faults.
 
 :class:`StubWorld` is the core of the stub's devices (:class:`~iauv.vehicles.stub.devices.StubDevices`
-composes it with the cameras and the arm; the vehicle's software is the stack's). Each :meth:`StubWorld.step` advances the world by ``dt_s``:
+composes it with the cameras and the arm; the vehicle's software is the stack's). Each
+:meth:`StubWorld.step` advances the world by ``dt_s``:
 
 1. the thrusters follow their setpoints (lag, saturation; :class:`~vehicles.stub.dynamics.ThrusterBank`);
 2. the tank thruster's jet (a water velocity at the hull) adds to the constant current, which enters the
