@@ -147,8 +147,10 @@ def test_every_bundled_and_test_mission_validates_against_the_json_schema(path, 
     assert not errors, errors[0].message
 
 
-DOCKING_STEPS = ["map_panel", "back_away", "map_panel", "go_to_approach_waypoint", "face_panel", "home",
-                 "push"]
+# Find the panel (look; back away and look; turn in place and look; go near its survey position, look and
+# turn), then sec. IV's steps ii-iv.
+DOCKING_STEPS = ["map_panel", "back_away", "map_panel", "turn_by", "map_panel", "go_near", "map_panel",
+                 "turn_by", "map_panel", "go_to_approach_waypoint", "face_panel", "home", "push"]
 DOCKING_PHASES = ["Mapping", "Approach", "Homing", "Push"]
 
 
@@ -158,7 +160,23 @@ def _steps(mission):
 
 
 def test_every_bundled_mission_is_tested_here():
-    assert sorted(p.name for p in bundled_missions_dir().glob("*.yaml")) == ["dock.yaml", "triton.yaml"]
+    assert sorted(p.name for p in bundled_missions_dir().glob("*.yaml")) == [
+        "dock.yaml", "paper_protocol.yaml", "paper_protocol_tolerance_3cm.yaml", "triton.yaml"]
+
+
+@pytest.mark.parametrize("name, tolerance_m, yaw_tolerance_rad", [
+    ("paper_protocol.yaml", 0.01, 0.005), ("paper_protocol_tolerance_3cm.yaml", 0.03, 0.015)])
+def test_the_paper_protocol_maps_is_placed_and_runs_one_attempt_of_sec_iv(name, tolerance_m,
+                                                                          yaw_tolerance_rad):
+    mission = load_mission(bundled_missions_dir() / name)
+    steps, phases = _steps(mission)
+    assert phases == ["Mapping", "Placement", "Approach", "Homing", "Push"]
+    assert steps[:4] == ["map_panel", "move_away", "go_to_approach_waypoint", "home"] and steps[-1] == "push"
+    assert [n for n in mission.tree.walk() if n.kind == "retry"] == []          # one attempt
+    home, = [n for n in mission.tree.walk() if n.behaviour == "home"]
+    assert (home.params.tolerance_m, home.params.yaw_tolerance_rad) == (tolerance_m, yaw_tolerance_rad)
+    # the abort rule: back to the approach waypoint, then the run fails
+    assert steps[-3:] == ["go_to_approach_waypoint", "fail", "push"]
 
 
 def test_the_bundled_dock_mission_loads_as_the_papers_docking_procedure():
@@ -167,8 +185,8 @@ def test_the_bundled_dock_mission_loads_as_the_papers_docking_procedure():
     assert mission.parameters == {"attempts": 3, "panel_lost_s": 2.0, "push_force_n": 35.0}
     steps, phases = _steps(mission)
     assert steps == DOCKING_STEPS and phases == DOCKING_PHASES     # sec. IV, steps i-iv
-    retry, = [n for n in mission.tree.walk() if n.kind == "retry"]
-    assert retry.options["attempts"] == 3
+    # the two turn-in-place searches (8 x 45 deg), then the docking attempts
+    assert [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"] == [8, 8, 3]
     push, = [n for n in mission.tree.walk() if n.behaviour == "push"]
     assert push.params.force_n == 35.0                               # the paper's push
 
@@ -185,7 +203,7 @@ def test_the_bundled_triton_mission_docks_works_undocks_and_redocks_in_order():
     # the stab is pulled out (move_along_tool) before the vehicle moves away, pushed in after it redocks
     pull, push_in = [i for i, s in enumerate(steps) if s == "move_along_tool"]
     assert steps.index("rotate_jaw") < pull < steps.index("move_away") < push_in
-    assert [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"] == [3, 3, 2]
+    assert [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"] == [8, 8, 3, 8, 8, 3, 2]
     move_away, = [n for n in mission.tree.walk() if n.behaviour == "move_away"]
     assert move_away.params.random is True
 
