@@ -34,16 +34,19 @@ def rewrite(source: Path, target: Path, *, metadata=None, message=None) -> Path:
                 schemas[record.id] = writer.register_schema(record.name, record.encoding, record.data)
             elif isinstance(record, Channel) and record.id not in topics:
                 topics[record.id] = (writer.register_channel(record.topic, record.message_encoding,
-                                                             schemas[record.schema_id]), record.topic)
+                                                             schemas[record.schema_id]), record.topic,
+                                     record.message_encoding)
             elif isinstance(record, Metadata):
                 data = dict(record.metadata)
                 if metadata is not None:
                     metadata(data)
                 writer.add_metadata(record.name, data)
             elif isinstance(record, Message):
-                channel, topic = topics[record.channel_id]
+                channel, topic, encoding = topics[record.channel_id]
+                if topic == "/iauv/check":      # the recorder's checkpoints: CRCs of the source's bytes
+                    continue
                 data = record.data
-                if message is not None:
+                if message is not None and encoding == "json":
                     data = message(topic, json.loads(data))
                     data = json.dumps(data).encode()
                 writer.add_message(channel, record.log_time, data, record.publish_time, record.sequence)
