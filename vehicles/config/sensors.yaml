@@ -14,9 +14,9 @@ dvl:                               # Doppler velocity log: body velocity over th
   dropout_mean_s: 1.0              # ... for about 1 s (a few pings); readings are missing meanwhile
   latency_s: 0.0                   # a real DVL's velocity is about half a ping cycle (0.1 s) old on arrival; the
                                    # vehicle's filter fuses readings at their stamps and does not model that delay:
-                                   # with 0.1 s (or 0.05 s) homing limit-cycles in surge (+-0.5 m/s, ~30 s period)
-                                   # and the dock mission fails (docs/stub.md, "Imperfections"); kept at 0 until the
-                                   # filter handles delayed readings. Set it here to see the effect.
+                                   # with 0.1 s homing limit-cycles in surge and runs into its timeout (docs/stub.md,
+                                   # "Imperfections"); kept at 0 until the filter handles delayed readings. Set it
+                                   # here to see the effect.
 
 ahrs:                              # attitude and heading reference: roll, pitch, yaw and angular rates
   rate_hz: 20.0                    # PARAMETERS.md: 20 Hz
