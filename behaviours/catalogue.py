@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
-from iauv.behaviours import arm_motion, arm_sensing, common, docking
+from iauv.behaviours import arm_motion, arm_sensing, common, docking, search
 from iauv.behaviours.base import IauvBehaviour
 
 
@@ -43,6 +43,9 @@ BUILTIN: tuple[tuple[str, type[IauvBehaviour]], ...] = (
     ("undock", docking.Undock),
     ("move_away", docking.MoveAway),
     ("back_away", docking.BackAway),
+    # searching for a panel not in view (behaviours/search.py)
+    ("turn_by", search.TurnBy),
+    ("go_near", search.GoNear),
     # intervention, secs. V-VII: the arm's motions (behaviours/arm_motion.py)
     ("initialise_arm", arm_motion.InitialiseArm),
     ("move_joints", arm_motion.MoveJoints),

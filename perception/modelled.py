@@ -13,8 +13,14 @@ same rules that make the image detectors succeed or fail, and with their accurac
   the angle between the viewing ray and the object's face normal below ``max_incidence_deg``.
 - **Dropout.** A visible object is still missed with ``dropout_probability`` (one draw per call).
 - **Noise.** The true ``T_camera_object`` gets position noise along the camera axes and a small rotation
-  about them, std ``std * (d / reference_distance_m) ** distance_exponent``. The reported covariance is
-  that noise's, on ``[x, y, z, rx, ry, rz]`` as :mod:`perception.panel` documents.
+  about them, std ``std * (d / reference_distance_m) ** distance_exponent`` (or one exponent per axis,
+  ``distance_exponents``); the panel also gets the image detector's systematic depth error
+  ``depth_bias_m (d / reference_distance_m) ** depth_bias_exponent``.
+- **Reported covariance.** For the panel, what the image detector reports from its own residuals and
+  inliers, ``reported_*_std (d / reference_distance_m) ** reported_distance_exponent`` with ``d`` the
+  detected pose's own distance (the law fitted on rendered images by
+  :mod:`iauv.tools.perception_calibration`), not the true noise; for the other objects, the noise's own std,
+  on ``[x, y, z, rx, ry, rz]`` as :mod:`iauv.perception.panel` documents.
 
 Parameters are in ``vehicles/config/cameras.yaml`` ``modelled``; their sources are given there (the
 image-mode panel detector's measured accuracy; the paper's repeatability figures for the valve and the
@@ -29,6 +35,10 @@ marker is the marker's own frame. ``extras`` carry what the image detectors repo
 (``inliers`` for the panel is a modelled count: ``nominal_inliers`` scaled by the visible fraction, flat
 up to ``reference_distance_m`` and falling linearly to zero at ``inliers_zero_distance_m``, as the image
 detector's count does), plus ``modelled = 1`` and ``visible_fraction``.
+
+**Calibration errors.** The front camera is the unit as built (``cameras.yaml`` ``front.calibration_error``):
+its true mount and intrinsics decide what it sees, and the reported pose is what a detector with the nominal
+calibration makes of it (first order: the principal-point error turns it, the focal error scales its depth).
 
 Simplifications: occlusion by the arm or the vehicle itself is not modelled, nor is lighting; noise is
 independent from one call to the next (the image detectors' errors are partly correlated in time, e.g. the
@@ -45,7 +55,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from iauv.geometry import Array, inv_T, make_T, transform_points, wrap_angle
+from iauv.geometry import Array, inv_T, make_T, rpy_to_R, transform_points, wrap_angle
 from iauv.perception import modelled_kernels as kernels
 from iauv.perception.markers import T_panel_marker, marker_corners_m
 from iauv.perception.valve import T_panel_valve, snap_quarter_turn, valve_mark_points
@@ -74,9 +84,18 @@ class ModelledPerception:
         self.panel_cfg = panel_cfg
         self.layout_cfg = layout_cfg
         self.cfg = noise_cfg or camera_cfg.modelled
-        self.front = camera_cfg.front.intrinsics()
+        # The front camera as built (its true intrinsics and mount decide what it sees); what a detector
+        # with the nominal calibration would report is :meth:`_as_calibrated`.
+        front = camera_cfg.front
+        self.front = front.true_intrinsics()
         self.stereo = camera_cfg.stereo.intrinsics()
-        self.T_body_front = T_body_front_camera(layout_cfg)
+        self.T_body_front = T_body_front_camera(layout_cfg) @ front.T_nominal_true()
+        e = front.calibration_error
+        nominal = front.intrinsics()
+        self._pp_rotation = make_T(rpy_to_R([-e.principal_point_px[1] / nominal.fx,
+                                             e.principal_point_px[0] / nominal.fx, 0.0]), [0.0, 0.0, 0.0])
+        self._depth_scale = 1.0 / (1.0 + e.focal_rel)
+        self._calibrated = bool(e.focal_rel or any(e.principal_point_px))
         self.T_left_right = make_T(np.eye(3), [layout_cfg.stereo_camera.baseline_m, 0.0, 0.0])
         w, h = panel_cfg.texture.width_m, panel_cfg.texture.height_m
         gy, gz = np.meshgrid(np.linspace(-w / 2, w / 2, _PANEL_GRID[0]),
@@ -190,17 +209,31 @@ class ModelledPerception:
             return None
         cached = self._std.get(id(params))
         if cached is None or cached[0] is not params:
-            cached = (params, np.array([*params.position_std_m, *params.rotation_std_rad]))
+            exponents = np.array(params.distance_exponents if params.distance_exponents is not None
+                                 else [params.distance_exponent] * 6)
+            reported = getattr(params, "reported_position_std_m", None)
+            rep = None if reported is None else np.array([*reported, *params.reported_rotation_std_rad])
+            cached = (params, np.array([*params.position_std_m, *params.rotation_std_rad]), exponents, rep)
             self._std[id(params)] = cached
         d = math.sqrt(sum(v * v for v in T_camera_object[:3, 3].tolist()))
-        std = cached[1] * (d / params.reference_distance_m) ** params.distance_exponent
+        ratio = d / params.reference_distance_m
+        std = cached[1] * ratio ** cached[2]
         noise = rng.standard_normal(6) * std            # position along the camera axes, then rotation
+        bias = getattr(params, "depth_bias_m", 0.0)
+        if bias:
+            noise[2] += bias * ratio ** params.depth_bias_exponent
         T = kernels.perturbed_pose(T_camera_object, noise)
         ex = {"modelled": 1.0, "visible_fraction": fraction}
         if extras:
             ex.update(extras)
+        if cached[3] is None:
+            reported = std
+        else:       # the image detector's law, at the distance the detection itself gives (not the truth's)
+            d_detected = math.sqrt(sum(v * v for v in T[:3, 3].tolist()))
+            ratio_detected = d_detected / params.reference_distance_m
+            reported = cached[3] * ratio_detected ** params.reported_distance_exponent
         return Detection(kind=kind, t_s=float(t_s), camera=camera, T_camera_object=T,
-                         covariance=np.diag(std * std), quality=1.0, extras=ex)
+                         covariance=np.diag(reported * reported), quality=1.0, extras=ex)
 
     # -- the four objects -----------------------------------------------------------------------------
     def panel(self, T_world_body: ArrayLike, T_world_panel: ArrayLike, t_s: float,
@@ -217,7 +250,8 @@ class ModelledPerception:
             return None
         if not self._in_range(T_camera_panel, p, T_camera_panel[:3, 0]):   # P's x points into the face
             return None
-        det = self._noisy(DetectionKind.PANEL, "front", T_camera_panel, rng, t_s, p, fraction, None)
+        reported = self._as_calibrated(T_camera_panel) if self._calibrated else T_camera_panel
+        det = self._noisy(DetectionKind.PANEL, "front", reported, rng, t_s, p, fraction, None)
         if det is None:
             return None
         d = math.sqrt(sum(v * v for v in det.T_camera_object[:3, 3].tolist()))
@@ -225,6 +259,14 @@ class ModelledPerception:
         inliers = round(p.nominal_inliers * fraction * min(1.0, max(0.0, falloff)))
         det.extras["inliers"] = float(inliers)
         return det
+
+    def _as_calibrated(self, T_camera_object: Array) -> Array:
+        """The pose a detector with the nominal intrinsics reports for the true ``T_camera_object``, to first
+        order: a principal-point error turns the rays by (du / f, dv / f); a focal error ``e`` makes the
+        object look ``1 + e`` times larger, hence that much nearer along the optical axis."""
+        T = self._pp_rotation @ T_camera_object
+        T[2, 3] *= self._depth_scale
+        return T
 
     def valve(self, T_world_left_camera: ArrayLike, T_world_panel: ArrayLike, valve_angle_rad: float,
               t_s: float, rng: np.random.Generator) -> Detection | None:

@@ -125,8 +125,9 @@ def test_triton_succeeds_in_the_tank_current_over_several_seeds():
     assert all(0.0 < t < 3600.0 for t in times), message
 
 
-def test_triton_succeeds_with_rendered_images_and_the_image_detectors():
-    result, vehicle, _ = run_triton(1, perception="images")
+@pytest.mark.parametrize("seed", [0, 1])
+def test_triton_succeeds_with_rendered_images_and_the_image_detectors(seed):
+    result, vehicle, _ = run_triton(seed, perception="images")
     assert result.succeeded, result.summary["failures"]
     assert vehicle.truth()["valve"]["turned"] and vehicle.truth()["connector"]["plugged"]
     stats = vehicle.perception_stats
