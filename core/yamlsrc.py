@@ -29,7 +29,7 @@ import yaml
 
 from iauv import limits
 from iauv.errors import ConfigError, InputError
-from iauv.numbers import first_out_of_range
+from iauv.numbers import first_out_of_range, out_of_range
 
 Path_ = tuple[str | int, ...]
 M = TypeVar("M", bound=pydantic.BaseModel)
@@ -299,11 +299,42 @@ def _describe(err: dict[str, Any]) -> str:
 def validation_error(exc: pydantic.ValidationError, doc: SourcedYaml, error: type[InputError],
                      prefix: Sequence[str | int] = ()) -> InputError:
     """Turn the first problem pydantic found into a located one-line ``error``."""
-    first = exc.errors(include_url=False)[0]
-    loc = tuple(prefix) + tuple(first["loc"])
-    is_key = first["type"] == "extra_forbidden"
-    line, col = doc.mark(loc, key=is_key)
-    return error(_describe(first), file=doc.file, line=line, column=col)
+    return validation_errors(exc, doc, error, prefix)[0]
+
+
+def validation_errors(exc: pydantic.ValidationError, doc: SourcedYaml, error: type[InputError],
+                      prefix: Sequence[str | int] = ()) -> list[InputError]:
+    """Every problem pydantic found, each as a located one-line ``error``, in pydantic's order."""
+    out = []
+    for problem in exc.errors(include_url=False):
+        loc = tuple(prefix) + tuple(problem["loc"])
+        line, col = doc.mark(loc, key=problem["type"] == "extra_forbidden")
+        out.append(error(_describe(problem), file=doc.file, line=line, column=col))
+    return out
+
+
+def problems(model: type[pydantic.BaseModel], doc: SourcedYaml, *, error: type[InputError] = InputError,
+             data: Any = None, prefix: Sequence[str | int] = (), limit: int) -> list[InputError]:
+    """What :func:`validate` would refuse, all of it (up to ``limit``): every number out of its range, then
+    every problem pydantic finds at the places not already reported. Empty when ``data`` validates."""
+    data = doc.data if data is None else data
+    found: list[InputError] = []
+    where_found = set()
+    for where, message in out_of_range(data):
+        if len(found) >= limit:
+            return found
+        found.append(doc.error(error, message, (*prefix, *where)))
+        where_found.add(tuple(where))
+    try:
+        model.model_validate(data, strict=True)
+    except pydantic.ValidationError as exc:
+        for problem, located in zip(exc.errors(include_url=False),
+                                    validation_errors(exc, doc, error, prefix), strict=True):
+            loc = tuple(problem["loc"])
+            if any(loc[:len(w)] == w or w[:len(loc)] == loc for w in where_found):
+                continue          # the same place as a number already reported
+            found.append(located)
+    return found[:limit]
 
 
 def validate(model: type[M], doc: SourcedYaml, *, error: type[InputError] = InputError,

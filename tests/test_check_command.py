@@ -59,6 +59,24 @@ def test_check_scenario_reports_what_the_run_would_refuse(text, expected, tmp_pa
     assert err.startswith(str(path)) and expected in err and err.count("\n") == 1
 
 
+def test_check_scenario_reports_every_problem_of_the_file_in_file_order(tmp_path, capsys):
+    path = write(tmp_path / "s.yaml", (
+        "name: several\n"
+        "seed: true\n"
+        "colour: blue\n"
+        "start: {frame: world, x_m: 1.0e+12, y_m: 0, z_m: 2}\n"
+        "faults:\n"
+        "  - {kind: depth_spike, at_s: 5.0, params: {offset_m: '1', bogus: 2}}\n"
+        "  - {kind: no_such_fault, at_s: 1.0}\n"))
+    assert main(["check", "--scenario", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    where = [line.split(": ", 1)[0].removeprefix(str(path)) for line in lines]
+    assert where == [":2:7", ":3:1", ":4:28", ":6:55", ":6:60", ":7:12"], lines
+    assert "'seed'" in lines[0] and "unknown key 'colour'" in lines[1]
+    assert "faults.0 (depth_spike) params: 'offset_m'" in lines[3] and "'bogus'" in lines[4]
+    assert "'faults.1.kind'" in lines[5]
+
+
 def test_schema_scenario_is_a_json_schema_the_bundled_scenarios_satisfy(capsys):
     assert main(["schema", "--scenario"]) == 0
     schema = json.loads(capsys.readouterr().out)

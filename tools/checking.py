@@ -3,7 +3,8 @@
 A file is checked as what its content says it is: a *mission* (``mission:`` / ``tree:``), a *library*
 (``subtrees:`` only) or a *scenario* (``name:`` and none of those); ``iauv check --scenario F`` says so
 explicitly. A mission or library reports the problems of separate branches of its tree together, up to
-:data:`iauv.limits.MAX_REPORTED_ERRORS`. A scenario is validated and then given to the stub vehicle,
+:data:`iauv.limits.MAX_REPORTED_ERRORS`; a scenario reports every problem of its fields and of its faults'
+``params`` together, up to the same limit. A scenario is validated and then given to the stub vehicle,
 which checks what only the world can (the start pose inside the tank, the thruster named by a failure),
 with the scenario's own seed (or 0): a start distribution partly outside the tank may pass for one seed.
 
@@ -22,7 +23,7 @@ from typing import Any
 from iauv.errors import InputError, MissionError, ScenarioError
 from iauv.executive.loader import MissionErrors, check_file
 from iauv.tools.simulated import make_stub_vehicle
-from iauv.vehicles.stub.scenario import ScenarioFile, load_scenario
+from iauv.vehicles.stub.scenario import ScenarioErrors, ScenarioFile, load_scenario, scenario_problems
 from iauv.yamlsrc import load_yaml
 
 
@@ -42,6 +43,9 @@ def _kind(data: Any) -> str:
 
 
 def check_scenario(path: str | Path) -> str:
+    found = scenario_problems(path)
+    if found:
+        raise ScenarioErrors(found)
     scenario = load_scenario(path)
     make_stub_vehicle(scenario.seed or 0, scenario, perception="model")
     return f"ok (scenario '{scenario.name}', {len(scenario.faults)} faults)"
@@ -59,7 +63,7 @@ def check_path(path: str | Path, *, scenario: bool = False) -> str:
 
 def errors_of(exc: InputError) -> list[InputError]:
     """Every problem an error stands for (a :class:`MissionErrors` holds several)."""
-    return list(exc.errors) if isinstance(exc, MissionErrors) else [exc]
+    return list(exc.errors) if isinstance(exc, (MissionErrors, ScenarioErrors)) else [exc]
 
 
 def scenario_json_schema() -> dict:

@@ -27,10 +27,11 @@ from pydantic import Field, field_validator, model_validator
 
 from iauv.errors import ScenarioError
 from iauv.geometry import Array, pose_to_T
+from iauv.limits import MAX_REPORTED_ERRORS
 from iauv.vehicles.layout import Positive, Strict, Vec2, Vec3, WorldPose, load_panel
 from iauv.vehicles.layout import T_world_panel as _panel_T
 from iauv.vehicles.stub.dynamics import RigidBodyState
-from iauv.yamlsrc import SourcedYaml, load_yaml, parse_yaml, validate
+from iauv.yamlsrc import SourcedYaml, load_yaml, parse_yaml, problems, validate
 
 NonNegative = Annotated[float, Field(ge=0)]
 Fraction = Annotated[float, Field(ge=0, le=1)]
@@ -414,6 +415,34 @@ def parse_scenario(text: str, file: str | Path = "<scenario>") -> Scenario:
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file."""
     return _build(load_yaml(path, error=ScenarioError))
+
+
+class ScenarioErrors(ScenarioError):
+    """Several problems of one scenario file (``iauv check``). ``str()`` is the first; ``errors`` holds
+    them all."""
+
+    def __init__(self, errors: list[ScenarioError]) -> None:
+        first = errors[0]
+        super().__init__(first.message, file=first.file, line=first.line, column=first.column)
+        self.errors = list(errors)
+
+
+def scenario_problems(path: str | Path, limit: int = MAX_REPORTED_ERRORS) -> list[ScenarioError]:
+    """Every problem of the scenario file at ``path`` that :func:`load_scenario` would refuse it for (up to
+    ``limit``), each located: the file's own, then those of each fault's ``params`` (of the faults whose
+    kind is known). Empty when it loads."""
+    doc = load_yaml(path, error=ScenarioError)
+    found: list[ScenarioError] = problems(ScenarioFile, doc, error=ScenarioError, limit=limit)  # type: ignore[assignment]
+    entries = doc.data.get("faults") if isinstance(doc.data, dict) else None
+    for i, entry in enumerate(entries if isinstance(entries, list) else []):
+        if len(found) >= limit or not isinstance(entry, dict) or entry.get("kind") not in FAULT_PARAMS:
+            continue
+        params = entry.get("params", {})
+        for exc in problems(FAULT_PARAMS[entry["kind"]], doc, error=ScenarioError, data=params,
+                            prefix=("faults", i, "params"), limit=limit - len(found)):
+            found.append(ScenarioError(f"faults.{i} ({entry['kind']}) params: {exc.message}", file=exc.file,
+                                       line=exc.line, column=exc.column))
+    return sorted(found, key=lambda e: (e.line or 0, e.column or 0))     # in file order
 
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
