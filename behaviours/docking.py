@@ -245,12 +245,17 @@ class Home(VehicleBehaviour):
         est = self.vehicle.navigation.estimate()
         now = self.now_s()
         error = np.append(target - est.position_m, wrap_angle(yaw - est.yaw_rad))
-        self._window.append((now, error))
-        while now - self._window[0][0] > self.params.settle_s:
-            self._window.popleft()
+        window = self._window
+        window.append((now, error))
+        if len(window) == 1:
+            self._first_sample_s = now
+        while now - window[0][0] > self.params.settle_s:
+            window.popleft()
         self.feedback_message = (f"error {np.abs(error[:3]).max() * 100:.1f} cm, "
                                  f"{math.degrees(abs(error[3])):.1f} deg")
-        if now - self._window[0][0] < self.params.settle_s - 1e-6:
+        # Judged once samples have been taken for settle_s (not once the window itself spans settle_s: with
+        # ticks that are not exact multiples of the window, as on a vehicle's clock, it never quite does).
+        if now - self._first_sample_s < self.params.settle_s - 1e-6:
             return Status.RUNNING
         errors = np.array([e for _, e in self._window])
         tol = np.array([self.params.tolerance_m] * 3 + [self.params.yaw_tolerance_rad])
