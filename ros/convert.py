@@ -33,6 +33,7 @@ from iauv.vehicles.hal import (
     AhrsReading,
     ArmGoalStatus,
     ArmState,
+    CameraImage,
     DepthReading,
     Detection,
     DetectionKind,
@@ -455,4 +456,51 @@ def setpoints_to_msg(ros: Any, msgs: Any, t_s: float, setpoints: Array) -> Any:
     msg = msgs.cola2.Setpoints()
     msg.header.stamp = stamp(ros, t_s)
     msg.setpoints = [float(x) for x in np.asarray(setpoints, dtype=float)]
+    return msg
+
+
+# -- camera images (devices mode, --perception images) ---------------------------------------------------
+
+def image_to_msg(ros: Any, image: CameraImage) -> Any:
+    """A camera image as ``sensor_msgs/Image``: ``bgr8`` for colour, ``mono8`` for grey, header.frame_id the
+    camera's name, stamped with the frame's time."""
+    a = np.ascontiguousarray(image.image, dtype=np.uint8)
+    msg = ros.sensor_msgs.Image()
+    msg.header.stamp = stamp(ros, image.t_s)
+    msg.header.frame_id = image.camera
+    msg.height, msg.width = int(a.shape[0]), int(a.shape[1])
+    msg.encoding = "bgr8" if a.ndim == 3 else "mono8"
+    msg.is_bigendian = 0
+    msg.step = int(a.strides[0])
+    msg.data = a.tobytes()
+    return msg
+
+
+def msg_to_image(msg: Any) -> CameraImage:
+    """``sensor_msgs/Image`` (``bgr8`` or ``mono8``) back to a camera image; ValueError on any other
+    encoding or on a size that does not match its data."""
+    channels = {"bgr8": 3, "mono8": 1}.get(msg.encoding)
+    if channels is None:
+        raise ValueError(f"camera image encoding '{msg.encoding}': expected bgr8 or mono8")
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    data = np.frombuffer(msg.data, dtype=np.uint8)
+    if step < w * channels or data.size != h * step:
+        raise ValueError(f"camera image of {h} x {w} with step {step}: {data.size} bytes of data")
+    rows = data.reshape(h, step)[:, :w * channels]
+    image = rows.reshape(h, w, channels) if channels == 3 else rows.reshape(h, w)
+    return CameraImage(t_s=to_s(msg.header.stamp), camera=str(msg.header.frame_id), image=image.copy())
+
+
+def camera_info_to_msg(ros: Any, camera: str, intrinsics: Any) -> Any:
+    """``sensor_msgs/CameraInfo`` of a rectified pinhole camera (plumb_bob, zero distortion)."""
+    msg = ros.sensor_msgs.CameraInfo()
+    msg.header.frame_id = camera
+    msg.height, msg.width = int(intrinsics.height), int(intrinsics.width)
+    msg.distortion_model = "plumb_bob"
+    msg.D = [float(v) for v in np.asarray(intrinsics.dist, dtype=float).reshape(-1)]
+    K = np.asarray(intrinsics.K, dtype=float)
+    msg.K = [float(v) for v in K.reshape(9)]
+    msg.R = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.P = [float(K[0, 0]), 0.0, float(K[0, 2]), 0.0, 0.0, float(K[1, 1]), float(K[1, 2]), 0.0,
+             0.0, 0.0, 1.0, 0.0]
     return msg

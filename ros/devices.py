@@ -20,8 +20,11 @@
   answered on ``iauv/sensors/modelled_detections`` with the frame (taken at the vehicle's next physics
   step, stamped with its time) and the detections of the kinds asked for. A triggered camera, so the frames
   are taken when the stack's detectors want them, as in process, and a detection is never older than the
-  filter it feeds. No answer within :data:`FRAME_TIMEOUT_S` of wall time is an empty frame. Camera images
-  (``sensor_msgs/Image`` with ``CameraInfo``) are not carried yet: ``capture`` gives none;
+  filter it feeds. No answer within :data:`FRAME_TIMEOUT_S` of wall time is an empty frame.
+  ``capture(camera, kinds)`` triggers a frame of camera images the same way
+  (``iauv/sensors/image_trigger``): the images arrive as ``sensor_msgs/Image`` on
+  ``iauv/sensors/camera/<camera>/image_raw`` and the frame's end on ``iauv/sensors/image_frames`` (each
+  camera's ``CameraInfo`` beside its images, latched);
 - **time**: ROS time (:class:`iauv.ros.clock.RosClock`), ``/clock`` under ``use_sim_time``.
 
 The stack is driven by :class:`StackCycle`, the runner's ``simulation`` in this mode: between two ticks it
@@ -116,6 +119,9 @@ class RosDevices:
         self._names: tuple[str, ...] = ()
         self._fix: Any = None
         self._frames: dict[int, Any] = {}
+        self._image_frames: dict[int, Any] = {}
+        self._images: dict[str, deque[CameraImage]] = {camera: deque(maxlen=4)
+                                                       for camera in topics.CAMERA_TOPICS}
         self._setpoints: Array | None = None
         self._sent_setpoints = self._sent_joints = False
         self._step_s: float | None = None   # the step being sensed (StackCycle), None before the first
@@ -130,6 +136,7 @@ class RosDevices:
         self._pub_jaw = pub(name(topics.ARM_JAW), std.Bool, queue_size=10)
         self._pub_zero = pub(name(topics.ARM_SET_ZERO), std.UInt32, queue_size=10)
         self._pub_trigger = pub(name(topics.CAMERA_TRIGGER), i.CameraTrigger, queue_size=10)
+        self._pub_image_trigger = pub(name(topics.IMAGE_TRIGGER), i.CameraTrigger, queue_size=10)
         queued = (self._dvl, convert.msg_to_dvl, "dvl"), (self._ahrs, convert.msg_to_ahrs, "ahrs"), \
             (self._depth, convert.msg_to_depth, "depth"), (self._gps, convert.msg_to_gps, "gps")
         self._subs = [
@@ -143,6 +150,9 @@ class RosDevices:
             sub(name(topics.THRUSTER_STATUS), i.ThrusterStatus, self._on_status, queue_size=10),
             sub(name(topics.MODELLED_DETECTIONS), i.DetectionFrame, self._on_frame, queue_size=100),
             sub(name(topics.STEP_DONE), i.StepDone, self._on_step_done, queue_size=100),
+            sub(name(topics.IMAGE_FRAMES), i.DetectionFrame, self._on_image_frame, queue_size=100),
+            *(sub(name(image), sensor.Image, self._on_image, camera, queue_size=10)
+              for camera, (image, _) in topics.CAMERA_TOPICS.items()),
         ]
         self._wait_connected(connect_timeout_s, uri)
         self._wait_subscribed(connect_timeout_s)
@@ -195,6 +205,21 @@ class RosDevices:
                 self._failed = failed
             if not self._names:
                 self._names = tuple(msg.names)
+            self._cond.notify_all()
+
+    def _on_image_frame(self, msg: Any) -> None:
+        with self._cond:
+            self._image_frames[int(msg.trigger_id)] = msg
+            self._cond.notify_all()
+
+    def _on_image(self, msg: Any, camera: str) -> None:
+        try:
+            image = convert.msg_to_image(msg)
+        except ValueError as exc:
+            self.ros.rospy.logwarn(f"camera image refused: {exc}")
+            return
+        with self._cond:
+            self._images[camera].append(image)
             self._cond.notify_all()
 
     def _on_frame(self, msg: Any) -> None:
@@ -326,7 +351,40 @@ class RosDevices:
         return self._taken if self._step_s is None else self._due
 
     def capture(self, camera: str, looking_for: Sequence[DetectionKind]) -> list[CameraImage]:
-        return []                           # camera images are not carried over ROS yet (docs/ros.md)
+        """One triggered frame of ``camera``'s images (``front``: one; ``stereo``: left and right, none
+        during a blackout). Empty when the frame does not end within :data:`FRAME_TIMEOUT_S` of wall time."""
+        trigger_id = int.from_bytes(os.urandom(4), "little") or 1
+        msg = self.msgs.iauv.CameraTrigger()
+        msg.header.stamp = convert.stamp(self.ros, self.now_s())
+        msg.id = trigger_id
+        msg.camera = camera
+        msg.kinds = [k.value for k in looking_for]
+        self._pub_image_trigger.publish(msg)
+        deadline = time.monotonic() + FRAME_TIMEOUT_S
+        with self._cond:
+            while trigger_id not in self._image_frames:
+                left_s = deadline - time.monotonic()
+                if left_s <= 0:
+                    return []
+                self._cond.wait(timeout=left_s)
+            marker = self._image_frames.pop(trigger_id)
+            t_s = convert.to_s(marker.header.stamp)
+            # The marker names the cameras whose images went out before it, on their own topics (none of
+            # the stereo pair during a blackout): wait for those of its time.
+            names = [n for n in str(marker.header.frame_id).split(",") if n in self._images]
+            found: dict[str, CameraImage] = {}
+            while True:
+                for name in names:
+                    for image in self._images[name]:
+                        if abs(image.t_s - t_s) <= STAMP_TOLERANCE_S:
+                            found[name] = image
+                if len(found) == len(names):
+                    break
+                left_s = deadline - time.monotonic()
+                if left_s <= 0:
+                    break
+                self._cond.wait(timeout=min(left_s, 0.05))
+        return [found[name] for name in names if name in found]
 
     def read_detections(self, camera: str, kinds: Sequence[DetectionKind]) -> list[Detection | None]:
         """One triggered frame of ``camera``: per kind asked for, its detection or None."""

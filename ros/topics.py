@@ -83,6 +83,27 @@ CAMERA_TRIGGER = Topic("iauv/sensors/camera_trigger", "iauv_msgs/CameraTrigger",
                        "asks the simulated detection sensor for a frame of a camera")
 MODELLED_DETECTIONS = Topic("iauv/sensors/modelled_detections", "iauv_msgs/DetectionFrame", "in",
                             "the simulated detection sensor's frames (--perception model)")
+IMAGE_TRIGGER = Topic("iauv/sensors/image_trigger", "iauv_msgs/CameraTrigger", "out",
+                      "asks the cameras for a frame (--perception images)")
+IMAGE_FRAMES = Topic("iauv/sensors/image_frames", "iauv_msgs/DetectionFrame", "in",
+                     "the end of a triggered image frame: its images were published (no detections)")
+FRONT_IMAGE = Topic("iauv/sensors/camera/front/image_raw", "sensor_msgs/Image", "in", "the front camera")
+STEREO_LEFT_IMAGE = Topic("iauv/sensors/camera/stereo_left/image_raw", "sensor_msgs/Image", "in",
+                          "the stereo pair's left camera")
+STEREO_RIGHT_IMAGE = Topic("iauv/sensors/camera/stereo_right/image_raw", "sensor_msgs/Image", "in",
+                           "the stereo pair's right camera")
+FRONT_INFO = Topic("iauv/sensors/camera/front/camera_info", "sensor_msgs/CameraInfo", "in",
+                   "the front camera's nominal calibration (latched)")
+STEREO_LEFT_INFO = Topic("iauv/sensors/camera/stereo_left/camera_info", "sensor_msgs/CameraInfo", "in",
+                         "the left camera's nominal calibration (latched)")
+STEREO_RIGHT_INFO = Topic("iauv/sensors/camera/stereo_right/camera_info", "sensor_msgs/CameraInfo", "in",
+                          "the right camera's nominal calibration (latched)")
+#: Each camera's image and calibration topics, by the camera's name (``CameraImage.camera``).
+CAMERA_TOPICS: dict[str, tuple[Topic, Topic]] = {
+    "front": (FRONT_IMAGE, FRONT_INFO),
+    "stereo_left": (STEREO_LEFT_IMAGE, STEREO_LEFT_INFO),
+    "stereo_right": (STEREO_RIGHT_IMAGE, STEREO_RIGHT_INFO),
+}
 THRUSTER_STATUS = Topic("iauv/thrusters/status", "iauv_msgs/ThrusterStatus", "in",
                         "the thrusters' names, fault flags and applied setpoints")
 ARM_ENCODERS = Topic("iauv/arm/encoders", "iauv_msgs/JointEncoders", "in",
@@ -101,6 +122,8 @@ COLA2_TOPICS: tuple[Topic, ...] = (NAV_STS, WORLD_WAYPOINT_REQ, BODY_VELOCITY_RE
                                    ARM_CAMERA_CALIBRATION, ARM_JAW, ARM_SET_ZERO, DOCKED, EVENTS)
 
 DEVICES_TOPICS: tuple[Topic, ...] = (DVL, AHRS, DEPTH, GPS, INITIAL_FIX, CAMERA_TRIGGER, MODELLED_DETECTIONS,
+                                     IMAGE_TRIGGER, IMAGE_FRAMES, FRONT_IMAGE, STEREO_LEFT_IMAGE,
+                                     STEREO_RIGHT_IMAGE, FRONT_INFO, STEREO_LEFT_INFO, STEREO_RIGHT_INFO,
                                      THRUSTER_STATUS,
                                      THRUSTERS_DATA, ARM_ENCODERS, ARM_JOINT_STATES, ARM_JOINT_VELOCITY_CMD,
                                      ARM_JAW, ARM_SET_ZERO, STEP_DONE)

@@ -21,7 +21,6 @@ def test_the_default_vehicle_is_the_in_process_stub():
     (["run", "missions/dock.yaml", "--vehicle", "ros", "--scenario",
       "vehicles/stub/scenarios/tank_current.yaml"],
      "give it to `iauv sim --ros --scenario FILE`"),
-    (["sim", "--ros", "--ros-mode", "devices"], "add --perception model"),
     (["run", "missions/dock.yaml", "--vehicle", "car"], "invalid choice: 'car'"),
     (["sim"], "the following arguments are required: --ros"),
     (["sim", "--ros", "--rate", "0"], "invalid rate '0'"),

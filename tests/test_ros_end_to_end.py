@@ -68,10 +68,11 @@ def run_in_process(tmp_path: Path, mission: str, *args: str) -> tuple[int, dict]
 def run_over_ros(tmp_path: Path, mission: str, sim_args: tuple[str, ...],
                  mode: str = "cola2") -> tuple[int, dict]:
     out = tmp_path / "ros.json"
+    perception = sim_args[sim_args.index("--perception") + 1] if "--perception" in sim_args else "model"
     with served_stub(tmp_path, *sim_args, mode=mode):
         done = subprocess.run([sys.executable, "-c", IAUV, "run", mission, "--vehicle", "ros", "--ros-mode",
-                               mode, "--json", str(out), "--quiet"], cwd=ROOT, capture_output=True,
-                              text=True, timeout=900)
+                               mode, "--perception", perception, "--json", str(out), "--quiet"], cwd=ROOT,
+                              capture_output=True, text=True, timeout=900)
     assert out.is_file(), done.stderr[-3000:] + (tmp_path / "sim.log").read_text()[-3000:]
     return done.returncode, json.loads(out.read_text())
 
@@ -87,6 +88,17 @@ def test_a_mission_over_ros_succeeds_with_the_outcome_and_phases_of_the_in_proce
     seed = ("--seed", "1", "--perception", "model")
     code, local = run_in_process(tmp_path, mission, *seed)
     ros_code, remote = run_over_ros(tmp_path, mission, seed, mode)
+    assert code == ros_code == 0, remote["failures"]
+    assert remote["status"] == local["status"] == "SUCCESS"
+    assert phases(remote) == phases(local)
+    assert [d["status"] for d in remote["dockings"]] == [d["status"] for d in local["dockings"]]
+
+
+def test_the_dock_mission_on_camera_images_over_ros_in_devices_mode_succeeds_as_in_process(tmp_path):
+    """The stack's image detectors in the executive, on the served cameras' sensor_msgs/Image frames."""
+    seed = ("--seed", "1", "--perception", "images")
+    code, local = run_in_process(tmp_path, DOCK, *seed)
+    ros_code, remote = run_over_ros(tmp_path, DOCK, seed, "devices")
     assert code == ros_code == 0, remote["failures"]
     assert remote["status"] == local["status"] == "SUCCESS"
     assert phases(remote) == phases(local)

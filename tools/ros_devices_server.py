@@ -27,6 +27,15 @@ once, at the present step, for the kinds asked for (computed from the true geome
 rules as in process; none during a ``camera_blackout``, none of a detector a ``detection_dropout`` fault
 silences) and publishes it on ``iauv/sensors/modelled_detections`` with the trigger's id.
 
+Camera images (``--perception images`` on the executive's side) are triggered the same way
+(``iauv/sensors/image_trigger``): the cameras render the frame at once and each image goes out as
+``sensor_msgs/Image`` on ``iauv/sensors/camera/<camera>/image_raw`` (``front``, ``stereo_left``,
+``stereo_right``), stamped with the frame's time; then a ``DetectionFrame`` without detections on
+``iauv/sensors/image_frames`` with the trigger's id ends the frame, its ``header.frame_id`` the names of
+the cameras whose images it holds, comma-separated. Each camera's nominal calibration is on
+``iauv/sensors/camera/<camera>/camera_info`` (``sensor_msgs/CameraInfo``, latched). A ``camera_blackout``
+gives black front images and no stereo images, as in process.
+
 The acoustic fix the executive's filter starts from (the stub's ``position_fix``, 0.3 m per axis, as in
 process) is published once, latched. The clock starts at the executive's first thruster setpoints; until
 then the server publishes its initial state at 10 Hz of wall time. Pacing, ``/use_sim_time`` and the
@@ -96,6 +105,16 @@ class DevicesServer:
         self._pub_gps = pub(name(topics.GPS), i.PositionFix, queue_size=50)
         self._pub_fix = pub(name(topics.INITIAL_FIX), i.PositionFix, queue_size=1, latch=True)
         self._pub_frame = pub(name(topics.MODELLED_DETECTIONS), i.DetectionFrame, queue_size=50)
+        self._pub_image_frame = pub(name(topics.IMAGE_FRAMES), i.DetectionFrame, queue_size=50)
+        self._pub_images = {camera: pub(name(image), sensor.Image, queue_size=10)
+                            for camera, (image, _) in topics.CAMERA_TOPICS.items()}
+        self._pub_infos = [pub(name(info), sensor.CameraInfo, queue_size=1, latch=True)
+                           for _, info in topics.CAMERA_TOPICS.values()]
+        cameras = devices.cameras
+        intrinsics = {"front": cameras.front.intrinsics(), "stereo_left": cameras.stereo.intrinsics(),
+                      "stereo_right": cameras.stereo.intrinsics()}
+        for publisher, camera in zip(self._pub_infos, topics.CAMERA_TOPICS, strict=True):
+            publisher.publish(convert.camera_info_to_msg(ros, camera, intrinsics[camera]))
         self._pub_status = pub(name(topics.THRUSTER_STATUS), i.ThrusterStatus, queue_size=10)
         self._pub_encoders = pub(name(topics.ARM_ENCODERS), i.JointEncoders, queue_size=10)
         self._pub_joints = pub(name(topics.ARM_JOINT_STATES), sensor.JointState, queue_size=10)
@@ -107,6 +126,7 @@ class DevicesServer:
             sub(name(topics.ARM_JAW), std.Bool, self._put, "jaw", queue_size=10),
             sub(name(topics.ARM_SET_ZERO), std.UInt32, self._put, "zero", queue_size=10),
             sub(name(topics.CAMERA_TRIGGER), i.CameraTrigger, self._put, "trigger", queue_size=50),
+            sub(name(topics.IMAGE_TRIGGER), i.CameraTrigger, self._put, "image_trigger", queue_size=50),
         ]
         std_m = SimulatedOptions().nav_init_std_m
         fix_m = devices.position_fix(std_m)
@@ -226,6 +246,28 @@ class DevicesServer:
             self._zero_id = int(msg.data)
         elif what == "trigger":
             self._frame(msg)
+        elif what == "image_trigger":
+            self._image_frame(msg)
+
+    def _image_frame(self, trigger: Any) -> None:
+        """One frame of a camera's images, for a trigger: the images, then the end-of-frame marker."""
+        d = self.devices
+        if trigger.camera not in ("front", "stereo"):
+            self.ros.rospy.logwarn(f"image trigger refused: no camera '{trigger.camera}'")
+            return
+        values = {k.value for k in DetectionKind}
+        kinds = [DetectionKind(k) for k in trigger.kinds if k in values]
+        sent = []
+        for image in d.capture(trigger.camera, kinds):
+            publisher = self._pub_images.get(image.camera)
+            if publisher is not None:
+                publisher.publish(convert.image_to_msg(self.ros, image))
+                sent.append(image.camera)
+        marker = self.msgs.iauv.DetectionFrame()
+        marker.header.stamp = convert.stamp(self.ros, d.now_s())
+        marker.header.frame_id = ",".join(sent)        # the cameras whose images this frame holds
+        marker.trigger_id = trigger.id
+        self._pub_image_frame.publish(marker)
 
     def _frame(self, trigger: Any) -> None:
         """One frame of the simulated detection sensor, for a trigger (unknown kinds are ignored)."""

@@ -47,20 +47,20 @@ def vehicle_factory(args: argparse.Namespace) -> Callable[..., Any] | None:
     def connect(seed: int, scenario: Any, perception: str = "model") -> Cola2Vehicle | DevicesVehicle:
         default_loopback()
         if args.ros_mode == "devices":
-            return stack_over_ros(args.ros_namespace)
+            return stack_over_ros(args.ros_namespace, perception)
         return Cola2Vehicle(args.ros_namespace)
 
     return connect
 
 
-def stack_over_ros(namespace: str) -> DevicesVehicle:
+def stack_over_ros(namespace: str, perception: str = "model") -> DevicesVehicle:
     """``--ros-mode devices``: iauv's vehicle stack (the packaged vehicle description) over the vehicle's
-    raw ROS topics, its filter starting from the vehicle's initial fix, with the simulated detection sensor
-    (modelled perception: camera images are not carried over ROS yet)."""
+    raw ROS topics, its filter starting from the vehicle's initial fix; its detectors run on the camera
+    images (``perception="images"``) or take the simulated detection sensor's frames (``"model"``)."""
     warm_up_filter()
     devices = RosDevices(namespace)
     fix_m, std_m = devices.initial_fix()
-    stack = VehicleStack(devices, VehicleDescription.load(), perception="model", initial_position_m=fix_m,
+    stack = VehicleStack(devices, VehicleDescription.load(), perception=perception, initial_position_m=fix_m,
                          initial_position_std_m=std_m)
     return DevicesVehicle(stack, devices)
 

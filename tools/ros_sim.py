@@ -284,9 +284,6 @@ def default_loopback() -> None:
 
 def main(args: argparse.Namespace) -> int:
     """``iauv sim --ros``: serve the stub until SIGINT/SIGTERM (or ``--duration-s``)."""
-    if args.ros_mode == "devices" and args.perception != "model":
-        raise CommandLineError("iauv sim --ros --ros-mode devices serves the simulated detection sensor, not "
-                               "camera images: add --perception model")
     if args.scenario is not None and not os.path.isfile(args.scenario):
         raise CommandLineError(f"--scenario: no such file '{args.scenario}'")
     default_loopback()
