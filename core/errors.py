@@ -42,6 +42,17 @@ class InputError(Exception):
         return f"{where}: {self.message}" if where else self.message
 
 
+class SeveralErrors(InputError):
+    """Mixin for an error that stands for several problems of one file (``iauv check`` reports them all):
+    ``str()`` is the first one's, ``errors`` holds them all. Put it before the family's own class:
+    ``class MissionErrors(SeveralErrors, MissionError)``."""
+
+    def __init__(self, errors: list[InputError]) -> None:
+        first = errors[0]
+        super().__init__(first.message, file=first.file, line=first.line, column=first.column)
+        self.errors = list(errors)
+
+
 class ConfigError(InputError):
     """A vehicle, sensor, panel or controller configuration file is malformed."""
 

@@ -30,7 +30,7 @@ from typing import Any
 import pydantic
 
 from iauv import limits
-from iauv.errors import MissionError
+from iauv.errors import MissionError, SeveralErrors
 from iauv.executive import registry
 from iauv.executive.conditions import AllOf, AnyOf, Comparison, Condition, Not, check_comparison
 from iauv.executive.model import (
@@ -75,14 +75,9 @@ class _Scope:
     broken: frozenset[str] = frozenset()   # declared but in error (already reported); "*": all of them
 
 
-class MissionErrors(MissionError):
+class MissionErrors(SeveralErrors, MissionError):
     """Several problems of one file (``iauv check`` reports up to :data:`iauv.limits.MAX_REPORTED_ERRORS`
-    of them). ``str()`` is the first; ``errors`` holds them all, in file order of discovery."""
-
-    def __init__(self, errors: Sequence[MissionError]) -> None:
-        first = errors[0]
-        super().__init__(first.message, file=first.file, line=first.line, column=first.column)
-        self.errors = list(errors)
+    of them), in file order of discovery."""
 
 
 class _Skipped(MissionError):

@@ -353,21 +353,10 @@ class RosDevices:
     def capture(self, camera: str, looking_for: Sequence[DetectionKind]) -> list[CameraImage]:
         """One triggered frame of ``camera``'s images (``front``: one; ``stereo``: left and right, none
         during a blackout). Empty when the frame does not end within :data:`FRAME_TIMEOUT_S` of wall time."""
-        trigger_id = int.from_bytes(os.urandom(4), "little") or 1
-        msg = self.msgs.iauv.CameraTrigger()
-        msg.header.stamp = convert.stamp(self.ros, self.now_s())
-        msg.id = trigger_id
-        msg.camera = camera
-        msg.kinds = [k.value for k in looking_for]
-        self._pub_image_trigger.publish(msg)
-        deadline = time.monotonic() + FRAME_TIMEOUT_S
+        marker, deadline = self._trigger(self._pub_image_trigger, self._image_frames, camera, looking_for)
+        if marker is None:
+            return []
         with self._cond:
-            while trigger_id not in self._image_frames:
-                left_s = deadline - time.monotonic()
-                if left_s <= 0:
-                    return []
-                self._cond.wait(timeout=left_s)
-            marker = self._image_frames.pop(trigger_id)
             t_s = convert.to_s(marker.header.stamp)
             # The marker names the cameras whose images went out before it, on their own topics (none of
             # the stereo pair during a blackout): wait for those of its time.
@@ -388,23 +377,32 @@ class RosDevices:
 
     def read_detections(self, camera: str, kinds: Sequence[DetectionKind]) -> list[Detection | None]:
         """One triggered frame of ``camera``: per kind asked for, its detection or None."""
+        frame, _ = self._trigger(self._pub_trigger, self._frames, camera, kinds)
+        if frame is None:
+            return [None for _ in kinds]
+        found = {d.kind: d for d in (convert.msg_to_detection(m) for m in frame.detections)}
+        return [found.get(kind) for kind in kinds]
+
+    def _trigger(self, publisher: Any, answers: dict[int, Any], camera: str,
+                 kinds: Sequence[DetectionKind]) -> tuple[Any | None, float]:
+        """Ask for a frame of ``camera`` (a trigger with a random id on ``publisher``) and wait for the
+        answer with that id to arrive in ``answers``: the answer (None after :data:`FRAME_TIMEOUT_S` of
+        wall time) and the wall-clock deadline."""
         trigger_id = int.from_bytes(os.urandom(4), "little") or 1
         msg = self.msgs.iauv.CameraTrigger()
         msg.header.stamp = convert.stamp(self.ros, self.now_s())
         msg.id = trigger_id
         msg.camera = camera
         msg.kinds = [k.value for k in kinds]
-        self._pub_trigger.publish(msg)
+        publisher.publish(msg)
         deadline = time.monotonic() + FRAME_TIMEOUT_S
         with self._cond:
-            while trigger_id not in self._frames:
+            while trigger_id not in answers:
                 left_s = deadline - time.monotonic()
                 if left_s <= 0:
-                    return [None for _ in kinds]
+                    return None, deadline
                 self._cond.wait(timeout=left_s)
-            frame = self._frames.pop(trigger_id)
-        found = {d.kind: d for d in (convert.msg_to_detection(m) for m in frame.detections)}
-        return [found.get(kind) for kind in kinds]
+            return answers.pop(trigger_id), deadline
 
     def wait_for_step(self, t_s: float) -> None:
         """Begin sensing the step at ``t_s``: wait (at most :data:`STEP_WAIT_S` of wall time) until the

@@ -20,8 +20,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from iauv.errors import InputError, MissionError, ScenarioError
-from iauv.executive.loader import MissionErrors, check_file
+from iauv.errors import InputError, MissionError, ScenarioError, SeveralErrors
+from iauv.executive.loader import check_file
 from iauv.tools.simulated import make_stub_vehicle
 from iauv.vehicles.stub.scenario import ScenarioErrors, ScenarioFile, load_scenario, scenario_problems
 from iauv.yamlsrc import load_yaml
@@ -62,8 +62,8 @@ def check_path(path: str | Path, *, scenario: bool = False) -> str:
 
 
 def errors_of(exc: InputError) -> list[InputError]:
-    """Every problem an error stands for (a :class:`MissionErrors` holds several)."""
-    return list(exc.errors) if isinstance(exc, (MissionErrors, ScenarioErrors)) else [exc]
+    """Every problem an error stands for (a :class:`iauv.errors.SeveralErrors` holds several)."""
+    return list(exc.errors) if isinstance(exc, SeveralErrors) else [exc]
 
 
 def scenario_json_schema() -> dict:

@@ -597,7 +597,6 @@ class McapSink:
             self._add_channel(builder, topic, topic.strip("/").replace("/", "."), "jsonschema",
                               json.dumps(SCHEMAS[topic]).encode(), "json")
         self._crc = 0                           # CRC-32 of every byte written, for the data end record
-        self._offset = 0                        # bytes written so far (the file's position)
         self._write(_MCAP_MAGIC)
         self._write(builder.end())
         self._metadata_index: list[Any] = []
@@ -637,7 +636,7 @@ class McapSink:
         builder = RecordBuilder()
         Metadata(name=name, metadata=dict(data)).write(builder)
         record = builder.end()
-        self._metadata_index.append(MetadataIndex(offset=self._offset, length=len(record), name=name))
+        self._metadata_index.append(MetadataIndex(offset=self._file.tell(), length=len(record), name=name))
         self._write(record)
         self._file.flush()
 
@@ -661,11 +660,10 @@ class McapSink:
         """Write the CRC-32 of every byte so far, so that a log cut short is checked up to here (the JSON
         ``{"offset": ..., "crc": ...}``, formatted directly: this runs after every segment)."""
         self._message(self._channels[TOPIC_CHECK], self._end_ns,
-                      b'{"offset":%d,"crc":%d}' % (self._offset, self._crc))
+                      b'{"offset":%d,"crc":%d}' % (self._file.tell(), self._crc))
 
     def _write(self, data: bytes) -> None:
         self._crc = zlib.crc32(data, self._crc)
-        self._offset += len(data)
         self._file.write(data)
 
     def flush(self) -> None:

@@ -249,38 +249,43 @@ class DevicesServer:
         elif what == "image_trigger":
             self._image_frame(msg)
 
+    def _trigger_kinds(self, trigger: Any) -> list[DetectionKind] | None:
+        """The kinds a trigger asks for (unknown ones ignored), None (and a warning) for an unknown camera."""
+        if trigger.camera not in ("front", "stereo"):
+            self.ros.rospy.logwarn(f"camera trigger refused: no camera '{trigger.camera}'")
+            return None
+        values = {k.value for k in DetectionKind}
+        return [DetectionKind(k) for k in trigger.kinds if k in values]
+
+    def _answer(self, trigger: Any, frame_id: str) -> Any:
+        """The ``DetectionFrame`` answering ``trigger``, stamped now (its detections still empty)."""
+        frame = self.msgs.iauv.DetectionFrame()
+        frame.header.stamp = convert.stamp(self.ros, self.devices.now_s())
+        frame.header.frame_id = frame_id
+        frame.trigger_id = trigger.id
+        return frame
+
     def _image_frame(self, trigger: Any) -> None:
         """One frame of a camera's images, for a trigger: the images, then the end-of-frame marker."""
-        d = self.devices
-        if trigger.camera not in ("front", "stereo"):
-            self.ros.rospy.logwarn(f"image trigger refused: no camera '{trigger.camera}'")
+        kinds = self._trigger_kinds(trigger)
+        if kinds is None:
             return
-        values = {k.value for k in DetectionKind}
-        kinds = [DetectionKind(k) for k in trigger.kinds if k in values]
         sent = []
-        for image in d.capture(trigger.camera, kinds):
+        for image in self.devices.capture(trigger.camera, kinds):
             publisher = self._pub_images.get(image.camera)
             if publisher is not None:
                 publisher.publish(convert.image_to_msg(self.ros, image))
                 sent.append(image.camera)
-        marker = self.msgs.iauv.DetectionFrame()
-        marker.header.stamp = convert.stamp(self.ros, d.now_s())
-        marker.header.frame_id = ",".join(sent)        # the cameras whose images this frame holds
-        marker.trigger_id = trigger.id
-        self._pub_image_frame.publish(marker)
+        # The marker's frame_id names the cameras whose images this frame holds.
+        self._pub_image_frame.publish(self._answer(trigger, ",".join(sent)))
 
     def _frame(self, trigger: Any) -> None:
-        """One frame of the simulated detection sensor, for a trigger (unknown kinds are ignored)."""
+        """One frame of the simulated detection sensor, for a trigger."""
         d = self.devices
-        if trigger.camera not in ("front", "stereo"):
-            self.ros.rospy.logwarn(f"camera trigger refused: no camera '{trigger.camera}'")
+        kinds = self._trigger_kinds(trigger)
+        if kinds is None:
             return
-        values = {k.value for k in DetectionKind}
-        kinds = [DetectionKind(k) for k in trigger.kinds if k in values]
-        frame = self.msgs.iauv.DetectionFrame()
-        frame.header.stamp = convert.stamp(self.ros, d.now_s())
-        frame.header.frame_id = trigger.camera
-        frame.trigger_id = trigger.id
+        frame = self._answer(trigger, trigger.camera)
         dropped = d.dropped_detectors()
         found = d.read_detections(trigger.camera, kinds) if kinds else []
         frame.detections = [convert.detection_to_msg(self.ros, self.msgs, det) for det in found

@@ -26,6 +26,7 @@ expires, so a silent executive leaves the vehicle with zero thrust.
 from __future__ import annotations
 
 import enum
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -58,18 +59,9 @@ class RequestKind(enum.Enum):
 DOF_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
+@functools.cache          # behaviours ask for the same few masks every tick
 def axes_mask(*free: str) -> tuple[bool, ...]:
     """A disable-axis mask that leaves only the named DoFs active: ``axes_mask("z", "yaw")``."""
-    mask = _MASKS.get(free)
-    if mask is None:
-        mask = _MASKS[free] = _axes_mask(free)
-    return mask
-
-
-_MASKS: dict[tuple[str, ...], tuple[bool, ...]] = {}    # behaviours ask for the same few masks every tick
-
-
-def _axes_mask(free: tuple[str, ...]) -> tuple[bool, ...]:
     unknown = set(free) - set(DOF_NAMES)
     if unknown:
         raise ValueError(f"unknown axes {sorted(unknown)}; expected some of {DOF_NAMES}")

@@ -25,7 +25,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from iauv.errors import ScenarioError
+from iauv.errors import ScenarioError, SeveralErrors
 from iauv.geometry import Array, pose_to_T
 from iauv.limits import MAX_REPORTED_ERRORS
 from iauv.vehicles.layout import Positive, Strict, Vec2, Vec3, WorldPose, load_panel
@@ -417,14 +417,8 @@ def load_scenario(path: str | Path) -> Scenario:
     return _build(load_yaml(path, error=ScenarioError))
 
 
-class ScenarioErrors(ScenarioError):
-    """Several problems of one scenario file (``iauv check``). ``str()`` is the first; ``errors`` holds
-    them all."""
-
-    def __init__(self, errors: list[ScenarioError]) -> None:
-        first = errors[0]
-        super().__init__(first.message, file=first.file, line=first.line, column=first.column)
-        self.errors = list(errors)
+class ScenarioErrors(SeveralErrors, ScenarioError):
+    """Several problems of one scenario file (``iauv check``), in file order."""
 
 
 def scenario_problems(path: str | Path, limit: int = MAX_REPORTED_ERRORS) -> list[ScenarioError]:
