@@ -136,14 +136,17 @@ def _scalar(node: yaml.ScalarNode, loader: yaml.SafeLoader, doc: SourcedYaml,
     elif isinstance(value, int) and not isinstance(value, bool) and not -_MAX_INT <= value < _MAX_INT:
         problem = f"integer {node.value} is out of range (|n| < 2^63)"
     elif isinstance(value, str) and _BAD_CHARS.search(value):
-        problem = "text with a NUL, control or surrogate character"
+        problem = "text with a NUL, control, surrogate or bidirectional-override character"
     if problem:
         line, col = _mark(node)
         raise error(problem, file=doc.file, line=line, column=col)
     return value
 
 
-_BAD_CHARS = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f\ud800-\udfff]")
+# Control characters could drive the terminal that prints a name, surrogates do not encode, and the
+# Unicode bidirectional embeddings, overrides and isolates (U+202A-U+202E, U+2066-U+2069) make a name or a
+# reason print in another order than it is stored (the "Trojan Source" class of CVE-2021-42574).
+_BAD_CHARS = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f\u202a-\u202e\u2066-\u2069\ud800-\udfff]")
 
 
 class _Converter:

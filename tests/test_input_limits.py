@@ -129,8 +129,22 @@ def test_a_symlink_loop_among_includes_is_a_located_error(tmp_path):
 
 @pytest.mark.parametrize("text", ['"\\0"', '"\\x07"', '"\\ud800"', '"a\\0b.yaml"'])
 def test_control_and_surrogate_characters_in_text_are_located_errors(text):
-    with pytest.raises(MissionError, match=r"^<mission>:2:\d+: text with a NUL, control or surrogate"):
+    with pytest.raises(MissionError, match=r"^<mission>:2:\d+: text with a NUL, control, surrogate"):
         parse_mission(f"mission: m\ninclude: [{text}]\ntree: {{succeed: }}\n")
+
+
+@pytest.mark.parametrize("char", ["\u202e", "\u202a", "\u2066", "\u2069"])
+def test_bidirectional_override_characters_in_a_name_are_located_errors(char):
+    # A node name that prints in another order than it is stored ("Trojan Source", CVE-2021-42574).
+    text = f"mission: m\ntree:\n  succeed: {{}}\n  name: dock{char}kcatta\n"
+    with pytest.raises(MissionError, match=r"^<mission>:4:9: text with a NUL, control, surrogate or "
+                                           r"bidirectional-override character"):
+        parse_mission(text)
+
+
+def test_right_to_left_text_without_overrides_is_still_a_valid_name():
+    mission = parse_mission("mission: m\ntree:\n  succeed: {}\n  name: \u05d0\u05d1\n")
+    assert mission.tree.name == "\u05d0\u05d1"
 
 
 @pytest.mark.parametrize("raw", ["\x00", "\x07", "\x1b"])

@@ -163,7 +163,7 @@ def test_malformed_records_in_a_valid_file_give_one_line_and_exit_2(edit, tmp_pa
         assert (code == 2) == bool(err), (command, err)
 
 
-@pytest.mark.parametrize("text", ["\x1b[2J\x1b[31mowned", "\ud800"])
+@pytest.mark.parametrize("text", ["\x1b[2J\x1b[31mowned", "\ud800", "dock\u202ekcatta"])
 def test_control_characters_and_surrogates_in_recorded_text_are_refused(text, tmp_path, capsys):
     def craft(topic, message):
         if topic == "/iauv/tree":

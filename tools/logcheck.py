@@ -140,7 +140,9 @@ def _is_num(value: Any) -> bool:
     return (_is_int(value) or isinstance(value, float)) and math.isfinite(value)
 
 
-_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+# Control characters, and the bidirectional overrides that make a text print in another order than it is
+# stored (U+202A-U+202E, U+2066-U+2069; core/yamlsrc.py refuses the same in YAML files).
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
 
 
 def _text_ok(value: Any, depth: int = 0) -> bool:
