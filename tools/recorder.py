@@ -51,6 +51,7 @@ import binascii
 import contextlib
 import copy
 import json
+import operator
 import os
 import struct
 import zlib
@@ -176,10 +177,12 @@ _b64 = binascii.b2a_base64
 def _packed(value: Any) -> Any:
     """A float64 array as ``{"f8": base64 of its little-endian bytes, "shape": [...]}`` (exact, and much
     cheaper to write than decimal text); other arrays as nested lists."""
-    if value is None:
+    if type(value) is np.ndarray and value.dtype is _NATIVE_F8:     # the usual case: two identity tests
+        a = value
+    elif value is None:
         return None
-    a = value if type(value) is np.ndarray else np.asarray(value)
-    if a.dtype is not _NATIVE_F8:      # (the usual case, native float64, is one identity test)
+    else:
+        a = np.asarray(value)
         if a.dtype != np.float64:
             return a.tolist()
         a = a.astype(_NATIVE_F8)
@@ -301,6 +304,7 @@ def encode_error(exc: BaseException) -> dict[str, Any]:
 
 _UNSEEN = object()
 _SCALARS = (bool, int, float, str, type(None))
+_status_of = operator.attrgetter("status")
 
 
 class Segment:
@@ -567,6 +571,12 @@ _MCAP_MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 _MESSAGE_OPCODE = 0x05
 _MESSAGE_FIXED = 2 + 4 + 8 + 8
+_MESSAGE_HEAD_SIZE = _MESSAGE_HEAD.size
+_pack_head = _MESSAGE_HEAD.pack
+_crc32 = zlib.crc32
+_NO_MESSAGE_NS = 1 << 64
+_writev = getattr(os, "writev", None)      # (POSIX; elsewhere the records are joined and written)
+_IOV_MAX = 1024                            # the buffers one writev takes (POSIX's minimum for IOV_MAX)
 
 
 class McapSink:
@@ -575,9 +585,14 @@ class McapSink:
     The file is what ``mcap.writer.Writer(use_chunking=False, compression=NONE)`` writes, byte for byte
     (header, schemas, channels, metadata, messages; at the end the data end and a summary with the schemas,
     channels, statistics, metadata index and summary offsets, and the footer), but a message is one
-    fixed-size header and its data written straight to the file: the library's writer builds every record
-    in a buffer of its own through a dozen Python calls, which was the largest part of writing a tick.
-    The rare records are written with the library's record classes.
+    fixed-size header and its data: the library's writer builds every record in a buffer of its own
+    through a dozen Python calls, which was the largest part of writing a tick. The rare records are
+    written with the library's record classes.
+
+    Records are kept in memory until :meth:`flush`, which hands them to the operating system in one
+    system call (``os.writev``, without copying them into one buffer first); the recorder flushes after
+    every segment. What a flush has written is in the kernel's page cache: a SIGKILL of the process
+    after it loses nothing of it (a power cut may, as with any file not synced).
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -585,9 +600,13 @@ class McapSink:
         from mcap.records import Header
 
         self.path = Path(path)
-        self._file = open(self.path, "wb")  # noqa: SIM115 - closed in close()
-        # Unchunked: every message goes straight to the file, and the file is flushed after every segment,
-        # so a killed run loses at most the segment in progress (chunks would hold messages back).
+        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_BINARY", 0),
+                           0o666)
+        # Unchunked: every message goes to the file at the next flush, and the file is flushed after every
+        # segment, so a killed run loses at most the segment in progress (chunks would hold messages back).
+        self._parts: list[bytes] = []           # records not yet handed to the file
+        self._offset = 0                        # the file's size once they are
+        self._flushed = 0                       # the file's size now
         builder = RecordBuilder()
         Header(profile="", library="iauv").write(builder)
         self._schemas: list[Any] = []
@@ -596,12 +615,12 @@ class McapSink:
         for topic in TOPICS:
             self._add_channel(builder, topic, topic.strip("/").replace("/", "."), "jsonschema",
                               json.dumps(SCHEMAS[topic]).encode(), "json")
-        self._crc = 0                           # CRC-32 of every byte written, for the data end record
+        self._crc = 0                           # CRC-32 of every byte so far, for the data end record
         self._write(_MCAP_MAGIC)
         self._write(builder.end())
         self._metadata_index: list[Any] = []
         self._counts: dict[int, int] = {}       # messages per channel, in the order of their first message
-        self._start_ns: int | None = None
+        self._start_ns = _NO_MESSAGE_NS         # the earliest message time (none yet)
         self._end_ns = 0
         self._sequence = 0
         self.closed = False
@@ -636,22 +655,26 @@ class McapSink:
         builder = RecordBuilder()
         Metadata(name=name, metadata=dict(data)).write(builder)
         record = builder.end()
-        self._metadata_index.append(MetadataIndex(offset=self._file.tell(), length=len(record), name=name))
+        self._metadata_index.append(MetadataIndex(offset=self._offset, length=len(record), name=name))
         self._write(record)
-        self._file.flush()
+        self.flush()
 
     def write(self, topic: str, t_s: float, message: Mapping[str, Any] | bytes) -> None:
         """Write one message (plain data, or its JSON bytes)."""
-        data = message if type(message) is bytes else _json(message)
-        self._message(self._channels[topic], int(round(t_s * 1e9)) if t_s > 0.0 else 0, data)
+        self._message(self._channels[topic], int(round(t_s * 1e9)) if t_s > 0.0 else 0,
+                      message if type(message) is bytes else _json(message))
 
     def _message(self, channel: int, stamp_ns: int, data: bytes) -> None:
-        self._sequence += 1
-        self._write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED + len(data), channel,
-                                       self._sequence, stamp_ns, stamp_ns) + data)
+        # (This runs for every message: a few thousand per minute of mission; kept to one pass.)
+        self._sequence = sequence = self._sequence + 1
+        size = len(data)
+        head = _pack_head(_MESSAGE_OPCODE, _MESSAGE_FIXED + size, channel, sequence, stamp_ns, stamp_ns)
+        self._crc = _crc32(data, _crc32(head, self._crc))
+        self._parts += (head, data)
+        self._offset += _MESSAGE_HEAD_SIZE + size
         counts = self._counts
         counts[channel] = counts.get(channel, 0) + 1
-        if self._start_ns is None or stamp_ns < self._start_ns:
+        if stamp_ns < self._start_ns:
             self._start_ns = stamp_ns
         if stamp_ns > self._end_ns:
             self._end_ns = stamp_ns
@@ -660,14 +683,38 @@ class McapSink:
         """Write the CRC-32 of every byte so far, so that a log cut short is checked up to here (the JSON
         ``{"offset": ..., "crc": ...}``, formatted directly: this runs after every segment)."""
         self._message(self._channels[TOPIC_CHECK], self._end_ns,
-                      b'{"offset":%d,"crc":%d}' % (self._file.tell(), self._crc))
+                      b'{"offset":%d,"crc":%d}' % (self._offset, self._crc))
+
+    def end_segment(self) -> None:
+        """The end of a segment: its checkpoint, then everything written handed to the file."""
+        self.checkpoint()
+        self.flush()
 
     def _write(self, data: bytes) -> None:
         self._crc = zlib.crc32(data, self._crc)
-        self._file.write(data)
+        self._parts.append(data)
+        self._offset += len(data)
 
     def flush(self) -> None:
-        self._file.flush()
+        """Hand every record written so far to the file, in one system call."""
+        parts = self._parts
+        if not parts:
+            return
+        self._parts = []
+        size = self._offset - self._flushed
+        self._flushed = self._offset
+        if _writev is not None and len(parts) <= _IOV_MAX:
+            done = _writev(self._fd, parts)
+            if done == size:
+                return
+            rest = b"".join(parts)[done:]
+        else:
+            rest = b"".join(parts)
+        while rest:                             # a short write (a signal, a full disk): write the rest
+            done = os.write(self._fd, rest)
+            if done <= 0:
+                raise OSError(f"cannot write to {self.path}")
+            rest = rest[done:]
 
     def close(self) -> None:
         if self.closed:
@@ -675,19 +722,19 @@ class McapSink:
         self.closed = True
         try:
             self._finish()
+            self.flush()
         finally:
-            self._file.close()
+            os.close(self._fd)
 
     def _finish(self) -> None:
         from mcap.data_stream import RecordBuilder
         from mcap.opcode import Opcode
         from mcap.records import DataEnd, Footer, Statistics, SummaryOffset
 
-        out = self._file
         builder = RecordBuilder()
         DataEnd(data_section_crc=self._crc).write(builder)   # MCAP's data section CRC
-        out.write(builder.end())
-        summary_start = out.tell()
+        self._write(builder.end())
+        summary_start = self._offset
         summary = RecordBuilder()
         offsets = []
 
@@ -701,7 +748,8 @@ class McapSink:
         statistics = Statistics(message_count=sum(self._counts.values()), schema_count=len(self._schemas),
                                 channel_count=len(self._channel_records), attachment_count=0,
                                 metadata_count=len(self._metadata_index), chunk_count=0,
-                                message_start_time=self._start_ns or 0, message_end_time=self._end_ns,
+                                message_start_time=self._start_ns if self._counts else 0,
+                                message_end_time=self._end_ns,
                                 channel_message_counts=dict(self._counts))
         group(Opcode.SCHEMA, self._schemas)
         group(Opcode.CHANNEL, self._channel_records)
@@ -716,11 +764,11 @@ class McapSink:
         crc = zlib.crc32(data)
         crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start),
                          crc)
-        out.write(data)
+        self._write(data)
         Footer(summary_start=summary_start, summary_offset_start=summary_offset_start,
                summary_crc=crc).write(builder)
-        out.write(builder.end())
-        out.write(_MCAP_MAGIC)
+        self._write(builder.end())
+        self._write(_MCAP_MAGIC)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -857,7 +905,7 @@ class Recorder:
     def _tree_side(self) -> tuple[list[list[Any]], list[dict[str, Any]], dict[str, Any]]:
         """The node status changes, the new failures and the changed blackboard keys since the last call."""
         changes = []
-        statuses = [node.status for node in self.nodes]
+        statuses = list(map(_status_of, self.nodes))
         last = self._last_status
         if statuses != last:                  # (list equality: identity first, and statuses are enums)
             changes = [[i, status._name_]
@@ -915,8 +963,7 @@ class Recorder:
         for listener in self.listeners:
             listener(msg, seg, truth)
         if sink is not None:
-            sink.checkpoint()
-            sink.flush()
+            sink.end_segment()                # the segment's checkpoint, and the flush
         if self.keep:
             self.segments.append({"inputs": {"segment": seg.index, "reads": seg.reads}, "truth": truth,
                                   "tick": msg})
