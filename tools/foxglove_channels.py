@@ -200,11 +200,21 @@ def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, f
     )
 
 
+def _xyz(v: Sequence[float]) -> Sequence[float]:
+    """The first three numbers of a vector (a numpy array's as Python floats, in one call; the messages'
+    fields take ints and floats alike)."""
+    return v.tolist() if type(v) is np.ndarray else v  # type: ignore[attr-defined, return-value]
+
+
+def vector3(v: Sequence[float]) -> fm.Vector3:
+    x, y, z = _xyz(v)[:3]
+    return fm.Vector3(x=x, y=y, z=z)
+
+
 def pose(position: Sequence[float], q: Sequence[float]) -> fm.Pose:
-    return fm.Pose(
-        position=fm.Vector3(x=float(position[0]), y=float(position[1]), z=float(position[2])),
-        orientation=fm.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
-    )
+    x, y, z = _xyz(position)[:3]
+    qx, qy, qz, qw = q
+    return fm.Pose(position=fm.Vector3(x=x, y=y, z=z), orientation=fm.Quaternion(x=qx, y=qy, z=qz, w=qw))
 
 
 def pose_of_T(T: Array) -> fm.Pose:
@@ -214,12 +224,14 @@ def pose_of_T(T: Array) -> fm.Pose:
 def frame_transform(
     ts: Timestamp, parent: str, child: str, position: Sequence[float], q: Sequence[float]
 ) -> fm.FrameTransform:
+    x, y, z = _xyz(position)[:3]
+    qx, qy, qz, qw = q
     return fm.FrameTransform(
         timestamp=ts,
         parent_frame_id=parent,
         child_frame_id=child,
-        translation=fm.Vector3(x=float(position[0]), y=float(position[1]), z=float(position[2])),
-        rotation=fm.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
+        translation=fm.Vector3(x=x, y=y, z=z),
+        rotation=fm.Quaternion(x=qx, y=qy, z=qz, w=qw),
     )
 
 
@@ -607,6 +619,8 @@ class FoxgloveChannels:
         for sink in self.sinks:
             for spec in channel_schemas(self.tree):
                 sink.add_channel(*spec)
+        if len(self.sinks) == 1:
+            self._write = self.sinks[0].write  # type: ignore[method-assign]   # one call less per message
 
     # -- writing ------------------------------------------------------------------------------------
     def _write(self, topic: str, t_s: float, data: bytes) -> None:
@@ -643,7 +657,7 @@ class FoxgloveChannels:
                 b"{" + b",".join(f[s] for f, s in zip(fragments, statuses, strict=True)) + b"}"
             )
         head = orjson.dumps({"t_s": t_s, "tick": msg.get("tick"), "phase": msg.get("phase")})
-        self._write(TOPIC_TREE_STATE, t_s, head[:-1] + b',"nodes":' + self._nodes_json + b"}")
+        self._write(TOPIC_TREE_STATE, t_s, b"%b,\"nodes\":%b}" % (head[:-1], self._nodes_json))
 
     def _logs(self, msg: Mapping[str, Any], segment: Any, t_s: float) -> None:
         if self._phases is not None:
@@ -698,23 +712,14 @@ class FoxgloveChannels:
             return
         self._last_nav = nav
         ts = stamp(t_s)
-        p, rpy = nav.position_m, nav.rpy_rad
-        q = quaternion_from_rpy(float(rpy[0]), float(rpy[1]), float(rpy[2]))
-        transforms = [frame_transform(ts, WORLD, BODY, p, q)]
+        p, rpy = _xyz(nav.position_m), _xyz(nav.rpy_rad)
+        transforms = [frame_transform(ts, WORLD, BODY, p, quaternion_from_rpy(*rpy[:3]))]
         lm = nav.landmark
         homing: dict[str, Any] = {"t_s": t_s}
         if lm is not None:
-            lr = lm.rpy_rad
-            transforms.append(
-                frame_transform(
-                    ts,
-                    WORLD,
-                    PANEL,
-                    lm.position_m,
-                    quaternion_from_rpy(float(lr[0]), float(lr[1]), float(lr[2])),
-                )
-            )
-            homing["estimate"] = homing_error(lm.position_m, lr, p, float(rpy[2]), self.layout.docked_x_m)
+            lp, lr = _xyz(lm.position_m), _xyz(lm.rpy_rad)
+            transforms.append(frame_transform(ts, WORLD, PANEL, lp, quaternion_from_rpy(*lr[:3])))
+            homing["estimate"] = homing_error(lp, lr, p, rpy[2], self.layout.docked_x_m)
         self._write(TOPIC_TF, t_s, fm.FrameTransforms(transforms=transforms).encode())
         arm = seen.get("arm")
         if arm is not None and arm is not self._last_arm:
@@ -744,8 +749,8 @@ class FoxgloveChannels:
         t_truth = float(truth.get("t_s", t_s))
         ts = stamp(t_truth)
         v = truth["vehicle"]
-        rpy = v["rpy_rad"]
-        q = quaternion_from_rpy(float(rpy[0]), float(rpy[1]), float(rpy[2]))
+        rpy = _xyz(v["rpy_rad"])
+        q = quaternion_from_rpy(*rpy[:3])
         transforms = [frame_transform(ts, WORLD, BODY_TRUTH, v["position_m"], q)]
         panel = truth.get("panel")
         homing: dict[str, Any] = {"t_s": t_truth}
@@ -783,22 +788,20 @@ class FoxgloveChannels:
         nav = seen.get("nav")
         if nav is not None:
             # The estimate's pose and odometry beside the truth's, at the truth's rate (its frame above).
-            rpy = nav.rpy_rad
-            q = quaternion_from_rpy(float(rpy[0]), float(rpy[1]), float(rpy[2]))
             ts_nav = stamp(float(nav.t_s))
-            estimate = fm.PoseInFrame(timestamp=ts_nav, frame_id=WORLD, pose=pose(nav.position_m, q))
+            nav_pose = pose(nav.position_m, quaternion_from_rpy(*_xyz(nav.rpy_rad)[:3]))
+            estimate = fm.PoseInFrame(timestamp=ts_nav, frame_id=WORLD, pose=nav_pose)
             self._write(TOPIC_POSE_ESTIMATE, t_truth, estimate.encode())
-            self._write(TOPIC_ODOMETRY, t_truth, self._odometry(nav, ts_nav, q))
+            self._write(TOPIC_ODOMETRY, t_truth, self._odometry(nav, ts_nav, nav_pose))
 
-    def _odometry(self, nav: Any, ts: Timestamp, q: Sequence[float]) -> bytes:
-        v, w = nav.velocity_mps, nav.angular_velocity_radps
+    def _odometry(self, nav: Any, ts: Timestamp, nav_pose: fm.Pose) -> bytes:
         return fm.Odometry(
             timestamp=ts,
             frame_id=WORLD,
             body_frame_id=BODY,
-            pose=pose(nav.position_m, q),
-            linear_velocity=fm.Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])),
-            angular_velocity=fm.Vector3(x=float(w[0]), y=float(w[1]), z=float(w[2])),
+            pose=nav_pose,
+            linear_velocity=vector3(nav.velocity_mps),
+            angular_velocity=vector3(nav.angular_velocity_radps),
             pose_covariance=_six_by_six(nav.position_covariance),
             velocity_covariance=_six_by_six(nav.velocity_covariance),
         ).encode()
