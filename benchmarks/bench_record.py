@@ -11,6 +11,17 @@ with modelled perception there are no images. ``record_overhead_ratio_images`` i
 ``--perception images`` (the cameras rendered, the detectors on the images) with the images written at
 the default rate (JPEG, 2 Hz per camera); three alternating runs of each, as such a run takes seconds.
 
+What is timed, for both kinds of run: ``run()`` of a run already assembled, from the first tick to the
+end of the run. For a recorded run that is the log's header (metadata and tree), every segment (the
+recording proxies' captures and encodings, the tree side, the truth once a second, the JSON text, the
+Foxglove channels, the MCAP records and one write to the file per segment) and the end segment with the
+file's summary and footer, closed: the run is not finished before its log is. Not timed, for either
+kind: loading the mission and building the vehicle, the runner and its observers (:func:`iauv.tools.
+assembly.assemble`); for a recorded run that also opens the file and builds the Foxglove channels'
+fixed state (configurations, schemas, the fixed mounts' message), setup a plain run does not have.
+CPU time (``time.process_time``) is the steadier figure on a shared machine for A/B comparisons; the
+ratio reported here is wall time, as a user sees it.
+
 ``replay_ticks_per_s``: ticks per second of a replay of that log against the recorded inputs (no simulator).
 """
 
