@@ -4,6 +4,7 @@ exact encodings, and a clean end on SIGTERM."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import pytest
 from slow_run import start_slow_run, wait_for_tick
 
 from iauv.executive.loader import parse_mission
+from iauv.tools import recorder
 from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.recorder import (
     TOPIC_TICK,
@@ -150,6 +152,43 @@ def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
                                sequence=sequence)
         writer.finish()
     assert (tmp_path / "ours.mcap").read_bytes() == (tmp_path / "library.mcap").read_bytes()
+
+
+@pytest.mark.parametrize("how", ["joined", "short"])
+def test_the_sink_writes_the_same_file_without_writev_and_after_short_writes(tmp_path, monkeypatch, how):
+    """A segment's records go to the file in one ``os.writev``; where there is none they are joined and
+    written, and a write that takes only part of them is finished with further writes."""
+
+    def write_all(path):
+        sink = recorder.McapSink(path)
+        sink.add_channel("/log", "foxglove.Log", "protobuf", b"descriptor", "protobuf")
+        sink.metadata("iauv", {"seed": "1"})
+        for i in range(20):
+            sink.write(TOPIC_TICK, 0.1 * i, b'{"tick":%d}' % i)
+            sink.write("/log", 0.1 * i, b"\x08\x01" * (i + 1))
+            sink.end_segment()
+        sink.close()
+        return path.read_bytes()
+
+    reference = write_all(tmp_path / "writev.mcap")
+    if how == "joined":
+        monkeypatch.setattr(recorder, "_writev", None)
+    else:
+        calls = []
+
+        def first_buffer_only(fd, parts):
+            calls.append(len(parts))
+            return os.write(fd, parts[0][: max(1, len(parts[0]) // 2)])
+
+        monkeypatch.setattr(recorder, "_writev", first_buffer_only)
+    assert write_all(tmp_path / f"{how}.mcap") == reference
+    if how == "short":
+        assert calls and max(calls) > 1
+    from mcap.reader import make_reader
+
+    with open(tmp_path / f"{how}.mcap", "rb") as stream:
+        topics = [channel.topic for _, channel, _ in make_reader(stream).iter_messages()]
+    assert topics.count(TOPIC_TICK) == topics.count("/log") == topics.count("/iauv/check") == 20
 
 
 def test_the_log_is_readable_after_every_tick_while_the_run_goes_on(tmp_path):
