@@ -54,6 +54,7 @@ import json
 import operator
 import os
 import struct
+import weakref
 import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -602,6 +603,7 @@ class McapSink:
         self.path = Path(path)
         self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_BINARY", 0),
                            0o666)
+        self._release = weakref.finalize(self, os.close, self._fd)   # a sink dropped unclosed: no fd leak
         # Unchunked: every message goes to the file at the next flush, and the file is flushed after every
         # segment, so a killed run loses at most the segment in progress (chunks would hold messages back).
         self._parts: list[bytes] = []           # records not yet handed to the file
@@ -724,7 +726,7 @@ class McapSink:
             self._finish()
             self.flush()
         finally:
-            os.close(self._fd)
+            self._release()
 
     def _finish(self) -> None:
         from mcap.data_stream import RecordBuilder
