@@ -139,10 +139,10 @@ def test_unknown_thrusters_and_wrong_setpoint_counts_are_rejected():
         bank.step([0.0, 0.0], DT)
 
 
-def _free_flight(dt_s: float, seconds: float = 60.0) -> np.ndarray:
-    """Pose (x, y, z, yaw) every 0.1 s of the stub world under random thruster setpoints re-drawn every
-    0.1 s (as fast as the controller can change them), in the tank's current and jet."""
-    cfg = load_stub_config()
+def _free_flight(dt_s: float, seconds: float = 60.0, roll_pitch: bool = False) -> np.ndarray:
+    """Pose (x, y, z, roll, pitch, yaw) every 0.1 s of the stub world under random thruster setpoints
+    re-drawn every 0.1 s (as fast as the controller can change them), in the tank's current and jet."""
+    cfg = load_stub_config().with_roll_pitch(roll_pitch)
     scenario = load_scenario("vehicles/stub/scenarios/tank_current.yaml")
     start = RigidBodyState(np.array([0.0, 0.0, 2.5, 0.0, 0.0, 0.3]), np.zeros(6))
     world = StubWorld(cfg, scenario, np.random.default_rng(3), start=start, dt_s=dt_s)
@@ -152,16 +152,24 @@ def _free_flight(dt_s: float, seconds: float = 60.0) -> np.ndarray:
     for sp in setpoints:
         for _ in range(steps):
             world.step(sp)
-        poses.append([world.state.eta[0], world.state.eta[1], world.state.eta[2], world.state.eta[5]])
+        poses.append(world.state.eta.tolist())
     return np.array(poses)
 
 
-def test_the_physics_step_keeps_close_to_a_1_ms_reference_under_random_thrust_steps():
+@pytest.mark.parametrize("roll_pitch", [False, True], ids=["4dof", "6dof"])
+def test_the_physics_step_keeps_close_to_a_1_ms_reference_under_random_thrust_steps(roll_pitch):
     """The accuracy quoted in tank.yaml for its ``dt_s``: the drift from a 1 ms step stays within 3 cm and
-    0.08 deg over 60 s (measured 2.1 cm and 0.05 deg at 0.05 s; the end-of-step thrust of the earlier
-    scheme gave 5.1 cm and 0.16 deg at that step)."""
-    reference = _free_flight(0.001)
-    poses = _free_flight(DT)
-    assert np.abs(poses[:, :3] - reference[:, :3]).max() < 0.03
-    assert math.degrees(np.abs(poses[:, 3] - reference[:, 3]).max()) < 0.08
+    0.08 deg in yaw over 60 s with roll and pitch held (measured 2.1 cm and 0.05 deg at 0.05 s; the
+    end-of-step thrust of an earlier scheme gave 5.1 cm and 0.16 deg), within 3.5 cm, 0.08 deg in yaw and
+    0.1 deg in roll and pitch with them free (measured 3.1 cm, 0.06 deg, 0.02 / 0.06 deg while the pitch
+    reached 3.1 deg)."""
+    reference = _free_flight(0.001, roll_pitch=roll_pitch)
+    poses = _free_flight(DT, roll_pitch=roll_pitch)
+    assert np.abs(poses[:, :3] - reference[:, :3]).max() < (0.035 if roll_pitch else 0.03)
+    assert math.degrees(np.abs(poses[:, 5] - reference[:, 5]).max()) < 0.08
+    assert math.degrees(np.abs(poses[:, 3:5] - reference[:, 3:5]).max()) < 0.1
+    if roll_pitch:
+        assert math.degrees(np.abs(reference[:, 4]).max()) > 1.0      # the pitch did move
+    else:
+        assert not np.any(reference[:, 3:5])
     assert np.linalg.norm(np.diff(reference[:, :3], axis=0), axis=1).sum() > 5.0    # it did move

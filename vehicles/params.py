@@ -36,6 +36,10 @@ class VehicleParams(Strict):
     added_mass: NonNegVec6
     linear_damping: NonNegVec6
     quadratic_damping: NonNegVec6
+    # Centre of buoyancy relative to the centre of gravity (the body origin), body frame (m); the vehicle is
+    # neutrally buoyant, so with it above the centre of gravity (z < 0) roll and pitch are passively stable.
+    centre_of_buoyancy_m: Vec3 = [0.0, 0.0, 0.0]
+    gravity_mps2: Positive = 9.81
     thrusters: Annotated[list[ThrusterParams], Field(min_length=1)]
 
     def thruster_allocation_matrix(self) -> Array:

@@ -9,12 +9,18 @@ physics:
   dt_s: 0.05                       # this project's choice: fixed physics step (20 Hz). The navigation sensors', the
                                    # controller's and the front camera's rates (20, 10, 5 Hz) fall on its steps. Its
                                    # accuracy against a 1 ms step, on 60 s of random thrust steps in the jet
-                                   # (tests/test_stub_dynamics.py): 2.1 cm and 0.05 deg of drift, against 1.0 cm and
-                                   # 0.05 deg with the 0.02 s step and end-of-step thrust used before (ThrusterBank
+                                   # (tests/test_stub_dynamics.py): 3.1 cm, 0.06 deg in yaw and 0.06 deg in pitch of
+                                   # drift with roll and pitch free (2.1 cm and 0.05 deg with them held), against 1.0 cm
+                                   # and 0.05 deg with the 0.02 s step and end-of-step thrust used before (ThrusterBank
                                    # now applies the mid-step thrust). A stub run costs about a third less.
   contact_substeps: 5              # this project's choice: 10 ms steps while in contact (the stiff springs and the
                                    # vehicle's light yaw inertia need them; see contact below)
   contact_margin_m: 0.1            # sub-step while a contact point is this close to the panel face
+  roll_pitch: false                # true: roll and pitch as passively stable degrees of freedom (vehicles/stub/dynamics.py,
+                                   # restoring moments from girona500.yaml's centre_of_buoyancy_m); false holds them at
+                                   # zero (the 4-DoF model). Off by default: with them free, the 35 N push pitches the
+                                   # vehicle 3-5 deg bow up about its lower probes and the top probe never seats
+                                   # (0 of 40 dock runs docked in truth; docs/stub.md, "Roll and pitch")
 
 walls:                             # this project's choice: soft walls so a stray vehicle stays in the tank
   hull_radius_m: 0.75              # half the Girona 500's 1.5 m length

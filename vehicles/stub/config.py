@@ -16,7 +16,7 @@ Every file is validated by the pydantic models below; a malformed file raises
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated
 
@@ -107,6 +107,7 @@ class PhysicsConfig(Strict):
     dt_s: Annotated[float, Field(gt=0, le=0.1)] = 0.02
     contact_substeps: Annotated[int, Field(ge=1, le=50)] = 4
     contact_margin_m: NonNegative = 0.3   # substeps only while a contact point is this close to the panel
+    roll_pitch: bool = False              # roll and pitch as passively stable DoFs (False: held at zero)
 
 
 class WallsConfig(Strict):
@@ -214,6 +215,12 @@ class StubConfig:
     sensors: SensorsConfig
     tank: TankConfig
     plant: PlantConfig = PlantConfig()
+
+    def with_roll_pitch(self, on: bool = True) -> StubConfig:
+        """The same configuration with roll and pitch free (``on``) or held at zero (``tank.yaml``
+        ``physics.roll_pitch``)."""
+        physics = self.tank.physics.model_copy(update={"roll_pitch": bool(on)})
+        return replace(self, tank=self.tank.model_copy(update={"physics": physics}))
 
 
 def load_stub_config(overrides_dir: str | Path | None = None) -> StubConfig:

@@ -31,8 +31,12 @@ A probe is **seated** while its tip is within ``seat_tolerance_m`` of its funnel
 the throat (up to ``radial_tolerance_m`` of penetration). The vehicle is docked while all probes are seated.
 There is no latch (as in the paper): it stays docked only while it pushes.
 
-Simplifications: the probes are treated as parallel to P x whatever the vehicle's yaw (the small yaw errors
-of a docking make the tilt of a 2 cm probe negligible); only the probe's front disk and the listed hull
+The contact points are placed with the vehicle's full attitude (roll, pitch and yaw relative to the level
+panel), and their velocities include the vehicle's roll and pitch rates.
+
+Simplifications: each probe's front disk is treated as perpendicular to P x whatever the vehicle's attitude
+(the small yaw and pitch errors of a docking make the tilt of a 2 cm probe negligible); only the probe's
+front disk and the listed hull
 points can touch the panel, not the rest of the frame; friction only as described; the panel is rigid.
 Contact forces are computed from the state at the start of each (sub)step, so ``tank.yaml`` keeps the
 stiffness within what the integrator's step resolves and the world sub-steps near the panel. The springs are
@@ -54,7 +58,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from iauv.geometry import Array
+from iauv.geometry import Array, rotation_rows
 from iauv.vehicles.layout import LayoutConfig, PanelConfig
 from iauv.vehicles.stub.config import ContactConfig, TankConfig, WallsConfig, load_tank_config
 from iauv.vehicles.stub.dynamics import RigidBodyState
@@ -91,10 +95,13 @@ class ContactModel:
         self.seat_tol = float(cc.seat_tolerance_m)
         self.radial_tol = float(cc.radial_tolerance_m)
         self.reach_m = max(math.hypot(p[0], p[1]) for p in self.probes + self.hull)
+        # Reach along any direction (a pitched or rolled vehicle brings z offsets forward).
+        self.reach_3d_m = max(math.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2) for p in self.probes + self.hull)
         # Beyond this depth past the face a point is behind the panel: nothing there touches it.
         self.thickness = float(cc.panel_thickness_m)
         self.back_x = self.seat_x + self.thickness
-        self.hull_reach_m = max((math.hypot(p[0], p[1]) for p in self.hull), default=-math.inf)
+        self.hull_reach_m = max((math.sqrt(p[0] ** 2 + p[1] ** 2 + p[2] ** 2) for p in self.hull),
+                                default=-math.inf)
         self._unseated = (False,) * len(self.probes)
 
     # -----------------------------------------------------------------------------------------------------
@@ -125,13 +132,13 @@ class ContactModel:
         # Vehicle origin in P and relative heading.
         qx = cp * dxw + sp * dyw
         mouth_x = self.mouth_x
-        if qx + self.reach_m < mouth_x:      # nothing can reach the face: the common, cheap case
+        if qx + self.reach_3d_m < mouth_x:   # nothing can reach the face: the common, cheap case
             return [0.0] * 6, self._unseated
         qy = -sp * dxw + cp * dyw
         qz = eta[2] - pz0
-        d = eta[5] - ppsi
-        cd, sd = math.cos(d), math.sin(d)
-        u, v, w, r = nu[0], nu[1], nu[2], nu[5]
+        # R_P_body = Rz(-panel yaw) R_world_body = R(roll, pitch, yaw - panel yaw), as rows of floats.
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation_rows(eta[3], eta[4], eta[5] - ppsi)
+        u, v, w, p, q, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
         k, c, c_wall = self.k, self.c, self.c_wall
         mu, c_t = self.mu, self.c_t
         r_mouth, r_throat, r_probe = self.r_mouth, self.r_throat, self.r_probe
@@ -144,18 +151,19 @@ class ContactModel:
         seated = []
 
         for i, (bx, by, bz) in enumerate(self.probes):
-            a = qx + cd * bx - sd * by - mouth_x      # how far the tip is past the face
+            a = qx + r00 * bx + r01 * by + r02 * bz - mouth_x      # how far the tip is past the face
             if a <= 0.0 or a > depth + thickness:
                 seated.append(False)
                 continue
-            y = qy + sd * bx + cd * by
-            z = qz + bz
-            # Velocity of the tip in P.
-            vbx = u - r * by
-            vby = v + r * bx
-            vx = cd * vbx - sd * vby
-            vy = sd * vbx + cd * vby
-            vz = w
+            y = qy + r10 * bx + r11 * by + r12 * bz
+            z = qz + r20 * bx + r21 * by + r22 * bz
+            # Velocity of the tip, v + omega x b in the body frame, then in P.
+            vbx = u + q * bz - r * by
+            vby = v + r * bx - p * bz
+            vbz = w + p * by - q * bx
+            vx = r00 * vbx + r01 * vby + r02 * vbz
+            vy = r10 * vbx + r11 * vby + r12 * vbz
+            vz = r20 * vbx + r21 * vby + r22 * vbz
             # The funnel the tip is in: its own first (the mouths do not overlap), else the nearest.
             fy, fz = centres[i]
             ey_best = y - fy
@@ -222,9 +230,9 @@ class ContactModel:
                     fz_ -= ft * vz / speed
             if fx != 0.0 or fy_ != 0.0 or fz_ != 0.0:
                 # To the body frame and the moment about the centre of mass.
-                fbx = cd * fx + sd * fy_
-                fby = -sd * fx + cd * fy_
-                fbz = fz_
+                fbx = r00 * fx + r10 * fy_ + r20 * fz_
+                fby = r01 * fx + r11 * fy_ + r21 * fz_
+                fbz = r02 * fx + r12 * fy_ + r22 * fz_
                 X += fbx
                 Y += fby
                 Z += fbz
@@ -234,23 +242,26 @@ class ContactModel:
 
         if qx + self.hull_reach_m >= mouth_x:
             for bx, by, bz in self.hull:
-                a = qx + cd * bx - sd * by - mouth_x
+                a = qx + r00 * bx + r01 * by + r02 * bz - mouth_x
                 if a <= 0.0 or a > thickness:
                     continue
-                y = qy + sd * bx + cd * by
-                z = qz + bz
+                y = qy + r10 * bx + r11 * by + r12 * bz
+                z = qz + r20 * bx + r21 * by + r22 * bz
                 if not (fy_lo <= y <= fy_hi and fz_lo <= z <= fz_hi):
                     continue
-                vx = cd * (u - r * by) - sd * (v + r * bx)
+                vx = r00 * (u + q * bz - r * by) + r01 * (v + r * bx - p * bz) + r02 * (w + p * by - q * bx)
                 f = k * a + c * vx
                 if f <= 0.0:
                     continue
-                fbx = -cd * f
-                fby = sd * f
+                # The face pushes along -P x: (-f, 0, 0) in P, R_P_body^T of it in the body frame.
+                fbx = -r00 * f
+                fby = -r01 * f
+                fbz = -r02 * f
                 X += fbx
                 Y += fby
-                K += -bz * fby
-                M += bz * fbx
+                Z += fbz
+                K += by * fbz - bz * fby
+                M += bz * fbx - bx * fbz
                 N += bx * fby - by * fbx
         return [X, Y, Z, K, M, N], tuple(seated)
 
@@ -291,8 +302,9 @@ class TankWalls:
         lo, hi = self.lo, self.hi
         if lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and lo[2] <= z <= hi[2]:
             return None
-        c, s = math.cos(eta[5]), math.sin(eta[5])
-        u, v = nu[0], nu[1]
-        vel = (c * u - s * v, s * u + c * v, nu[2])
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation_rows(eta[3], eta[4], eta[5])
+        u, v, w = nu[0], nu[1], nu[2]
+        vel = (r00 * u + r01 * v + r02 * w, r10 * u + r11 * v + r12 * w, r20 * u + r21 * v + r22 * w)
         fn, fe, fd = self.force_ned(eta, vel)
-        return [c * fn + s * fe, -s * fn + c * fe, fd, 0.0, 0.0, 0.0]
+        return [r00 * fn + r10 * fe + r20 * fd, r01 * fn + r11 * fe + r21 * fd,
+                r02 * fn + r12 * fe + r22 * fd, 0.0, 0.0, 0.0]

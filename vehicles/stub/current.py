@@ -141,6 +141,7 @@ class TankThruster:
         self._last_tau = 1.0
         self._normals: list[float] = []
         self._next = 0
+        self.force_centre_x_m = 0.0    # where along the hull (body x) the jet's force acts, last step
 
     def _draw(self, t_s: float) -> None:
         lo, hi = self.cfg.setpoint_range
@@ -184,7 +185,9 @@ class TankThruster:
         u_stern, _ = jet.speed(thrust, x - cx, y - cy, z)
         u = (u0 + u_bow + u_stern) / 3.0
         if u <= 0.0:
+            self.force_centre_x_m = 0.0
             return (0.0, 0.0, 0.0)
+        self.force_centre_x_m = h * (u_bow - u_stern) / (3.0 * u)
         # Gauss-Markov turbulence, unit variance per component, scaled by the local mean velocity.
         if self._turbulence_on:
             if tau <= 0.0:

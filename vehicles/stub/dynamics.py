@@ -1,29 +1,55 @@
 """Rigid-body dynamics of the stub Girona 500 and its thrusters, in Fossen's style.
 
-The vehicle is modelled in 4 DoF, surge, sway, heave and yaw; roll and pitch are held at zero (the Girona
-500 is passively stable in both, with its centre of buoyancy well above its centre of gravity). With body
-velocity ``nu = [u, v, w, p, q, r]`` and the velocity relative to the water ``nu_r = nu - nu_c``
-(``nu_c`` the current rotated into the body frame), the model is Fossen's (Handbook of Marine Craft
-Hydrodynamics and Motion Control, 2011: ch. 6 for the rigid body and hydrodynamics, ch. 10 for currents)::
+Two models, chosen by ``tank.yaml`` ``physics.roll_pitch``: :func:`step_lists` in 4 DoF (surge, sway, heave,
+yaw; roll and pitch held at zero, the default) and :func:`step_lists_6dof` with roll and pitch as passively
+stable degrees of freedom. With body velocity ``nu = [u, v, w, p, q, r]`` and the velocity relative to the
+water ``nu_r = nu - nu_c`` (``nu_c`` the current rotated into the body frame), the model is Fossen's
+(Handbook of Marine Craft Hydrodynamics and Motion Control, 2011: ch. 6 for the rigid body and
+hydrodynamics, ch. 4 for the restoring forces, ch. 10 for currents)::
 
-    M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r = tau
+    M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau
 
 with the added mass ``M_A`` and the damping ``D(nu_r) = D_l + D_q |nu_r|`` of
-``vehicles/config/girona500.yaml`` (no restoring forces: the vehicle is neutrally buoyant and roll/pitch are
-not modelled). For a current constant in NED, ``nu_c`` turns with the vehicle: ``nu_c_dot = -S(omega)
-nu_c``. In the horizontal plane, with the body origin at the centre of gravity, the Coriolis terms are::
+``vehicles/config/girona500.yaml``. For a current constant in NED, ``nu_c`` turns with the vehicle:
+``nu_c_dot = -S(omega) nu_c``. The body origin is the centre of gravity; the thrusters' positions in the
+layout give their moments (the thruster allocation matrix), the contact forces act at the probes and the
+hull points (:mod:`vehicles.stub.contact`).
+
+**4 DoF.** In the horizontal plane the Coriolis terms are::
 
     C_RB nu   = [-m v r,  m u r, 0]                        (surge, sway, yaw rows)
     C_A nu_r  = [-Yv v_r r, Xu u_r r, (Yv - Xu) u_r v_r]   (Xu, Yv the added masses; Munk moment)
 
+and the roll and pitch moments of ``tau`` are ignored (no restoring forces: neutrally buoyant).
+
+**6 DoF.** The full rigid-body and added-mass Coriolis terms of a diagonal inertia (``-m omega x v``,
+``-omega x I omega``, ``-omega x (M_A v_r)`` and the Munk moments ``-v_r x (M_A v_r)``); the restoring
+moments of a neutrally buoyant vehicle whose centre of buoyancy ``r_b`` (``centre_of_buoyancy_m``) is above
+its centre of gravity (Fossen eq. 4.6 with ``W = B``, ``r_g = 0``)::
+
+    K = -W (y_b cos(theta) cos(phi) - z_b cos(theta) sin(phi))
+    M =  W (z_b sin(theta) + x_b cos(theta) cos(phi))
+    N = -W (x_b cos(theta) sin(phi) + y_b sin(theta))
+
+(for ``r_b = (0, 0, -BG)``: ``K = -W BG cos(theta) sin(phi)``, ``M = -W BG sin(theta)``); the roll and pitch
+damping and inertia of ``girona500.yaml``'s rotational entries; and the moment of the translational drag
+``D(nu_r) nu_r`` acting at the hulls' centre, taken at the centre of buoyancy (so the drag of a surge, or the
+tank jet's push across the hull, pitches or rolls the vehicle; the jet's yaw moment from where along the
+hull it pushes is added by the world). Attitude kinematics ``Theta_dot = T(Theta) omega`` (Fossen eq. 2.29).
+Nominally ``W BG`` = 48 N m/rad against 130 N m s of damping and 8 kg m^2 of inertia: roll and pitch are
+overdamped, returning level with a 2.7 s time constant.
+
 Integration is semi-implicit (symplectic Euler): each velocity is advanced with its damping treated
 implicitly, ``nu' = (M nu + dt (F + d nu_c)) / (M + dt d)`` with ``d = D_l + D_q |nu_r|`` taken at the old
-velocity, then the pose is advanced with the new velocity. The damping term cannot make it unstable at any
-step; at the stub's dt of 0.05 s the explicit Coriolis terms are far inside their stability limit.
+velocity, then the pose is advanced with the new velocity (at mid-step heading in 4 DoF; in 6 DoF with the
+rotation at mid-step to first order, ``R (I + dt/2 S(omega))``). The damping term cannot make it unstable
+at any step; at the stub's dt of 0.05 s the explicit Coriolis and restoring terms are far inside their
+stability limit (the restoring stiffness gives ``omega_n dt`` = 0.12).
 
-Simplifications: 4 DoF only (roll and pitch moments in ``tau`` are ignored), constant added mass and
-damping coefficients (no dependence on the vehicle's attitude or on the arm's configuration), the centre of
-gravity at the body origin.
+Simplifications: constant added mass and damping coefficients (no dependence on the vehicle's attitude or
+on the arm's configuration), no rotational added mass (girona500.yaml has none), the centre of gravity at
+the body origin, the drag's point of action fixed (not dependent on the direction of the flow), the
+centre of buoyancy not drawn per run.
 
 >>> from vehicles.params import load_vehicle_params
 >>> params = load_vehicle_params()
@@ -37,7 +63,7 @@ gravity at the body origin.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -99,13 +125,24 @@ class _Coefficients:
     m66: float
     dl: tuple[float, float, float, float]   # linear damping u, v, w, r
     dq: tuple[float, float, float, float]   # quadratic damping u, v, w, r
+    # Roll and pitch (the 6-DoF step only).
+    ix: float = 0.0
+    iy: float = 0.0
+    iz: float = 0.0
+    m44: float = 0.0                        # Ixx - K_pdot
+    m55: float = 0.0                        # Iyy - M_qdot
+    dl_pq: tuple[float, float] = (0.0, 0.0)  # linear damping p, q
+    dq_pq: tuple[float, float] = (0.0, 0.0)  # quadratic damping p, q
+    wb: tuple[float, float, float] = (0.0, 0.0, 0.0)   # W r_b: weight times the centre of buoyancy (N m)
+    r_cp: tuple[float, float, float] = (0.0, 0.0, 0.0)  # where the translational drag acts (m, body)
+    packed_6dof: tuple[float, ...] = ()     # the 6-DoF step's constants in one tuple (one unpacking per step)
 
 
 _COEFFICIENTS: dict[int, tuple[VehicleParams, _Coefficients]] = {}
 
 
 def coefficients(params: VehicleParams) -> _Coefficients:
-    """The 4-DoF model constants of ``params`` (cached per params object)."""
+    """The model constants of ``params`` (cached per params object)."""
     hit = _COEFFICIENTS.get(id(params))
     if hit is not None and hit[0] is params:
         return hit[1]
@@ -113,13 +150,24 @@ def coefficients(params: VehicleParams) -> _Coefficients:
     dl = params.linear_damping
     dq = params.quadratic_damping
     m = float(params.mass_kg)
-    iz = float(params.inertia_kgm2[2])
+    ix, iy, iz = (float(v) for v in params.inertia_kgm2)
+    weight = m * float(params.gravity_mps2)
+    rb = tuple(float(v) for v in params.centre_of_buoyancy_m)
     c = _Coefficients(
         m=m, xu=float(a[0]), yv=float(a[1]), zw=float(a[2]), nr=float(a[5]),
         m11=m + a[0], m22=m + a[1], m33=m + a[2], m66=iz + a[5],
         dl=(float(dl[0]), float(dl[1]), float(dl[2]), float(dl[5])),
         dq=(float(dq[0]), float(dq[1]), float(dq[2]), float(dq[5])),
+        ix=ix, iy=iy, iz=iz, m44=ix + float(a[3]), m55=iy + float(a[4]),
+        dl_pq=(float(dl[3]), float(dl[4])), dq_pq=(float(dq[3]), float(dq[4])),
+        wb=(weight * rb[0], weight * rb[1], weight * rb[2]), r_cp=(rb[0], rb[1], rb[2]),  # type: ignore[arg-type]
     )
+    dl, dq = c.dl, c.dq
+    c = replace(c, packed_6dof=(
+        c.m, c.xu, c.yv, c.zw, c.m11, c.m22, c.m33, c.m44, c.m55, c.m66, c.ix, c.iy, c.iz,
+        dl[0], dl[1], dl[2], dl[3], dq[0], dq[1], dq[2], dq[3],
+        c.dl_pq[0], c.dl_pq[1], c.dq_pq[0], c.dq_pq[1],
+        *c.wb, *c.r_cp))
     _COEFFICIENTS[id(params)] = (params, c)
     return c
 
@@ -170,11 +218,84 @@ def step_lists(eta: list[float], nu: list[float], tau: list[float], current_ned_
     )
 
 
+def step_lists_6dof(eta: list[float], nu: list[float], tau: list[float], current_ned_mps: list[float],
+                    c: _Coefficients, dt_s: float) -> tuple[list[float], list[float]]:
+    """The 6-DoF dynamics step on plain lists: :func:`step_lists` with roll and pitch as passively stable
+    degrees of freedom (see the module docstring for the equations)."""
+    x, y, z, phi, theta, psi = eta
+    u, v, w, p, q, r = nu
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cy, sy = math.cos(psi), math.sin(psi)
+    # R = R_world_body (ZYX); the current in the body frame is nu_c = R^T v_c.
+    r00, r01, r02 = cy * ct, cy * st * sf - sy * cf, cy * st * cf + sy * sf
+    r10, r11, r12 = sy * ct, sy * st * sf + cy * cf, sy * st * cf - cy * sf
+    r20, r21, r22 = -st, ct * sf, ct * cf
+    cn, ce, cd = current_ned_mps
+    uc = r00 * cn + r10 * ce + r20 * cd
+    vc = r01 * cn + r11 * ce + r21 * cd
+    wc = r02 * cn + r12 * ce + r22 * cd
+    ur = u - uc
+    vr = v - vc
+    wr = w - wc
+    (m, xu, yv, zw, m11, m22, m33, m44, m55, m66, ix, iy, iz, lu, lv, lw, lr, qu, qv, qw, qr, lp, lq, qp, qq,
+     wbx, wby, wbz, xp, yp, zp) = c.packed_6dof
+    du = lu + qu * abs(ur)
+    dv = lv + qv * abs(vr)
+    dw = lw + qw * abs(wr)
+    dr = lr + qr * abs(r)
+    dp = lp + qp * abs(p)
+    dqq = lq + qq * abs(q)
+    # Explicit forces: thrust and contact, -C_RB nu - C_A(nu_r) nu_r + M_A nu_c_dot (nu_c_dot = -w x nu_c).
+    fx = tau[0] + m * (v * r - w * q) + yv * vr * r - zw * wr * q + xu * (r * vc - q * wc)
+    fy = tau[1] + m * (w * p - u * r) + zw * wr * p - xu * ur * r + yv * (p * wc - r * uc)
+    fz = tau[2] + m * (u * q - v * p) + xu * ur * q - yv * vr * p + zw * (q * uc - p * vc)
+    # Moments: Munk moments of the added mass, the rigid body's gyroscopic terms, the restoring moments
+    # -g(eta) of a neutrally buoyant vehicle (Fossen 2011, eq. 4.6, r_g = 0) and the translational drag's
+    # moment about the centre of gravity, acting at r_cp.
+    fdx, fdy, fdz = -du * ur, -dv * vr, -dw * wr
+    fk = (tau[3] + (yv - zw) * vr * wr + (iy - iz) * q * r
+          - wby * ct * cf + wbz * ct * sf + yp * fdz - zp * fdy)
+    fm = (tau[4] + (zw - xu) * ur * wr + (iz - ix) * r * p
+          + wbz * st + wbx * ct * cf + zp * fdx - xp * fdz)
+    fn = (tau[5] + (xu - yv) * ur * vr + (ix - iy) * p * q
+          - wbx * ct * sf - wby * st + xp * fdy - yp * fdx)
+    # Semi-implicit damping as in the 4-DoF step.
+    u1 = (m11 * u + dt_s * (fx + du * uc)) / (m11 + dt_s * du)
+    v1 = (m22 * v + dt_s * (fy + dv * vc)) / (m22 + dt_s * dv)
+    w1 = (m33 * w + dt_s * (fz + dw * wc)) / (m33 + dt_s * dw)
+    p1 = (m44 * p + dt_s * fk) / (m44 + dt_s * dp)
+    q1 = (m55 * q + dt_s * fm) / (m55 + dt_s * dqq)
+    r1 = (m66 * r + dt_s * fn) / (m66 + dt_s * dr)
+    # Attitude, Theta_dot = T(Theta) omega (Fossen eq. 2.29), with the new rates at the old attitude. The
+    # position moves with the rotation at mid-step to first order, R (I + dt/2 S(omega)): R applied to
+    # v' = v + dt/2 omega x v (no trigonometry beyond the old attitude's).
+    qs = q1 * sf + r1 * cf
+    phi1 = phi + dt_s * (p1 + qs * st / ct)
+    theta1 = theta + dt_s * (q1 * cf - r1 * sf)
+    psi1 = psi + dt_s * qs / ct
+    h = 0.5 * dt_s
+    ub = u1 + h * (q1 * w1 - r1 * v1)
+    vb = v1 + h * (r1 * u1 - p1 * w1)
+    wb = w1 + h * (p1 * v1 - q1 * u1)
+    dx = r00 * ub + r01 * vb + r02 * wb
+    dy = r10 * ub + r11 * vb + r12 * wb
+    dz = r20 * ub + r21 * vb + r22 * wb
+    if psi1 >= math.pi or psi1 < -math.pi:
+        psi1 = (psi1 + math.pi) % (2.0 * math.pi) - math.pi
+    return (
+        [x + dt_s * dx, y + dt_s * dy, z + dt_s * dz, phi1, theta1, psi1],
+        [u1, v1, w1, p1, q1, r1],
+    )
+
+
 def dynamics_step(state: RigidBodyState, tau_body: ArrayLike, current_ned_mps: ArrayLike,
-                  params: VehicleParams, dt_s: float) -> RigidBodyState:
+                  params: VehicleParams, dt_s: float, *, roll_pitch: bool = False) -> RigidBodyState:
     """Advance ``state`` by ``dt_s`` under the body wrench ``tau_body = [X, Y, Z, K, M, N]`` (N, N m) in a
-    water current ``current_ned_mps`` (NED, m/s). Roll and pitch stay zero; ``K`` and ``M`` are ignored."""
-    eta, nu = step_lists(
+    water current ``current_ned_mps`` (NED, m/s). With ``roll_pitch`` the 6-DoF model
+    (:func:`step_lists_6dof`); otherwise roll and pitch stay zero and ``K`` and ``M`` are ignored."""
+    step = step_lists_6dof if roll_pitch else step_lists
+    eta, nu = step(
         state.eta.tolist(), state.nu.tolist(), np.asarray(tau_body, dtype=float).reshape(6).tolist(),
         np.asarray(current_ned_mps, dtype=float).reshape(3).tolist(), coefficients(params), dt_s)
     return RigidBodyState(np.array(eta), np.array(nu))

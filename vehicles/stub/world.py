@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from iauv.errors import ScenarioError
-from iauv.geometry import Array, inv_T, pose_to_T
+from iauv.geometry import Array, inv_T, pose_to_T, rotation_rows
 from iauv.vehicles.hal import AhrsReading, DepthReading, DvlReading, GpsReading
 from iauv.vehicles.layout import T_world_panel as panel_T
 from iauv.vehicles.stub.config import StubConfig
@@ -57,6 +57,7 @@ from iauv.vehicles.stub.dynamics import (
     coefficients,
     perturbed_params,
     step_lists,
+    step_lists_6dof,
 )
 from iauv.vehicles.stub.scenario import Fault, Scenario
 from iauv.vehicles.stub.sensors import NavigationSensors
@@ -116,6 +117,8 @@ class StubWorld:
         self.params = (perturbed_params(config.params, plant.spread, rng_plant) if real.plant
                        else config.params)
         self._coef = coefficients(self.params)
+        self.roll_pitch = bool(tank.physics.roll_pitch)
+        self._step = step_lists_6dof if self.roll_pitch else step_lists
         self.thrusters = ThrusterBank(self.params, plant.thrusters if real.thrusters else None, rng_thrusters)
         self.tank_thruster = TankThruster(jet_cfg, self._T_panel_base, rng_jet)
         self.contact = ContactModel(config.panel, config.layout, tank.contact)
@@ -205,14 +208,16 @@ class StubWorld:
         return any(a.fault.matches(kind, **match) for a in self._active)
 
     def teleport(self, state: RigidBodyState) -> None:
-        """Put the vehicle at ``state`` (roll and pitch are zeroed), as the paper's operators moved it by
-        hand between two dockings. The thrusters, faults and clock are left as they are."""
+        """Put the vehicle at ``state``, as the paper's operators moved it by hand between two dockings
+        (roll and pitch are zeroed unless they are free, ``tank.yaml`` ``physics.roll_pitch``). The
+        thrusters, faults and clock are left as they are."""
         if not self.walls.inside(state.eta[:3]):
             raise ValueError(f"position {np.round(state.eta[:3], 2).tolist()} is outside the tank")
         self._eta = [float(v) for v in state.eta]
-        self._eta[3] = self._eta[4] = 0.0
         self._nu = [float(v) for v in state.nu]
-        self._nu[3] = self._nu[4] = 0.0
+        if not self.roll_pitch:
+            self._eta[3] = self._eta[4] = 0.0
+            self._nu[3] = self._nu[4] = 0.0
         self._state_cache = None
 
     # -----------------------------------------------------------------------------------------------------
@@ -246,18 +251,27 @@ class StubWorld:
             jn, je, jd = jet.water_velocity_ned(eta, dt)
             cur = (cur[0] + jn, cur[1] + je, cur[2] + jd)
         self.water_velocity_ned_mps = cur
+        if jet.enabled and self.roll_pitch:
+            self._jet_yaw_moment(tau, eta, nu, jn, je)
         fn, fe, gd = self._gust_ned
         if fn != 0.0 or fe != 0.0 or gd != 0.0:
-            c, s = math.cos(eta[5]), math.sin(eta[5])
-            tau[0] += c * fn + s * fe
-            tau[1] += -s * fn + c * fe
-            tau[2] += gd
+            if self.roll_pitch:
+                (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation_rows(eta[3], eta[4], eta[5])
+                tau[0] += r00 * fn + r10 * fe + r20 * gd
+                tau[1] += r01 * fn + r11 * fe + r21 * gd
+                tau[2] += r02 * fn + r12 * fe + r22 * gd
+            else:
+                c, s = math.cos(eta[5]), math.sin(eta[5])
+                tau[0] += c * fn + s * fe
+                tau[1] += -s * fn + c * fe
+                tau[2] += gd
         # Contact and dynamics, sub-stepped near the panel.
         contact = self.contact
         near = contact.may_touch(self._panel, eta, self._margin)
         n = self._substeps if near else 1
         h = dt / n
         coef = self._coef
+        step = self._step
         seated = self.seated
         for _ in range(n):
             if near:
@@ -269,7 +283,7 @@ class StubWorld:
             walls = self.walls.wrench_lists(eta, nu)
             if walls is not None:
                 tau_k = [tau_k[i] + walls[i] for i in range(6)]
-            eta, nu = step_lists(eta, nu, tau_k, cur, coef, h)
+            eta, nu = step(eta, nu, tau_k, cur, coef, h)
         if not near:
             seated = self._unseated
             self._contact = self._no_contact
@@ -282,6 +296,22 @@ class StubWorld:
         if self._pending or self._active:
             self._run_schedule()
         self.sensors.sample(self.t_s, eta, nu, depth_offset_m=self._depth_offset, dropped=self._dropped)
+
+    def _jet_yaw_moment(self, tau: list[float], eta: list[float], nu: list[float], jn: float,
+                        je: float) -> None:
+        """Add the yaw moment of the jet's force, which acts where along the hull the jet is (the centroid of
+        its speed at bow, centre and stern), not at the centre of gravity. The force is the damping's
+        (``D(nu_r)`` at this step's relative velocity) on the jet's velocity across the hull; its heights
+        above the centre of gravity are taken care of in the dynamics (the drag acts at ``r_cp``)."""
+        x_c = self.tank_thruster.force_centre_x_m
+        if x_c == 0.0:
+            return
+        c, s = math.cos(eta[5]), math.sin(eta[5])
+        cur = self.water_velocity_ned_mps
+        v_rel = nu[1] - (-s * cur[0] + c * cur[1])
+        coef = self._coef
+        d = coef.dl[1] + coef.dq[1] * abs(v_rel)
+        tau[5] += x_c * d * (-s * jn + c * je)
 
     # -----------------------------------------------------------------------------------------------------
     # Faults
