@@ -257,13 +257,17 @@ def test_hall_readings_are_meaningless_until_initialised_then_near_the_truth():
 
 
 def _servo_errors(vehicle: SimulatedVehicle) -> tuple[float, float]:
-    """Tool position error (m) of the corrected estimate and of the hall readings alone."""
+    """Tool position error (m) of the corrected estimate and of the hall readings alone, in the left stereo
+    camera's frame, where the objects to manipulate are detected (eq. 15): the stack's estimate through the
+    camera-to-arm transform it uses, the truth through the camera's true mount (which differs from the
+    nominal one by the pair's mounting error, cameras.yaml)."""
     iv = vehicle.intervention
     state = vehicle.arm.state()
-    true = iv.arm.T_base_tool()[:3, 3]
+    true = (iv.T_camera_base @ iv.arm.T_base_tool())[:3, 3]
     kin = vehicle.stack.arm.kin
-    return (float(np.linalg.norm(kin.fk(state.joint_positions_rad)[:3, 3] - true)),
-            float(np.linalg.norm(kin.fk(state.hall_positions_rad)[:3, 3] - true)))
+    T_camera_base = inv_T(vehicle.stack.arm.camera_calibration())
+    return (float(np.linalg.norm((T_camera_base @ kin.fk(state.joint_positions_rad))[:3, 3] - true)),
+            float(np.linalg.norm((T_camera_base @ kin.fk(state.hall_positions_rad))[:3, 3] - true)))
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -275,7 +279,9 @@ def test_jaw_marker_detections_correct_the_hall_readings(seed):
     run(vehicle, 2.0)
     assert vehicle.stack.arm.servo_updates >= 3
     servo, hall = _servo_errors(vehicle)
-    assert servo < 0.003
+    # Within 5 mm: the marker views carry the stereo pair's intrinsic calibration error (about 3 mm at this
+    # range, tests/test_camera_calibration.py), which the valve and connector detections share.
+    assert servo < 0.005
     assert servo < hall
 
 

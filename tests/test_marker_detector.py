@@ -26,7 +26,9 @@ from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene
 
 PANEL = load_panel()
 LAYOUT = load_layout()
-CAMERA = StereoCamera(load_camera_config(), PANEL, LAYOUT)
+# The detectors on their own: a pair that matches its nominal calibration exactly (the calibration errors
+# of cameras.yaml are tested in tests/test_camera_calibration.py).
+CAMERA = StereoCamera(load_camera_config().without_calibration_error(), PANEL, LAYOUT)
 T_WORLD_PANEL = panel_in_world(PANEL)
 JAW_DICT, JAW_ID, JAW_SIZE_M = CAMERA.jaw_dictionary, CAMERA.jaw_marker_id, CAMERA.jaw_marker_size_m
 

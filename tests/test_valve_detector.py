@@ -19,7 +19,9 @@ from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene
 
 PANEL = load_panel()
 LAYOUT = load_layout()
-CAMERA = StereoCamera(load_camera_config(), PANEL, LAYOUT)
+# The detectors on their own: a pair that matches its nominal calibration exactly (the calibration errors
+# of cameras.yaml are tested in tests/test_camera_calibration.py).
+CAMERA = StereoCamera(load_camera_config().without_calibration_error(), PANEL, LAYOUT)
 T_WORLD_PANEL = panel_in_world(PANEL)
 QUARTER_TURNS = [0.0, math.pi / 2, math.pi, 3 * math.pi / 2]
 PAINT_BGR = tuple(int(c) for c in cv2.cvtColor(np.array([[PANEL.valve.mark_hsv]], np.uint8),
@@ -117,7 +119,7 @@ def test_valve_half_way_between_quarter_turns_is_rejected():
 def test_valve_is_still_found_in_murkier_water(red_attenuation_per_m, veiling_scale, lamp_gain, noise_std):
     """The histogram tolerates the colour shift of water that absorbs red faster, more backscatter, more
     sensor noise and weaker lamps than the default tank (cameras.yaml underwater)."""
-    cameras = load_camera_config()
+    cameras = load_camera_config().without_calibration_error()
     uw = cameras.underwater
     water = uw.model_copy(update={
         "attenuation_per_m": [uw.attenuation_per_m[0], uw.attenuation_per_m[1], red_attenuation_per_m],

@@ -72,6 +72,7 @@ class CalibrationError(Strict):
     principal_point_px: Vec2 = [0.0, 0.0]        # true principal point - nominal (u, v)
     mount_position_m: Vec3 = [0.0, 0.0, 0.0]     # true camera origin in the nominal camera frame
     mount_rpy_rad: Vec3 = [0.0, 0.0, 0.0]        # true camera axes in the nominal camera frame
+    baseline_m: float = 0.0                      # a stereo pair's true baseline - nominal (layout.yaml)
 
 
 class CameraModel(Strict):

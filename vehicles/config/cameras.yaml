@@ -21,6 +21,18 @@ stereo:                  # down-looking stereo pair (each camera) for valve, con
   height: 480
   hfov_deg: 65.0         # this project's choice: at ~0.55 m the view is ~0.70 m x 0.51 m, enough for the
                          #   valve (y -0.12), the connector (y +0.12) and the marker with margin
+  calibration_error:     # the pair's residual calibration errors (the same kind as the front camera's): the stub
+                         # renders with them and its modelled detections follow them, the detectors and the
+                         # stack assume the nominal values above and layout.yaml's mount and baseline
+                         # (docs/stub.md). Assumptions:
+    focal_rel: -0.003    #   0.3 % focal error, both cameras (a pair calibrated in water together, through a
+                         #   flat port; a little better than the single front camera's 0.5 %)
+    principal_point_px: [-1.5, 2.0]      #   a few pixels of principal point, both cameras (rectified pair)
+    baseline_m: 0.00012  #   0.1 % of the 0.12 m baseline (the order of a checkerboard stereo calibration's
+                         #   extrinsic residual; docs/stub.md has what 0.5 % does)
+    mount_position_m: [-0.004, 0.005, 0.003]   # the rig's mount on the vehicle: 3-5 mm per axis (7 mm) ...
+    mount_rpy_rad: [-0.004, 0.005, 0.003]      # ... and 0.2-0.3 deg per axis (0.4 deg); the stack's jaw-marker
+                         #   calibration (paper eq. 12) estimates the camera-to-arm transform and so absorbs this
 
 underwater:              # how a rendered image is made to look underwater (this project's choice: a simple
                          # Jaffe-McGlamery-style model, direct attenuation plus backscatter, see render.py)

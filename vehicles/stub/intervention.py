@@ -43,14 +43,18 @@ Simplifications: contacts are kinematic (no forces, no compliance): the valve's 
 distance alone, whatever the V notch's orientation; a grasped stab in its receptacle follows only the
 tool's motion along the axis; a stuck valve, or a stab against the panel face or the bottom of its
 receptacle, stops the arm at once. There is no collision between the arm and the panel or the vehicle.
-The camera's mounting is exact: the layout's ^bM_c is the truth; the stack's calibration (eq. 12,
-``stack/arm.py``) estimates it from the jaw marker and inherits the hall readings' errors at the
+The stereo pair has residual calibration errors (``cameras.yaml`` ``stereo.calibration_error``: focal
+length, principal point, baseline and the rig's mount): it is rendered, and its modelled detections are
+made, with the pair as built, while the detectors and the stack keep the nominal calibration and the
+layout's ^bM_c; the stack's marker-based calibration (eq. 12, ``stack/arm.py``) estimates the camera's
+mount from the jaw marker (absorbing the mounting error) and inherits the hall readings' errors at the
 calibration pose.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -60,7 +64,7 @@ from numpy.typing import ArrayLike
 
 from iauv.errors import ConfigError
 from iauv.geometry import Array, inv_T, pose_to_T
-from iauv.perception.markers import T_panel_connector, marker_corners_m
+from iauv.perception.markers import T_panel_connector, T_panel_marker, marker_corners_m
 from iauv.perception.modelled import ModelledPerception
 from iauv.vehicles.arm_kinematics import N_JOINTS, load_arm_config
 from iauv.vehicles.cameras import CameraConfig
@@ -72,10 +76,9 @@ from iauv.vehicles.layout import (
     Positive,
     Strict,
     T_body_arm_base,
-    T_body_stereo,
 )
 from iauv.vehicles.stub.arm import StubArm
-from iauv.vehicles.stub.stereo_camera import StereoCamera, StereoScene
+from iauv.vehicles.stub.stereo_camera import PairCalibration, StereoCamera, StereoScene
 from iauv.vehicles.stub.world import StubWorld
 from iauv.yamlsrc import load_yaml, validate
 
@@ -165,7 +168,10 @@ class Intervention:
         self.cameras = cameras
         self._modelled = modelled
         self.T_body_base = T_body_arm_base(self.layout)
-        self.T_body_left = T_body_stereo(self.layout, "left")
+        # The stereo pair as built (cameras.yaml stereo.calibration_error): its true mount, and what its
+        # nominal intrinsics and baseline make of a true view, to first order (see detect_modelled).
+        self._pair = PairCalibration(cameras, self.layout)
+        self.T_body_left = self._pair.T_body_left
         self.T_camera_base = inv_T(self.T_body_left) @ self.T_body_base     # the true mounting
         # The valve.
         v = self.panel.valve
@@ -365,11 +371,24 @@ class Intervention:
         out: list[Detection | None] = []
         for kind in kinds:
             if kind == DetectionKind.VALVE:
-                out.append(model.valve(T_left, T_world_panel, self.valve_angle_rad, t_s, rng))
-            elif kind == DetectionKind.CONNECTOR:
-                out.append(model.connector(T_left, T_world_panel, t_s, rng))
+                det = model.valve(T_left, T_world_panel, self.valve_angle_rad, t_s, rng)
+                if det is not None and self._pair.has_error:
+                    det = replace(det, T_camera_object=self._pair.as_calibrated(det.T_camera_object, True))
             else:
-                out.append(model.jaw_marker(T_left, self._T_world_jaw_marker(), t_s, rng))
+                if kind == DetectionKind.CONNECTOR:
+                    det = model.connector(T_left, T_world_panel, t_s, rng)
+                    T_world_marker = T_world_panel @ T_panel_marker(self.panel)
+                    size_m = self.panel.marker.size_m
+                else:
+                    T_world_marker = self._T_world_jaw_marker()
+                    det = model.jaw_marker(T_left, T_world_marker, t_s, rng)
+                    size_m = self.arm_cfg.marker.size_m
+                if det is not None and self._pair.has_error:
+                    # The calibration's effect on the noiseless view, applied to the noisy detection.
+                    T_true = inv_T(T_left) @ T_world_marker
+                    shift = self._pair.as_calibrated(T_true, False, marker_size_m=size_m) @ inv_T(T_true)
+                    det = replace(det, T_camera_object=shift @ det.T_camera_object)
+            out.append(det)
         return out
 
     def _jaw_marker_in_view(self) -> bool:
@@ -382,7 +401,7 @@ class Intervention:
             + T_camera_marker[:3, 3]
         if np.any(corners[:, 2] <= 0.05):
             return False
-        intr = self.cameras.stereo.intrinsics()
+        intr = self.cameras.stereo.true_intrinsics()
         uv = corners @ intr.K.T
         uv = uv[:, :2] / uv[:, 2:3]
         return bool(np.all((uv[:, 0] >= 0) & (uv[:, 0] <= intr.width - 1)

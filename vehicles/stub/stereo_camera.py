@@ -46,8 +46,14 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike
 
-from iauv.geometry import Array, inv_T, make_T, pose_to_T, transform_points
-from iauv.perception.markers import MarkerDetector, T_panel_connector, T_panel_marker, aruco_dictionary
+from iauv.geometry import Array, inv_T, make_T, pose_to_T, rpy_to_R, transform_points
+from iauv.perception.markers import (
+    MarkerDetector,
+    T_panel_connector,
+    T_panel_marker,
+    aruco_dictionary,
+    marker_corners_m,
+)
 from iauv.perception.valve import ValveDetector, valve_mark_points
 from iauv.vehicles.cameras import CameraConfig, CameraIntrinsics, load_camera_config
 from iauv.vehicles.hal import DetectionKind
@@ -81,6 +87,56 @@ HOT_STAB_RADIUS_M = 0.012
 HOT_STAB_HANDLE_M = 0.10                  # length outside the receptacle when plugged
 HOT_STAB_INSERT_M = 0.06                  # length inside the receptacle when plugged
 CIRCLE_SEGMENTS = 36
+
+
+class PairCalibration:
+    """The stereo pair as built against its nominal calibration (``cameras.yaml``
+    ``stereo.calibration_error``, the layout's mount and baseline): the true left camera in the body frame,
+    and :meth:`as_calibrated`, what a detector with the nominal calibration reports for a true view."""
+
+    def __init__(self, camera_cfg: CameraConfig, layout_cfg: LayoutConfig) -> None:
+        stereo = camera_cfg.stereo
+        e = stereo.calibration_error
+        self.T_body_left: Array = T_body_stereo(layout_cfg, "left") @ stereo.T_nominal_true()
+        nominal_baseline_m = float(layout_cfg.stereo_camera.baseline_m)
+        self.true_baseline_m = nominal_baseline_m + float(e.baseline_m)
+        self._K_nominal = stereo.intrinsics().K
+        self._K_true = stereo.true_intrinsics().K
+        fx = stereo.intrinsics().fx
+        pp = e.principal_point_px
+        self._pp_rotation = make_T(rpy_to_R([-pp[1] / fx, pp[0] / fx, 0.0]), [0.0, 0.0, 0.0])
+        self._mono_depth_scale = 1.0 / (1.0 + e.focal_rel)
+        self._stereo_scale = nominal_baseline_m / self.true_baseline_m
+        self.has_error = bool(e.focal_rel or any(e.principal_point_px) or e.baseline_m)
+
+    def as_calibrated(self, T_camera_object: ArrayLike, triangulated: bool, *,
+                      marker_size_m: float | None = None) -> Array:
+        """What a detector with the pair's nominal calibration makes of a view of ``T_camera_object`` (in the
+        true left camera).
+
+        - A triangulated point (the valve), to first order: a principal-point error turns the rays by
+          (du / f, dv / f); its disparity is ``f B / Z``, so with the true focal ``f (1 + e)`` and baseline
+          ``B + b`` the nominal ``f B / d`` puts it at ``Z / ((1 + e)(1 + b / B))`` and its lateral offsets
+          at ``1 / (1 + b / B)`` of the true ones.
+        - A square marker (its pose from its four corners in the left image, ``marker_size_m`` given): the
+          corners are projected with the true intrinsics and the pose solved with the nominal ones, as the
+          marker detector does (``cv2.solvePnP``, IPPE-square). A focal error is traded against the tilt of
+          an obliquely seen square, so no first-order formula does here.
+        """
+        T_true = np.asarray(T_camera_object, dtype=float)
+        if triangulated or marker_size_m is None:
+            T = self._pp_rotation @ T_true
+            if triangulated:
+                T[:3, 3] *= self._stereo_scale
+            T[2, 3] *= self._mono_depth_scale
+            return T
+        corners = marker_corners_m(marker_size_m)
+        uv = render.project(self._K_true, T_true, corners)[0]
+        ok, rvec, tvec = cv2.solvePnP(corners, uv.reshape(-1, 1, 2), self._K_nominal, None,
+                                      flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        if not ok:
+            return T_true.copy()
+        return make_T(cv2.Rodrigues(rvec)[0], tvec.reshape(3))
 
 
 @dataclass(frozen=True)
@@ -143,10 +199,19 @@ class StereoCamera:
         self.camera_cfg = camera_cfg
         self.panel = panel_cfg
         self.layout = layout_cfg
-        self.intrinsics: CameraIntrinsics = camera_cfg.stereo.intrinsics()
+        # The nominal calibration (what the detectors are given) and the pair as built (what is rendered):
+        # cameras.yaml stereo.calibration_error, the same errors for both cameras of the pair (calibrated
+        # together), the baseline's own error and the rig's mounting error.
+        stereo = camera_cfg.stereo
+        self.intrinsics: CameraIntrinsics = stereo.intrinsics()
         self.K = self.intrinsics.K
         self.baseline_m = float(layout_cfg.stereo_camera.baseline_m)
-        self.T_body_camera = {side: T_body_stereo(layout_cfg, side) for side in ("left", "right")}
+        self.true_intrinsics: CameraIntrinsics = stereo.true_intrinsics()
+        self._K_true = self.true_intrinsics.K
+        pair = PairCalibration(camera_cfg, layout_cfg)
+        self.true_baseline_m = pair.true_baseline_m
+        self.T_body_camera = {"left": pair.T_body_left,
+                              "right": pair.T_body_left @ make_T(np.eye(3), [self.true_baseline_m, 0.0, 0.0])}
         self.jaw_dictionary, self.jaw_marker_id, self.jaw_marker_size_m = (
             jaw_marker if jaw_marker is not None else _jaw_marker_defaults())
         self._face_polygon_panel = self._lower_face_polygon()
@@ -188,8 +253,8 @@ class StereoCamera:
                      for side in ("left", "right"))  # type: ignore[return-value]
 
     def _render_one(self, T_world_camera: Array, scene: StereoScene, rng: np.random.Generator) -> np.ndarray:
-        w, h = self.intrinsics.width, self.intrinsics.height
-        K = self.K
+        w, h = self.true_intrinsics.width, self.true_intrinsics.height
+        K = self._K_true
         T_camera_world = inv_T(T_world_camera)
         T_world_panel = np.asarray(scene.T_world_panel, dtype=float)
         T_camera_panel = T_camera_world @ T_world_panel
@@ -253,7 +318,7 @@ class StereoCamera:
 
     def _plane_distance(self, T_camera_panel: Array, x_m: float) -> Array:
         """Per-pixel camera-to-plane distance (H, W) of the plane ``P x = x_m`` (inf where not hit)."""
-        rays, norms = _ray_grid(self.K.tobytes(), self.intrinsics.width, self.intrinsics.height)
+        rays, norms = _ray_grid(self._K_true.tobytes(), self.intrinsics.width, self.intrinsics.height)
         n = T_camera_panel[:3, 0]
         p = T_camera_panel[:3, 3] + x_m * n
         denom = rays @ n
@@ -269,7 +334,7 @@ class StereoCamera:
         return transform_points(T_camera_frame, pts)
 
     def _polygon_camera(self, image: np.ndarray, points_camera: Array, colour) -> bool:
-        uv = render.project_polygon(self.K, np.eye(4), points_camera)
+        uv = render.project_polygon(self._K_true, np.eye(4), points_camera)
         if uv is None:
             return False
         render.draw_polygon(image, uv, colour)
@@ -289,8 +354,8 @@ class StereoCamera:
             s = (near_m - c0[2]) / (c1[2] - c0[2])
             clipped = c0 + s * (c1 - c0)
             c0, c1 = (clipped, c1) if c0[2] < near_m else (c0, clipped)
-        f = self.intrinsics.fx
-        uv = render.project(self.K, np.eye(4), np.vstack([c0, c1]))[0]
+        f = self.true_intrinsics.fx
+        uv = render.project(self._K_true, np.eye(4), np.vstack([c0, c1]))[0]
         r_px = np.array([f * radius_m / c0[2], f * radius_m / c1[2]])
         d = uv[1] - uv[0]
         length = float(np.linalg.norm(d))
@@ -334,7 +399,7 @@ class StereoCamera:
                                                              [-h, -h, 0.0]]))
         if np.any(corners[:, 2] <= 0.02):
             return None
-        uv = render.project(self.K, np.eye(4), corners)[0]
+        uv = render.project(self._K_true, np.eye(4), corners)[0]
         return render.warp_planar_texture(image, _marker_texture(dictionary, int(marker_id)), uv)
 
     def _valve(self, image: np.ndarray, T_camera_panel: Array, angle_rad: float) -> None:

@@ -10,7 +10,8 @@ composes it with the cameras and the arm; the vehicle's software is the stack's)
    damping; any ``current_gust`` and the external wrench of the step (the arm's reaction) are added as
    forces (:mod:`vehicles.stub.current`);
 3. contact with the panel and the tank walls (:mod:`vehicles.stub.contact`) and the rigid-body dynamics
-   (:mod:`vehicles.stub.dynamics`) are integrated together, in ``contact_substeps`` sub-steps while a
+   (:mod:`vehicles.stub.dynamics`: 4 DoF, or 6 DoF with roll and pitch free when ``tank.yaml``
+   ``physics.roll_pitch`` is on) are integrated together, in ``contact_substeps`` sub-steps while a
    contact point is near the panel face (stiff springs), in one step otherwise;
 4. time advances, the time-based fault schedule fires and expires faults;
 5. the sensors take the readings due (:mod:`vehicles.stub.sensors`).
