@@ -381,6 +381,15 @@ class EkfSlam(ExtendedKalmanFilter):
             self._R_dvl = _I3 * (reading.std_mps * reading.std_mps)
         return self._update(z, H_DVL, self._R_dvl, cols=VEL)
 
+    def update_zero_velocity(self, t_s: float, std_mps: float, rpy_rad: ArrayLike) -> bool:
+        """A zero-velocity pseudo-measurement at ``t_s``: z = [0 0 0] on [u v w], H = [0 I 0 0] (eq. 3),
+        R = ``std_mps``^2 I, for a vehicle its software knows to be held still (the docked navigation mode of
+        :mod:`iauv.stack.navigation`). Gated and counted as a DVL reading, since it stands for one."""
+        if not self._admit(t_s):
+            return False
+        self.predict_to(t_s, rpy_rad)
+        return self._update(np.zeros((3, 1)), H_DVL, _I3 * (float(std_mps) ** 2), cols=VEL)
+
     def update_depth(self, reading: DepthReading) -> bool:
         """Pressure depth [z]: H = [0 0 1 0 ...]. Predicted with the last attitude given (no AHRS here)."""
         z = _column(reading.depth_m, 1, "depth")

@@ -12,6 +12,7 @@ from pathlib import Path
 from pydantic import Field
 
 from iauv.stack.docking import DockedConfig
+from iauv.stack.navigation import DockedNavigationConfig
 from iauv.vehicles.layout import Positive, Strict
 from iauv.yamlsrc import config_loader
 
@@ -28,6 +29,7 @@ class StackConfig(Strict):
     limit_stall_tolerance_rad: Positive = Field(description="Hall change under which a joint is still (rad).")
     limit_stall_s: Positive = Field(description="A driven joint still for this long is at a limit (s).")
     docked: DockedConfig
+    docked_navigation: DockedNavigationConfig
 
 
 load_stack_config = config_loader(StackConfig, STACK_CONFIG_PATH)

@@ -11,6 +11,24 @@ readings:
   and its orientation in the world (:func:`iauv.estimators.ekf_slam.landmark_measurement`), skipped when
   no attitude is recent enough (0.2 s) to express it.
 
+**Docked navigation mode.** While the stack's docked-state estimate (:mod:`iauv.stack.docking`) says
+docked, the probes are held in the panel's funnels by the push (paper sec. IV), and the front camera is too
+close to see the panel: nothing but the DVL informs the position, and dead reckoning integrates the DVL's
+error (its per-run offset of about 1 mm/s, ``sensors.yaml``, is some 6 cm a minute) until the estimate
+leaves the seats and the docked-state estimate says the vehicle was pushed out while it was not. The
+vehicle's own knowledge that it is seated is information the filter lacks: a vehicle held by the funnels
+does not move. So, while docked (:meth:`NavigationService.set_docked`), DVL readings are replaced by a
+zero-velocity pseudo-measurement (the zero-velocity update of inertial navigation) of standard deviation
+``zero_velocity_std_mps`` on the body velocity (eq. 3 with z = 0, H = [0 I 0 0]) unless the DVL sees
+motion: ``motion_readings`` readings in a row with an axis above ``still_speed_mps`` (``docked_navigation``
+in ``stack/stack.yaml``). Those, and every reading after them until one is still again, are fused as usual:
+a real push-out (a gust stronger than the push) moves the vehicle at decimetres per second within a
+fraction of a second, the position follows the real motion, and the docked-state estimate ends docked as
+before. A single reading above the threshold, the DVL's noise about a still vehicle, is dropped. The mode
+reads no truth: the docked estimate comes from the commanded push, the filter's speed and its position
+relative to the mapped panel. A vehicle pushed out also stops resisting the push (the DVL sees it move
+forward or back); that, too, is motion the DVL reports, so no other sensor is needed.
+
 :meth:`NavigationService.estimate` is the behaviour side's ``vehicle.navigation.estimate()``; it is cached
 until the filter changes. The filter's implementation (compiled kernels or filterpy's
 ``ExtendedKalmanFilter``) is chosen in ``estimators/ekf.yaml`` (``implementation``).
@@ -23,26 +41,42 @@ until the filter changes. The filter's implementation (compiled kernels or filte
 from __future__ import annotations
 
 import math
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
+from pydantic import Field
 
 from iauv.estimators.config import EkfConfig
 from iauv.estimators.ekf_slam import EkfSlam, landmark_measurement
 from iauv.geometry import Array
-from iauv.vehicles.hal import Detection, NavigationEstimate, RawDevices
+from iauv.vehicles.hal import Detection, DvlReading, NavigationEstimate, RawDevices
+from iauv.vehicles.layout import Positive, Strict
 
 #: A panel detection needs an attitude at most this old to be expressed in the world (s): two AHRS periods
 #: at 10 Hz.
 MAX_ATTITUDE_AGE_S = 0.2
 
 
+class DockedNavigationConfig(Strict):
+    """The ``docked_navigation`` section of ``stack/stack.yaml`` (the docked navigation mode)."""
+
+    still_speed_mps: Positive          # while docked, a DVL reading with every axis at most this is "still"
+    zero_velocity_std_mps: Positive    # the zero-velocity pseudo-measurement's standard deviation
+    motion_readings: Annotated[int, Field(ge=1)]   # this many non-still readings in a row are motion
+
+
 class NavigationService:
     """The EKF-SLAM on the raw navigation readings and the panel detections (see the module docstring)."""
 
     def __init__(self, config: EkfConfig, T_body_front_camera: Array, *, initial_position_m: ArrayLike,
-                 initial_std_m: float, t0_s: float = 0.0) -> None:
+                 initial_std_m: float, t0_s: float = 0.0,
+                 docked_navigation: DockedNavigationConfig | None = None) -> None:
         self.ekf = EkfSlam(config, np.asarray(initial_position_m, dtype=float), initial_std_m, t0_s=t0_s)
+        self._docked_cfg = docked_navigation
+        self.docked = False                            # the docked navigation mode (set_docked)
+        self.zero_velocity_updates = 0                 # DVL readings replaced by a zero-velocity update
+        self._moving_readings = 0                      # docked: non-still DVL readings in a row
         self._T_body_front = T_body_front_camera
         self.rpy_rad: Array = np.zeros(3)              # the latest AHRS attitude
         self.angular_velocity_radps: Array = np.zeros(3)
@@ -71,13 +105,35 @@ class NavigationService:
             self._ahrs_t_s = r.t_s
             changed = True
         for r in devices.read_dvl():
-            changed |= ekf.update_dvl(r, self.rpy_rad)
+            changed |= self._update_velocity(r)
         for r in devices.read_depth():
             changed |= ekf.update_depth(r)
         for r in devices.read_gps():
             changed |= ekf.update_gps(r)
         if changed:
             self._version += 1
+
+    def set_docked(self, docked: bool) -> None:
+        """Enter or leave the docked navigation mode (see the module docstring); without a
+        ``docked_navigation`` configuration the mode has no effect."""
+        self.docked = bool(docked)
+
+    def _update_velocity(self, r: DvlReading) -> bool:
+        """A DVL reading into the filter, or, in the docked mode while the DVL does not see motion, a
+        zero-velocity update in its place (see the module docstring)."""
+        cfg, ekf = self._docked_cfg, self.ekf
+        if not self.docked or cfg is None:
+            self._moving_readings = 0
+            return ekf.update_dvl(r, self.rpy_rad)
+        v = np.asarray(r.velocity_mps, dtype=float)
+        still = bool(np.all(np.abs(v) <= cfg.still_speed_mps))    # NaN is not still
+        self._moving_readings = 0 if still else self._moving_readings + 1
+        if self._moving_readings >= cfg.motion_readings:
+            return ekf.update_dvl(r, self.rpy_rad)               # the DVL sees motion: fused (and gated)
+        if not still:
+            return False                                          # one reading above: the DVL's noise
+        self.zero_velocity_updates += 1
+        return ekf.update_zero_velocity(r.t_s, cfg.zero_velocity_std_mps, self.rpy_rad)
 
     def update_landmark(self, det: Detection) -> None:
         """A panel detection as the paper's landmark measurement (eq. 4)."""

@@ -50,3 +50,25 @@ docked:
   # How long the three hold together. Source: this project's reasoning: five control periods, two or
   # three DVL readings at 5 Hz confirming the vehicle is still.
   hold_s: 0.5
+# The docked navigation mode (stack/navigation.py): while the docked-state estimate above says docked, DVL
+# readings are replaced by zero-velocity updates of standard deviation zero_velocity_std_mps, unless
+# motion_readings in a row have an axis above still_speed_mps: then the DVL sees motion (a push-out) and
+# its readings are fused as usual until one is still again.
+docked_navigation:
+  # Source: this project's reasoning from the DVL's errors (sensors.yaml): 0.003 m/s white noise and a
+  # per-run offset of 0.001 m/s (1 sigma), so a still vehicle reads at most 0.001 * 3 + 0.003 * 4 =
+  # 0.015 m/s on an axis (a 3-sigma offset plus 4 sigma of noise: about one reading in 10^4 per axis
+  # above it). A vehicle pushed out of the funnels against the 35 N push is driven by tens of newtons on
+  # 147 kg (plus added mass) and exceeds it within a fraction of a second (docs/stub.md, "The docked
+  # navigation mode").
+  still_speed_mps: 0.015
+  # Source: this project's reasoning: a still vehicle reads above still_speed_mps about once in 100
+  # readings on some axis (measured on the seated stub in the jet, seed 16: 6 of 576, where the seated
+  # hull's own rocking adds to the DVL's errors); two in a row about once in 10^4, i.e. every half hour
+  # at 5 Hz. A push-out costs the first 0.2 s of its motion (one reading at 5 Hz), centimetres at most,
+  # against the 0.10 m the docked-state estimate needs to see it leave.
+  motion_readings: 2
+  # Source: this project's reasoning: the probes seated in the cones under the push leave the hull no
+  # freedom but the rocking the seats allow; 0.5 mm/s is a third of the DVL's per-run offset this mode
+  # must not integrate, and above the seated vehicle's true speed in the stub (measured, docs/stub.md).
+  zero_velocity_std_mps: 0.0005

@@ -15,7 +15,8 @@ composes:
   initialisation and the visual-servo joint estimate (eqs. 12-14);
 - the docked-state estimate (:class:`iauv.stack.docking.DockedEstimator`): ``docked()`` and the DOCKED
   and UNDOCKED events, from the commanded push, the filter's speed and its position relative to the
-  mapped panel (no contact sensing);
+  mapped panel (no contact sensing); while docked, the navigation runs in its docked mode (zero-velocity
+  updates while the DVL sees the vehicle still, :mod:`iauv.stack.navigation`);
 - ``events()`` (DOCKED, UNDOCKED, FAULT: a thruster driver's fault flag), ``safe_stop()``, ``surface()``.
 
 Its public API, besides the :class:`~iauv.vehicles.hal.Vehicle` protocol, is the two halves of one control
@@ -138,7 +139,8 @@ class VehicleStack:
         T_body_front = T_body_front_camera(d.layout)
         self.navigation = NavigationService(ekf_config or load_ekf_config(), T_body_front,
                                             initial_position_m=initial_position_m,
-                                            initial_std_m=initial_position_std_m, t0_s=devices.now_s())
+                                            initial_std_m=initial_position_std_m, t0_s=devices.now_s(),
+                                            docked_navigation=self.config.docked_navigation)
         self.arm = ArmService(devices, d.arm, d.layout, self.config)
         self.perception = PerceptionService(devices, perception, d.cameras, d.panel, d.layout, d.arm,
                                             T_body_front, self.navigation, self.arm)
@@ -199,6 +201,7 @@ class VehicleStack:
                                                      nav.angular_velocity_radps)
             self.devices.set_thruster_setpoints(self._setpoints)
             self._docked = self.docked_estimator.update(t, x, nav.mapped, self.push_force_n(t))
+            nav.set_docked(self._docked)       # the docked navigation mode (iauv.stack.navigation)
         self.arm.command(t)
 
     def push_force_n(self, t_s: float) -> float:

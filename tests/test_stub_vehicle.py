@@ -137,6 +137,49 @@ def test_push_at_35n_seats_all_probes_and_the_dock_holds_under_the_current():
     assert docked_ticks == int(60.0 / TICK_S)
 
 
+def _seated_vehicle(seed, docked_mode=True):
+    vehicle = vehicle_at_docking_waypoint(seed, TANK_CURRENT)
+    if not docked_mode:
+        vehicle.stack.navigation.set_docked = lambda docked: None    # the same stack without the mode
+    assert run_until(vehicle, lambda: push(vehicle), vehicle.docked, 20.0), "probes never seated"
+    run_until(vehicle, lambda: push(vehicle), lambda: False, 10.0)   # let the arrival's bounce settle
+    assert all(vehicle.truth()["seated"])
+    return vehicle
+
+
+def _push_and_watch(vehicle, duration_s):
+    """Push for ``duration_s``; the drift of the filter's position relative to its mapped panel (the true
+    vehicle does not move: the funnels hold it) and the ticks the stack said docked."""
+    def relative():      # horizontal only: the depth sensor holds z, to its 1 cm noise (sensors.yaml)
+        x = vehicle.stack.navigation.state()
+        return x[0:2] - x[6:8]
+
+    start, docked_ticks = relative(), 0
+    for _ in range(int(duration_s / TICK_S)):
+        push(vehicle)
+        vehicle.advance(TICK_S)
+        docked_ticks += vehicle.docked()
+    return float(np.linalg.norm(relative() - start)), docked_ticks
+
+
+@pytest.mark.parametrize("seed", [16, 58])
+def test_docked_navigation_keeps_a_seated_vehicle_docked_where_dead_reckoning_drifts(seed):
+    # Two minutes seated under the jet. Without the docked navigation mode (stack/navigation.py) the
+    # filter dead-reckons the DVL's per-run offset (sensors.yaml, 1 mm/s per axis) while the front camera
+    # is too close to see the panel; with it, DVL readings that see the vehicle still become zero-velocity
+    # updates and the estimate stays on the seats.
+    duration_s = 120.0
+    vehicle = _seated_vehicle(seed)
+    zupts_before = vehicle.stack.navigation.zero_velocity_updates
+    drift_m, docked_ticks = _push_and_watch(vehicle, duration_s)
+    assert docked_ticks == int(duration_s / TICK_S)
+    assert drift_m < 0.005
+    # Nearly every DVL reading (5 Hz, about one bottom-lock loss a minute) was a zero-velocity update.
+    assert vehicle.stack.navigation.zero_velocity_updates - zupts_before > 0.9 * duration_s * 5.0
+    without_m, _ = _push_and_watch(_seated_vehicle(seed, docked_mode=False), duration_s)
+    assert without_m > 5 * max(drift_m, 0.001), (drift_m, without_m)
+
+
 def test_an_idle_docked_vehicle_is_pushed_out_by_the_current():
     vehicle = vehicle_at_docking_waypoint(1, TANK_CURRENT)
     assert run_until(vehicle, lambda: push(vehicle), vehicle.docked, 20.0)
