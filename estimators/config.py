@@ -40,6 +40,7 @@ class EkfConfig(Strict):
     relock_after_rejections: Annotated[int, Field(ge=0)] = 3
     remap_after_rejections: Annotated[int, Field(ge=1)] = 15
     remap_after_transient_rejections: Annotated[int, Field(ge=1)] = 3
+    dvl_latency_s: NonNeg = 0.0                      # a DVL reading measured this long before its stamp
     pd_check_interval: Annotated[int, Field(ge=1)] = 50
     min_eigenvalue: Positive = 1e-12
 

@@ -48,7 +48,18 @@ What this filter adds to the paper, all of it standard EKF practice:
   ``l_p = p + Rot z_p``, ``l_a = z_a``, with covariance ``Gx P Gx^T + Gz R Gz^T + Ga Sigma_a Ga^T`` and
   cross-covariance ``Gx P`` with the vehicle, so the vehicle's uncertainty at that moment is in the map.
 - **Time.** Measurements carry timestamps; the filter predicts to each one's time. One older than the
-  state is dropped (``dropped_stale``): there is no re-filtering of the past.
+  state is dropped (``dropped_stale``), except a delayed DVL reading (below).
+- **Delayed DVL readings.** A DVL's velocity is averaged over its ping and arrives about half a ping cycle
+  late; its stamp is its arrival. The reading measured the velocity ``dvl_latency_s`` (``ekf.yaml``) before
+  its stamp, and is fused at that time: the filter keeps a journal of the calls of the last
+  ``2 dvl_latency_s`` (their times, the whole filter state before each, their arguments), restores the
+  state before the first call later than the reading's time, applies the reading there and applies the
+  later calls again in their order (``refiltered``). The result is exactly the filter that had received the
+  reading in time (the test suite checks it step by step); fusing it as if it measured the state at its
+  arrival instead makes the velocity lag by the latency while the panel detections do not, and the homing
+  limit-cycles (docs/stub.md). This is the plain "state history and re-propagation" way of handling an
+  out-of-sequence measurement; with a 0.1 s latency it re-runs two or three AHRS predictions and at most a
+  depth and a panel update per DVL reading. With ``dvl_latency_s`` 0 no journal is kept.
 - **Outliers.** Every update is gated on its Mahalanobis distance ``d^2 = y^T S^-1 y`` against the
   chi-square quantile of ``gate_probability`` (``rejected_outliers``). The landmark's first detection
   cannot be gated (there is nothing to compare it with). After ``remap_after_rejections`` panel detections
@@ -269,7 +280,8 @@ class EkfSlam(ExtendedKalmanFilter):
     measurement was applied (False if stale or rejected by the gate). After an update ``y`` and ``S`` hold
     its residual and innovation covariance; filterpy's ``K`` is kept by the reference path only.
 
-    Counters: ``dropped_stale``, ``rejected_outliers``, ``forced_updates``, ``covariance_repairs``;
+    Counters: ``dropped_stale``, ``rejected_outliers``, ``forced_updates``, ``covariance_repairs``,
+    ``refiltered`` (delayed DVL readings fused at their time);
     ``last_mahalanobis_sq`` is the d^2 of the last gated measurement.
     """
 
@@ -309,6 +321,11 @@ class EkfSlam(ExtendedKalmanFilter):
         self._sigma_na2 = np.concatenate([self._sigma_n2, self._sigma_a2])   # diag(Sigma_n, Sigma_a)
         self._R_dvl_std = -1.0                     # cache of the DVL R for the last std seen
         self._R_dvl = _I3
+        self._dvl_latency_s = float(config.dvl_latency_s)
+        # Delayed readings: the calls of the last history_s, each with the state before it.
+        self._history_s = 2.0 * self._dvl_latency_s
+        self._journal: list[tuple[float, dict, str, tuple]] = []
+        self.refiltered = 0                  # delayed readings fused at their time by re-filtering
 
     def _rot(self, rpy_rad: ArrayLike) -> tuple[Array, Array, tuple[float, ...]]:
         """(Rot, W, trig) of an attitude, cached: one AHRS reading usually serves a prediction and an
@@ -339,6 +356,10 @@ class EkfSlam(ExtendedKalmanFilter):
 
     def predict_to(self, t_s: float, rpy_rad: ArrayLike) -> None:
         """Predict the state to time ``t_s`` (eq. 2) with the AHRS attitude as control; no-op if not later."""
+        self._log(t_s, "predict_to", (t_s, rpy_rad))
+        self._predict_to(t_s, rpy_rad)
+
+    def _predict_to(self, t_s: float, rpy_rad: ArrayLike) -> None:
         self._last_rpy = rpy_rad
         dt = float(t_s) - self.t_s
         if dt <= 0.0:
@@ -371,40 +392,107 @@ class EkfSlam(ExtendedKalmanFilter):
         return True
 
     def update_dvl(self, reading: DvlReading, rpy_rad: ArrayLike) -> bool:
-        """DVL body velocity [u v w]: H = [0 I 0 0]."""
+        """DVL body velocity [u v w]: H = [0 I 0 0], fused at the time it measured, ``dvl_latency_s``
+        before its stamp (see "Delayed DVL readings" in the module docstring)."""
         z = _column(reading.velocity_mps, 3, "DVL velocity")
-        if not self._admit(reading.t_s):
-            return False
-        self.predict_to(reading.t_s, rpy_rad)
         if reading.std_mps != self._R_dvl_std:
             self._R_dvl_std = reading.std_mps
             self._R_dvl = _I3 * (reading.std_mps * reading.std_mps)
-        return self._update(z, H_DVL, self._R_dvl, cols=VEL)
+        R = self._R_dvl
+        t_m = float(reading.t_s) - self._dvl_latency_s
+        return self._at_time(t_m, "update_dvl", (reading, rpy_rad),
+                             lambda late: self._velocity_update(t_m, z, R,
+                                                                self._last_rpy if late else rpy_rad))
 
-    def update_zero_velocity(self, t_s: float, std_mps: float, rpy_rad: ArrayLike) -> bool:
-        """A zero-velocity pseudo-measurement at ``t_s``: z = [0 0 0] on [u v w], H = [0 I 0 0] (eq. 3),
-        R = ``std_mps``^2 I, for a vehicle its software knows to be held still (the docked navigation mode of
-        :mod:`iauv.stack.navigation`). Gated and counted as a DVL reading, since it stands for one."""
+    def update_zero_velocity(self, reading: DvlReading, std_mps: float, rpy_rad: ArrayLike) -> bool:
+        """A zero-velocity pseudo-measurement in place of the DVL ``reading``: z = [0 0 0] on [u v w],
+        H = [0 I 0 0] (eq. 3), R = ``std_mps``^2 I, at the time the reading measured, for a vehicle its
+        software knows to be held still (the docked navigation mode of :mod:`iauv.stack.navigation`). Gated
+        and counted as a DVL reading, since it stands for one."""
+        R = _I3 * (float(std_mps) ** 2)
+        t_m = float(reading.t_s) - self._dvl_latency_s
+        return self._at_time(t_m, "update_zero_velocity", (reading, std_mps, rpy_rad),
+                             lambda late: self._velocity_update(t_m, np.zeros((3, 1)), R,
+                                                                self._last_rpy if late else rpy_rad))
+
+    def _velocity_update(self, t_s: float, z: Array, R: Array, rpy_rad: ArrayLike) -> bool:
         if not self._admit(t_s):
             return False
-        self.predict_to(t_s, rpy_rad)
-        return self._update(np.zeros((3, 1)), H_DVL, _I3 * (float(std_mps) ** 2), cols=VEL)
+        self._predict_to(t_s, rpy_rad)
+        return self._update(z, H_DVL, R, cols=VEL)
+
+    # -----------------------------------------------------------------------------------------------------
+    # Delayed readings: the journal of the last history_s and re-filtering from a reading's time
+
+    def _log(self, t_s: float, method: str, args: tuple) -> None:
+        """Journal a call (its time, the filter's state before it, how to call it again), while delayed
+        readings are expected (``dvl_latency_s`` > 0); entries older than the history are dropped."""
+        if self._history_s <= 0.0:
+            return
+        journal = self._journal
+        journal.append((float(t_s), self._snapshot(), method, args))
+        horizon_s = float(t_s) - self._history_s
+        if journal[0][0] < horizon_s:
+            keep = 0
+            while keep < len(journal) and journal[keep][0] < horizon_s:
+                keep += 1
+            del journal[:keep]
+
+    def _snapshot(self) -> dict:
+        """The filter's whole state: every attribute, with the ones updated in place copied."""
+        state = self.__dict__.copy()
+        del state["_journal"]
+        state["x"] = self.x.copy()
+        state["P"] = self.P.copy()
+        state["_rejections_in_a_row"] = dict(self._rejections_in_a_row)
+        return state
+
+    def _at_time(self, t_m: float, method: str, args: tuple, apply: Callable[[bool], bool]) -> bool:
+        """Apply a reading that measured the state at ``t_m``. At or after the filter's time: as usual
+        (``apply(False)``). Before it, within the journal: the state before the first journalled call later
+        than ``t_m`` is restored, the reading applied at ``t_m`` (``apply(True)``: predicted there with the
+        attitude the filter had then, not the caller's newer one), and the later calls applied again in
+        their order, so the result is the filter that had received the reading in time. Older than the
+        journal: dropped as stale (``dropped_stale``)."""
+        if t_m >= self.t_s - STALE_TOLERANCE_S or self._history_s <= 0.0:
+            self._log(t_m, method, args)
+            return apply(False)
+        journal = self._journal
+        i = len(journal)
+        while i > 0 and journal[i - 1][0] > t_m:
+            i -= 1
+        if i == len(journal) or journal[i][1]["t_s"] > t_m + STALE_TOLERANCE_S:
+            self.dropped_stale += 1
+            return False
+        later = journal[i:]
+        state = journal[i][1]
+        del journal[i:]
+        self.__dict__.update(state)
+        # Journalled with the attitude it is predicted with, so that applying it again gives the same.
+        self._journal.append((t_m, self._snapshot(), method, (*args[:-1], self._last_rpy)))
+        applied = apply(True)
+        self.refiltered += 1
+        for _, _, name, call_args in later:
+            getattr(self, name)(*call_args)
+        return applied
 
     def update_depth(self, reading: DepthReading) -> bool:
         """Pressure depth [z]: H = [0 0 1 0 ...]. Predicted with the last attitude given (no AHRS here)."""
         z = _column(reading.depth_m, 1, "depth")
+        self._log(reading.t_s, "update_depth", (reading,))
         if not self._admit(reading.t_s):
             return False
-        self.predict_to(reading.t_s, self._last_rpy)
+        self._predict_to(reading.t_s, self._last_rpy)
         R = np.array([[float(reading.std_m) ** 2]])
         return self._position_update(z, H_DEPTH, R, slice(2, 3))
 
     def update_gps(self, reading: GpsReading) -> bool:
         """GPS north-east [x y]: H = [I2 0 ...] (only at the surface). Predicted with the last attitude."""
         z = _column(reading.north_east_m, 2, "GPS position")
+        self._log(reading.t_s, "update_gps", (reading,))
         if not self._admit(reading.t_s):
             return False
-        self.predict_to(reading.t_s, self._last_rpy)
+        self._predict_to(reading.t_s, self._last_rpy)
         R = np.eye(2) * float(reading.std_m) ** 2
         return self._position_update(z, H_GPS, R, slice(0, 2))
 
@@ -497,9 +585,10 @@ class EkfSlam(ExtendedKalmanFilter):
             R = np.asarray(R, dtype=float)
             if R.shape != (6, 6):
                 raise ValueError(f"landmark R must be 6 x 6, got {R.shape}")
+        self._log(t_s, "update_landmark", (t_s, z, R, rpy_rad))
         if not self._admit(t_s):
             return False
-        self.predict_to(t_s, rpy_rad)
+        self._predict_to(t_s, rpy_rad)
         if not self._mapped:
             if not np.isfinite(z).all():
                 raise ValueError(f"landmark observation is not finite: {z.ravel()}")
@@ -518,7 +607,7 @@ class EkfSlam(ExtendedKalmanFilter):
             self._map_in_doubt = False
         elif self._rejections_in_a_row[6] >= self._remap_after() and np.isfinite(z).all():
             # The map and the detections keep disagreeing: map the panel again from this detection.
-            self.forget_landmark()
+            self._forget_landmark()
             self._initialise_landmark(z, self.R_landmark if R is None else R, rpy_rad)
             self.remaps += 1
             return True
@@ -641,6 +730,10 @@ class EkfSlam(ExtendedKalmanFilter):
     def forget_landmark(self) -> None:
         """Unmap the panel: its next detection maps it afresh (the executive's remedy when the map and the
         detections keep disagreeing)."""
+        self._log(self.t_s, "forget_landmark", ())
+        self._forget_landmark()
+
+    def _forget_landmark(self) -> None:
         self._mapped = False
         self.P[6:12, :] = 0.0
         self.P[:, 6:12] = 0.0

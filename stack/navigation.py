@@ -133,7 +133,7 @@ class NavigationService:
         if not still:
             return False                                          # one reading above: the DVL's noise
         self.zero_velocity_updates += 1
-        return ekf.update_zero_velocity(r.t_s, cfg.zero_velocity_std_mps, self.rpy_rad)
+        return ekf.update_zero_velocity(r, cfg.zero_velocity_std_mps, self.rpy_rad)
 
     def update_landmark(self, det: Detection) -> None:
         """A panel detection as the paper's landmark measurement (eq. 4)."""

@@ -68,7 +68,9 @@ docked_navigation:
   # at 5 Hz. A push-out costs the first 0.2 s of its motion (one reading at 5 Hz), centimetres at most,
   # against the 0.10 m the docked-state estimate needs to see it leave.
   motion_readings: 2
-  # Source: this project's reasoning: the probes seated in the cones under the push leave the hull no
-  # freedom but the rocking the seats allow; 0.5 mm/s is a third of the DVL's per-run offset this mode
-  # must not integrate, and above the seated vehicle's true speed in the stub (measured, docs/stub.md).
-  zero_velocity_std_mps: 0.0005
+  # Source: measured on the stub (docs/stub.md, "The docked navigation mode"): seated and pushing at 35 N in
+  # the jet, the hull rocks in the seats at 0.6 mm/s (median of the largest axis; 99th percentile 3-5 mm/s,
+  # seeds 16 and 58), about zero mean; 2 mm/s covers that rocking and is below the DVL's 3 mm/s noise. The
+  # mode replaces the DVL readings rather than adding to them, so the offset is not integrated whatever
+  # this value.
+  zero_velocity_std_mps: 0.002

@@ -33,7 +33,9 @@ from iauv.vehicles.stub.dynamics import RigidBodyState
 from iauv.vehicles.stub.scenario import Imperfections, Scenario
 from iauv.vehicles.stub.world import StubWorld
 
-CONFIG = load_ekf_config()
+# Readings stamped with the time they measured (the white-noise sensors here have no latency); the delayed
+# DVL readings of ekf.yaml's dvl_latency_s have their own tests.
+CONFIG = load_ekf_config().model_copy(update={"dvl_latency_s": 0.0})
 # The filter's AHRS noise set to the stub's (roll/pitch 0.1 deg, yaw 0.5 deg; vehicles/config/sensors.yaml).
 STUB_AHRS_CONFIG = CONFIG.model_copy(update={"ahrs_std_rad": [0.0017, 0.0017, 0.0087]})
 STUB = load_stub_config()
@@ -307,6 +309,68 @@ def test_stale_measurements_are_dropped_and_counted():
     # A measurement at exactly the state's time is not stale.
     assert ekf.update_depth(DepthReading(1.0, 3.0, 0.01))
     assert ekf.dropped_stale == 4
+
+
+def _event_stream(rng: np.random.Generator, duration_s: float, latency_s: float):
+    """A filter's calls over ``duration_s`` in the order they arrive: AHRS predictions at 20 Hz, depth and
+    panel detections at 5 Hz stamped when taken, DVL readings at 5 Hz that measured at their time
+    ``t_m`` but arrive ``latency_s`` later, stamped on arrival. Each is (arrival, order, name, args)."""
+    events = []
+    for k in range(int(duration_s * 20)):
+        t = 0.05 * (k + 1)
+        rpy = np.array([0.01, -0.02, 0.3 + 0.1 * math.sin(t)]) + rng.normal(0.0, 0.002, 3)
+        events.append((t, 0, "predict_to", (t, rpy)))
+        if k % 4 == 3:
+            events.append((t, 2, "update_depth", (DepthReading(t, 3.0 + rng.normal(0.0, 0.01), 0.01),)))
+            z = np.array([2.0 - 0.05 * t, 0.1, 0.0, 0.0, 0.0, 0.3]) + rng.normal(0.0, 0.01, 6)
+            events.append((t, 3, "update_landmark", (t, z, None, rpy)))
+        if k % 4 == 1:
+            t_m = t + 0.013                     # between AHRS samples: no ties with the other calls
+            v = np.array([0.2 + 0.1 * math.sin(t_m), 0.02, -0.01]) + rng.normal(0.0, 0.003, 3)
+            events.append((t_m + latency_s, 1, "update_dvl", (DvlReading(t_m + latency_s, v, 0.003),)))
+    return sorted(events, key=lambda e: (e[0], e[1]))
+
+
+def _feed(ekf: EkfSlam, events) -> None:
+    rpy = np.zeros(3)
+    for _, _, name, args in events:
+        if name == "predict_to":
+            rpy = args[1]
+        getattr(ekf, name)(*args, rpy) if name == "update_dvl" else getattr(ekf, name)(*args)
+
+
+@pytest.mark.parametrize("structured", [True, False])
+def test_a_delayed_dvl_reading_gives_the_filter_that_received_it_in_time(structured):
+    # The same readings, once stamped with their measurement time and fed in time, once 0.1 s late
+    # (stamped on arrival) to a filter that knows the DVL's latency: the journal's re-filtering gives the
+    # same filter, gate decisions included.
+    latency_s = 0.1
+    in_time = EkfSlam(CONFIG, [0.0, 0.0, 3.0], 0.1, 0.0, structured=structured)
+    late = EkfSlam(CONFIG.model_copy(update={"dvl_latency_s": latency_s}), [0.0, 0.0, 3.0], 0.1, 0.0,
+                   structured=structured)
+    _feed(in_time, _event_stream(np.random.default_rng(7), 20.0, 0.0))
+    _feed(late, _event_stream(np.random.default_rng(7), 20.0, latency_s))
+    assert late.refiltered == 100 and late.dropped_stale == 0     # every DVL reading came late
+    assert late.mapped and in_time.mapped
+    for ekf in (in_time, late):
+        ekf.predict_to(20.2, np.zeros(3))
+    np.testing.assert_allclose(late.x, in_time.x, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(late.P, in_time.P, rtol=0.0, atol=1e-12)
+    assert late.rejected_outliers == in_time.rejected_outliers
+
+
+def test_a_dvl_reading_older_than_the_journal_is_dropped_as_stale():
+    ekf = EkfSlam(CONFIG.model_copy(update={"dvl_latency_s": 0.1}), [0.0, 0.0, 3.0], 0.1, 0.0)
+    for k in range(1, 21):
+        ekf.predict_to(0.05 * k, RPY)
+    assert ekf.update_dvl(DvlReading(1.0, np.array([0.2, 0.0, 0.0]), 0.003), RPY)    # measured at 0.9
+    assert ekf.refiltered == 1
+    x_before, P_before = ekf.x.copy(), ekf.P.copy()
+    assert ekf.update_dvl(DvlReading(0.75, np.array([0.2, 0.0, 0.0]), 0.003), RPY) is False   # at 0.65
+    assert ekf.dropped_stale == 1
+    np.testing.assert_array_equal(ekf.x, x_before)
+    np.testing.assert_array_equal(ekf.P, P_before)
+    assert ekf.t_s == pytest.approx(1.0)
 
 
 def test_measurements_are_predicted_to_their_own_time():
