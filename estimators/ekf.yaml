@@ -77,13 +77,14 @@ remap_after_rejections: 15
 # already says something changed.
 remap_after_transient_rejections: 3
 
-# The DVL's latency: a reading stamped t (its arrival) measured the body velocity at t - dvl_latency_s. A
-# DVL averages the Doppler shift over its ping, so its velocity refers to the middle of the ping cycle, half
-# a cycle before the reading is sent: 0.1 s at the Girona 500's 5 Hz (PARAMETERS.md), the same value as the
-# stub's DVL (vehicles/config/sensors.yaml). The filter fuses each reading at that time by re-filtering the
-# calls it received since then (estimators/ekf_slam.py, "Delayed DVL readings"). Source: the half-ping
-# reasoning above; set 0 for a DVL whose driver stamps readings with their measurement time.
-dvl_latency_s: 0.1
+# The DVL's latency: a reading stamped t (its arrival) measured the body velocity at t - dvl_latency_s, and
+# the filter fuses it at that time by re-filtering the calls it received since then (estimators/ekf_slam.py,
+# "Delayed DVL readings"). A DVL averages the Doppler shift over its ping, so its velocity refers to the
+# middle of the ping cycle, about half a cycle before the reading is sent: 0.1 s at the Girona 500's 5 Hz
+# (PARAMETERS.md). It must equal the DVL's actual latency, here the stub's (vehicles/config/sensors.yaml
+# dvl.latency_s), which is 0 for now: with both at 0.1 the bundled dock mission docks in 194 of 200 runs
+# anywhere in the tank against 200 of 200 with both at 0 (docs/stub.md, "DVL latency"). 0: no journal.
+dvl_latency_s: 0.0
 
 # Covariance hygiene: the fast path keeps P exactly symmetric; every this many steps P is symmetrised (for
 # the reference path) and checked by Cholesky, and if the check fails its eigenvalues are floored at
