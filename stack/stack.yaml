@@ -69,7 +69,7 @@ docked_navigation:
   # against the 0.10 m the docked-state estimate needs to see it leave.
   motion_readings: 2
   # Source: measured on the stub (docs/stub.md, "The docked navigation mode"): seated and pushing at 35 N in
-  # the jet, the hull rocks in the seats at 0.6 mm/s (median of the largest axis; 99th percentile 3-5 mm/s,
+  # the jet, the hull rocks in the seats at 0.4 mm/s (median of the largest axis; 99th percentile 3-5 mm/s,
   # seeds 16 and 58), about zero mean; 2 mm/s covers that rocking and is below the DVL's 3 mm/s noise. The
   # mode replaces the DVL readings rather than adding to them, so the offset is not integrated whatever
   # this value.
