@@ -404,16 +404,28 @@ class EkfSlam(ExtendedKalmanFilter):
                              lambda late: self._velocity_update(t_m, z, R,
                                                                 self._last_rpy if late else rpy_rad))
 
-    def update_zero_velocity(self, reading: DvlReading, std_mps: float, rpy_rad: ArrayLike) -> bool:
-        """A zero-velocity pseudo-measurement in place of the DVL ``reading``: z = [0 0 0] on [u v w],
-        H = [0 I 0 0] (eq. 3), R = ``std_mps``^2 I, at the time the reading measured, for a vehicle its
-        software knows to be held still (the docked navigation mode of :mod:`iauv.stack.navigation`). Gated
-        and counted as a DVL reading, since it stands for one."""
-        R = _I3 * (float(std_mps) ** 2)
-        t_m = float(reading.t_s) - self._dvl_latency_s
-        return self._at_time(t_m, "update_zero_velocity", (reading, std_mps, rpy_rad),
-                             lambda late: self._velocity_update(t_m, np.zeros((3, 1)), R,
-                                                                self._last_rpy if late else rpy_rad))
+    def update_position_anchor(self, t_s: float, position_m: ArrayLike, std_m: float) -> bool:
+        """A position pseudo-measurement at ``t_s``: z = ``position_m`` on [x y z], H = [I 0 ...] (eq. 3),
+        R = ``std_m``^2 I, for a vehicle its software knows to be held where it was (the docked navigation
+        mode of :mod:`iauv.stack.navigation`). Not gated: it is the vehicle's own knowledge, not a sensor
+        that can spike; predicted with the last attitude given."""
+        z = _column(position_m, 3, "position anchor")
+        self._log(t_s, "update_position_anchor", (t_s, position_m, std_m))
+        if not self._admit(t_s):
+            return False
+        self._predict_to(t_s, self._last_rpy)
+        R = _I3 * (float(std_m) ** 2)
+        if self.structured:
+            status, _, y, S = kernels.update_block(self.P, self.x, 0, z, R, _LARGEST_FINITE)
+            if status == kernels.NOT_POSITIVE_DEFINITE:
+                raise np.linalg.LinAlgError("innovation covariance is not positive definite")
+            self.y, self.S = y, S
+            self._count_step()
+            return True
+        H = _selection([0, 1, 2])
+        h = H @ self.x
+        ExtendedKalmanFilter.update(self, z, HJacobian=lambda _x: H, Hx=lambda _x: h, R=R)
+        return True
 
     def _velocity_update(self, t_s: float, z: Array, R: Array, rpy_rad: ArrayLike) -> bool:
         if not self._admit(t_s):

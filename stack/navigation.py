@@ -17,14 +17,17 @@ close to see the panel: nothing but the DVL informs the position, and dead recko
 error (its per-run offset of about 1 mm/s, ``sensors.yaml``, is some 6 cm a minute) until the estimate
 leaves the seats and the docked-state estimate says the vehicle was pushed out while it was not. The
 vehicle's own knowledge that it is seated is information the filter lacks: a vehicle held by the funnels
-does not move. So, while docked (:meth:`NavigationService.set_docked`), DVL readings are replaced by a
-zero-velocity pseudo-measurement (the zero-velocity update of inertial navigation) of standard deviation
-``zero_velocity_std_mps`` on the body velocity (eq. 3 with z = 0, H = [0 I 0 0]) unless the DVL sees
-motion: ``motion_readings`` readings in a row with an axis above ``still_speed_mps`` (``docked_navigation``
-in ``stack/stack.yaml``). Those, and every reading after them until one is still again, are fused as usual:
-a real push-out (a gust stronger than the push) moves the vehicle at decimetres per second within a
-fraction of a second, the position follows the real motion, and the docked-state estimate ends docked as
-before. A single reading above the threshold, the DVL's noise about a still vehicle, is dropped. The mode
+does not move. So, while docked (:meth:`NavigationService.set_docked`), every DVL reading is fused as
+usual and followed by a position pseudo-measurement, an anchor: the vehicle is where it was when the mode
+began (eq. 3 with z = that position estimate, H = [I 0 ...], standard deviation ``anchor_std_m``, the
+hull's play in the seats). The DVL still tracks the hull's millimetre motion in the seats (and the
+controller's velocity feedback is unchanged), while its offset can no longer integrate: the anchor bounds
+the estimate's departure to millimetres. The anchor is dropped while the DVL sees motion:
+``motion_readings`` readings in a row with an axis above ``still_speed_mps`` (``docked_navigation`` in
+``stack/stack.yaml``). A real push-out (a gust stronger than the push) moves the vehicle at decimetres per
+second within a fraction of a second, the position follows the real motion, and the docked-state estimate
+ends docked as before; once the DVL sees the vehicle still again, it is anchored where it then is.
+A single reading above the threshold, the DVL's noise about a still vehicle, keeps the anchor. The mode
 reads no truth: the docked estimate comes from the commanded push, the filter's speed and its position
 relative to the mapped panel. A vehicle pushed out also stops resisting the push (the DVL sees it move
 forward or back); that, too, is motion the DVL reports, so no other sensor is needed.
@@ -62,7 +65,7 @@ class DockedNavigationConfig(Strict):
     """The ``docked_navigation`` section of ``stack/stack.yaml`` (the docked navigation mode)."""
 
     still_speed_mps: Positive          # while docked, a DVL reading with every axis at most this is "still"
-    zero_velocity_std_mps: Positive    # the zero-velocity pseudo-measurement's standard deviation
+    anchor_std_m: Positive             # the position anchor's standard deviation
     motion_readings: Annotated[int, Field(ge=1)]   # this many non-still readings in a row are motion
 
 
@@ -75,7 +78,8 @@ class NavigationService:
         self.ekf = EkfSlam(config, np.asarray(initial_position_m, dtype=float), initial_std_m, t0_s=t0_s)
         self._docked_cfg = docked_navigation
         self.docked = False                            # the docked navigation mode (set_docked)
-        self.zero_velocity_updates = 0                 # DVL readings replaced by a zero-velocity update
+        self.anchor_updates = 0                        # docked: position anchors applied
+        self._anchor_m: Array | None = None            # docked: where the vehicle is held
         self._moving_readings = 0                      # docked: non-still DVL readings in a row
         self._T_body_front = T_body_front_camera
         self.rpy_rad: Array = np.zeros(3)              # the latest AHRS attitude
@@ -119,21 +123,26 @@ class NavigationService:
         self.docked = bool(docked)
 
     def _update_velocity(self, r: DvlReading) -> bool:
-        """A DVL reading into the filter, or, in the docked mode while the DVL does not see motion, a
-        zero-velocity update in its place (see the module docstring)."""
+        """A DVL reading into the filter and, in the docked mode while the DVL does not see motion, the
+        position anchor after it (see the module docstring)."""
         cfg, ekf = self._docked_cfg, self.ekf
+        changed = ekf.update_dvl(r, self.rpy_rad)
         if not self.docked or cfg is None:
             self._moving_readings = 0
-            return ekf.update_dvl(r, self.rpy_rad)
+            self._anchor_m = None
+            return changed
         v = np.asarray(r.velocity_mps, dtype=float)
         still = bool(np.all(np.abs(v) <= cfg.still_speed_mps))    # NaN is not still
         self._moving_readings = 0 if still else self._moving_readings + 1
         if self._moving_readings >= cfg.motion_readings:
-            return ekf.update_dvl(r, self.rpy_rad)               # the DVL sees motion: fused (and gated)
-        if not still:
-            return False                                          # one reading above: the DVL's noise
-        self.zero_velocity_updates += 1
-        return ekf.update_zero_velocity(r, cfg.zero_velocity_std_mps, self.rpy_rad)
+            self._anchor_m = None                                 # the DVL sees motion: no anchor
+            return changed
+        if self._anchor_m is None:
+            if not still:
+                return changed
+            self._anchor_m = ekf.x[0:3, 0].copy()                 # held here from now on
+        self.anchor_updates += 1
+        return ekf.update_position_anchor(ekf.t_s, self._anchor_m, cfg.anchor_std_m) or changed
 
     def update_landmark(self, det: Detection) -> None:
         """A panel detection as the paper's landmark measurement (eq. 4)."""

@@ -50,10 +50,10 @@ docked:
   # How long the three hold together. Source: this project's reasoning: five control periods, two or
   # three DVL readings at 5 Hz confirming the vehicle is still.
   hold_s: 0.5
-# The docked navigation mode (stack/navigation.py): while the docked-state estimate above says docked, DVL
-# readings are replaced by zero-velocity updates of standard deviation zero_velocity_std_mps, unless
-# motion_readings in a row have an axis above still_speed_mps: then the DVL sees motion (a push-out) and
-# its readings are fused as usual until one is still again.
+# The docked navigation mode (stack/navigation.py): while the docked-state estimate above says docked, each
+# DVL reading is followed by a position anchor (the vehicle is where it was when the mode began, standard
+# deviation anchor_std_m), unless motion_readings in a row have an axis above still_speed_mps: then the DVL
+# sees motion (a push-out) and the anchor is dropped until a reading is still again.
 docked_navigation:
   # Source: this project's reasoning from the DVL's errors (sensors.yaml): 0.003 m/s white noise and a
   # per-run offset of 0.001 m/s (1 sigma), so a still vehicle reads at most 0.001 * 3 + 0.003 * 4 =
@@ -69,8 +69,7 @@ docked_navigation:
   # against the 0.10 m the docked-state estimate needs to see it leave.
   motion_readings: 2
   # Source: measured on the stub (docs/stub.md, "The docked navigation mode"): seated and pushing at 35 N in
-  # the jet, the hull rocks in the seats at 0.4 mm/s (median of the largest axis; 99th percentile 3-5 mm/s,
-  # seeds 16 and 58), about zero mean; 2 mm/s covers that rocking and is below the DVL's 3 mm/s noise. The
-  # mode replaces the DVL readings rather than adding to them, so the offset is not integrated whatever
-  # this value.
-  zero_velocity_std_mps: 0.002
+  # the jet, the hull moves in the seats at 0.4 mm/s (median of the largest axis; 99th percentile 3-5 mm/s,
+  # seeds 16 and 58), oscillating about the seat: millimetres. 5 mm covers that play; the anchor's pull
+  # against the DVL's 1 mm/s offset then holds the estimate within a few millimetres.
+  anchor_std_m: 0.005

@@ -170,12 +170,12 @@ def test_docked_navigation_keeps_a_seated_vehicle_docked_where_dead_reckoning_dr
     # updates and the estimate stays on the seats.
     duration_s = 120.0
     vehicle = _seated_vehicle(seed)
-    zupts_before = vehicle.stack.navigation.zero_velocity_updates
+    anchors_before = vehicle.stack.navigation.anchor_updates
     drift_m, docked_ticks = _push_and_watch(vehicle, duration_s)
     assert docked_ticks == int(duration_s / TICK_S)
     assert drift_m < 0.005
-    # Nearly every DVL reading (5 Hz, about one bottom-lock loss a minute) was a zero-velocity update.
-    assert vehicle.stack.navigation.zero_velocity_updates - zupts_before > 0.9 * duration_s * 5.0
+    # Nearly every DVL reading (5 Hz, about one bottom-lock loss a minute) was followed by an anchor.
+    assert vehicle.stack.navigation.anchor_updates - anchors_before > 0.9 * duration_s * 5.0
     without_m, _ = _push_and_watch(_seated_vehicle(seed, docked_mode=False), duration_s)
     assert without_m > 5 * max(drift_m, 0.001), (drift_m, without_m)
 
