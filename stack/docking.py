@@ -16,8 +16,8 @@ funnels, can only be seated. :class:`DockedEstimator` says **docked** once all o
 
 Once docked, it says **undocked** as soon as the estimated position leaves that region (the vehicle backs
 away or is pushed out); a pause in the push alone does not unseat the probes. While it says docked, the
-navigation runs in its docked mode (:mod:`iauv.stack.navigation`): DVL readings that see the vehicle still
-are zero-velocity updates, so the DVL's offset does not carry the estimate out of the region, while motion
+navigation runs in its docked mode (:mod:`iauv.stack.navigation`): the position is anchored where the
+vehicle is held, so the DVL's offset does not carry the estimate out of the region, while motion
 the DVL sees (a push-out, backing away) moves the estimate as before.
 
 Before the panel is mapped (a vehicle that starts in the dock: its front camera is too close to see the

@@ -69,7 +69,7 @@ docked_navigation:
   # against the 0.10 m the docked-state estimate needs to see it leave.
   motion_readings: 2
   # Source: measured on the stub (docs/stub.md, "The docked navigation mode"): seated and pushing at 35 N in
-  # the jet, the hull moves in the seats at 0.4 mm/s (median of the largest axis; 99th percentile 3-5 mm/s,
+  # the jet, the hull moves in the seats at 0.7 mm/s (median of the largest axis; 99th percentile 3-4 mm/s,
   # seeds 16 and 58), oscillating about the seat: millimetres. 5 mm covers that play; the anchor's pull
   # against the DVL's 1 mm/s offset then holds the estimate within a few millimetres.
   anchor_std_m: 0.005

@@ -15,8 +15,8 @@ composes:
   initialisation and the visual-servo joint estimate (eqs. 12-14);
 - the docked-state estimate (:class:`iauv.stack.docking.DockedEstimator`): ``docked()`` and the DOCKED
   and UNDOCKED events, from the commanded push, the filter's speed and its position relative to the
-  mapped panel (no contact sensing); while docked, the navigation runs in its docked mode (zero-velocity
-  updates while the DVL sees the vehicle still, :mod:`iauv.stack.navigation`);
+  mapped panel (no contact sensing); while docked, the navigation runs in its docked mode (the position
+  anchored where the vehicle is held while the DVL sees it still, :mod:`iauv.stack.navigation`);
 - ``events()`` (DOCKED, UNDOCKED, FAULT: a thruster driver's fault flag), ``safe_stop()``, ``surface()``.
 
 Its public API, besides the :class:`~iauv.vehicles.hal.Vehicle` protocol, is the two halves of one control

@@ -166,8 +166,8 @@ def _push_and_watch(vehicle, duration_s):
 def test_docked_navigation_keeps_a_seated_vehicle_docked_where_dead_reckoning_drifts(seed):
     # Two minutes seated under the jet. Without the docked navigation mode (stack/navigation.py) the
     # filter dead-reckons the DVL's per-run offset (sensors.yaml, 1 mm/s per axis) while the front camera
-    # is too close to see the panel; with it, DVL readings that see the vehicle still become zero-velocity
-    # updates and the estimate stays on the seats.
+    # is too close to see the panel; with it, the position is anchored where the vehicle is held while the
+    # DVL sees it still, and the estimate stays on the seats.
     duration_s = 120.0
     vehicle = _seated_vehicle(seed)
     anchors_before = vehicle.stack.navigation.anchor_updates
