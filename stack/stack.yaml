@@ -50,3 +50,26 @@ docked:
   # How long the three hold together. Source: this project's reasoning: five control periods, two or
   # three DVL readings at 5 Hz confirming the vehicle is still.
   hold_s: 0.5
+# The docked navigation mode (stack/navigation.py): while the docked-state estimate above says docked, each
+# DVL reading is followed by a position anchor (the vehicle is where it was when the mode began, standard
+# deviation anchor_std_m), unless motion_readings in a row have an axis above still_speed_mps: then the DVL
+# sees motion (a push-out) and the anchor is dropped until a reading is still again.
+docked_navigation:
+  # Source: this project's reasoning from the DVL's errors (sensors.yaml): 0.003 m/s white noise and a
+  # per-run offset of 0.001 m/s (1 sigma), so a still vehicle reads at most 0.001 * 3 + 0.003 * 4 =
+  # 0.015 m/s on an axis (a 3-sigma offset plus 4 sigma of noise: about one reading in 10^4 per axis
+  # above it). A vehicle pushed out of the funnels against the 35 N push is driven by tens of newtons on
+  # 147 kg (plus added mass) and exceeds it within a fraction of a second (docs/stub.md, "The docked
+  # navigation mode").
+  still_speed_mps: 0.015
+  # Source: this project's reasoning: a still vehicle reads above still_speed_mps about once in 100
+  # readings on some axis (measured on the seated stub in the jet, seed 16: 6 of 576, where the seated
+  # hull's own rocking adds to the DVL's errors); two in a row about once in 10^4, i.e. every half hour
+  # at 5 Hz. A push-out costs the first 0.2 s of its motion (one reading at 5 Hz), centimetres at most,
+  # against the 0.10 m the docked-state estimate needs to see it leave.
+  motion_readings: 2
+  # Source: measured on the stub (docs/stub.md, "The docked navigation mode"): seated and pushing at 35 N in
+  # the jet, the hull moves in the seats at 0.7 mm/s (median of the largest axis; 99th percentile 3-4 mm/s,
+  # seeds 16 and 58), oscillating about the seat: millimetres. 5 mm covers that play; the anchor's pull
+  # against the DVL's 1 mm/s offset then holds the estimate within a few millimetres.
+  anchor_std_m: 0.005

@@ -13,10 +13,10 @@ dvl:                               # Doppler velocity log: body velocity over th
                                    # wall and floor multipath in a 5 m tank) ...
   dropout_mean_s: 1.0              # ... for about 1 s (a few pings); readings are missing meanwhile
   latency_s: 0.0                   # a real DVL's velocity is about half a ping cycle (0.1 s) old on arrival; the
-                                   # vehicle's filter fuses readings at their stamps and does not model that delay:
-                                   # with 0.1 s homing limit-cycles in surge and runs into its timeout (docs/stub.md,
-                                   # "Imperfections"); kept at 0 until the filter handles delayed readings. Set it
-                                   # here to see the effect.
+                                   # vehicle's filter can fuse such readings at their measurement time (set
+                                   # estimators/ekf.yaml dvl_latency_s to the same value), but with both at 0.1 the
+                                   # dock mission still docks less often than without (docs/stub.md, "DVL latency"),
+                                   # so the default stays 0. Set both here to see the effect.
 
 ahrs:                              # attitude and heading reference: roll, pitch, yaw and angular rates
   rate_hz: 20.0                    # PARAMETERS.md: 20 Hz
