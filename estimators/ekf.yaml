@@ -52,6 +52,9 @@ gate_probability: 0.999
 # DVL, depth and GPS readings are applied without the gate after this many rejections in a row of the same
 # sensor (never panel detections). Source: this project's choice: 3 readings (0.6 s of DVL at 5 Hz) tell
 # a spike from a real change such as the vehicle hitting the panel, which must not lock the filter out.
+# When the streak of rejected DVL readings ends in a forced one, the filter takes the rejected readings
+# back (re-filtered from before the first; estimators/ekf_slam.py), so the 0.6 s are not dead-reckoned at
+# the old speed.
 relock_after_rejections: 3
 
 # The panel is mapped again from the current detection after this many panel detections in a row were

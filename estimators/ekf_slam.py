@@ -69,6 +69,18 @@ What this filter adds to the paper, all of it standard EKF practice:
   with the panel) cannot lock the filter out; landmark detections never are: a wrong detection must not
   corrupt the map, and a panel that really moved shows as ``landmark_rejections_in_a_row`` growing, for
   the filter maps it again itself after ``remap_after_rejections`` of them.
+- **A rejected DVL streak that was real.** When a DVL reading is forced through the gate, the readings
+  rejected just before it were not spikes: they agreed with each other and with it, and the vehicle's
+  velocity really changed. The probes hitting the seats stop a vehicle doing 0.35 m/s within a tenth of a
+  second; the constant-velocity model cannot follow, the three readings at zero are gated out, and the
+  estimate coasts on at the old speed for those 0.6 s, ending 13 cm deeper than the seats in every docking
+  (measured on the bundled dock mission, seeds 300-309, before this). So the filter keeps the state
+  before the first rejected reading of a streak and the calls since (at most ``_MAX_STREAK_CALLS``), and
+  when the streak ends in a forced reading it restores that state and applies the calls again with the
+  streak's DVL readings through the gate (``refiltered_streaks``): the result is exactly the filter that
+  had accepted them (the test suite checks it). A streak that ends in a reading the gate accepts was
+  spikes, and is forgotten. Kept only with ``dvl_latency_s`` 0 (with a latency the journal above
+  re-filters the readings, and the two are not combined).
 - **Navigation transients.** A depth or GPS update forced through the gate means the vehicle's position
   estimate was wrong by more than its covariance allowed (a depth sensor that read a spike and came back,
   a GPS fix after a long dive). The panel was mapped from that estimate, so it is moved with the vehicle
@@ -137,6 +149,10 @@ LRPY = slice(9, 12)    # lphi ltheta lpsi (world)
 
 STALE_TOLERANCE_S = 1e-9
 _LARGEST_FINITE = float(np.finfo(float).max)
+#: The calls kept for a rejected DVL streak's re-filtering: a streak ends at the fourth DVL reading (0.8 s
+#: at 5 Hz, with relock_after_rejections 3) and holds a few tens of calls; one that goes on past this (the
+#: DVL silent after a rejection) is forgotten.
+_MAX_STREAK_CALLS = 400
 
 _I3 = np.eye(3)
 _ZERO6 = np.zeros((6, 6))
@@ -281,7 +297,8 @@ class EkfSlam(ExtendedKalmanFilter):
     its residual and innovation covariance; filterpy's ``K`` is kept by the reference path only.
 
     Counters: ``dropped_stale``, ``rejected_outliers``, ``forced_updates``, ``covariance_repairs``,
-    ``refiltered`` (delayed DVL readings fused at their time);
+    ``refiltered`` (delayed DVL readings fused at their time), ``refiltered_streaks`` (rejected DVL streaks
+    taken back when they ended in a forced reading; their readings are then not counted as rejected);
     ``last_mahalanobis_sq`` is the d^2 of the last gated measurement.
     """
 
@@ -326,6 +343,11 @@ class EkfSlam(ExtendedKalmanFilter):
         self._history_s = 2.0 * self._dvl_latency_s
         self._journal: list[tuple[float, dict, str, tuple]] = []
         self.refiltered = 0                  # delayed readings fused at their time by re-filtering
+        # A DVL streak rejected by the gate (see "A rejected DVL streak that was real"): the state before
+        # its first reading and the calls since; re-applied with the streak's readings through the gate.
+        self._dvl_streak: tuple[dict, list[tuple[str, tuple]]] | None = None
+        self._force_dvl = False
+        self.refiltered_streaks = 0
 
     def _rot(self, rpy_rad: ArrayLike) -> tuple[Array, Array, tuple[float, ...]]:
         """(Rot, W, trig) of an attitude, cached: one AHRS reading usually serves a prediction and an
@@ -400,9 +422,40 @@ class EkfSlam(ExtendedKalmanFilter):
             self._R_dvl = _I3 * (reading.std_mps * reading.std_mps)
         R = self._R_dvl
         t_m = float(reading.t_s) - self._dvl_latency_s
-        return self._at_time(t_m, "update_dvl", (reading, rpy_rad),
-                             lambda late: self._velocity_update(t_m, z, R,
-                                                                self._last_rpy if late else rpy_rad))
+        if self._history_s > 0.0 or self._force_dvl:      # (a re-filter in progress: applied as usual)
+            return self._at_time(t_m, "update_dvl", (reading, rpy_rad),
+                                 lambda late: self._velocity_update(t_m, z, R,
+                                                                    self._last_rpy if late else rpy_rad))
+        streak = self._dvl_streak
+        before = self._snapshot() if streak is None else None
+        forced = self.forced_updates
+        self._log(t_m, "update_dvl", (reading, rpy_rad))
+        applied = self._velocity_update(t_m, z, R, rpy_rad)
+        if streak is None:
+            if not applied and self._rejections_in_a_row[3] == 1:    # rejected, not stale: a streak opens
+                self._dvl_streak = (before, [("update_dvl", (reading, rpy_rad))])
+            return applied
+        if applied:
+            if self.forced_updates > forced:
+                self._refilter_streak()
+            else:
+                self._dvl_streak = None        # the gate took this one: the rejected ones were spikes
+        return applied
+
+    def _refilter_streak(self) -> None:
+        """The streak of rejected DVL readings ended in a forced one: back to the state before its first
+        reading, and every call since applied again with the streak's DVL readings through the gate."""
+        assert self._dvl_streak is not None
+        before, calls = self._dvl_streak
+        self._dvl_streak = None
+        self.__dict__.update(before)
+        self._force_dvl = True
+        try:
+            for name, args in calls:
+                getattr(self, name)(*args)
+        finally:
+            self._force_dvl = False
+        self.refiltered_streaks += 1
 
     def update_position_anchor(self, t_s: float, position_m: ArrayLike, std_m: float) -> bool:
         """A position pseudo-measurement at ``t_s``: z = ``position_m`` on [x y z], H = [I 0 ...] (eq. 3),
@@ -438,7 +491,14 @@ class EkfSlam(ExtendedKalmanFilter):
 
     def _log(self, t_s: float, method: str, args: tuple) -> None:
         """Journal a call (its time, the filter's state before it, how to call it again), while delayed
-        readings are expected (``dvl_latency_s`` > 0); entries older than the history are dropped."""
+        readings are expected (``dvl_latency_s`` > 0); entries older than the history are dropped. While a
+        rejected DVL streak is open, the call is also kept for its re-filtering."""
+        streak = self._dvl_streak
+        if streak is not None:
+            if len(streak[1]) >= _MAX_STREAK_CALLS:
+                self._dvl_streak = None        # (the DVL went quiet after a rejection: nothing to redo)
+            else:
+                streak[1].append((method, args))
         if self._history_s <= 0.0:
             return
         journal = self._journal
@@ -454,6 +514,7 @@ class EkfSlam(ExtendedKalmanFilter):
         """The filter's whole state: every attribute, with the ones updated in place copied."""
         state = self.__dict__.copy()
         del state["_journal"]
+        del state["_dvl_streak"]
         state["x"] = self.x.copy()
         state["P"] = self.P.copy()
         state["_rejections_in_a_row"] = dict(self._rejections_in_a_row)
@@ -721,6 +782,8 @@ class EkfSlam(ExtendedKalmanFilter):
         :meth:`forget_landmark`)."""
         if m != 6 and self._rejections_in_a_row[m] >= self.config.relock_after_rejections:
             return _LARGEST_FINITE          # accepts any finite d^2, never inf or NaN
+        if m == 3 and self._force_dvl:      # a rejected DVL streak re-filtered (update_dvl)
+            return _LARGEST_FINITE
         return self._gate[m]
 
     def _count_gate(self, m: int, d2: float, accepted: bool) -> None:

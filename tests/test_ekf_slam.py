@@ -510,8 +510,11 @@ def test_structured_filter_matches_the_filterpy_reference_step_for_step():
         np.testing.assert_allclose(fast.x, ref.x, rtol=0, atol=1e-9)
         np.testing.assert_allclose(fast.P, ref.P, rtol=0, atol=1e-11)
         assert np.array_equal(fast.P, fast.P.T)      # the fast path keeps P exactly symmetric
-    assert fast.rejected_outliers == ref.rejected_outliers >= 2
+    # The landmark outlier stays rejected; the DVL readings rejected at the jump were re-taken when the
+    # streak ended in a forced one (re-filtered: no longer counted as outliers).
+    assert fast.rejected_outliers == ref.rejected_outliers >= 1
     assert fast.forced_updates == ref.forced_updates >= 1
+    assert fast.refiltered_streaks == ref.refiltered_streaks == 1
 
 
 def _f(x: np.ndarray, rpy: np.ndarray, t: float, n: np.ndarray | None = None) -> np.ndarray:
@@ -789,3 +792,49 @@ def test_attitude_given_as_a_list_of_integers_gives_the_same_filter_as_floats():
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
     assert runs[0][0][0, 0] > 1.0 + 0.1       # it moved: 0.3 m/s along a heading of 1 rad
+
+
+@pytest.mark.parametrize("structured", [True, False])
+def test_a_rejected_dvl_streak_that_ends_forced_is_taken_back_exactly(structured):
+    # A vehicle at 0.35 m/s stops dead (the probes hit the seats): the gate rejects the first readings at
+    # zero, the fourth is forced through, and the filter takes the rejected ones back. It must end exactly
+    # where a filter that had accepted every reading ends (one with the DVL never gated), and its position
+    # must not coast on at the old speed.
+    gated = EkfSlam(CONFIG, [0.0, 0.0, 3.0], 0.05, 0.0, structured=structured)
+    ungated = EkfSlam(CONFIG.model_copy(update={"relock_after_rejections": 0}), [0.0, 0.0, 3.0], 0.05, 0.0,
+                      structured=structured)
+    rng = np.random.default_rng(11)
+    rpy = np.zeros(3)
+    position_x = 0.0
+    for k in range(1, 121):
+        t = 0.05 * k
+        speed = 0.35 if t <= 4.0 else 0.0
+        position_x += speed * 0.05
+        for ekf in (gated, ungated):
+            ekf.predict_to(t, rpy)
+        if k % 4 == 0:
+            reading = DvlReading(t, np.array([speed, 0.0, 0.0]) + rng.normal(0.0, 0.003, 3), 0.003)
+            for ekf in (gated, ungated):
+                ekf.update_dvl(reading, rpy)
+        if k % 2 == 0:
+            depth = DepthReading(t, 3.0 + rng.normal(0.0, 0.01), 0.01)
+            for ekf in (gated, ungated):
+                ekf.update_depth(depth)
+    assert gated.refiltered_streaks == 1 and gated.forced_updates >= 1
+    np.testing.assert_array_equal(gated.x, ungated.x)
+    np.testing.assert_array_equal(gated.P, ungated.P)
+    # At 5 Hz the stop falls between two readings: up to 0.2 s of coasting (7 cm) is the DVL's; without the
+    # take-back the three rejected readings added 0.6 s more (21 cm).
+    assert abs(gated.x[0, 0] - position_x) < 0.06
+
+
+def test_a_lone_dvl_spike_stays_rejected():
+    ekf = EkfSlam(CONFIG, [0.0, 0.0, 3.0], 0.05, 0.0)
+    rpy = np.zeros(3)
+    for k in range(1, 41):
+        t = 0.2 * k
+        ekf.predict_to(t, rpy)
+        speed = 2.0 if k == 20 else 0.2               # one spike among steady readings
+        ekf.update_dvl(DvlReading(t, np.array([speed, 0.0, 0.0]), 0.003), rpy)
+    assert ekf.rejected_outliers == 1 and ekf.refiltered_streaks == 0 and ekf.forced_updates == 0
+    assert abs(ekf.x[3, 0] - 0.2) < 1e-3

@@ -59,15 +59,10 @@ def test_the_depth_spike_is_put_right_by_the_filter_not_by_luck():
     assert abs(ekf.x[8, 0] - panel_z_m) < 0.05
 
 
-@pytest.mark.parametrize("mission", [
-    "dock",
-    pytest.param("triton", marks=pytest.mark.xfail(strict=True, reason=(
-        "at seed 306 the panel is mapped again at 155 s, in the final undocking: after the second docked "
-        "work the vehicle's estimate is 14 cm off relative to the mapped panel and 14 panel detections in "
-        "a row are rejected; the stereo pair's calibration errors changed the intervention's timing, and "
-        "the mission used to end before this. Strict: it fails once the navigation keeps the estimate "
-        "through the docked work."))),
-])
+# triton at seed 306 remapped the panel in its final undocking until the filter took back the DVL readings
+# it rejected when the probes hit the seats (estimators/ekf_slam.py, "A rejected DVL streak that was real"):
+# the estimate docked 13 cm deeper than the seats and disagreed with the camera once it backed out.
+@pytest.mark.parametrize("mission", ["dock", "triton"])
 def test_without_a_transient_the_map_is_never_moved_or_remade(mission):
     run = assemble(RunSpec(mission=ROOT / "missions" / f"{mission}.yaml", seed=306, perception="model"))
     assert run.run().status == "SUCCESS"
