@@ -70,6 +70,13 @@ _PANEL_GRID = (9, 7)     # points across the texture used for the visible fracti
 _IN_IMAGE_LOWER = np.array([0.0, 0.0, 0.0, 0.0, np.nextafter(1e-3, 1.0)])
 
 
+def _norm3(T: Array) -> float:
+    """The length of a transform's translation, ``sqrt(x^2 + y^2 + z^2)`` summed in that order (as
+    ``sum()`` of the squares did, bit for bit)."""
+    x, y, z = T[:3, 3].tolist()
+    return math.sqrt(x * x + y * y + z * z)
+
+
 def _jaw_marker_size_m() -> float:
     """The jaw marker's side from ``vehicles/config/arm.yaml`` (section ``marker``)."""
     return float(load_yaml(CONFIG_DIR / "arm.yaml").data["marker"]["size_m"])
@@ -215,7 +222,7 @@ class ModelledPerception:
             rep = None if reported is None else np.array([*reported, *params.reported_rotation_std_rad])
             cached = (params, np.array([*params.position_std_m, *params.rotation_std_rad]), exponents, rep)
             self._std[id(params)] = cached
-        d = math.sqrt(sum(v * v for v in T_camera_object[:3, 3].tolist()))
+        d = _norm3(T_camera_object)
         ratio = d / params.reference_distance_m
         std = cached[1] * ratio ** cached[2]
         noise = rng.standard_normal(6) * std            # position along the camera axes, then rotation
@@ -229,11 +236,13 @@ class ModelledPerception:
         if cached[3] is None:
             reported = std
         else:       # the image detector's law, at the distance the detection itself gives (not the truth's)
-            d_detected = math.sqrt(sum(v * v for v in T[:3, 3].tolist()))
+            d_detected = _norm3(T)
             ratio_detected = d_detected / params.reference_distance_m
             reported = cached[3] * ratio_detected ** params.reported_distance_exponent
+        covariance = np.zeros(36)
+        covariance[::7] = reported * reported          # np.diag's values, without its generic checks
         return Detection(kind=kind, t_s=float(t_s), camera=camera, T_camera_object=T,
-                         covariance=np.diag(reported * reported), quality=1.0, extras=ex)
+                         covariance=covariance.reshape(6, 6), quality=1.0, extras=ex)
 
     # -- the four objects -----------------------------------------------------------------------------
     def panel(self, T_world_body: ArrayLike, T_world_panel: ArrayLike, t_s: float,
@@ -254,7 +263,7 @@ class ModelledPerception:
         det = self._noisy(DetectionKind.PANEL, "front", reported, rng, t_s, p, fraction, None)
         if det is None:
             return None
-        d = math.sqrt(sum(v * v for v in det.T_camera_object[:3, 3].tolist()))
+        d = _norm3(det.T_camera_object)
         falloff = (p.inliers_zero_distance_m - d) / (p.inliers_zero_distance_m - p.reference_distance_m)
         inliers = round(p.nominal_inliers * fraction * min(1.0, max(0.0, falloff)))
         det.extras["inliers"] = float(inliers)

@@ -109,16 +109,43 @@ class FrontCamera:
         U, V = np.meshgrid(u, v)
         return U.astype(np.float32), V.astype(np.float32), np.sqrt(U * U + V * V + 1).astype(np.float32)
 
-    def _plane_distance(self, T_camera_panel: Array, x_m: float) -> Array:
-        """Distance (m) along each pixel's ray to the plane x = x_m of P (inf where the ray misses it)."""
+    def _plane_distance_into(self, distance: Array, mask: np.ndarray | None, T_camera_panel: Array,
+                             x_m: float) -> None:
+        """Write the distance (m) along each pixel's ray to the plane x = x_m of P (inf where the ray misses
+        it) into ``distance``, where ``mask`` > 127 (everywhere without a mask).
+
+        Only the mask's bounding box is computed, in float32 buffers kept between frames: per pixel the
+        operations and their order are those of the whole-image formula (the same values), without the
+        six image-sized temporaries (a few per cent of a run with rendered images)."""
+        if mask is None:
+            x0, y0, w, h = 0, 0, distance.shape[1], distance.shape[0]
+        else:
+            x0, y0, w, h = cv2.boundingRect(mask)       # the box of the mask's non-zero pixels
+            if w == 0 or h == 0:
+                return
+        box = (slice(y0, y0 + h), slice(x0, x0 + w))
         n = T_camera_panel[:3, 0]
         offset = float(n @ T_camera_panel[:3, 3] + x_m)
-        U, V, norm = self._rays
-        denom = U * np.float32(n[0]) + V * np.float32(n[1]) + np.float32(n[2])
+        U, V, norm = (a[box] for a in self._rays)
+        denom, d = (b[:h * w].reshape(h, w) for b in self._distance_buffers)
+        # denom = U n_x + V n_y + n_z and d = (offset |ray|) / denom, as float32, step by step.
+        np.multiply(U, np.float32(n[0]), out=denom)
+        np.multiply(V, np.float32(n[1]), out=d)
+        np.add(denom, d, out=denom)
+        np.add(denom, np.float32(n[2]), out=denom)
+        np.multiply(np.float32(offset), norm, out=d)
         with np.errstate(divide="ignore", invalid="ignore"):
-            d = (np.float32(offset) * norm) / denom
+            np.divide(d, denom, out=d)
         d[~(d > 0)] = np.inf
-        return d
+        if mask is None:
+            distance[box] = d
+        else:
+            np.copyto(distance[box], d, where=mask[box] > 127)
+
+    @cached_property
+    def _distance_buffers(self) -> tuple[Array, Array]:
+        size = self.intrinsics.height * self.intrinsics.width
+        return np.empty(size, np.float32), np.empty(size, np.float32)
 
     def T_camera_panel(self, T_world_body: ArrayLike, T_world_panel: ArrayLike) -> Array:
         """True pose of the panel frame P in the camera optical frame."""
@@ -151,12 +178,8 @@ class FrontCamera:
                     if q is not None:
                         draw_polygon(image, q, colour)
         distance = np.full((H, W), np.inf, np.float32)
-        if lower.any():
-            d = self._plane_distance(T_camera_panel, self._lower_x)
-            np.copyto(distance, d, where=lower > 127)
-        if upper.any():
-            d = self._plane_distance(T_camera_panel, 0.0)
-            np.copyto(distance, d, where=upper > 127)
+        self._plane_distance_into(distance, lower, T_camera_panel, self._lower_x)
+        self._plane_distance_into(distance, upper, T_camera_panel, 0.0)
         return image, distance
 
     def _draw_texture(self, image: np.ndarray, T_camera_panel: Array) -> None:

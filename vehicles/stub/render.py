@@ -43,6 +43,7 @@ from scipy.special import ndtri
 
 from iauv.geometry import Array, transform_points
 from iauv.vehicles.cameras import UnderwaterConfig
+from iauv.vehicles.stub import render_kernels as kernels
 
 _SHIFT = 4                 # sub-pixel bits for cv2 drawing functions
 _SCALE = float(1 << _SHIFT)
@@ -70,18 +71,9 @@ def project(K: ArrayLike, T_camera_world: ArrayLike, points_world: ArrayLike) ->
 def clip_polygon_near(points_camera: ArrayLike, near_m: float = 0.02) -> Array:
     """Clip a planar polygon (M, 3) in the camera frame to the half-space ``z >= near_m``
     (Sutherland-Hodgman against one plane). Returns the clipped vertices (possibly empty)."""
-    P = np.asarray(points_camera, dtype=float).reshape(-1, 3)
-    out: list[Array] = []
-    n = len(P)
-    for i in range(n):
-        a, b = P[i], P[(i + 1) % n]
-        a_in, b_in = a[2] >= near_m, b[2] >= near_m
-        if a_in:
-            out.append(a)
-        if a_in != b_in:
-            s = (near_m - a[2]) / (b[2] - a[2])
-            out.append(a + s * (b - a))
-    return np.array(out).reshape(-1, 3)
+    P = np.ascontiguousarray(points_camera, dtype=float).reshape(-1, 3)
+    # Compiled (render_kernels.clip_near: the same arithmetic, a loop per vertex is its cost in numpy).
+    return kernels.clip_near(P, float(near_m))
 
 
 def project_polygon(K: ArrayLike, T_camera_world: ArrayLike, polygon_world: ArrayLike,
@@ -113,6 +105,11 @@ def shrink_polygon(polygon_uv: ArrayLike, offset_px: float) -> Array:
     n = len(P)
     if n < 3 or offset_px == 0:
         return P
+    # Compiled (render_kernels.shrink: the same values, at a fraction of the cost of the array calls
+    # below); they run only when the kernel cannot be sure of the area's sign (status -1).
+    shrunk, status = kernels.shrink(np.ascontiguousarray(P), float(offset_px))
+    if status >= 0:
+        return shrunk
     area2 = float(np.dot(P[:, 0], np.roll(P[:, 1], -1)) - np.dot(P[:, 1], np.roll(P[:, 0], -1)))
     if abs(area2) < 1e-9:
         return P

@@ -95,6 +95,30 @@ class _Normals:
         self._next = i + n
         return self._values[i:i + n]
 
+    def one(self) -> float:
+        """The next draw (``take(1)[0]`` without the list)."""
+        i = self._next
+        if i >= len(self._values):
+            self._values = self._rng.standard_normal(self._block).tolist()
+            i = 0
+        self._next = i + 1
+        return self._values[i]
+
+
+class _Uniforms(_Normals):
+    """Uniform draws in [0, 1) of a stream, drawn ahead in blocks as :class:`_Normals` (``random(n)`` gives
+    the same numbers as n calls of ``random()``)."""
+
+    __slots__ = ()
+
+    def one(self) -> float:
+        i = self._next
+        if i >= len(self._values):
+            self._values = self._rng.random(self._block).tolist()
+            i = 0
+        self._next = i + 1
+        return self._values[i]
+
 
 class NavigationSensors:
     """DVL, AHRS, depth and GPS of the stub vehicle. Call :meth:`sample` after every physics step."""
@@ -106,8 +130,9 @@ class NavigationSensors:
         self._noise = {name: _Normals(stream) for name, stream in self._rng.items()}
         # Imperfections: one further stream (the four above are unchanged by it), split in three.
         rng_draws, rng_lock, rng_drift = rng.spawn(1)[0].spawn(3)
-        self._rng_lock = rng_lock
-        self._rng_drift = rng_drift
+        # Both are read one value at a time and by nothing else, so they are drawn ahead in blocks too.
+        self._lock_draws = _Uniforms(rng_lock, block=64)
+        self._drift_noise = _Normals(rng_drift)
         d = cfg.dvl
         self.dvl_bias_mps = rng_draws.normal(0.0, 1.0, 3) * d.bias_std_mps
         self.dvl_scale = 1.0 + rng_draws.normal(0.0, 1.0, 3) * d.scale_error_std
@@ -132,61 +157,69 @@ class NavigationSensors:
         self._buffers: dict[str, deque] = {name: deque(maxlen=_BUFFER) for name in SENSOR_NAMES}
         self._next_any_s = min(s.next_s for s in self._schedule.values())
         self.taken = 0            # readings taken so far (a reader compares it to see if any are new)
+        # The per-sensor pieces :meth:`sample` uses on every physics step, looked up once here.
+        self._keep_history = self._history.maxlen > 1
+        self._noise_list = [self._noise[name] for name in SENSOR_NAMES]
+        self._buffer_list = [self._buffers[name] for name in SENSOR_NAMES]
 
     def sample(self, t_s: float, eta: Sequence[float], nu: Sequence[float], *, depth_offset_m: float = 0.0,
                dropped: Collection[str] = ()) -> None:
         """Take the readings due at ``t_s`` from the true pose ``eta`` and twist ``nu``. Sensors named in
         ``dropped`` take no reading (their samples are lost, not delayed)."""
         history = self._history
-        if history.maxlen > 1:
+        if self._keep_history:
             history.append((eta, nu))
         if t_s < self._next_any_s - 1e-9:
             return
         cfg = self.cfg
-        dvl, ahrs, depth, gps = self._schedule_list        # in SENSOR_NAMES order
-        # Noise comes from the sensor's own stream (drawn ahead in blocks) and is applied on plain floats.
+        # Called on every physics step: the per-sensor objects come from lists built once, in SENSOR_NAMES
+        # order, and the noise is applied on plain floats (drawn ahead in blocks from each sensor's stream).
+        dvl, ahrs, depth, gps = self._schedule_list
+        noise_dvl, noise_ahrs, noise_depth, noise_gps = self._noise_list
+        buf_dvl, buf_ahrs, buf_depth, buf_gps = self._buffer_list
         if dvl.due(t_s):
             if self.bottom_lock:
-                if self._p_lose > 0.0 and self._rng_lock.random() < self._p_lose:
+                if self._p_lose > 0.0 and self._lock_draws.one() < self._p_lose:
                     self.bottom_lock = False
-            elif self._rng_lock.random() < self._p_regain:
+            elif self._lock_draws.one() < self._p_regain:
                 self.bottom_lock = True
-            if "dvl" not in dropped and self.bottom_lock:
+            if self.bottom_lock and "dvl" not in dropped:
                 std = cfg.dvl.velocity_std_mps
-                n0, n1, n2 = self._noise["dvl"].take(3)
+                n0, n1, n2 = noise_dvl.take(3)
                 v = self._delayed(history, "dvl", eta, nu)[1]
                 k, b = self.dvl_scale, self.dvl_bias_mps
                 self.taken += 1
                 velocity = np.array([k[0] * v[0] + b[0] + n0 * std, k[1] * v[1] + b[1] + n1 * std,
                                      k[2] * v[2] + b[2] + n2 * std])
-                self._buffers["dvl"].append(DvlReading(t_s=t_s, velocity_mps=velocity, std_mps=std))
-        ahrs_due = ahrs.due(t_s)
-        if ahrs_due and self._drift_step > 0.0:
-            self.heading_drift_rad += self._drift_step * float(self._rng_drift.standard_normal())
-        if ahrs_due and "ahrs" not in dropped:
-            a = cfg.ahrs
-            n0, n1, n2, n3, n4, n5 = self._noise["ahrs"].take(6)
-            std_rp, std_w = a.roll_pitch_std_rad, a.angular_velocity_std_radps
-            e, w = self._delayed(history, "ahrs", eta, nu)
-            yaw = float(e[5]) + self.heading_bias_rad + self.heading_drift_rad + n2 * a.yaw_std_rad
-            yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
-            self.taken += 1
-            self._buffers["ahrs"].append(AhrsReading(
-                t_s=t_s,
-                rpy_rad=np.array([e[3] + n0 * std_rp, e[4] + n1 * std_rp, yaw]),
-                angular_velocity_radps=np.array([w[3] + n3 * std_w, w[4] + n4 * std_w, w[5] + n5 * std_w]),
-                std_rad=a.yaw_std_rad))
+                buf_dvl.append(DvlReading(t_s=t_s, velocity_mps=velocity, std_mps=std))
+        if ahrs.due(t_s):
+            if self._drift_step > 0.0:
+                self.heading_drift_rad += self._drift_step * self._drift_noise.one()
+            if "ahrs" not in dropped:
+                a = cfg.ahrs
+                n0, n1, n2, n3, n4, n5 = noise_ahrs.take(6)
+                std_rp, std_w = a.roll_pitch_std_rad, a.angular_velocity_std_radps
+                e, w = self._delayed(history, "ahrs", eta, nu)
+                yaw = float(e[5]) + self.heading_bias_rad + self.heading_drift_rad + n2 * a.yaw_std_rad
+                yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
+                self.taken += 1
+                buf_ahrs.append(AhrsReading(
+                    t_s=t_s,
+                    rpy_rad=np.array([e[3] + n0 * std_rp, e[4] + n1 * std_rp, yaw]),
+                    angular_velocity_radps=np.array([w[3] + n3 * std_w, w[4] + n4 * std_w,
+                                                     w[5] + n5 * std_w]),
+                    std_rad=a.yaw_std_rad))
         if depth.due(t_s) and "depth" not in dropped:
             z = self._delayed(history, "depth", eta, nu)[0][2]
-            noise = self._noise["depth"].take(1)[0] * cfg.depth.std_m
+            noise = noise_depth.one() * cfg.depth.std_m
             d = float(z) + self.depth_offset_m + depth_offset_m + noise
             self.taken += 1
-            self._buffers["depth"].append(DepthReading(t_s=t_s, depth_m=d, std_m=cfg.depth.std_m))
+            buf_depth.append(DepthReading(t_s=t_s, depth_m=d, std_m=cfg.depth.std_m))
         if gps.due(t_s) and "gps" not in dropped and float(eta[2]) <= cfg.gps.max_depth_m:
             std = cfg.gps.std_m
-            n0, n1 = self._noise["gps"].take(2)
+            n0, n1 = noise_gps.take(2)
             self.taken += 1
-            self._buffers["gps"].append(GpsReading(
+            buf_gps.append(GpsReading(
                 t_s=t_s, north_east_m=np.array([eta[0] + n0 * std, eta[1] + n1 * std]), std_m=std))
         self._next_any_s = min(dvl.next_s, ahrs.next_s, depth.next_s, gps.next_s)
 
