@@ -13,13 +13,18 @@ from iauv.geometry import make_T, pose_to_T
 from iauv.perception.texture import load_panel_texture
 from iauv.vehicles.cameras import CameraIntrinsics, load_camera_config
 from iauv.vehicles.layout import CONFIG_DIR, T_world_panel, load_layout, load_panel
+from iauv.vehicles.stub import render_kernels
 from iauv.vehicles.stub.front_camera import FrontCamera
 from iauv.vehicles.stub.render import (
+    _lut_channels,
+    _per_channel_lut,
     clip_polygon_near,
     draw_disk,
     draw_polygon,
     project,
     project_polygon,
+    random_bytes,
+    shrink_polygon,
     underwater,
     warp_planar_texture,
 )
@@ -226,3 +231,70 @@ def test_custom_intrinsics_scale_the_panel_in_the_image():
     wide = CameraIntrinsics.from_hfov(640, 480, 80.0)
     narrow = CameraIntrinsics.from_hfov(640, 480, 40.0)
     assert narrow.fx > 2 * wide.fx
+
+
+# ---- the speed-ups give the very same numbers --------------------------------------------------------
+
+def _shrink_reference(P: np.ndarray, offset_px: float) -> np.ndarray:
+    """The fill-bias shrink in array form (the formula render_kernels.shrink implements)."""
+    area2 = float(np.dot(P[:, 0], np.roll(P[:, 1], -1)) - np.dot(P[:, 1], np.roll(P[:, 0], -1)))
+    if abs(area2) < 1e-9:
+        return P
+    e = np.roll(P, -1, axis=0) - P
+    length = np.linalg.norm(e, axis=1)
+    length[length == 0] = 1.0
+    e /= length[:, None]
+    normal = (1.0 if area2 > 0 else -1.0) * np.column_stack([-e[:, 1], e[:, 0]])
+    n_prev, n_next = np.roll(normal, 1, axis=0), normal
+    bis = n_prev + n_next
+    cos_half2 = np.maximum((1.0 + np.sum(n_prev * n_next, axis=1)) / 2.0, 1.0 / 16.0)
+    bis_norm = np.linalg.norm(bis, axis=1)
+    bis_norm[bis_norm == 0] = 1.0
+    return P + (bis / bis_norm[:, None]) * (offset_px / np.sqrt(cos_half2))[:, None]
+
+
+def _clip_reference(P: np.ndarray, near_m: float) -> np.ndarray:
+    out = []
+    for i in range(len(P)):
+        a, b = P[i], P[(i + 1) % len(P)]
+        if a[2] >= near_m:
+            out.append(a)
+        if (a[2] >= near_m) != (b[2] >= near_m):
+            out.append(a + (near_m - a[2]) / (b[2] - a[2]) * (b - a))
+    return np.array(out).reshape(-1, 3)
+
+
+def test_compiled_polygon_shrink_and_clip_give_the_array_formulas_bit_for_bit():
+    rng = np.random.default_rng(11)
+    for k in range(3000):
+        n = int(rng.integers(3, 40))
+        if k % 3 == 0:      # a ring, as the funnels are drawn
+            a = np.sort(rng.uniform(0.0, 2.0 * math.pi, n))
+            P = rng.uniform(0.0, 640.0, 2) + rng.uniform(0.1, 400.0) * np.column_stack([np.cos(a), np.sin(a)])
+        elif k % 3 == 1:    # nearly collinear: the area's sign is in doubt
+            t = rng.uniform(0.0, 1.0, n)
+            P = np.column_stack([t * 300.0, t * 200.0]) + rng.normal(0.0, 1e-9, (n, 2))
+        else:
+            P = rng.uniform(-1e4, 1e4, (n, 2))
+        offset = float(rng.choice([0.5, -0.5, 1.7]))
+        assert shrink_polygon(P, offset).tobytes() == _shrink_reference(P.copy(), offset).tobytes()
+        shrunk, status = render_kernels.shrink(P, offset)
+        if status == 0:
+            assert shrunk.tobytes() == _shrink_reference(P.copy(), offset).tobytes()
+        Q = np.column_stack([rng.uniform(-1.0, 1.0, (n, 2)), rng.uniform(-0.5, 3.0, n)])
+        assert clip_polygon_near(Q, 0.02).tobytes() == _clip_reference(Q, 0.02).tobytes()
+
+
+def test_random_bytes_are_the_generators_own_bytes_and_leave_it_in_the_same_state():
+    for n in (1, 3, 4, 5, 1001, 480 * 640 * 3):
+        a, b = np.random.default_rng(n), np.random.default_rng(n)
+        assert random_bytes(a, n).tobytes() == b.bytes(n)
+        assert a.random() == b.random()
+
+
+def test_per_channel_lookup_equals_opencvs_three_channel_lookup():
+    rng = np.random.default_rng(2)
+    idx = rng.integers(0, 256, (48, 64), dtype=np.uint8)
+    lut = rng.integers(0, 256, (256, 1, 3), dtype=np.uint8)
+    expected = cv2.LUT(cv2.cvtColor(idx, cv2.COLOR_GRAY2BGR), lut)
+    assert np.array_equal(_per_channel_lut(idx, _lut_channels(lut)), expected)

@@ -34,7 +34,9 @@ no marine snow.
 
 from __future__ import annotations
 
+import sys
 from functools import lru_cache
+from typing import Any
 
 import cv2
 import numpy as np
@@ -238,9 +240,23 @@ def _noise_lut(std: float) -> np.ndarray:
     return np.clip(np.round(std * q / q.std()), -127, 127).astype(np.int8)
 
 
+def _distance_lut_key(cfg: UnderwaterConfig) -> tuple:
+    return tuple(cfg.attenuation_per_m), tuple(cfg.veiling_bgr), cfg.light_gain, cfg.light_falloff_m
+
+
 def _distance_luts(cfg: UnderwaterConfig) -> tuple[np.ndarray, np.ndarray, float]:
-    return _distance_luts_cached(tuple(cfg.attenuation_per_m), tuple(cfg.veiling_bgr), cfg.light_gain,
-                                 cfg.light_falloff_m)
+    return _distance_luts_cached(*_distance_lut_key(cfg))
+
+
+def _distance_lut_channels(cfg: UnderwaterConfig) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """The gain and backscatter tables of :func:`_distance_luts` split into their channels."""
+    return _distance_lut_channels_cached(*_distance_lut_key(cfg))
+
+
+@lru_cache(maxsize=16)
+def _distance_lut_channels_cached(*key: Any) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    gain_lut, offset_lut, _ = _distance_luts_cached(*key)
+    return _lut_channels(gain_lut), _lut_channels(offset_lut)
 
 
 @lru_cache(maxsize=16)
@@ -295,11 +311,35 @@ def underwater(image: np.ndarray, distance_m: float | ArrayLike, rng: np.random.
         out = cv2.add(cv2.multiply(lit, gain), tuple(float(v) for v in offset_lut[i, 0]) + (0.0,))
     else:
         idx = distance_index(np.asarray(distance_m, dtype=np.float32).reshape(h, w))
-        idx3 = cv2.cvtColor(idx, cv2.COLOR_GRAY2BGR)
         lit = cv2.multiply(src, _vignetting_map(h, w, float(cfg.vignetting)), scale=1.0 / 255.0)
-        out = cv2.multiply(lit, cv2.LUT(idx3, gain_lut), scale=1.0 / scale)
-        out = cv2.add(out, cv2.LUT(idx3, offset_lut))
+        gain_channels, offset_channels = _distance_lut_channels(cfg)
+        out = cv2.multiply(lit, _per_channel_lut(idx, gain_channels), scale=1.0 / scale)
+        out = cv2.add(out, _per_channel_lut(idx, offset_channels))
     if cfg.noise_std > 0:
-        raw = np.frombuffer(rng.bytes(out.size), dtype=np.uint8).reshape(out.shape)
+        raw = random_bytes(rng, out.size).reshape(out.shape)
         out = cv2.add(out, cv2.LUT(raw, _noise_lut(float(cfg.noise_std))), dtype=cv2.CV_8U)
     return out
+
+
+def _per_channel_lut(idx: np.ndarray, channels: tuple[np.ndarray, ...]) -> np.ndarray:
+    """``cv2.LUT`` of the single-channel ``idx`` replicated to three channels through a (256, 1, 3) table
+    given as its three channels (:func:`_lut_channels`): the same image, made as three single-channel
+    look-ups merged (OpenCV's three-channel look-up is about twice as slow, and the replicated index image
+    is not needed)."""
+    return cv2.merge([cv2.LUT(idx, channel) for channel in channels])
+
+
+def _lut_channels(lut: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The three channels of a (256, 1, 3) look-up table as contiguous (256,) tables."""
+    return tuple(np.ascontiguousarray(lut[:, 0, c]) for c in range(lut.shape[2]))
+
+
+def random_bytes(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` random bytes from ``rng`` as a uint8 array: the very bytes (and the same advance of the
+    generator) of ``rng.bytes(n)``, which numpy makes from ``integers(0, 2**32, size=ceil(n / 4),
+    dtype=uint32)`` read little-endian, but without its three copies (``bytes`` is several times slower
+    than the draw itself on an image's worth). Checked against ``rng.bytes`` in the tests."""
+    words = rng.integers(0, 4294967296, size=(n - 1) // 4 + 1, dtype=np.uint32)
+    if words.dtype.byteorder == ">" or (words.dtype.byteorder == "=" and sys.byteorder == "big"):
+        words = words.astype("<u4")
+    return words.view(np.uint8)[:n]
