@@ -142,6 +142,7 @@ class CascadeController:
         # a behaviour renewing its request every tick) merge to the same command, so it is reused.
         self._merge_key: tuple | None = None
         self._merged: MergedCommand | None = None
+        self._modes_of: tuple = (None, None, True)      # (merged command, its modes, idle)
         # Diagnostics of the last update.
         self.last_command: MergedCommand | None = None
         self.last_twist_setpoint: Array = np.full(6, np.nan)   # body twist setpoint; NaN where unused
@@ -257,9 +258,15 @@ class CascadeController:
 
         self._prune(now_s)
         command = self._merge(now_s)
-        modes = command.modes()
-        modes[3] = modes[4] = None        # roll and pitch are passive
-        self._switch_modes(modes)
+        if command is not self._modes_of[0]:
+            modes = command.modes()
+            modes[3] = modes[4] = None    # roll and pitch are passive
+            self._modes_of = (command, modes, command.idle())
+        # The same command as last time (a renewed request): its modes are the list already in force,
+        # and switching to them changes nothing (read-only from here on).
+        _, modes, idle = self._modes_of
+        if modes is not self._modes:
+            self._switch_modes(modes)
         self.last_command = command
 
         twist_sp = [math.nan] * 6
@@ -288,7 +295,7 @@ class CascadeController:
                 self._twist_ref[d] = math.nan
         self.last_twist_setpoint = np.array(twist_sp)
         self.last_wrench_n = np.array(tau)
-        if command.idle() or not any(tau):
+        if idle or not any(tau):
             self.last_setpoints = np.zeros(self.allocator.n_thrusters)
         else:
             self.last_setpoints = self.allocator.allocate(tau)
