@@ -118,6 +118,11 @@ def check_request(req: MotionRequest) -> None:
     """Reject a malformed request: wrong lengths, or a non-finite value on an axis it drives."""
     if len(req.values) != 6 or len(req.disable_axis) != 6:
         raise ValueError(f"request from '{req.requester}': values and disable_axis need 6 entries")
+    try:
+        if math.isfinite(sum(req.values)):
+            return  # every value finite: the usual case, checked once per request at a tick's rate
+    except TypeError:
+        pass        # something not a number; the loop below says where, if on a driven axis
     for i, (v, off) in enumerate(zip(req.values, req.disable_axis, strict=True)):
         if not off and not math.isfinite(v):
             raise ValueError(f"request from '{req.requester}': {req.kind.value} value on "

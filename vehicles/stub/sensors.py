@@ -174,10 +174,12 @@ class NavigationSensors:
         cfg = self.cfg
         # Called on every physics step: the per-sensor objects come from lists built once, in SENSOR_NAMES
         # order, and the noise is applied on plain floats (drawn ahead in blocks from each sensor's stream).
+        # (Each ``t_s >= s.next_s - 1e-9`` below is the first test of ``s.due``, made inline: most steps
+        # only the 20 Hz AHRS is due.)
         dvl, ahrs, depth, gps = self._schedule_list
         noise_dvl, noise_ahrs, noise_depth, noise_gps = self._noise_list
         buf_dvl, buf_ahrs, buf_depth, buf_gps = self._buffer_list
-        if dvl.due(t_s):
+        if t_s >= dvl.next_s - 1e-9 and dvl.due(t_s):
             if self.bottom_lock:
                 if self._p_lose > 0.0 and self._lock_draws.one() < self._p_lose:
                     self.bottom_lock = False
@@ -209,13 +211,14 @@ class NavigationSensors:
                     angular_velocity_radps=np.array([w[3] + n3 * std_w, w[4] + n4 * std_w,
                                                      w[5] + n5 * std_w]),
                     std_rad=a.yaw_std_rad))
-        if depth.due(t_s) and "depth" not in dropped:
+        if t_s >= depth.next_s - 1e-9 and depth.due(t_s) and "depth" not in dropped:
             z = self._delayed(history, "depth", eta, nu)[0][2]
             noise = noise_depth.one() * cfg.depth.std_m
             d = float(z) + self.depth_offset_m + depth_offset_m + noise
             self.taken += 1
             buf_depth.append(DepthReading(t_s=t_s, depth_m=d, std_m=cfg.depth.std_m))
-        if gps.due(t_s) and "gps" not in dropped and float(eta[2]) <= cfg.gps.max_depth_m:
+        if t_s >= gps.next_s - 1e-9 and gps.due(t_s) and "gps" not in dropped \
+                and float(eta[2]) <= cfg.gps.max_depth_m:
             std = cfg.gps.std_m
             n0, n1 = noise_gps.take(2)
             self.taken += 1
