@@ -64,8 +64,26 @@ from typing import Any
 import numpy as np
 import orjson
 import py_trees
+from mcap.data_stream import RecordBuilder
+from mcap.exceptions import EndOfFile
+from mcap.opcode import Opcode
+from mcap.records import (
+    Channel,
+    DataEnd,
+    Footer,
+    Header,
+    Message,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+from mcap.stream_reader import StreamReader
 from py_trees.behaviour import Behaviour
 
+from iauv.errors import InputError
+from iauv.tools import logcheck
 from iauv.tools.log_schemas import SCHEMAS
 from iauv.tools.stopping import CleanStop, RunInterrupted
 from iauv.vehicles.hal import (
@@ -597,8 +615,6 @@ class McapSink:
     """
 
     def __init__(self, path: str | Path) -> None:
-        from mcap.data_stream import RecordBuilder
-        from mcap.records import Header
 
         self.path = Path(path)
         self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_BINARY", 0),
@@ -629,7 +645,6 @@ class McapSink:
 
     def _add_channel(self, builder: Any, topic: str, schema_name: str, schema_encoding: str,
                      schema_data: bytes, message_encoding: str) -> None:
-        from mcap.records import Channel, Schema
 
         record = Schema(id=len(self._schemas) + 1, name=schema_name, encoding=schema_encoding,
                         data=schema_data)
@@ -644,15 +659,12 @@ class McapSink:
     def add_channel(self, topic: str, schema_name: str, schema_encoding: str, schema_data: bytes,
                     message_encoding: str) -> None:
         """Add a channel (and its schema) for further messages: ``tools/foxglove_channels.py``'s."""
-        from mcap.data_stream import RecordBuilder
 
         builder = RecordBuilder()
         self._add_channel(builder, topic, schema_name, schema_encoding, schema_data, message_encoding)
         self._write(builder.end())
 
     def metadata(self, name: str, data: Mapping[str, str]) -> None:
-        from mcap.data_stream import RecordBuilder
-        from mcap.records import Metadata, MetadataIndex
 
         builder = RecordBuilder()
         Metadata(name=name, metadata=dict(data)).write(builder)
@@ -729,9 +741,6 @@ class McapSink:
             self._release()
 
     def _finish(self) -> None:
-        from mcap.data_stream import RecordBuilder
-        from mcap.opcode import Opcode
-        from mcap.records import DataEnd, Footer, Statistics, SummaryOffset
 
         builder = RecordBuilder()
         DataEnd(data_section_crc=self._crc).write(builder)   # MCAP's data section CRC
@@ -1090,12 +1099,7 @@ def read_log(path: str | Path) -> RecordedLog:
 
     A log is untrusted input: its CRCs, summary and every record are checked (:mod:`iauv.tools.logcheck`),
     and any corruption but a cut at the very end is an :class:`iauv.errors.InputError`."""
-    from mcap.exceptions import EndOfFile
-    from mcap.records import Channel, Message, Metadata, Statistics
-    from mcap.stream_reader import StreamReader
 
-    from iauv.errors import InputError
-    from iauv.tools import logcheck
 
     path = Path(path)
     finished = logcheck.check_integrity(path)
