@@ -432,19 +432,33 @@ class ThrusterBank:
             self._alpha_dt = dt_s
         tau = [0.0] * 6
         u = self._u
+        # (Per physics step and thruster: _thrust_of is written out inline, the same operations, and the
+        # per-unit lists are read from locals.)
+        failed, alpha, alpha_mid, thrust = self._failed, self._alpha, self._alpha_mid, self._thrust
+        max_n, cols, deadband, reverse = self._max, self._cols, self._deadband, self._reverse
         for j in range(self.n):
-            if self._failed[j]:
+            if failed[j]:
                 continue
             s = float(sp[j])
             s = 1.0 if s > 1.0 else (-1.0 if s < -1.0 else s)
             if s != s:  # NaN setpoint: treat as zero
                 s = 0.0
             u0 = u[j]
-            u_mid = u0 + (s - u0) * self._alpha_mid[j]
-            uj = u0 + (s - u0) * self._alpha[j]
+            u_mid = u0 + (s - u0) * alpha_mid[j]
+            uj = u0 + (s - u0) * alpha[j]
             u[j] = uj
-            self._thrust[j] = self._thrust_of(j, uj)
-            f = self._thrust_of(j, u_mid)
-            for i, k in self._cols[j]:
+            a = abs(uj)
+            if a < deadband:
+                thrust[j] = 0.0
+            else:
+                f = max_n[j] * uj * a
+                thrust[j] = f * reverse if uj < 0.0 else f
+            a = abs(u_mid)
+            if a < deadband:
+                continue                       # no thrust at mid-step: nothing to add to tau
+            f = max_n[j] * u_mid * a
+            if u_mid < 0.0:
+                f = f * reverse
+            for i, k in cols[j]:
                 tau[i] += k * f
         return tau
