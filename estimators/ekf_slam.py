@@ -427,12 +427,17 @@ class EkfSlam(ExtendedKalmanFilter):
                                  lambda late: self._velocity_update(t_m, z, R,
                                                                     self._last_rpy if late else rpy_rad))
         streak = self._dvl_streak
-        before = self._snapshot() if streak is None else None
         forced = self.forced_updates
         self._log(t_m, "update_dvl", (reading, rpy_rad))
         applied = self._velocity_update(t_m, z, R, rpy_rad)
         if streak is None:
             if not applied and self._rejections_in_a_row[3] == 1:    # rejected, not stale: a streak opens
+                # A rejected update changes nothing but the gate's counters, so the state now is the one
+                # predicted to the reading's time (applying the reading again from it predicts nothing):
+                # kept with the rejection uncounted, it is the state before the reading.
+                before = self._snapshot()
+                before["rejected_outliers"] -= 1
+                before["_rejections_in_a_row"][3] = 0
                 self._dvl_streak = (before, [("update_dvl", (reading, rpy_rad))])
             return applied
         if applied:
