@@ -15,8 +15,10 @@ nowhere else. Without any transient, the transient handling never acts (a normal
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from iauv.tools.assembly import RunSpec, assemble
@@ -68,3 +70,19 @@ def test_without_a_transient_the_map_is_never_moved_or_remade(mission):
     assert run.run().status == "SUCCESS"
     ekf = run.vehicle.stack.navigation.ekf
     assert ekf.map_shifts == 0 and ekf.remaps == 0 and not ekf.map_in_doubt
+
+
+@pytest.mark.parametrize("seed", [300, 304, 307])
+def test_a_docked_estimate_is_at_the_seats_it_hit(seed):
+    # The probes hitting the seats stop the vehicle within a tenth of a second; the DVL readings at zero
+    # the gate rejects there are taken back (estimators/ekf_slam.py). Before, the estimate coasted on and
+    # docked 12-16 cm deeper than the seats on these seeds; now the stop between two 5 Hz readings is left.
+    run = assemble(RunSpec(mission=ROOT / "missions" / "dock.yaml", seed=seed, perception="model"))
+    assert run.run().status == "SUCCESS"
+    est = run.vehicle.navigation.estimate()
+    lm = est.landmark
+    yaw = float(lm.rpy_rad[2])
+    d = np.asarray(est.position_m) - np.asarray(lm.position_m)
+    estimated_x_m = math.cos(yaw) * d[0] + math.sin(yaw) * d[1]        # body origin along the panel's axis
+    true_x_m = run.vehicle.truth()["vehicle"]["in_panel"]["position_m"][0]
+    assert abs(estimated_x_m - true_x_m) < 0.05
