@@ -371,14 +371,6 @@ class ThrusterBank:
         self._alpha = [1.0] * self.n
         self._alpha_mid = [1.0] * self.n
 
-    def _thrust_of(self, j: int, u: float) -> float:
-        """Thrust (N) of unit ``j`` running at setpoint ``u``."""
-        a = abs(u)
-        if a < self._deadband:
-            return 0.0
-        f = self._max[j] * u * a
-        return f * self._reverse if u < 0.0 else f
-
     def index(self, thruster: int | str) -> int:
         """Index of a thruster given by index or name; ValueError if there is no such thruster."""
         if isinstance(thruster, str):
@@ -432,8 +424,9 @@ class ThrusterBank:
             self._alpha_dt = dt_s
         tau = [0.0] * 6
         u = self._u
-        # (Per physics step and thruster: _thrust_of is written out inline, the same operations, and the
-        # per-unit lists are read from locals.)
+        # The thrust law of the class docstring (max_thrust_n g_j u |u|, times reverse_ratio below zero,
+        # nothing inside the deadband), written out for the lagged setpoint and the mid-step one: this runs
+        # per physics step and thruster, so no call per unit and the per-unit lists read from locals.
         failed, alpha, alpha_mid, thrust = self._failed, self._alpha, self._alpha_mid, self._thrust
         max_n, cols, deadband, reverse = self._max, self._cols, self._deadband, self._reverse
         for j in range(self.n):
