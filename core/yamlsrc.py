@@ -143,10 +143,12 @@ def _scalar(node: yaml.ScalarNode, loader: yaml.SafeLoader, doc: SourcedYaml,
     return value
 
 
-# Control characters could drive the terminal that prints a name, surrogates do not encode, and the
-# Unicode bidirectional embeddings, overrides and isolates (U+202A-U+202E, U+2066-U+2069) make a name or a
-# reason print in another order than it is stored (the "Trojan Source" class of CVE-2021-42574).
-_BAD_CHARS = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f\u202a-\u202e\u2066-\u2069\ud800-\udfff]")
+#: The Unicode bidirectional embeddings, overrides and isolates (U+202A-U+202E, U+2066-U+2069), as a
+#: regular-expression character range: they make a name or a reason print in another order than it is
+#: stored (the "Trojan Source" class of CVE-2021-42574). Refused here and in logs (tools/logcheck.py).
+BIDI_OVERRIDES = "\u202a-\u202e\u2066-\u2069"
+# Control characters could drive the terminal that prints a name, and surrogates do not encode.
+_BAD_CHARS = re.compile(f"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f{BIDI_OVERRIDES}\ud800-\udfff]")
 
 
 class _Converter:

@@ -40,6 +40,7 @@ from typing import Any
 
 from iauv import limits
 from iauv.errors import InputError
+from iauv.yamlsrc import BIDI_OVERRIDES
 
 MAGIC = b"\x89MCAP0\r\n"
 _FOOTER_OPCODE = 0x02
@@ -141,8 +142,8 @@ def _is_num(value: Any) -> bool:
 
 
 # Control characters, and the bidirectional overrides that make a text print in another order than it is
-# stored (U+202A-U+202E, U+2066-U+2069; core/yamlsrc.py refuses the same in YAML files).
-_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
+# stored (refused in YAML files too).
+_CONTROL = re.compile(f"[\x00-\x08\x0b-\x1f\x7f-\x9f{BIDI_OVERRIDES}]")
 
 
 def _text_ok(value: Any, depth: int = 0) -> bool:
