@@ -7,8 +7,8 @@ the run is timed (building the vehicle and loading the mission are not). A run t
 ratio, but the benchmark reports it as 0 so that a broken mission cannot look fast.
 
 The figure is a steady-state one, as a campaign sees it (many runs in one process): one untimed run first
-(the first run in a process loads the compiled kernels and fills caches: about 20 % slower, 122 against
-155 in one measurement), then the fastest of ``REPEATS`` runs (``IMAGE_REPEATS`` with images), the one
+(the first run in a process loads the compiled kernels and fills caches: about 20 % slower: docs/results.md,
+"Speed", has the command), then the fastest of ``REPEATS`` runs (``IMAGE_REPEATS`` with images), the one
 least disturbed by other work on the machine. Every run is the same seed, so each is the same work.
 """
 
@@ -27,7 +27,7 @@ REPEATS = 3
 IMAGE_REPEATS = 2
 
 
-def _one_rtf(perception: str) -> float:
+def one_run_rtf(perception: str) -> float:
     runner = assemble(RunSpec(load_mission(TRITON), seed=SEED, perception=perception)).runner
     start = time.perf_counter()
     result = runner.run()
@@ -38,9 +38,9 @@ def _one_rtf(perception: str) -> float:
 
 
 def _rtf(perception: str, repeats: int) -> float:
-    if _one_rtf(perception) == 0.0:        # the untimed first run (see the module docstring)
+    if one_run_rtf(perception) == 0.0:        # the untimed first run (see the module docstring)
         return 0.0
-    return max(_one_rtf(perception) for _ in range(repeats))
+    return max(one_run_rtf(perception) for _ in range(repeats))
 
 
 def mission_rtf_model() -> float:

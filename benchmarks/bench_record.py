@@ -22,6 +22,10 @@ fixed state (configurations, schemas, the fixed mounts' message), setup a plain 
 CPU time (``time.process_time``) is the steadier figure on a shared machine for A/B comparisons; the
 ratio reported here is wall time, as a user sees it.
 
+``record_capture_ratio``: the same ratio for a run recorded in memory only (``RunSpec(keep_trace=True)``,
+as the pytest plugin records): the capture replay needs, without the file and the Foxglove channels. It
+is the part of ``record_overhead_ratio`` that has to stay in the run (docs/recording.md, "Cost").
+
 ``replay_ticks_per_s``: ticks per second of a replay of that log against the recorded inputs (no simulator).
 """
 
@@ -56,6 +60,23 @@ def _logged_s(mission, path: Path, perception: str = "model") -> float:
     start = time.perf_counter()
     run.run()
     return time.perf_counter() - start
+
+
+def _captured_s(mission) -> float:
+    run = assemble(RunSpec(mission, seed=SEED, perception="model", keep_trace=True))
+    start = time.perf_counter()
+    run.run()
+    return time.perf_counter() - start
+
+
+def record_capture_ratio() -> float:
+    mission = load_mission(MISSION)
+    _plain_s(mission), _captured_s(mission)                 # warm caches and imports
+    plain, captured = [], []
+    for _ in range(REPEATS):
+        plain.append(_plain_s(mission))
+        captured.append(_captured_s(mission))
+    return min(captured) / min(plain)
 
 
 def _ratio(perception: str, repeats: int) -> float:
@@ -95,4 +116,5 @@ def replay_ticks_per_s() -> float:
 
 METRICS = {"record_overhead_ratio": record_overhead_ratio,
            "record_overhead_ratio_images": record_overhead_ratio_images,
+           "record_capture_ratio": record_capture_ratio,
            "replay_ticks_per_s": replay_ticks_per_s}
