@@ -87,10 +87,13 @@ class _Normals:
         self._values: list[float] = []
         self._next = 0
 
+    def _draw(self, n: int) -> list[float]:
+        return self._rng.standard_normal(n).tolist()
+
     def take(self, n: int) -> list[float]:
         i = self._next
         if i + n > len(self._values):
-            self._values = self._values[i:] + self._rng.standard_normal(self._block).tolist()
+            self._values = self._values[i:] + self._draw(self._block)
             i = 0
         self._next = i + n
         return self._values[i:i + n]
@@ -99,7 +102,7 @@ class _Normals:
         """The next draw (``take(1)[0]`` without the list)."""
         i = self._next
         if i >= len(self._values):
-            self._values = self._rng.standard_normal(self._block).tolist()
+            self._values = self._draw(self._block)
             i = 0
         self._next = i + 1
         return self._values[i]
@@ -111,13 +114,8 @@ class _Uniforms(_Normals):
 
     __slots__ = ()
 
-    def one(self) -> float:
-        i = self._next
-        if i >= len(self._values):
-            self._values = self._rng.random(self._block).tolist()
-            i = 0
-        self._next = i + 1
-        return self._values[i]
+    def _draw(self, n: int) -> list[float]:
+        return self._rng.random(n).tolist()
 
 
 class NavigationSensors:
