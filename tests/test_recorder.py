@@ -4,6 +4,7 @@ exact encodings, and a clean end on SIGTERM."""
 from __future__ import annotations
 
 import json
+import mmap
 import os
 import signal
 from pathlib import Path
@@ -13,7 +14,7 @@ import pytest
 from slow_run import start_slow_run, wait_for_tick
 
 from iauv.executive.loader import parse_mission
-from iauv.tools import recorder
+from iauv.tools import appendfile, recorder
 from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.recorder import (
     TOPIC_TICK,
@@ -154,33 +155,41 @@ def test_the_sink_writes_what_the_mcap_library_writes_byte_for_byte(tmp_path):
     assert (tmp_path / "ours.mcap").read_bytes() == (tmp_path / "library.mcap").read_bytes()
 
 
-@pytest.mark.parametrize("how", ["joined", "short"])
-def test_the_sink_writes_the_same_file_without_writev_and_after_short_writes(tmp_path, monkeypatch, how):
-    """A segment's records go to the file in one ``os.writev``; where there is none they are joined and
-    written, and a write that takes only part of them is finished with further writes."""
+@pytest.mark.parametrize("how", ["writev", "joined", "short", "small windows"])
+def test_the_sink_writes_the_same_file_mapped_and_with_writev_and_after_short_writes(tmp_path, monkeypatch,
+                                                                                     how):
+    """A segment's records are copied into a shared mapping of the file (tools/appendfile.py); where the
+    file is not mapped they go in one ``os.writev``, or are joined and written where there is none, and a
+    write that takes only part of them is finished with further writes. Records that cross from one
+    window of the mapping into the next are split between them. The file is the same in every case."""
 
     def write_all(path):
         sink = recorder.McapSink(path)
         sink.add_channel("/log", "foxglove.Log", "protobuf", b"descriptor", "protobuf")
         sink.metadata("iauv", {"seed": "1"})
-        for i in range(20):
+        for i in range(60):
             sink.write(TOPIC_TICK, 0.1 * i, b'{"tick":%d}' % i)
-            sink.write("/log", 0.1 * i, b"\x08\x01" * (i + 1))
+            sink.write("/log", 0.1 * i, b"\x08\x01" * (7 * i + 1))
             sink.end_segment()
         sink.close()
         return path.read_bytes()
 
-    reference = write_all(tmp_path / "writev.mcap")
-    if how == "joined":
-        monkeypatch.setattr(recorder, "_writev", None)
+    reference = write_all(tmp_path / "mapped.mcap")
+    if how == "small windows":
+        monkeypatch.setattr(appendfile, "WINDOW_BYTES", mmap.ALLOCATIONGRANULARITY)
+        assert len(reference) > 2 * mmap.ALLOCATIONGRANULARITY
     else:
+        monkeypatch.setattr(recorder, "open_append", appendfile.open_writev)
+    if how == "joined":
+        monkeypatch.setattr(appendfile, "_writev", None)
+    elif how == "short":
         calls = []
 
         def first_buffer_only(fd, parts):
             calls.append(len(parts))
             return os.write(fd, parts[0][: max(1, len(parts[0]) // 2)])
 
-        monkeypatch.setattr(recorder, "_writev", first_buffer_only)
+        monkeypatch.setattr(appendfile, "_writev", first_buffer_only)
     assert write_all(tmp_path / f"{how}.mcap") == reference
     if how == "short":
         assert calls and max(calls) > 1
@@ -188,7 +197,24 @@ def test_the_sink_writes_the_same_file_without_writev_and_after_short_writes(tmp
 
     with open(tmp_path / f"{how}.mcap", "rb") as stream:
         topics = [channel.topic for _, channel, _ in make_reader(stream).iter_messages()]
-    assert topics.count(TOPIC_TICK) == topics.count("/log") == topics.count("/iauv/check") == 20
+    assert topics.count(TOPIC_TICK) == topics.count("/log") == topics.count("/iauv/check") == 60
+
+
+def test_a_log_left_unclosed_ends_in_zeros_and_reads_up_to_its_last_segment(tmp_path):
+    """What a killed run leaves: the rest of the mapping's last window is zero bytes; the reader stops
+    before them (the SIGKILL itself is tests/test_replay.py's)."""
+    path = tmp_path / "left.mcap"
+    run = assemble(RunSpec(DOCK, seed=1, perception="model", log_path=path, timeout_s=3.0))
+    assert run.recorder.sink._out.mapped
+    result = run.runner.run()           # the runner alone: the recorder never closes the log
+    data = path.read_bytes()
+    assert len(data) % appendfile.WINDOW_BYTES == 0 and data.endswith(b"\0" * 1000)
+    log = read_log(path)
+    assert not log.complete and [t["tick"] for t in log.ticks] == list(range(1, run.runner.ticks + 1))
+    run.recorder.close(result)
+    closed = path.read_bytes()
+    assert closed.startswith(data.rstrip(b"\0")) and not closed.endswith(b"\0")
+    assert read_log(path).complete
 
 
 def test_the_log_is_readable_after_every_tick_while_the_run_goes_on(tmp_path):

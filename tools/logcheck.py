@@ -8,7 +8,8 @@ tells the three apart and keeps a crafted log from reaching outside the replay's
   the summary, and the data-end record's CRC covers every byte before it (the recorder computes both;
   MCAP's "0 = not computed" is accepted for logs written before that). Every record is then read, and
   the summary's message count must equal the messages found. Any mismatch is corruption, wherever it is.
-  A log without a footer is a cut-short run: it is read up to where the file ends, and anything wrong
+  A log without a footer is a cut-short run: it is read up to where the file ends (before the zero bytes
+  a killed run leaves after its last record, :func:`content_size`), and anything wrong
   *before* the last record (a bad opcode, an undecodable record, a CRC) is corruption too. A corrupted
   length field in the last records of a cut-short log cannot be told from the cut itself: that is the one
   case read as "cut short".
@@ -70,9 +71,44 @@ def _crc_of(stream: Any, start: int, end: int, crc: int = 0) -> int:
     return crc
 
 
-def check_integrity(path: str | Path) -> bool:
-    """Check a log's magic, size, footer and CRCs; return True if it is finished (has a footer), False if
-    it is cut short. Raise :class:`LogCorrupted` (or InputError for an unreadable file) otherwise."""
+def content_size(stream: Any, size: int) -> int:
+    """The size of a log without the zero bytes that a killed run leaves after its last record (the
+    unwritten rest of the recorder's last window of the file, :mod:`iauv.tools.appendfile`): the offset
+    after its last non-zero byte. A record cut there is the cut of a killed run, read as such; a segment
+    itself always ends in its checkpoint's JSON text."""
+    end = size
+    while end > 0:
+        start = max(0, end - (1 << 20))
+        stream.seek(start)
+        stripped = stream.read(end - start).rstrip(b"\0")
+        if stripped:
+            return start + len(stripped)
+        end = start
+    return 0
+
+
+class Prefix:
+    """A binary file read as if it ended after ``size`` bytes (a log without its zero tail)."""
+
+    def __init__(self, stream: Any, size: int) -> None:
+        self._stream = stream
+        self._left = size - stream.tell()
+
+    def read(self, n: int = -1) -> bytes:
+        if n < 0 or n > self._left:
+            n = max(self._left, 0)
+        data = self._stream.read(n)
+        self._left -= len(data)
+        return data
+
+    def tell(self) -> int:
+        return self._stream.tell()
+
+
+def check_integrity(path: str | Path) -> tuple[bool, int]:
+    """Check a log's magic, size, footer and CRCs; return whether it is finished (has a footer) or cut
+    short, and its size without a zero tail (:func:`content_size`). Raise :class:`LogCorrupted` (or
+    InputError for an unreadable file) otherwise."""
     path = Path(path)
     try:
         stream = open(path, "rb")  # noqa: SIM115 - closed below
@@ -85,11 +121,14 @@ def check_integrity(path: str | Path) -> bool:
                              file=str(path))
         if stream.read(len(MAGIC)) != MAGIC:
             raise InputError("not an MCAP log (bad magic)", file=str(path))
+        stream.seek(size - 1)
+        if stream.read(1) == b"\0":
+            size = max(content_size(stream, size), len(MAGIC))
         if size < 2 * len(MAGIC) + _FOOTER_LEN:
-            return False
+            return False, size
         stream.seek(size - len(MAGIC))
         if stream.read(len(MAGIC)) != MAGIC:
-            return False                       # no trailing magic: a run cut short
+            return False, size                 # no trailing magic: a run cut short
         stream.seek(size - len(MAGIC) - _FOOTER_LEN)
         footer = stream.read(_FOOTER_LEN)
         opcode, length, summary_start, summary_offset_start, summary_crc = struct.unpack("<BQQQI", footer)
@@ -111,7 +150,7 @@ def check_integrity(path: str | Path) -> bool:
             raise corrupt(path, "the data end record is malformed")
         if data_crc != 0 and _crc_of(stream, 0, data_end_at) != data_crc:
             raise corrupt(path, "the data section does not match its CRC")
-    return True
+    return True, size
 
 
 def check_checkpoints(path: str | Path, checkpoints: list[Any]) -> None:

@@ -52,9 +52,7 @@ import contextlib
 import copy
 import json
 import operator
-import os
 import struct
-import weakref
 import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -84,6 +82,7 @@ from py_trees.behaviour import Behaviour
 
 from iauv.errors import InputError
 from iauv.tools import logcheck
+from iauv.tools.appendfile import open_append
 from iauv.tools.log_schemas import SCHEMAS
 from iauv.tools.stopping import CleanStop, RunInterrupted
 from iauv.vehicles.hal import (
@@ -594,8 +593,6 @@ _MESSAGE_HEAD_SIZE = _MESSAGE_HEAD.size
 _pack_head = _MESSAGE_HEAD.pack
 _crc32 = zlib.crc32
 _NO_MESSAGE_NS = 1 << 64
-_writev = getattr(os, "writev", None)      # (POSIX; elsewhere the records are joined and written)
-_IOV_MAX = 1024                            # the buffers one writev takes (POSIX's minimum for IOV_MAX)
 
 
 class McapSink:
@@ -608,18 +605,18 @@ class McapSink:
     through a dozen Python calls, which was the largest part of writing a tick. The rare records are
     written with the library's record classes.
 
-    Records are kept in memory until :meth:`flush`, which hands them to the operating system in one
-    system call (``os.writev``, without copying them into one buffer first); the recorder flushes after
-    every segment. What a flush has written is in the kernel's page cache: a SIGKILL of the process
-    after it loses nothing of it (a power cut may, as with any file not synced).
+    Records are kept in memory until :meth:`flush`, which hands them to the operating system: copied into
+    a shared mapping of the file, without a system call (:mod:`iauv.tools.appendfile`; one ``os.writev``
+    where the file cannot be mapped); the recorder flushes after every segment. What a flush has written
+    is in the kernel's page cache: a SIGKILL of the process after it loses nothing of it (a power cut may,
+    as with any file not synced). A killed run's file ends in zero bytes where its last window of the
+    mapping was not written (:func:`iauv.tools.logcheck.content_size` finds the end).
     """
 
     def __init__(self, path: str | Path) -> None:
 
         self.path = Path(path)
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_BINARY", 0),
-                           0o666)
-        self._release = weakref.finalize(self, os.close, self._fd)   # a sink dropped unclosed: no fd leak
+        self._out = open_append(self.path)     # a shared mapping of the file where it can be (appendfile.py)
         # Unchunked: every message goes to the file at the next flush, and the file is flushed after every
         # segment, so a killed run loses at most the segment in progress (chunks would hold messages back).
         self._parts: list[bytes] = []           # records not yet handed to the file
@@ -710,25 +707,14 @@ class McapSink:
         self._offset += len(data)
 
     def flush(self) -> None:
-        """Hand every record written so far to the file, in one system call."""
+        """Hand every record written so far to the file: one copy into its mapping, or one system call."""
         parts = self._parts
         if not parts:
             return
         self._parts = []
         size = self._offset - self._flushed
         self._flushed = self._offset
-        if _writev is not None and len(parts) <= _IOV_MAX:
-            done = _writev(self._fd, parts)
-            if done == size:
-                return
-            rest = b"".join(parts)[done:]
-        else:
-            rest = b"".join(parts)
-        while rest:                             # a short write (a signal, a full disk): write the rest
-            done = os.write(self._fd, rest)
-            if done <= 0:
-                raise OSError(f"cannot write to {self.path}")
-            rest = rest[done:]
+        self._out.append(parts, size)
 
     def close(self) -> None:
         if self.closed:
@@ -738,7 +724,7 @@ class McapSink:
             self._finish()
             self.flush()
         finally:
-            self._release()
+            self._out.close()
 
     def _finish(self) -> None:
 
@@ -1102,7 +1088,7 @@ def read_log(path: str | Path) -> RecordedLog:
 
 
     path = Path(path)
-    finished = logcheck.check_integrity(path)
+    finished, size = logcheck.check_integrity(path)
     metadata: dict[str, Any] = {}
     tree: list[dict[str, Any]] = []
     channels: dict[int, str] = {}
@@ -1112,7 +1098,8 @@ def read_log(path: str | Path) -> RecordedLog:
     expected_messages = None
     checkpoints: list[Any] = []
     declared: set[int] = set()
-    with open(path, "rb") as stream:
+    with open(path, "rb") as file:
+        stream = logcheck.Prefix(file, size)
         reader = StreamReader(stream, record_size_limit=1 << 28, validate_crcs=True)
         try:
             for record in reader.records:
@@ -1155,7 +1142,7 @@ def read_log(path: str | Path) -> RecordedLog:
         except InputError:
             raise
         except Exception as exc:  # noqa: BLE001 - a record the reader cannot read
-            at_end = isinstance(exc, EndOfFile) or stream.tell() >= os.fstat(stream.fileno()).st_size
+            at_end = isinstance(exc, EndOfFile) or stream.tell() >= size
             if finished or not at_end:
                 raise logcheck.corrupt(path, f"unreadable record ({type(exc).__name__})") from None
             # else a run cut short: the file ends inside its last record
