@@ -462,7 +462,8 @@ class Intervention:
         T_P_conn = self.T_P_connector()
         T_world_conn = self.world.T_world_panel @ T_P_conn
         seat = self.T_P_seat
-        T_P_tool = self.T_panel_tool()
+        T_base_tool = self.arm.T_base_tool()    # (once: the arm's forward kinematics)
+        T_P_tool = self.T_panel_body() @ self.T_body_base @ T_base_tool     # T_panel_tool()
         turned = abs(self.valve_angle_rad - v.initial_angle_rad) >= abs(v.turn_angle_rad) - math.radians(2.0)
         return {
             "valve": {"angle_rad": self.valve_angle_rad, "turned": bool(turned), "stuck": self.valve_stuck},
@@ -476,9 +477,9 @@ class Intervention:
             "arm": {
                 "q_true_rad": self.arm.q_true_rad.tolist(),
                 "jaw_closed": self.arm.jaw_closed,
-                "tool_position_m": self.arm.T_base_tool()[:3, 3].tolist(),
+                "tool_position_m": T_base_tool[:3, 3].tolist(),
                 "tool_in_panel_m": T_P_tool[:3, 3].tolist(),
                 # the true tool point in the left stereo camera's frame, where the objects are seen
-                "tool_in_camera_m": (self.T_camera_base @ self.arm.T_base_tool())[:3, 3].tolist(),
+                "tool_in_camera_m": (self.T_camera_base @ T_base_tool)[:3, 3].tolist(),
             },
         }
