@@ -264,12 +264,28 @@ class Home(VehicleBehaviour):
         return Status.RUNNING
 
 
+def _pitch_moment_field() -> object:
+    return Field(default=0.0, ge=-155.0, le=155.0, description=(
+        "Pitch moment requested with the push (N m, positive bow up; 0: the paper's push). The probes sit "
+        "above the thrust line, so a push pitches the bow up where roll and pitch are free; a negative "
+        "moment (the heave pair's, bow against stern) holds the vehicle level."))
+
+
+def _push(behaviour: VehicleBehaviour, force_n: float, pitch_moment_nm: float) -> None:
+    """The push's requests: X on the wrench controller (and a pitch moment, if one is asked for), w = 0
+    and yaw rate = 0 on the velocity controller."""
+    wrench = {"x": force_n} if pitch_moment_nm == 0.0 else {"x": force_n, "pitch": pitch_moment_nm}
+    behaviour.send(RequestKind.WRENCH, wrench)
+    behaviour.send(RequestKind.TWIST, {"z": 0.0, "yaw": 0.0})
+
+
 class Push(VehicleBehaviour):
     """Step iv: push forward (X = ``force_n`` on the wrench controller) with w = 0 and yaw rate = 0 on the
     velocity controller until all probes are seated."""
 
     class Params(_Params):
         force_n: float = Field(default=35.0, gt=0, description="Forward force (N); the paper uses 35 N.")
+        pitch_moment_nm: float = _pitch_moment_field()  # type: ignore[assignment]
         seated_hold_s: float = Field(default=1.0, ge=0, description="Time seated before success (s).")
         timeout_s: float = Field(default=20.0, gt=0, description="Give up if not seated by then (s).")
 
@@ -279,8 +295,7 @@ class Push(VehicleBehaviour):
         self.open_docking()
 
     def update(self) -> Status:
-        self.send(RequestKind.WRENCH, {"x": self.params.force_n})
-        self.send(RequestKind.TWIST, {"z": 0.0, "yaw": 0.0})
+        _push(self, self.params.force_n, self.params.pitch_moment_nm)
         now = self.now_s()
         if self.vehicle.docked():
             if self._seated_since_s is None:
@@ -305,14 +320,14 @@ class HoldDocked(Push):
 
     class Params(_Params):
         force_n: float = Field(default=35.0, gt=0, description="Forward force (N).")
+        pitch_moment_nm: float = _pitch_moment_field()  # type: ignore[assignment]
         grace_s: float = Field(default=1.0, ge=0, description="Time unseated before failing (s).")
 
     def initialise(self) -> None:
         self._unseated_since_s: float | None = None
 
     def update(self) -> Status:
-        self.send(RequestKind.WRENCH, {"x": self.params.force_n})
-        self.send(RequestKind.TWIST, {"z": 0.0, "yaw": 0.0})
+        _push(self, self.params.force_n, self.params.pitch_moment_nm)
         now = self.now_s()
         if self.vehicle.docked():
             self._unseated_since_s = None

@@ -36,7 +36,10 @@ between updates longer than ``max_update_interval_s`` resets every loop; the fir
 the very first one) integrates over the nominal ``control_period_s``.
 
 Simplifications: roll and pitch are passive on the Girona 500 (righting moment from its buoyancy and
-weight) and are not controlled; requests on them are ignored and the wrench on them is zero. The pose loop
+weight) and are not controlled; pose and twist requests on them are ignored and the wrench on roll is zero.
+A *wrench* request on pitch goes to the allocation as it is (limited to ``max_wrench.m_nm``): a moment the
+heave pair makes, bow against stern, for a behaviour that knows one (a push against probes above the
+thrust line, ``behaviours/docking.py`` ``Push``). The pose loop
 takes the yaw rate ``r`` as the rate of the yaw angle, true for small roll and pitch. A pose requested on
 only one of ``x`` and ``y`` acts through the body axis of the same index only, so when the vehicle is not
 aligned with the world axes part of that correction is dropped; poses on ``x`` and ``y`` go together in
@@ -74,6 +77,7 @@ from iauv.vehicles.hal import MotionRequest, NavigationEstimate, RequestKind
 from iauv.vehicles.params import VehicleParams, load_vehicle_params
 
 CONTROLLED_DOFS = (0, 1, 2, 5)     # x/u, y/v, z/w, yaw/r; roll and pitch are passive
+PITCH = 4                          # ... but take a requested moment (see the module docstring)
 LINEAR_DOFS = (0, 1, 2)
 
 
@@ -290,6 +294,9 @@ class CascadeController:
             ff += self._mass[d] * accel[d]
             tau[d] = self._vel_pid[d].update(sp - nu[d], nu[d], dt, feed_forward=ff)
 
+        pitch = command.dofs[PITCH]
+        if pitch is not None and pitch.mode is ControlMode.WRENCH:
+            tau[PITCH] = _clip(pitch.wrench, self._max_wrench[PITCH])
         for d in CONTROLLED_DOFS:
             if modes[d] is not ControlMode.TWIST:
                 self._twist_ref[d] = math.nan

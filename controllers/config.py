@@ -82,11 +82,12 @@ class WrenchLimits(Strict):
     x_n: Positive
     y_n: Positive
     z_n: Positive
+    m_nm: Positive      # pitch: only ever a requested moment (roll and pitch are not controlled)
     n_nm: Positive
 
     def as_body_vector(self) -> Array:
-        """[X, Y, Z, K, M, N] limits; roll and pitch are passive, their limits are 0."""
-        return np.array([self.x_n, self.y_n, self.z_n, 0.0, 0.0, self.n_nm])
+        """[X, Y, Z, K, M, N] limits; roll is passive, its limit is 0."""
+        return np.array([self.x_n, self.y_n, self.z_n, 0.0, self.m_nm, self.n_nm])
 
 
 class ApproachParams(Strict):

@@ -48,6 +48,8 @@ max_wrench:                    # what the thrusters give (PARAMETERS.md): 2 x 14
   x_n: 280.0                   # about 72 N m of yaw moment from the surge pair (140 N x 2 x 0.26 m)
   y_n: 140.0
   z_n: 280.0
+  m_nm: 155.0                  # pitch moment of the heave pair, 140 N x (0.53 + 0.58) m (PARAMETERS.md): only a
+                               # requested wrench uses it (pitch is not controlled)
   n_nm: 72.0
 
 approach:                      # eqs. (5)-(6) and the approach waypoint tolerance (the paper, Sec. IV)

@@ -195,9 +195,26 @@ def test_a_wrench_request_is_applied_directly_and_allocated(ctl):
     np.testing.assert_allclose(ctl.allocator.wrench(u)[[0, 1, 2, 5]], [35.0, 0, 0, 0], atol=1e-9)
 
 
-def test_requests_on_roll_and_pitch_are_ignored(ctl):
-    ctl.request(req(RequestKind.WRENCH, (0, 0, 0, 20, 20, 0), ("roll", "pitch")))
+def test_requests_on_roll_and_pose_or_twist_requests_on_pitch_are_ignored(ctl):
+    ctl.request(req(RequestKind.WRENCH, (0, 0, 0, 20, 0, 0), ("roll",), requester="a"))
+    ctl.request(req(RequestKind.POSE, (0, 0, 0, 0.3, 0.3, 0), ("roll", "pitch"), requester="b"))
+    ctl.request(req(RequestKind.TWIST, (0, 0, 0, 0.1, 0.1, 0), ("roll", "pitch"), requester="c"))
     assert np.array_equal(ctl.update(0.0, *AT_REST), np.zeros(5))
+
+
+def test_a_requested_pitch_moment_goes_to_the_heave_pair_within_its_limit(ctl):
+    """Pitch is not controlled, but a wrench on it is passed on (the push's moment against probes above
+    the thrust line): the heave pair makes it, bow against stern, and nothing else moves."""
+    ctl.request(req(RequestKind.WRENCH, (0, 0, 0, 0, -20.0, 0), ("pitch",)))
+    u = ctl.update(0.0, *AT_REST)
+    assert ctl.last_wrench_n[PITCH] == -20.0 and ctl.modes[PITCH] is None
+    np.testing.assert_allclose(ctl.allocator.wrench(u), [0, 0, 0, 0, -20.0, 0], atol=1e-9)
+    names = [t.name for t in load_vehicle_params().thrusters]
+    bow, stern = u[names.index("heave_bow")], u[names.index("heave_stern")]
+    assert bow * stern < 0                                        # opposite thrusts: a couple
+    ctl.request(req(RequestKind.WRENCH, (0, 0, 0, 0, -1000.0, 0), ("pitch",), stamp_s=0.1))
+    ctl.update(0.1, *AT_REST)
+    assert ctl.last_wrench_n[PITCH] == -ctl.gains.max_wrench.m_nm
 
 
 def test_paper_push_drives_surge_by_wrench_and_holds_heave_and_yaw_rate_by_velocity(ctl):

@@ -3,13 +3,17 @@ the restoring moments of a centre of gravity below the centre of buoyancy, the t
 moments, the contact at the panel and what the sensors and the stack's filter make of a tilted vehicle."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from iauv.behaviours.docking import HoldDocked, Push
 from iauv.estimators.ekf_slam import landmark_measurement
 from iauv.geometry import rpy_to_R
 from iauv.perception.modelled import ModelledPerception
+from iauv.tools.assembly import RunSpec, assemble
+from iauv.tools.simulated import SimulatedOptions, SimulatedVehicle
 from iauv.vehicles.cameras import load_camera_config
 from iauv.vehicles.layout import T_body_front_camera, T_world_panel, load_layout, load_panel
 from iauv.vehicles.stub.config import load_stub_config
@@ -17,6 +21,7 @@ from iauv.vehicles.stub.dynamics import RigidBodyState
 from iauv.vehicles.stub.scenario import parse_scenario
 from iauv.vehicles.stub.world import StubWorld
 
+DOCK = Path(__file__).resolve().parent.parent / "missions" / "dock.yaml"
 CONFIG = load_stub_config()
 FREE = CONFIG.with_roll_pitch(True)
 PARAMS = CONFIG.params
@@ -142,3 +147,31 @@ def test_with_roll_and_pitch_free_the_push_pitches_the_vehicle_and_the_top_probe
     seated, pitch = results["free"]
     assert seated[:2] == (True, True) and not seated[2]
     assert math.radians(2.0) < pitch < math.radians(8.0)
+
+
+def test_with_roll_and_pitch_free_a_push_with_a_pitch_moment_seats_every_probe_and_the_paper_push_does_not():
+    """The whole dock mission on the stack (seed 1, default scenario), roll and pitch free: the paper's
+    push (no pitch moment) ends with the top probe off its seat and the bow up; the push asking the heave
+    pair for -20 N m as well (``pitch_moment_nm``, docs/stub.md "Roll and pitch") ends with every probe
+    seated and the vehicle level within a degree."""
+    built = []
+
+    def factory(seed, scenario, perception="model", **options):
+        built.append(SimulatedVehicle(seed, scenario, SimulatedOptions(perception=perception, **options),
+                                      config=FREE))
+        return built[-1]
+
+    def with_moment(cls, moment):
+        return lambda name, params, ctx: cls(name, params.model_copy(update={"pitch_moment_nm": moment}), ctx)
+
+    ends = {}
+    for moment in (0.0, -20.0):
+        spec = RunSpec(DOCK, seed=1, perception="model", substitutions={
+            "push": with_moment(Push, moment), "hold_docked": with_moment(HoldDocked, moment)})
+        result = assemble(spec, vehicle_factory=factory).run()
+        truth = built[-1].truth()
+        ends[moment] = (result.status, truth["seated"], math.degrees(truth["vehicle"]["rpy_rad"][1]))
+    status, seated, pitch_deg = ends[0.0]
+    assert status == "SUCCESS" and seated == [True, True, False] and pitch_deg > 2.0
+    status, seated, pitch_deg = ends[-20.0]
+    assert status == "SUCCESS" and seated == [True, True, True] and abs(pitch_deg) < 1.0
