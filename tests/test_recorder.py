@@ -3,6 +3,7 @@ exact encodings, and a clean end on SIGTERM."""
 
 from __future__ import annotations
 
+import errno
 import json
 import mmap
 import os
@@ -198,6 +199,65 @@ def test_the_sink_writes_the_same_file_mapped_and_with_writev_and_after_short_wr
     with open(tmp_path / f"{how}.mcap", "rb") as stream:
         topics = [channel.topic for _, channel, _ in make_reader(stream).iter_messages()]
     assert topics.count(TOPIC_TICK) == topics.count("/log") == topics.count("/iauv/check") == 60
+
+
+def _disk_holding(monkeypatch, free_bytes):
+    """A file system with ``free_bytes`` free for the log (the kernel's ENOSPC, raised where a write or a
+    reservation would go past it)."""
+    reserve, writev = os.posix_fallocate, appendfile._writev
+
+    def fallocate(fd, offset, length):
+        if offset + length > free_bytes:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        reserve(fd, offset, length)
+
+    def limited_writev(fd, parts):
+        if os.lseek(fd, 0, os.SEEK_CUR) + sum(map(len, parts)) > free_bytes:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return writev(fd, parts)
+
+    monkeypatch.setattr(os, "posix_fallocate", fallocate)
+    monkeypatch.setattr(appendfile, "_writev", limited_writev)
+
+
+def test_a_log_that_cannot_reserve_its_next_window_goes_on_with_writes_and_is_the_same_file(tmp_path,
+                                                                                             monkeypatch):
+    """Less free space than a window (but enough for the log): the rest is written, not mapped; same bytes."""
+    reference = assemble(RunSpec(DOCK, seed=1, perception="model", log_path=tmp_path / "ref.mcap"))
+    reference.run()
+    size = (tmp_path / "ref.mcap").stat().st_size
+    monkeypatch.setattr(appendfile, "WINDOW_BYTES", 64 * mmap.ALLOCATIONGRANULARITY)
+    _disk_holding(monkeypatch, size + 100)
+    run = assemble(RunSpec(DOCK, seed=1, perception="model", log_path=tmp_path / "tight.mcap"))
+    assert run.recorder.sink._out.mapped
+    run.run()
+    assert run.recorder.sink._out._writes is not None            # it did run out of windows
+    ours, theirs = read_log(tmp_path / "tight.mcap"), read_log(tmp_path / "ref.mcap")
+    assert ours.complete and ours.ticks[:-1] == theirs.ticks[:-1]
+
+
+def test_a_full_disk_stops_the_run_with_one_line_and_leaves_the_log_readable_up_to_there(tmp_path,
+                                                                                         monkeypatch, capsys):
+    from iauv.tools.cli import main
+
+    monkeypatch.setattr(appendfile, "WINDOW_BYTES", 16 * mmap.ALLOCATIONGRANULARITY)
+    _disk_holding(monkeypatch, 200_000)
+    path = tmp_path / "full.mcap"
+    code = main(["run", str(DOCK), "--perception", "model", "--seed", "1", "--log", str(path), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1
+    assert len(err) == 1 and err[0].startswith("iauv: cannot write the log") and "No space left" in err[0]
+    log = read_log(path)
+    assert not log.complete and 10 < len(log.ticks) < 300
+    assert path.stat().st_size <= 200_000
+
+
+def test_a_log_path_that_cannot_be_written_is_one_line_and_exit_2(tmp_path, capsys):
+    from iauv.tools.cli import main
+
+    code = main(["run", str(DOCK), "--perception", "model", "--log", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("--log: cannot write")
 
 
 def test_a_log_left_unclosed_ends_in_zeros_and_reads_up_to_its_last_segment(tmp_path):

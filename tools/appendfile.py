@@ -26,7 +26,8 @@ ends in its checkpoint's JSON text, never in a zero byte).
 
 Where the file cannot be mapped (not a regular file, a file system without ``posix_fallocate``, a platform
 without ``os.posix_fallocate``), :func:`open_append` returns a :class:`WritevFile`: the same interface,
-one ``os.writev`` per batch.
+one ``os.writev`` per batch. A mapped file that cannot reserve its next window (a disk with less than
+``WINDOW_BYTES`` free) goes on the same way from there: it fails only where a write would.
 """
 
 from __future__ import annotations
@@ -46,18 +47,15 @@ _writev = getattr(os, "writev", None)
 _MADV_POPULATE_WRITE = getattr(mmap, "MADV_POPULATE_WRITE", 23 if sys.platform.startswith("linux") else None)
 
 
-class WritevFile:
-    """Appends with one ``os.writev`` per batch (``os.write`` where there is no ``writev``)."""
-
-    mapped = False
+class _Writes:
+    """One ``os.writev`` per batch (``os.write`` where there is no ``writev``) at the file's position."""
 
     def __init__(self, fd: int, path: Path) -> None:
         self.path = path
         self._fd = fd
-        self._release = weakref.finalize(self, os.close, fd)    # dropped unclosed: no fd leak
 
     def append(self, parts: Sequence[bytes], size: int) -> None:
-        """Write ``parts`` (``size`` bytes in all) at the end of the file."""
+        """Write ``parts`` (``size`` bytes in all) at the file's position."""
         if _writev is not None and len(parts) <= _IOV_MAX:
             done = _writev(self._fd, parts)
             if done == size:
@@ -70,6 +68,16 @@ class WritevFile:
             if done <= 0:
                 raise OSError(f"cannot write to {self.path}")
             rest = rest[done:]
+
+
+class WritevFile(_Writes):
+    """Appends with one ``os.writev`` per batch (where the file cannot be mapped)."""
+
+    mapped = False
+
+    def __init__(self, fd: int, path: Path) -> None:
+        super().__init__(fd, path)
+        self._release = weakref.finalize(self, os.close, fd)    # dropped unclosed: no fd leak
 
     def close(self) -> None:
         self._release()
@@ -100,6 +108,7 @@ class MappedAppendFile:
         self._end = 0                           # ... and of the byte after it
         self._at = 0                            # the file offset of the next byte appended
         self._state: list[object] = [None, 0]   # the window and the size written, for the finaliser
+        self._writes: _Writes | None = None     # set once the file can grow no further window
         self._map(0)
         self._release = weakref.finalize(self, _finish_mapped, fd, self._state)
 
@@ -107,6 +116,7 @@ class MappedAppendFile:
         if self._window is not None:
             self._window.close()
             self._window = None
+            self._state[0] = None
         os.posix_fallocate(self._fd, base, WINDOW_BYTES)     # ENOSPC here, not SIGBUS later
         window = mmap.mmap(self._fd, WINDOW_BYTES, flags=mmap.MAP_SHARED,
                            prot=mmap.PROT_READ | mmap.PROT_WRITE, offset=base)
@@ -124,25 +134,45 @@ class MappedAppendFile:
         """Copy ``parts`` (``size`` bytes in all) to the end of the file."""
         at, end = self._at, self._end
         window, base = self._window, self._base
-        assert window is not None, "appending to a closed file"
-        if at + size <= end:                    # the usual case: the batch fits in the window
+        if window is not None and at + size <= end:    # the usual case: the batch fits in the window
             for part in parts:
                 n = len(part)
                 window[at - base:at - base + n] = part
                 at += n
-        else:
-            for part in parts:
-                view = memoryview(part)
-                while view:
-                    if at == self._end:
+            self._at = at
+            self._state[1] = at
+            return
+        if self._writes is not None:
+            self._writes.append(parts, size)
+            self._at = self._state[1] = at + size
+            return
+        for i, part in enumerate(parts):
+            view = memoryview(part)
+            while view:
+                if at == self._end:
+                    try:
                         self._map(self._end)
-                        window, base = self._window, self._base
-                    n = min(len(view), self._end - at)
-                    window[at - base:at - base + n] = view[:n]
-                    at += n
-                    view = view[n:]
+                    except OSError:
+                        # No room for another window (a disk nearly full, say): the rest goes to the file
+                        # with writes, as where it cannot be mapped, until the disk itself is full.
+                        self._at = self._state[1] = at
+                        self._write_from(at, [bytes(view), *parts[i + 1:]])
+                        return
+                    window, base = self._window, self._base
+                n = min(len(view), self._end - at)
+                window[at - base:at - base + n] = view[:n]        # type: ignore[index]
+                at += n
+                view = view[n:]
         self._at = at
         self._state[1] = at
+
+    def _write_from(self, at: int, rest: Sequence[bytes]) -> None:
+        os.ftruncate(self._fd, at)              # no reserved bytes after what was written
+        os.lseek(self._fd, at, os.SEEK_SET)
+        self._writes = _Writes(self._fd, self.path)
+        size = sum(len(p) for p in rest)
+        self._writes.append(rest, size)
+        self._at = self._state[1] = at + size
 
     def close(self) -> None:
         """Unmap the window and cut the file to what was appended."""

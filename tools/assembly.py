@@ -222,7 +222,13 @@ def assemble(spec: RunSpec, *, vehicle: Any = None, vehicle_factory: VehicleFact
                                     scenario_path=scenario_path, scenario=scenario,
                                     options={"perception": spec.perception},
                                     substitutions=spec.substitutions)
-        sink = McapSink(spec.log_path) if spec.log_path is not None else None
+        sink = None
+        if spec.log_path is not None:
+            try:
+                sink = McapSink(spec.log_path)
+            except OSError as exc:
+                raise CommandLineError(f"--log: cannot write '{spec.log_path}': "
+                                       f"{exc.strerror or exc}") from None
         recorder = Recorder(runner, seen, sink=sink, metadata=metadata, keep=spec.keep_trace,
                             on_segment=on_segment)
         runner.add_observer(recorder)

@@ -50,6 +50,7 @@ from iauv.tools.assembly import RunSpec, VehicleFactory, assemble
 from iauv.tools.checking import check_path, errors_of, scenario_json_schema
 from iauv.tools.console import run_header, run_output, scenario_entry
 from iauv.tools.monitor import command as monitor
+from iauv.tools.recorder import LogWriteError
 from iauv.tools.replay import add_arguments as add_replay_arguments
 from iauv.tools.replay import run_command as replay_command
 from iauv.yamlsrc import load_yaml
@@ -168,6 +169,9 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
     except InputError as exc:
         print(str(exc), file=sys.stderr)
         return 2
+    except LogWriteError as exc:  # a full disk: the log holds the run up to there, the vehicle is stopped
+        print(f"iauv: {exc.strerror}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:  # the runner has already stopped the vehicle on its way out
         print("iauv: interrupted", file=sys.stderr)
         return 130

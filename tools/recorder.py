@@ -595,6 +595,11 @@ _crc32 = zlib.crc32
 _NO_MESSAGE_NS = 1 << 64
 
 
+class LogWriteError(OSError):
+    """The log file could not be written (a full disk, say): the run stops; the file holds the run up to
+    its last complete segment, as a killed run's does."""
+
+
 class McapSink:
     """Writes JSON messages to an MCAP file (``json`` message encoding, unchunked).
 
@@ -639,6 +644,7 @@ class McapSink:
         self._end_ns = 0
         self._sequence = 0
         self.closed = False
+        self.failed: OSError | None = None      # the write that failed: nothing more is written
 
     def _add_channel(self, builder: Any, topic: str, schema_name: str, schema_encoding: str,
                      schema_data: bytes, message_encoding: str) -> None:
@@ -712,17 +718,25 @@ class McapSink:
         if not parts:
             return
         self._parts = []
+        if self.failed is not None:
+            return                              # (the run is stopping: what it still writes is dropped)
         size = self._offset - self._flushed
         self._flushed = self._offset
-        self._out.append(parts, size)
+        try:
+            self._out.append(parts, size)
+        except OSError as exc:
+            self.failed = exc
+            raise LogWriteError(exc.errno, f"cannot write the log '{self.path}': {exc.strerror or exc}; it "
+                                           f"holds the run up to its last complete tick") from None
 
     def close(self) -> None:
         if self.closed:
             return
         self.closed = True
         try:
-            self._finish()
-            self.flush()
+            if self.failed is None:
+                self._finish()
+                self.flush()
         finally:
             self._out.close()
 
