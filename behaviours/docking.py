@@ -45,17 +45,9 @@ from iauv.behaviours.base import IauvBehaviour
 from iauv.behaviours.record import Docking
 from iauv.controllers.approach import approach_command
 from iauv.controllers.config import ApproachParams, load_gains
-from iauv.geometry import Array, rpy_to_R, wrap_angle
-from iauv.vehicles.hal import (
-    Detection,
-    DetectionKind,
-    MotionRequest,
-    NavigationEstimate,
-    Priority,
-    RequestKind,
-    axes_mask,
-)
-from iauv.vehicles.layout import T_body_front_camera, load_layout
+from iauv.geometry import Array, wrap_angle
+from iauv.vehicles.hal import DetectionKind, MotionRequest, Priority, RequestKind, axes_mask
+from iauv.vehicles.layout import load_layout
 
 _LAYOUT = load_layout()
 _APPROACH = load_gains().approach
@@ -189,22 +181,13 @@ class GoToApproachWaypoint(VehicleBehaviour):
 class FacePanel(VehicleBehaviour):
     """Between approach and homing: hold the approach waypoint and turn to the panel's heading until the
     front camera sees the panel again (the approach heads for the waypoint, not the panel, so the panel can
-    leave the field of view on the way), where the map has it. A panel seen more than ``agree_m`` from the
-    map means the map is off (a long search on drifting dead reckoning): the vehicle holds and keeps
-    looking, the filter rejects the detections and maps the panel again after ``remap_after_rejections`` of
-    them in a row (``estimators/ekf.yaml``), and the held waypoint moves with the new map; homing on the old
-    one would end too close to the panel for the camera. FAILURE ``PANEL_LOST`` if the panel is not seen
-    where the map has it within ``timeout_s``."""
+    leave the field of view on the way). FAILURE ``PANEL_LOST`` if it is not seen within ``timeout_s``."""
 
     class Params(_Params):
         standoff_m: float = Field(default=-_LAYOUT.approach_waypoint_x_m, gt=0,
                                   description="Distance of the held waypoint in front of the panel (m).")
         yaw_tolerance_rad: float = Field(default=0.05, gt=0, description="Heading tolerance (rad).")
         fresh_s: float = Field(default=0.5, gt=0, description="A detection at most this old counts (s).")
-        agree_m: float = Field(default=0.25, gt=0, description=(
-            "A detection counts only if it puts the panel this near the map (m). This project's choice: a "
-            "correct map disagrees by 3 cm (median; at most 8 cm in 30 runs), the maps homing failed on by "
-            "up to 1.3 m (docs/results.md)."))
         timeout_s: float = Field(default=30.0, gt=0, description="Give up after this long (s).")
 
     def initialise(self) -> None:
@@ -223,26 +206,11 @@ class FacePanel(VehicleBehaviour):
         det = self.vehicle.perception.latest(DetectionKind.PANEL)
         seen = det is not None and self.now_s() - det.t_s <= self.params.fresh_s
         if seen and yaw_error <= self.params.yaw_tolerance_rad:
-            off_m = _map_disagreement_m(est, det, position)
-            if off_m <= self.params.agree_m:
-                return Status.SUCCESS
-            self.feedback_message = f"the panel is seen {off_m:.2f} m from the map: waiting for a new map"
-        else:
-            self.feedback_message = f"turning, {math.degrees(yaw_error):.1f} deg to go"
+            return Status.SUCCESS
         if self.now_s() - self._start_s > self.params.timeout_s:
             return self.fail("PANEL_LOST", "the panel is not in view after turning towards it")
+        self.feedback_message = f"turning, {math.degrees(yaw_error):.1f} deg to go"
         return Status.RUNNING
-
-
-_T_BODY_FRONT = T_body_front_camera(_LAYOUT)
-
-
-def _map_disagreement_m(est: NavigationEstimate, det: Detection, landmark_position_m: Array) -> float:
-    """How far from the mapped panel a detection puts it: the detected pose through the front camera's
-    nominal mounting and the navigation estimate (position and AHRS attitude), against the map."""
-    p_body = _T_BODY_FRONT[:3, :3] @ det.T_camera_object[:3, 3] + _T_BODY_FRONT[:3, 3]
-    p_world = np.asarray(est.position_m, dtype=float) + rpy_to_R(est.rpy_rad) @ p_body
-    return float(np.linalg.norm(p_world - np.asarray(landmark_position_m, dtype=float)))
 
 
 class Home(VehicleBehaviour):

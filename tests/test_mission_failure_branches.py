@@ -11,8 +11,6 @@ import importlib.metadata
 
 import numpy as np
 
-from iauv.behaviours.docking import FacePanel
-
 _ENTRY_POINT = any(ep.value == "iauv.tools.pytest_plugin"
                    for ep in importlib.metadata.entry_points(group="pytest11"))
 pytest_plugins = [] if _ENTRY_POINT else ["iauv.tools.pytest_plugin"]
@@ -151,26 +149,3 @@ def test_the_mission_timeout_halts_the_tree_and_stops_the_vehicle(iauv_trial):
     assert ["motion.cancel", "go_to_approach_waypoint"] in trace.end["outputs"]
     assert end_outputs[-1] == "safe_stop"
     assert_vehicle_safe(trial, trace)
-
-
-def test_a_map_that_disagrees_with_the_panel_seen_at_the_approach_waypoint_is_made_again_before_homing(
-        iauv_trial):
-    """The panel moves 0.6 m sideways during the approach, after it was mapped: at the approach waypoint
-    the camera sees it 0.6 m from the map. ``face_panel`` holds there until the filter maps it again
-    (``agree_m``, default 0.25 m), and the one homing docks. Without the check (``agree_m`` 100 m, as
-    before it) homing goes for the old map's docking waypoint, the panel leaves the camera's view on the way
-    (PANEL_LOST) and it takes a second attempt."""
-    traces = {}
-    for agree_m in (0.25, 100.0):
-        substitutions = {"face_panel": lambda name, params, ctx, agree_m=agree_m: FacePanel(
-            name, params.model_copy(update={"agree_m": agree_m}), ctx)}
-        trial = iauv_trial(DOCK, seed=1, substitutions=substitutions)
-        trial.inject("panel_moved", {"delta_position_m": [0.0, 0.6, 0.0]}, when_node_started="Approach",
-                     after_s=2.0)
-        traces[agree_m] = trace = trial.run()
-        assert trace.status == "SUCCESS" and trial.world["docked"]
-    checked, unchecked = traces[0.25], traces[100.0]
-    assert checked.attempts("Homing") == 1 and checked.failures == []
-    assert unchecked.attempts("Homing") == 2 and unchecked.failure_reasons == ["PANEL_LOST"]
-    # The check held the vehicle at the approach waypoint while the filter rejected 15 detections (3 s).
-    assert checked.first_time_s("Homing") - unchecked.first_time_s("Homing") >= 2.0
