@@ -67,9 +67,11 @@ from iauv.vehicles.layout import LayoutConfig, PanelConfig, T_body_front_camera,
 from iauv.vehicles.params import VehicleParams, load_vehicle_params
 
 #: The ascent of :meth:`VehicleStack.surface`: heave w = -0.3 m/s (a slow, controlled ascent), at safety
-#: priority, held for a minute unless renewed or cancelled.
+#: priority, renewed by the stack every control cycle until the estimate is within ``SURFACE_DEPTH_M`` of
+#: the surface or ``SURFACE_EXPIRY_S`` have passed, or a safe stop cancels it.
 SURFACE_HEAVE_MPS = -0.3
 SURFACE_EXPIRY_S = 60.0
+SURFACE_DEPTH_M = 0.5          # this project's choice, as over ROS (iauv.ros.devices, iauv.ros.cola2_vehicle)
 
 
 @dataclass(frozen=True)
@@ -150,6 +152,7 @@ class VehicleStack:
         self._events: list[Event] = []
         self._docked = False
         self._was_docked = False
+        self._surfacing_until_s: float | None = None    # an ascent in progress ends then at the latest
         self._failed_thrusters = devices.thruster_failures()
 
     # ------------------------------------------------------------------------------------------------------
@@ -172,6 +175,7 @@ class VehicleStack:
     def safe_stop(self) -> None:
         """Cancel every motion and arm request: zero thrust now, the arm still at the next step."""
         now_s = self.devices.now_s()
+        self._surfacing_until_s = None
         for request in list(self.controller.active_requests(now_s)):
             self.controller.cancel(request.requester)
         self.arm.stop()
@@ -179,13 +183,20 @@ class VehicleStack:
         self.devices.set_thruster_setpoints(self._setpoints)
 
     def surface(self) -> None:
-        """Ask for an ascent: a twist request w = ``SURFACE_HEAVE_MPS`` at safety priority, renewed by the
-        runner's final ticks or expiring after ``SURFACE_EXPIRY_S`` (the Girona 500 floats up slowly when
-        idle)."""
+        """Ascend: a twist request w = ``SURFACE_HEAVE_MPS`` at safety priority, which the stack renews at
+        every control cycle (the controller lets no request outlive ``max_request_age_s`` unrenewed) until
+        the navigation's depth is within ``SURFACE_DEPTH_M`` of the surface, ``SURFACE_EXPIRY_S`` have
+        passed or :meth:`safe_stop` is called: the vehicle's own safe action, as cola2's
+        ABORT_AND_SURFACE, whoever steps the stack afterwards (the simulation, or the ROS cycle)."""
+        now_s = self.devices.now_s()
+        self._surfacing_until_s = now_s + SURFACE_EXPIRY_S
+        self._ask_to_ascend(now_s)
+
+    def _ask_to_ascend(self, now_s: float) -> None:
         self.controller.request(MotionRequest(
             kind=RequestKind.TWIST, values=(0.0, 0.0, SURFACE_HEAVE_MPS, 0.0, 0.0, 0.0),
             disable_axis=axes_mask("z"), requester="surface", priority=Priority.SAFETY_HIGH,
-            stamp_s=self.devices.now_s(), expiry_s=SURFACE_EXPIRY_S))
+            stamp_s=now_s, expiry_s=SURFACE_EXPIRY_S))
 
     # ------------------------------------------------------------------------------------------------------
     # One control cycle
@@ -197,6 +208,12 @@ class VehicleStack:
             self._next_control_s += self._control_period_s
             nav = self.navigation
             x = nav.state()
+            if self._surfacing_until_s is not None:
+                if t < self._surfacing_until_s and float(x[2]) > SURFACE_DEPTH_M:
+                    self._ask_to_ascend(t)
+                else:
+                    self._surfacing_until_s = None
+                    self.controller.cancel("surface")
             self._setpoints = self.controller.update(t, x[0:3], nav.rpy_rad, x[3:6],
                                                      nav.angular_velocity_radps)
             self.devices.set_thruster_setpoints(self._setpoints)

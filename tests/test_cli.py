@@ -69,6 +69,38 @@ def test_run_timeout_option_sets_the_mission_timeout(capsys, tmp_path):
     assert summary["sim_time_s"] == pytest.approx(2.0)
 
 
+@pytest.mark.parametrize("action", ["stop", "surface"])
+def test_on_failure_surface_makes_the_stub_stack_drive_the_vehicle_up_and_stop_leaves_it_where_it_is(
+        tmp_path, capsys, action):
+    """``iauv run --on-failure surface`` on the stub: the failed mission leaves the stack ascending (w =
+    -0.3 m/s, renewed by the stack every control cycle until within 0.5 m of the surface, stack/vehicle.py),
+    so stepping the simulation on brings the vehicle up from its 3 m start; with ``stop`` it stays at its
+    depth. (Before the stack renewed it, the controller's 1 s limit on an unrenewed request cut the ascent
+    to a one-second kick.)"""
+    from iauv.tools.simulated import make_stub_vehicle
+
+    made = []
+
+    def factory(seed, scenario=None, perception="model", **options):
+        made.append(make_stub_vehicle(seed, scenario, perception, **options))
+        return made[-1]
+
+    mission = tmp_path / "m.yaml"
+    mission.write_text("mission: m\ntree: {fail: {reason: NOT_SEATED, message: probes not seated}}\n")
+    code = cli.main(["run", str(mission), "--perception", "model", "--on-failure", action, "--quiet",
+                     "--json", str(tmp_path / "s.json")], vehicle_factory=factory)
+    assert code == 1
+    vehicle = made[0]
+    start_depth_m = vehicle.truth()["vehicle"]["position_m"][2]
+    assert start_depth_m > 2.0
+    vehicle.advance(20.0)
+    depth_m = vehicle.truth()["vehicle"]["position_m"][2]
+    if action == "surface":
+        assert depth_m < 0.5
+    else:
+        assert depth_m == pytest.approx(start_depth_m, abs=0.2)
+
+
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [

@@ -4,7 +4,7 @@
 
     iauv --version
     iauv run [MISSION] [--scenario FILE] [--seed N] [--perception images|model] [--json PATH|-]
-             [--timeout-s S] [--quiet] [--log PATH] [--images-hz HZ]
+             [--timeout-s S] [--on-failure stop|surface] [--quiet] [--log PATH] [--images-hz HZ]
              [--live [PORT]] [--live-host HOST] [--rate R] [--monitor [PORT] [--paused] [--speed X]]
              [--vehicle stub|ros] [--ros-namespace NS] [--ros-mode cola2|devices]
     iauv sim --ros [--ros-mode cola2|devices] [--scenario F] [--seed N] [--perception images|model] [--rate X]
@@ -100,6 +100,9 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", metavar="PATH|-", help="write the JSON summary to PATH, or to stdout with -")
     run.add_argument("--timeout-s", type=positive_seconds, default=None,
                      help="mission timeout (s, default 3600)")
+    run.add_argument("--on-failure", choices=("stop", "surface"), default=None,
+                     help="after a failed mission: stop in place, or ask for an ascent as cola2's "
+                          "ABORT_AND_SURFACE (default: executive/config/runner.yaml, stop)")
     run.add_argument("--quiet", action="store_true",
                      help="no progress lines and no mission log lines on stderr")
     run.add_argument("--log", metavar="PATH",
@@ -229,7 +232,8 @@ def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> in
     with live.serving(args.live, args.live_host, report=_stderr) as sinks:
         spec = RunSpec(Path(args.mission) if args.mission else default_mission(), scenario=args.scenario,
                        seed=args.seed, perception=args.perception, log_path=args.log,
-                       timeout_s=args.timeout_s, progress=progress, foxglove=live.foxglove_options(args),
+                       timeout_s=args.timeout_s, on_failure=args.on_failure, progress=progress,
+                       foxglove=live.foxglove_options(args),
                        live=tuple(sinks))
         ros = ros_run.vehicle_factory(args)   # --vehicle ros (docs/ros.md), else None: the stub
         run = assemble(spec, vehicle_factory=vehicle_factory or ros,
