@@ -250,3 +250,57 @@ def test_rostopic_sees_the_documented_topics_with_the_documented_types(tmp_path,
     for name, type_ in documented.items():
         full = name if name.startswith("/") else f"/girona500/{name}"
         assert seen.get(full) == type_, (full, listed.stdout)
+
+
+class DepthWatch:
+    """This process's own node: the served vehicle's depth as it arrives (cola2 mode: the navigator's
+    estimate on nav_sts; devices mode: the pressure sensor on iauv/sensors/depth)."""
+
+    def __init__(self, mode: str) -> None:
+        ros = ros_modules()
+        msgs = load_messages()
+        if not ros.rospy.core.is_initialized():
+            ros.rospy.init_node("iauv_tests", anonymous=True, disable_signals=True)
+        self.depths: list[tuple[float, float]] = []      # (stamp, depth)
+        if mode == "cola2":
+            self.sub = ros.rospy.Subscriber(
+                topics.NAV_STS.resolve(""), msgs.cola2.NavSts,
+                lambda m: self.depths.append((m.header.stamp.to_sec(), m.position.depth)), queue_size=1000)
+        else:
+            self.sub = ros.rospy.Subscriber(
+                topics.DEPTH.resolve(""), msgs.iauv.Depth,
+                lambda m: self.depths.append((m.header.stamp.to_sec(), m.depth)), queue_size=1000)
+
+    def close(self) -> None:
+        self.sub.unregister()
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_failed_mission_with_on_failure_surface_brings_the_served_vehicle_up(tmp_path, mode):
+    """``--on-failure surface`` over ROS: the mission fails at once 3 m down; the executive asks for the
+    ascent and keeps the vehicle's cycle going until it is within 0.5 m of the surface, then stops it.
+    The served vehicle's depth on the wire, as this process saw it during the run (in devices mode the
+    served stub steps only while an executive drives it), says it got there at the requested 0.3 m/s:
+    2 m of ascent in well under 15 s of ROS time (a one-second kick and a coast, as the stack's unrenewed
+    request gave in devices mode, took 25.6 s)."""
+    mission = tmp_path / "fail.yaml"
+    mission.write_text("mission: fail\ntree: {fail: {reason: NOT_SEATED, message: probes not seated}}\n",
+                       encoding="utf-8")
+    out = tmp_path / "ros.json"
+    watch = DepthWatch(mode)
+    try:
+        with served_stub(tmp_path, "--seed", "1", "--perception", "model", mode=mode):
+            done = subprocess.run([sys.executable, "-c", IAUV, "run", str(mission), "--vehicle", "ros",
+                                   "--ros-mode", mode, "--perception", "model", "--on-failure", "surface",
+                                   "--json", str(out), "--quiet"], cwd=ROOT, capture_output=True, text=True,
+                                  timeout=300)
+            time.sleep(1.0)                               # what is still on its way to this process
+    finally:
+        watch.close()
+    assert done.returncode == 1, done.stderr[-3000:]
+    assert json.loads(out.read_text())["failures"][0]["reason"] == "NOT_SEATED"
+    assert watch.depths, "no depth on the wire"
+    assert max(d for _, d in watch.depths) > 2.5
+    left_s = next(t for t, d in watch.depths if d < 2.5)              # on its way up
+    up_s = next((t for t, d in watch.depths if d < 0.5), None)
+    assert up_s is not None and up_s - left_s < 15.0, (left_s, up_s, watch.depths[-1])
