@@ -9,11 +9,11 @@ call per batch where it can: a shared memory mapping of the file, grown a window
 
 Why. The recorder hands every segment of a run to the file as soon as the segment ends, so that a run
 killed with SIGKILL leaves a log readable up to its last tick. With ``os.writev`` that is one system call
-per tick of the tree; on the 2-vCPU machine the benchmarks run on (docs/recording.md, "Cost") a call costs
-about 4 us on its own but about 19 us of the run's time, the rest being the simulator running slower
-after each entry into the kernel. A copy into a shared mapping of the file is a ``memcpy``: the bytes are
-in the page cache when it returns, so a SIGKILL loses none of them, as with a write (a power cut may lose
-either, the file not being synced).
+per tick of the tree; on the 2-vCPU machine the benchmarks run on a call costs about 4 us on its own but
+16-18 us of the run's time (``benchmarks/tick_work_cost.py``, docs/recording.md "Cost"), the rest being
+the simulator running slower after each entry into the kernel. A copy into a shared mapping of the file
+is a ``memcpy``: the bytes are in the page cache when it returns, so a SIGKILL loses none of them, as with
+a write (a power cut may lose either, the file not being synced).
 
 How. :class:`MappedAppendFile` reserves the file's blocks a window at a time (``WINDOW_BYTES``) with
 ``posix_fallocate``, so that a full disk is an ``OSError`` when a window is added and never a SIGBUS when
@@ -83,14 +83,24 @@ class WritevFile(_Writes):
         self._release()
 
 
-def _finish_mapped(fd: int, state: list[object]) -> None:
+class _Tail:
+    """What the mapped file and its finaliser share: the window mapped now and the bytes appended so far
+    (the file's size once it is cut)."""
+
+    __slots__ = ("window", "size")
+
+    def __init__(self) -> None:
+        self.window: mmap.mmap | None = None
+        self.size = 0
+
+
+def _finish_mapped(fd: int, tail: _Tail) -> None:
     # (Also the finaliser of a file dropped unclosed: no reference to the object itself.)
-    window, size = state
-    if window is not None:
-        window.close()                          # type: ignore[attr-defined]
-        state[0] = None
+    if tail.window is not None:
+        tail.window.close()
+        tail.window = None
     try:
-        os.ftruncate(fd, size)                  # type: ignore[arg-type]
+        os.ftruncate(fd, tail.size)
     finally:
         os.close(fd)
 
@@ -103,20 +113,18 @@ class MappedAppendFile:
     def __init__(self, fd: int, path: Path) -> None:
         self.path = path
         self._fd = fd
-        self._window: mmap.mmap | None = None
+        self._tail = _Tail()                    # the window, and the file offset of the next byte appended
         self._base = 0                          # the file offset of the window's first byte
         self._end = 0                           # ... and of the byte after it
-        self._at = 0                            # the file offset of the next byte appended
-        self._state: list[object] = [None, 0]   # the window and the size written, for the finaliser
         self._writes: _Writes | None = None     # set once the file can grow no further window
         self._map(0)
-        self._release = weakref.finalize(self, _finish_mapped, fd, self._state)
+        self._release = weakref.finalize(self, _finish_mapped, fd, self._tail)
 
     def _map(self, base: int) -> None:
-        if self._window is not None:
-            self._window.close()
-            self._window = None
-            self._state[0] = None
+        tail = self._tail
+        if tail.window is not None:
+            tail.window.close()
+            tail.window = None
         os.posix_fallocate(self._fd, base, WINDOW_BYTES)     # ENOSPC here, not SIGBUS later
         window = mmap.mmap(self._fd, WINDOW_BYTES, flags=mmap.MAP_SHARED,
                            prot=mmap.PROT_READ | mmap.PROT_WRITE, offset=base)
@@ -126,45 +134,42 @@ class MappedAppendFile:
             window.madvise(_MADV_POPULATE_WRITE)
         except (OSError, ValueError):
             window[:] = bytes(WINDOW_BYTES)     # the pages faulted in now, all together
-        self._window = window
-        self._state[0] = window
+        tail.window = window
         self._base, self._end = base, base + WINDOW_BYTES
 
     def append(self, parts: Sequence[bytes], size: int) -> None:
         """Copy ``parts`` (``size`` bytes in all) to the end of the file."""
-        at, end = self._at, self._end
-        window, base = self._window, self._base
-        if window is not None and at + size <= end:    # the usual case: the batch fits in the window
+        tail = self._tail
+        at, window, base = tail.size, tail.window, self._base
+        if window is not None and at + size <= self._end:    # the usual case: the batch fits in the window
             for part in parts:
                 n = len(part)
                 window[at - base:at - base + n] = part
                 at += n
-            self._at = at
-            self._state[1] = at
+            tail.size = at
             return
         if self._writes is not None:
             self._writes.append(parts, size)
-            self._at = self._state[1] = at + size
+            tail.size = at + size
             return
         for i, part in enumerate(parts):
             view = memoryview(part)
             while view:
                 if at == self._end:
+                    tail.size = at
                     try:
                         self._map(self._end)
                     except OSError:
                         # No room for another window (a disk nearly full, say): the rest goes to the file
                         # with writes, as where it cannot be mapped, until the disk itself is full.
-                        self._at = self._state[1] = at
                         self._write_from(at, [bytes(view), *parts[i + 1:]])
                         return
-                    window, base = self._window, self._base
+                    window, base = tail.window, self._base
                 n = min(len(view), self._end - at)
                 window[at - base:at - base + n] = view[:n]        # type: ignore[index]
                 at += n
                 view = view[n:]
-        self._at = at
-        self._state[1] = at
+        tail.size = at
 
     def _write_from(self, at: int, rest: Sequence[bytes]) -> None:
         os.ftruncate(self._fd, at)              # no reserved bytes after what was written
@@ -172,7 +177,7 @@ class MappedAppendFile:
         self._writes = _Writes(self._fd, self.path)
         size = sum(len(p) for p in rest)
         self._writes.append(rest, size)
-        self._at = self._state[1] = at + size
+        self._tail.size = at + size
 
     def close(self) -> None:
         """Unmap the window and cut the file to what was appended."""

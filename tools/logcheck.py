@@ -76,6 +76,11 @@ def content_size(stream: Any, size: int) -> int:
     unwritten rest of the recorder's last window of the file, :mod:`iauv.tools.appendfile`): the offset
     after its last non-zero byte. A record cut there is the cut of a killed run, read as such; a segment
     itself always ends in its checkpoint's JSON text."""
+    if size == 0:
+        return 0
+    stream.seek(size - 1)
+    if stream.read(1) != b"\0":
+        return size                             # the usual case: a finished log, or a writes-only one
     end = size
     while end > 0:
         start = max(0, end - (1 << 20))
@@ -121,9 +126,7 @@ def check_integrity(path: str | Path) -> tuple[bool, int]:
                              file=str(path))
         if stream.read(len(MAGIC)) != MAGIC:
             raise InputError("not an MCAP log (bad magic)", file=str(path))
-        stream.seek(size - 1)
-        if stream.read(1) == b"\0":
-            size = max(content_size(stream, size), len(MAGIC))
+        size = max(content_size(stream, size), len(MAGIC))
         if size < 2 * len(MAGIC) + _FOOTER_LEN:
             return False, size
         stream.seek(size - len(MAGIC))
