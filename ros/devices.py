@@ -80,8 +80,6 @@ STEP_WAIT_S = 0.2             # wall time to wait for a step to be complete afte
 STAMP_TOLERANCE_S = 1e-6      # step times and ROS stamps (whole nanoseconds) this close are the same
 MAX_LAG_S = 2.0               # this project's choice: how far behind ROS time the ticks may fall
 ZERO_TIMEOUT_S = 10.0         # wall time to wait for the drivers to apply the encoders' initialisation
-SURFACE_DEPTH_M = 0.5         # as in cola2 mode (iauv.ros.cola2_vehicle)
-SURFACE_TIMEOUT_S = 60.0
 #: Frames triggered (and discarded) on connecting, before the clock starts: the first frame of each camera
 #: costs the served stub about half a second of wall time (its detection model's compiled code loads).
 WARM_UP_FRAMES = (("front", (DetectionKind.PANEL,)),
@@ -477,8 +475,8 @@ class StackCycle:
 class DevicesVehicle:
     """The behaviour-side vehicle in devices mode: the stack's (``clock``, ``navigation``, ``perception``,
     ``motion``, ``arm``, ``events()``, ``docked()``, ``safe_stop()``), and a ``surface()`` that runs the
-    stack's cycles, its controller driving the ascent it requests, until the vehicle is within
-    :data:`SURFACE_DEPTH_M` of the surface, :data:`SURFACE_TIMEOUT_S` have passed or the clock stalled."""
+    stack's cycles while the stack ascends (it decides when the ascent ends:
+    :meth:`iauv.stack.vehicle.VehicleStack.surface`) or until the clock stalls."""
 
     def __init__(self, stack: Any, devices: RosDevices) -> None:
         self.stack = stack
@@ -505,9 +503,7 @@ class DevicesVehicle:
     def surface(self) -> None:
         self.stack.surface()
         clock = self.devices.clock
-        start_s = clock.now_s()
-        while (clock.now_s() - start_s < SURFACE_TIMEOUT_S and not clock.stalled()
-               and float(self.navigation.estimate().position_m[2]) > SURFACE_DEPTH_M):
+        while self.stack.surfacing and not clock.stalled():
             self.cycle.advance(0.1)
         self.stack.safe_stop()
 

@@ -71,7 +71,7 @@ from iauv.vehicles.params import VehicleParams, load_vehicle_params
 #: the surface or ``SURFACE_EXPIRY_S`` have passed, or a safe stop cancels it.
 SURFACE_HEAVE_MPS = -0.3
 SURFACE_EXPIRY_S = 60.0
-SURFACE_DEPTH_M = 0.5          # this project's choice, as over ROS (iauv.ros.devices, iauv.ros.cola2_vehicle)
+SURFACE_DEPTH_M = 0.5          # this project's choice, as in cola2 mode (iauv.ros.cola2_vehicle)
 
 
 @dataclass(frozen=True)
@@ -191,6 +191,11 @@ class VehicleStack:
         now_s = self.devices.now_s()
         self._surfacing_until_s = now_s + SURFACE_EXPIRY_S
         self._ask_to_ascend(now_s)
+
+    @property
+    def surfacing(self) -> bool:
+        """Whether an ascent asked for by :meth:`surface` is still going on."""
+        return self._surfacing_until_s is not None
 
     def _ask_to_ascend(self, now_s: float) -> None:
         self.controller.request(MotionRequest(
