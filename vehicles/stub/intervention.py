@@ -218,10 +218,10 @@ class Intervention:
         world = self.world
         return world.T_panel_world @ world.T_world_body()
 
-    def T_panel_tool(self, T_P_body: Array | None = None) -> Array:
+    def T_panel_tool(self, T_P_body: Array | None = None, T_base_tool: Array | None = None) -> Array:
         """The tool point's true pose in P (z along the forearm)."""
         T_P_body = self.T_panel_body() if T_P_body is None else T_P_body
-        return T_P_body @ self.T_body_base @ self.arm.T_base_tool()
+        return T_P_body @ self.T_body_base @ (self.arm.T_base_tool() if T_base_tool is None else T_base_tool)
 
     def T_P_connector(self) -> Array:
         """The hot stab's true pose in P (origin at the receptacle's mouth when plugged, x along its axis)."""
@@ -463,7 +463,7 @@ class Intervention:
         T_world_conn = self.world.T_world_panel @ T_P_conn
         seat = self.T_P_seat
         T_base_tool = self.arm.T_base_tool()    # (once: the arm's forward kinematics)
-        T_P_tool = self.T_panel_body() @ self.T_body_base @ T_base_tool     # T_panel_tool()
+        T_P_tool = self.T_panel_tool(T_base_tool=T_base_tool)
         turned = abs(self.valve_angle_rad - v.initial_angle_rad) >= abs(v.turn_angle_rad) - math.radians(2.0)
         return {
             "valve": {"angle_rad": self.valve_angle_rad, "turned": bool(turned), "stuck": self.valve_stuck},
