@@ -10,7 +10,8 @@ Runs ``MISSION`` (modelled perception) on seeds ``FIRST`` .. ``LAST - 1`` with `
 (their ``pitch_moment_nm`` parameter, substituted without editing the mission; 0 is the paper's push),
 the scenarios taken in turn (none: the default scenario). Prints one JSON line per run: the mission's
 status and failure reasons, and from the truth at the end: whether the vehicle is docked (all three
-probes seated), which probes are seated, its pitch (deg, positive bow up). docs/stub.md, "Roll and
+probes seated), which probes are seated, its pitch (deg, positive bow up), and the contact's pitch moment
+(N m) and vertical force (N, down positive) on the vehicle. docs/stub.md, "Roll and
 pitch", gives the figures. A measurement, not a benchmark: it prints no rate.
 """
 
@@ -46,7 +47,9 @@ def measure(mission: str, pitch_moment_nm: float, seed: int, scenario: str | Non
     truth = holder["vehicle"].truth()
     return {"seed": seed, "scenario": scenario, "pitch_moment_nm": pitch_moment_nm, "status": result.status,
             "failures": [f.reason for f in result.report.failures], "docked_truth": bool(truth["docked"]),
-            "seated": truth["seated"], "pitch_deg": round(math.degrees(truth["vehicle"]["rpy_rad"][1]), 2)}
+            "seated": truth["seated"], "pitch_deg": round(math.degrees(truth["vehicle"]["rpy_rad"][1]), 2),
+            "contact_pitch_nm": round(truth["contact_wrench"][4], 2),
+            "contact_z_n": round(truth["contact_wrench"][2], 2)}
 
 
 def main(argv: list[str]) -> None:

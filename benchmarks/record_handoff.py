@@ -25,6 +25,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from record_parts import fastest, timed_run
+
 from iauv.executive.loader import load_mission
 from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.recorder import _json
@@ -114,7 +116,7 @@ def main() -> None:
              "handoff, reader waited for")
     with tempfile.TemporaryDirectory() as folder:
 
-        def timed(kind: str) -> float:
+        def timed(kind: str) -> tuple[float, int]:
             handoff = None
             if kind == "unrecorded":
                 run = assemble(RunSpec(mission, seed=SEED, perception="model"))
@@ -127,23 +129,16 @@ def main() -> None:
                     handoff.wait_at_close = kind.endswith("waited for") and "not" not in kind
                     run.recorder.sink = handoff       # type: ignore[assignment]
                     run.recorder.listeners.clear()
-            start = time.perf_counter()
-            run.run()
-            elapsed = time.perf_counter() - start
+            result = timed_run(run)
             if handoff is not None:
                 handoff.finish()
-            return elapsed
+            return result
 
-        for kind in kinds:
-            timed(kind)                           # warm caches and imports
-        best = {kind: float("inf") for kind in kinds}
-        for _ in range(args.repeats):
-            for kind in kinds:
-                best[kind] = min(best[kind], timed(kind))
-    plain = best["unrecorded"]
+        best = fastest(timed, kinds, args.repeats)
+    plain = best["unrecorded"][0]
     print(f"unrecorded dock run: {plain * 1e3:.1f} ms (fastest of {args.repeats})")
     for kind in kinds[1:]:
-        print(f"{kind:32s} {best[kind] / plain:6.3f}")
+        print(f"{kind:32s} {best[kind][0] / plain:6.3f}")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,8 @@
 Runs ``missions/dock.yaml`` (seed 1, modelled perception) unrecorded, recorded to a log as ``iauv run
 --log`` records it, and recorded with one part of the recording switched off at a time, alternating the
 kinds of run in one process; prints, for each kind, the fastest run's wall time over the fastest
-unrecorded run's (docs/recording.md, "Cost"). The parts are switched off on an assembled run, as a
+unrecorded run's, and the minor page faults the process took during that run (docs/recording.md,
+"Cost"). The parts are switched off on an assembled run, as a
 measurement only: a log written with a part off is not a complete log.
 
 - ``no file writes``: the sink's records are dropped instead of handed to the file;
@@ -21,10 +22,12 @@ measurement only: a log written with a part off is not a complete log.
 from __future__ import annotations
 
 import argparse
+import resource
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from iauv.executive.loader import load_mission
 from iauv.tools.assembly import Run, RunSpec, assemble
@@ -97,6 +100,28 @@ KINDS: dict[str, Callable[[Run], None] | None] = {
 }
 
 
+def fastest(timed: Callable[[Any], tuple[float, int]], kinds: Sequence[Any],
+            repeats: int) -> dict[Any, tuple[float, int]]:
+    """Each kind's fastest run of ``repeats``, the kinds alternating (after one warm-up run of each):
+    ``{kind: (seconds, minor page faults of that run)}``; ``timed(kind)`` makes one run."""
+    for kind in kinds:
+        timed(kind)                      # warm caches and imports
+    best = {kind: (float("inf"), 0) for kind in kinds}
+    for _ in range(repeats):
+        for kind in kinds:
+            best[kind] = min(best[kind], timed(kind))
+    return best
+
+
+def timed_run(run: Run) -> tuple[float, int]:
+    """Wall time of ``run.run()`` and the minor page faults the process took meanwhile."""
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    start = time.perf_counter()
+    run.run()
+    elapsed = time.perf_counter() - start
+    return elapsed, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=9, help="runs of each kind (default 9)")
@@ -105,7 +130,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         log = Path(folder) / "parts.mcap"
 
-        def timed(kind: str | None) -> float:
+        def timed(kind: str | None) -> tuple[float, int]:
             if kind is None:
                 run = assemble(RunSpec(mission, seed=SEED, perception="model"))
             else:
@@ -113,21 +138,16 @@ def main() -> None:
                 switch = KINDS[kind]
                 if switch is not None:
                     switch(run)
-            start = time.perf_counter()
-            run.run()
-            return time.perf_counter() - start
+            return timed_run(run)
 
-        kinds: list[str | None] = [None, *KINDS]
-        for kind in kinds:
-            timed(kind)                  # warm caches and imports
-        best = {kind: float("inf") for kind in kinds}
-        for _ in range(args.repeats):
-            for kind in kinds:
-                best[kind] = min(best[kind], timed(kind))
-    plain = best[None]
-    print(f"unrecorded dock run: {plain * 1e3:.1f} ms (fastest of {args.repeats})")
+        best = fastest(timed, [None, *KINDS], args.repeats)
+    plain, plain_faults = best[None]
+    print(f"unrecorded dock run: {plain * 1e3:.1f} ms (fastest of {args.repeats}), "
+          f"{plain_faults} minor page faults")
+    print(f"{'recorded, but':24s}  ratio  minor faults in that run")
     for kind in KINDS:
-        print(f"{kind:24s} {best[kind] / plain:6.3f}")
+        seconds, faults = best[kind]
+        print(f"{kind:24s} {seconds / plain:6.3f}  {faults}")
 
 
 if __name__ == "__main__":
