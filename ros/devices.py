@@ -84,6 +84,9 @@ ZERO_TIMEOUT_S = 10.0         # wall time to wait for the drivers to apply the e
 #: costs the served stub about half a second of wall time (its detection model's compiled code loads).
 WARM_UP_FRAMES = (("front", (DetectionKind.PANEL,)),
                   ("stereo", (DetectionKind.VALVE, DetectionKind.CONNECTOR, DetectionKind.JAW_MARKER)))
+#: The trigger id of those frames (a run's triggers draw theirs at random, never 0): a simulator takes them
+#: without drawing from its detection noise, so the run's frames get the noise they get in process.
+WARM_UP_TRIGGER_ID = 0
 
 
 class RosDevices:
@@ -156,7 +159,8 @@ class RosDevices:
         self._wait_subscribed(connect_timeout_s)
         self.clock = RosClock(ros)
         for camera, kinds in WARM_UP_FRAMES:    # both sides' first frame loads compiled code: before t = 0
-            self.read_detections(camera, kinds)     # use_sim_time is set by a simulator before it publishes
+            # (use_sim_time is set by a simulator before it publishes)
+            self._trigger(self._pub_trigger, self._frames, camera, kinds, trigger_id=WARM_UP_TRIGGER_ID)
 
     # -- callbacks (rospy's threads) ------------------------------------------------------------------
     def _on_reading(self, msg: Any, queued: tuple[deque, Any, str]) -> None:
@@ -381,12 +385,13 @@ class RosDevices:
         found = {d.kind: d for d in (convert.msg_to_detection(m) for m in frame.detections)}
         return [found.get(kind) for kind in kinds]
 
-    def _trigger(self, publisher: Any, answers: dict[int, Any], camera: str,
-                 kinds: Sequence[DetectionKind]) -> tuple[Any | None, float]:
-        """Ask for a frame of ``camera`` (a trigger with a random id on ``publisher``) and wait for the
-        answer with that id to arrive in ``answers``: the answer (None after :data:`FRAME_TIMEOUT_S` of
-        wall time) and the wall-clock deadline."""
-        trigger_id = int.from_bytes(os.urandom(4), "little") or 1
+    def _trigger(self, publisher: Any, answers: dict[int, Any], camera: str, kinds: Sequence[DetectionKind],
+                 trigger_id: int | None = None) -> tuple[Any | None, float]:
+        """Ask for a frame of ``camera`` (a trigger with a random non-zero id, or ``trigger_id``, on
+        ``publisher``) and wait for the answer with that id to arrive in ``answers``: the answer (None
+        after :data:`FRAME_TIMEOUT_S` of wall time) and the wall-clock deadline."""
+        if trigger_id is None:
+            trigger_id = int.from_bytes(os.urandom(4), "little") or 1
         msg = self.msgs.iauv.CameraTrigger()
         msg.header.stamp = convert.stamp(self.ros, self.now_s())
         msg.id = trigger_id

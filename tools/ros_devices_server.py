@@ -52,7 +52,7 @@ import numpy as np
 
 from iauv.errors import CommandLineError
 from iauv.ros import convert, topics
-from iauv.ros.devices import COMMAND_EXPIRY_S
+from iauv.ros.devices import COMMAND_EXPIRY_S, WARM_UP_TRIGGER_ID
 from iauv.ros.messages import load_messages, require_ros
 from iauv.tools.simulated import SimulatedOptions
 from iauv.vehicles.hal import DetectionKind
@@ -287,7 +287,11 @@ class DevicesServer:
             return
         frame = self._answer(trigger, trigger.camera)
         dropped = d.dropped_detectors()
-        found = d.read_detections(trigger.camera, kinds) if kinds else []
+        if trigger.id == WARM_UP_TRIGGER_ID:
+            with d.detection_draws_undone():
+                found = d.read_detections(trigger.camera, kinds) if kinds else []
+        else:
+            found = d.read_detections(trigger.camera, kinds) if kinds else []
         frame.detections = [convert.detection_to_msg(self.ros, self.msgs, det) for det in found
                             if det is not None and det.kind.value not in dropped]
         self._pub_frame.publish(frame)

@@ -37,7 +37,8 @@ perception mode does not change the navigation noise.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -191,6 +192,19 @@ class StubDevices:
         """A position fix of the vehicle with ``std_m`` noise per axis (the acoustic fix a navigation filter
         starts from); drawn from its own stream."""
         return self.world.state.eta[:3] + self._rng_fix.normal(0.0, std_m, 3)
+
+    @contextlib.contextmanager
+    def detection_draws_undone(self) -> Iterator[None]:
+        """Frames taken inside leave the detection sensor's random streams as they were: a frame that is
+        not part of the run (an executive's warm-up frame over ROS, ``iauv.ros.devices``) does not shift
+        the noise of the frames that are."""
+        streams = (self._rng_front, self.intervention._rng_stereo)
+        states = [g.bit_generator.state for g in streams]
+        try:
+            yield
+        finally:
+            for g, state in zip(streams, states, strict=True):
+                g.bit_generator.state = state
 
     def dropped_detectors(self) -> frozenset[str]:
         """The detectors whose output an active ``detection_dropout`` fault discards."""
