@@ -271,12 +271,21 @@ def _pitch_moment_field() -> object:
         "moment (the heave pair's, bow against stern) holds the vehicle level."))
 
 
-def _push(behaviour: VehicleBehaviour, force_n: float, pitch_moment_nm: float) -> None:
+def _hold_level_field() -> object:
+    return Field(default=True, description=(
+        "Hold the vehicle level while pushing: a pose on pitch (0 rad), which the vehicle's controller "
+        "holds with the heave pair's moment (its pitch hold). False: the paper's push, the pitch left to "
+        "the vehicle's passive stability."))
+
+
+def _push(behaviour: VehicleBehaviour, force_n: float, pitch_moment_nm: float, hold_level: bool) -> None:
     """The push's requests: X on the wrench controller (and a pitch moment, if one is asked for), w = 0
-    and yaw rate = 0 on the velocity controller."""
+    and yaw rate = 0 on the velocity controller, and pitch 0 on the pose controller if ``hold_level``."""
     wrench = {"x": force_n} if pitch_moment_nm == 0.0 else {"x": force_n, "pitch": pitch_moment_nm}
     behaviour.send(RequestKind.WRENCH, wrench)
     behaviour.send(RequestKind.TWIST, {"z": 0.0, "yaw": 0.0})
+    if hold_level:
+        behaviour.send(RequestKind.POSE, {"pitch": 0.0})
 
 
 class Push(VehicleBehaviour):
@@ -286,6 +295,7 @@ class Push(VehicleBehaviour):
     class Params(_Params):
         force_n: float = Field(default=35.0, gt=0, description="Forward force (N); the paper uses 35 N.")
         pitch_moment_nm: float = _pitch_moment_field()  # type: ignore[assignment]
+        hold_level: bool = _hold_level_field()  # type: ignore[assignment]
         seated_hold_s: float = Field(default=1.0, ge=0, description="Time seated before success (s).")
         timeout_s: float = Field(default=20.0, gt=0, description="Give up if not seated by then (s).")
 
@@ -295,7 +305,7 @@ class Push(VehicleBehaviour):
         self.open_docking()
 
     def update(self) -> Status:
-        _push(self, self.params.force_n, self.params.pitch_moment_nm)
+        _push(self, self.params.force_n, self.params.pitch_moment_nm, self.params.hold_level)
         now = self.now_s()
         if self.vehicle.docked():
             if self._seated_since_s is None:
@@ -321,13 +331,14 @@ class HoldDocked(Push):
     class Params(_Params):
         force_n: float = Field(default=35.0, gt=0, description="Forward force (N).")
         pitch_moment_nm: float = _pitch_moment_field()  # type: ignore[assignment]
+        hold_level: bool = _hold_level_field()  # type: ignore[assignment]
         grace_s: float = Field(default=1.0, ge=0, description="Time unseated before failing (s).")
 
     def initialise(self) -> None:
         self._unseated_since_s: float | None = None
 
     def update(self) -> Status:
-        _push(self, self.params.force_n, self.params.pitch_moment_nm)
+        _push(self, self.params.force_n, self.params.pitch_moment_nm, self.params.hold_level)
         now = self.now_s()
         if self.vehicle.docked():
             self._unseated_since_s = None

@@ -35,11 +35,14 @@ keeps the velocity integrator, so what it had learnt (a current, say) carries ov
 between updates longer than ``max_update_interval_s`` resets every loop; the first update after that (and
 the very first one) integrates over the nominal ``control_period_s``.
 
-Simplifications: roll and pitch are passive on the Girona 500 (righting moment from its buoyancy and
-weight) and are not controlled; pose and twist requests on them are ignored and the wrench on roll is zero.
-A *wrench* request on pitch goes to the allocation as it is (limited to ``max_wrench.m_nm``): a moment the
-heave pair makes, bow against stern, for a behaviour that knows one (a push against probes above the
-thrust line, ``behaviours/docking.py`` ``Push``). The pose loop
+Roll and pitch are passive on the Girona 500 (righting moment from its buoyancy and weight); roll is not
+controlled (requests on it are ignored, its wrench is zero). Pitch has the heave pair's moment, bow against
+stern, limited to ``max_wrench.m_nm``, and two uses of it: a *wrench* request on pitch goes to the
+allocation as it is, and a *pose* request on pitch turns on the **pitch hold**, one PID from the pitch
+error straight to the moment (``pitch_hold`` in ``gains.yaml``; the measured pitch rate ``q`` as its
+derivative, a wrench requested on pitch as its feed-forward): the push holds the vehicle level against the
+seats' push-back above the thrust line (``behaviours/docking.py`` ``Push``). Twist requests on pitch are
+ignored. Simplifications: the pose loop
 takes the yaw rate ``r`` as the rate of the yaw angle, true for small roll and pitch. A pose requested on
 only one of ``x`` and ``y`` acts through the body axis of the same index only, so when the vehicle is not
 aligned with the world axes part of that correction is dropped; poses on ``x`` and ``y`` go together in
@@ -77,7 +80,7 @@ from iauv.vehicles.hal import MotionRequest, NavigationEstimate, RequestKind
 from iauv.vehicles.params import VehicleParams, load_vehicle_params
 
 CONTROLLED_DOFS = (0, 1, 2, 5)     # x/u, y/v, z/w, yaw/r; roll and pitch are passive
-PITCH = 4                          # ... but take a requested moment (see the module docstring)
+PITCH = 4                          # ... but takes a requested moment or the pitch hold (module docstring)
 LINEAR_DOFS = (0, 1, 2)
 
 
@@ -138,6 +141,7 @@ class CascadeController:
         self._pose_pid = {d: _pid(g, pose_limits[d]) for d, g in self.gains.pose.by_dof().items()}
         self._vel_pid = {d: _pid(g, float(self.max_wrench[d]))
                          for d, g in self.gains.velocity.by_dof().items()}
+        self._pitch_pid = _pid(self.gains.pitch_hold.pitch, float(self.max_wrench[PITCH]))
         self._requests: dict[tuple[str, RequestKind], MotionRequest] = {}
         self._modes: list[ControlMode | None] = [None] * 6
         self._last_t: float | None = None
@@ -201,7 +205,7 @@ class CascadeController:
 
     def reset(self) -> None:
         """Forget every loop's state (the requests are kept)."""
-        for pid in (*self._pose_pid.values(), *self._vel_pid.values()):
+        for pid in (*self._pose_pid.values(), *self._vel_pid.values(), self._pitch_pid):
             pid.reset()
         self._modes = [None] * 6
         self._last_t = None
@@ -221,6 +225,8 @@ class CascadeController:
                 self._pose_pid[d].reset()
             if old in uses_velocity and new[d] not in uses_velocity:
                 self._vel_pid[d].reset()
+        if self._modes[PITCH] is ControlMode.POSE and new[PITCH] is not ControlMode.POSE:
+            self._pitch_pid.reset()
         self._modes = new
 
     def _shape_twist(self, d: int, target: float, measured: float, dt: float) -> tuple[float, float]:
@@ -264,7 +270,9 @@ class CascadeController:
         command = self._merge(now_s)
         if command is not self._modes_of[0]:
             modes = command.modes()
-            modes[3] = modes[4] = None    # roll and pitch are passive
+            modes[3] = None                   # roll is passive; pitch takes a pose (the hold) or a wrench
+            if modes[PITCH] is ControlMode.TWIST:
+                modes[PITCH] = None
             self._modes_of = (command, modes, command.idle())
         # The same command as last time (a renewed request): its modes are the list already in force,
         # and switching to them changes nothing (read-only from here on).
@@ -294,9 +302,12 @@ class CascadeController:
             ff += self._mass[d] * accel[d]
             tau[d] = self._vel_pid[d].update(sp - nu[d], nu[d], dt, feed_forward=ff)
 
-        pitch = command.dofs[PITCH]
-        if pitch is not None and pitch.mode is ControlMode.WRENCH:
-            tau[PITCH] = _clip(pitch.wrench, self._max_wrench[PITCH])
+        if modes[PITCH] is ControlMode.WRENCH:
+            tau[PITCH] = _clip(command.dofs[PITCH].wrench, self._max_wrench[PITCH])
+        elif modes[PITCH] is ControlMode.POSE:
+            pitch = command.dofs[PITCH]
+            tau[PITCH] = self._pitch_pid.update(pitch.pose - rpy[1], rpy[1], dt, measurement_rate=nu[4],
+                                                feed_forward=pitch.wrench)
         for d in CONTROLLED_DOFS:
             if modes[d] is not ControlMode.TWIST:
                 self._twist_ref[d] = math.nan

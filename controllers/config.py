@@ -63,6 +63,13 @@ class VelocityGains(Strict):
         return {0: self.u, 1: self.v, 2: self.w, 5: self.r}
 
 
+class PitchHold(Strict):
+    """The pitch hold, body pitch (rad) -> pitch moment (N m) on the heave pair: ``kp`` in N m/rad, ``ki`` in
+    N m/(rad s), ``kd`` in N m s/rad (on the measured pitch rate)."""
+
+    pitch: PidGains
+
+
 class VelocityLimits(Strict):
     """Largest twist setpoint the cascade commands on each controlled body axis."""
 
@@ -82,7 +89,7 @@ class WrenchLimits(Strict):
     x_n: Positive
     y_n: Positive
     z_n: Positive
-    m_nm: Positive      # pitch: only ever a requested moment (roll and pitch are not controlled)
+    m_nm: Positive      # pitch: a requested moment or the pitch hold's (roll is not controlled)
     n_nm: Positive
 
     def as_body_vector(self) -> Array:
@@ -108,6 +115,7 @@ class ControllerGains(Strict):
     twist_reference_time_constant_s: Positive
     pose: PoseGains
     velocity: VelocityGains
+    pitch_hold: PitchHold
     max_velocity: VelocityLimits
     max_wrench: WrenchLimits
     approach: ApproachParams

@@ -38,6 +38,18 @@ velocity:                      # velocity loop, body axes: kp (N s/m | N m s), k
   w: {kp: 300.0, ki: 100.0, kd: 0.0}
   r: {kp: 80.0, ki: 200.0, kd: 0.0}
 
+pitch_hold:                    # body pitch -> pitch moment (N m/rad, N m/(rad s), N m s/rad), for a pose requested
+                               # on pitch (the push holds the vehicle level: behaviours/docking.py). Designed, not
+                               # tuned, on girona500.yaml's pitch plant: 8 kg m^2, 130 N m s of damping and
+                               # W BG = 48 N m/rad of righting moment. kp = 3 W BG, so a seat couple of 10-20 N m
+                               # (docs/stub.md, "Roll and pitch") pitches the vehicle a quarter as far as with no
+                               # hold (48 + 144 against 48 N m/rad) before the integrator takes it up; integral
+                               # time kp / ki = 1 s; no kd: the plant's damping is enough (a step moment overshoots
+                               # by about a tenth, the integrator's). Crossover about kp / 130 = 1.2 rad/s, well
+                               # below the thrusters' 5 rad/s lag and the 10 Hz control rate
+                               # (tests/test_controllers_cascade.py).
+  pitch: {kp: 144.0, ki: 144.0, kd: 0.0}
+
 max_velocity:                  # PARAMETERS.md, Girona 500 controller settings: [0.5, 0.2, 0.5, -, -, 0.3]
   u_mps: 0.5
   v_mps: 0.2
@@ -48,8 +60,8 @@ max_wrench:                    # what the thrusters give (PARAMETERS.md): 2 x 14
   x_n: 280.0                   # about 72 N m of yaw moment from the surge pair (140 N x 2 x 0.26 m)
   y_n: 140.0
   z_n: 280.0
-  m_nm: 155.0                  # pitch moment of the heave pair, 140 N x (0.53 + 0.58) m (PARAMETERS.md): only a
-                               # requested wrench uses it (pitch is not controlled)
+  m_nm: 155.0                  # pitch moment of the heave pair, 140 N x (0.53 + 0.58) m (PARAMETERS.md): a requested
+                               # wrench on pitch, or the pitch hold's
   n_nm: 72.0
 
 approach:                      # eqs. (5)-(6) and the approach waypoint tolerance (the paper, Sec. IV)

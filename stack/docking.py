@@ -12,7 +12,10 @@ funnels, can only be seated. :class:`DockedEstimator` says **docked** once all o
 - the vehicle's body origin, expressed in the mapped panel's frame P (the EKF-SLAM's landmark, eq. 1),
   is at most ``seat_depth_tolerance_m`` short of the docked position along P x (``docked_x_m`` of
   ``layout.yaml``: the probe tips on the seats) and within the funnels' mouth radius laterally
-  (``funnels.mouth_radius_m`` of ``panel.yaml``, the capture of the cones).
+  (``funnels.mouth_radius_m`` of ``panel.yaml``, the capture of the cones);
+- the vehicle's pitch (the AHRS's) is within ``max_pitch_error_rad`` of the mapped panel's: the probes
+  are seated only when the vehicle meets the panel square, and a push above the thrust line pitches a
+  vehicle that is free in pitch bow up about its lower probes, the top probe short of its seat.
 
 Once docked, it says **undocked** as soon as the estimated position leaves that region (the vehicle backs
 away or is pushed out); a pause in the push alone does not unseat the probes. While it says docked, the
@@ -27,7 +30,7 @@ it docked. In a mission the panel is always mapped before a push (``home`` needs
 Parameters: ``docked`` in ``stack/stack.yaml``, each with its reasoning.
 
     estimator = DockedEstimator(config.docked, layout, panel)
-    docked = estimator.update(t_s, ekf.x[:, 0], ekf.mapped, push_force_n=35.0)
+    docked = estimator.update(t_s, ekf.x[:, 0], ekf.mapped, push_force_n=35.0, pitch_rad=0.0)
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ class DockedConfig(Strict):
     min_push_force_n: Positive
     max_forward_speed_mps: Positive
     seat_depth_tolerance_m: Positive
+    max_pitch_error_rad: Positive
     hold_s: Positive
 
 
@@ -75,9 +79,9 @@ class DockedEstimator:
         lateral = math.hypot(y_P - self.docked_yz_m[0], z_P - self.docked_yz_m[1])
         return x_P >= self.docked_x_m - self.cfg.seat_depth_tolerance_m and lateral <= self.capture_radius_m
 
-    def update(self, t_s: float, state: Array, mapped: bool, push_force_n: float) -> bool:
+    def update(self, t_s: float, state: Array, mapped: bool, push_force_n: float, pitch_rad: float) -> bool:
         """The docked state at ``t_s`` from the filter's state vector ``state`` (12,), whether the panel is
-        ``mapped``, and the forward force commanded now."""
+        ``mapped``, the forward force commanded now and the vehicle's pitch ``pitch_rad`` (the AHRS's)."""
         pushing = push_force_n >= self.cfg.min_push_force_n
         if not self.docked and not pushing:           # the usual case: not docking at all
             self._since_s = None
@@ -96,7 +100,8 @@ class DockedEstimator:
                 self._docked_at_m = None
             return self.docked
         still = abs(float(state[3])) <= self.cfg.max_forward_speed_mps
-        if inside and still:
+        square = abs(pitch_rad - (float(state[10]) if mapped else 0.0)) <= self.cfg.max_pitch_error_rad
+        if inside and still and square:
             if self._since_s is None:
                 self._since_s = t_s
             if t_s - self._since_s >= self.cfg.hold_s - 1e-9:

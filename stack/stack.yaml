@@ -47,6 +47,11 @@ docked:
   # the cones, where they can only be still while pushing if seated; a probe against the panel face
   # beside a funnel is 0.20 m short. The filter's relative position near the panel errs by cm.
   seat_depth_tolerance_m: 0.10
+  # The vehicle's pitch (AHRS) at most this from the mapped panel's. Source: the geometry of the seats: the
+  # top probe sits 0.25 m above the lower pair (layout.yaml probes_tip_m), and a probe is on its seat within
+  # about 5 mm (the seat at the bottom of the cone, panel.yaml), so 0.005 / 0.25 = 0.02 rad (1.1 deg). The
+  # AHRS's pitch is good to 0.1 deg (sensors.yaml).
+  max_pitch_error_rad: 0.02
   # How long the three hold together. Source: this project's reasoning: five control periods, two or
   # three DVL readings at 5 Hz confirming the vehicle is still.
   hold_s: 0.5

@@ -222,7 +222,8 @@ class VehicleStack:
             self._setpoints = self.controller.update(t, x[0:3], nav.rpy_rad, x[3:6],
                                                      nav.angular_velocity_radps)
             self.devices.set_thruster_setpoints(self._setpoints)
-            self._docked = self.docked_estimator.update(t, x, nav.mapped, self.push_force_n(t))
+            self._docked = self.docked_estimator.update(t, x, nav.mapped, self.push_force_n(t),
+                                                        float(nav.rpy_rad[1]))
             nav.set_docked(self._docked)       # the docked navigation mode (iauv.stack.navigation)
         self.arm.command(t)
 

@@ -195,19 +195,67 @@ def test_a_wrench_request_is_applied_directly_and_allocated(ctl):
     np.testing.assert_allclose(ctl.allocator.wrench(u)[[0, 1, 2, 5]], [35.0, 0, 0, 0], atol=1e-9)
 
 
-def test_requests_on_roll_and_pose_or_twist_requests_on_pitch_are_ignored(ctl):
+def test_requests_on_roll_and_twist_requests_on_pitch_are_ignored(ctl):
     ctl.request(req(RequestKind.WRENCH, (0, 0, 0, 20, 0, 0), ("roll",), requester="a"))
-    ctl.request(req(RequestKind.POSE, (0, 0, 0, 0.3, 0.3, 0), ("roll", "pitch"), requester="b"))
+    ctl.request(req(RequestKind.POSE, (0, 0, 0, 0.3, 0, 0), ("roll",), requester="b"))
     ctl.request(req(RequestKind.TWIST, (0, 0, 0, 0.1, 0.1, 0), ("roll", "pitch"), requester="c"))
     assert np.array_equal(ctl.update(0.0, *AT_REST), np.zeros(5))
+    assert ctl.modes[ROLL] is None and ctl.modes[PITCH] is None
+
+
+def test_a_pose_on_pitch_is_held_by_the_heave_pair_with_the_pitch_hold_gains(ctl):
+    """A pose request on pitch turns on the pitch hold: pitch error -> moment (kp, and ki integrating), the
+    measured pitch rate as its derivative, the heave pair making the couple; leaving the pose resets it."""
+    g = ctl.gains.pitch_hold.pitch
+    ctl.request(req(RequestKind.POSE, (0, 0, 0, 0, 0.0, 0), ("pitch",), requester="push"))
+    pitched = ([0.0, 0.0, 5.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])   # 0.02 rad bow up
+    u = ctl.update(0.0, *pitched)
+    assert ctl.modes[PITCH] is ControlMode.POSE
+    first = -g.kp * 0.02 - g.ki * 0.02 * ctl.gains.control_period_s
+    assert ctl.last_wrench_n[PITCH] == pytest.approx(first)                 # bow down against the error
+    np.testing.assert_allclose(ctl.allocator.wrench(u), [0, 0, 0, 0, first, 0], atol=1e-9)
+    ctl.request(req(RequestKind.POSE, (0, 0, 0, 0, 0.0, 0), ("pitch",), requester="push", stamp_s=0.1))
+    ctl.update(0.1, *pitched)
+    assert ctl.last_wrench_n[PITCH] == pytest.approx(first - g.ki * 0.02 * 0.1)   # the integral grows
+    ctl.cancel("push")
+    ctl.update(0.2, *pitched)
+    assert ctl.modes[PITCH] is None and ctl.last_wrench_n[PITCH] == 0.0
+    ctl.request(req(RequestKind.POSE, (0, 0, 0, 0, 0.0, 0), ("pitch",), requester="push", stamp_s=0.3))
+    ctl.update(0.3, *pitched)
+    assert ctl.last_wrench_n[PITCH] == pytest.approx(first)                 # started afresh
+
+
+def test_the_pitch_hold_levels_a_free_vehicle_against_a_constant_moment_without_oscillating():
+    """Closed loop on the stub's 6-DoF dynamics (roll and pitch free, 0.2 s thruster lag) at the 10 Hz
+    control rate: a constant 15 N m bow-up moment (about a push's seat couple, docs/stub.md "Roll and
+    pitch") pitches the free vehicle by W BG's 48 N m/rad; the hold takes it back to level and keeps it
+    there, crossing level at most once (overdamped by design, gains.yaml)."""
+    params = load_vehicle_params()
+    ctl = CascadeController(load_gains(), params)
+    bank = dynamics.ThrusterBank(params)
+    state = dynamics.RigidBodyState.at([0.0, 0.0, 5.0], 0.0)
+    pitch_deg = []
+    t = 0.0
+    for _ in range(round(30.0 / CONTROL_DT_S)):
+        ctl.request(req(RequestKind.POSE, (0, 0, 0, 0, 0.0, 0), ("pitch",), requester="hold", stamp_s=t))
+        sp = ctl.update(t, state.eta[:3], state.eta[3:], state.nu[:3], state.nu[3:])
+        for _ in range(round(CONTROL_DT_S / PHYSICS_DT_S)):
+            tau = bank.step(sp, PHYSICS_DT_S) + np.array([0.0, 0.0, 0.0, 0.0, 15.0, 0.0])
+            state = dynamics.dynamics_step(state, tau, (0, 0, 0), params, PHYSICS_DT_S, roll_pitch=True)
+            t += PHYSICS_DT_S
+        pitch_deg.append(math.degrees(state.eta[4]))
+    pitch = np.array(pitch_deg)
+    assert 0.5 < pitch.max() < math.degrees(15.0 / (48.0 + 144.0))   # at most a quarter of 15 / W BG
+    assert pitch.min() > -0.15 * pitch.max()                  # the integrator's overshoot, about a tenth
+    assert np.all(np.abs(pitch[150:]) < 0.05)                 # level from 15 s on
 
 
 def test_a_requested_pitch_moment_goes_to_the_heave_pair_within_its_limit(ctl):
-    """Pitch is not controlled, but a wrench on it is passed on (the push's moment against probes above
-    the thrust line): the heave pair makes it, bow against stern, and nothing else moves."""
+    """A wrench on pitch is passed on as it is: the heave pair makes it, bow against stern, and nothing
+    else moves."""
     ctl.request(req(RequestKind.WRENCH, (0, 0, 0, 0, -20.0, 0), ("pitch",)))
     u = ctl.update(0.0, *AT_REST)
-    assert ctl.last_wrench_n[PITCH] == -20.0 and ctl.modes[PITCH] is None
+    assert ctl.last_wrench_n[PITCH] == -20.0 and ctl.modes[PITCH] is ControlMode.WRENCH
     np.testing.assert_allclose(ctl.allocator.wrench(u), [0, 0, 0, 0, -20.0, 0], atol=1e-9)
     names = [t.name for t in load_vehicle_params().thrusters]
     bow, stern = u[names.index("heave_bow")], u[names.index("heave_stern")]

@@ -149,11 +149,12 @@ def test_with_roll_and_pitch_free_the_push_pitches_the_vehicle_and_the_top_probe
     assert math.radians(2.0) < pitch < math.radians(8.0)
 
 
-def test_with_roll_and_pitch_free_a_push_with_a_pitch_moment_seats_every_probe_and_the_paper_push_does_not():
-    """The whole dock mission on the stack (seed 1, default scenario), roll and pitch free: the paper's
-    push (no pitch moment) ends with the top probe off its seat and the bow up; the push asking the heave
-    pair for -20 N m as well (``pitch_moment_nm``, docs/stub.md "Roll and pitch") ends with every probe
-    seated and the vehicle level within a degree."""
+def test_with_roll_and_pitch_free_the_push_holding_level_seats_every_probe_and_the_paper_push_does_not():
+    """The whole dock mission on the stack (seed 1, default scenario), roll and pitch free. The push holds
+    the vehicle level by default (``hold_level``: a pose on pitch, the controller's pitch hold) and ends with
+    every probe seated and the vehicle level. The paper's push (``hold_level: false``) pitches the bow up
+    about the lower probes, the top probe stays off its seat, and the stack, which sees the pitch on its
+    AHRS, does not call that docked: the push times out (NOT_SEATED)."""
     built = []
 
     def factory(seed, scenario, perception="model", **options):
@@ -161,17 +162,18 @@ def test_with_roll_and_pitch_free_a_push_with_a_pitch_moment_seats_every_probe_a
                                       config=FREE))
         return built[-1]
 
-    def with_moment(cls, moment):
-        return lambda name, params, ctx: cls(name, params.model_copy(update={"pitch_moment_nm": moment}), ctx)
+    def level(cls, hold):
+        return lambda name, params, ctx: cls(name, params.model_copy(update={"hold_level": hold}), ctx)
 
     ends = {}
-    for moment in (0.0, -20.0):
-        spec = RunSpec(DOCK, seed=1, perception="model", substitutions={
-            "push": with_moment(Push, moment), "hold_docked": with_moment(HoldDocked, moment)})
+    for hold in (True, False):
+        spec = RunSpec(DOCK, seed=1, perception="model", overrides={"attempts": 1}, substitutions={
+            "push": level(Push, hold), "hold_docked": level(HoldDocked, hold)})
         result = assemble(spec, vehicle_factory=factory).run()
         truth = built[-1].truth()
-        ends[moment] = (result.status, truth["seated"], math.degrees(truth["vehicle"]["rpy_rad"][1]))
-    status, seated, pitch_deg = ends[0.0]
-    assert status == "SUCCESS" and seated == [True, True, False] and pitch_deg > 2.0
-    status, seated, pitch_deg = ends[-20.0]
-    assert status == "SUCCESS" and seated == [True, True, True] and abs(pitch_deg) < 1.0
+        reasons = [f.reason for f in result.report.failures]
+        ends[hold] = (result.status, reasons, truth["seated"], math.degrees(truth["vehicle"]["rpy_rad"][1]))
+    status, _, seated, pitch_deg = ends[True]
+    assert status == "SUCCESS" and seated == [True, True, True] and abs(pitch_deg) < 0.5
+    status, reasons, _, _ = ends[False]
+    assert status == "FAILURE" and "NOT_SEATED" in reasons
