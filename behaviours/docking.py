@@ -3,10 +3,12 @@
 The docking manoeuvre has four steps: i) detect and map the panel with the EKF-SLAM; ii) approach a
 waypoint 2 m in front of it (eqs. 5-6); iii) home to the docking waypoint, where the probes are nearly
 inside the funnels, with pose control on [x, y, z, yaw]; iv) push forward (X = 35 N on the wrench
-controller, w = 0 and yaw rate = 0 on the velocity controller) until the probes are seated. If the panel is
-not detected during homing, homing is aborted and the vehicle goes back to the approach waypoint: in a
-mission file that is a ``guard`` on ``detection.panel.age_s`` around ``home`` inside a ``retry`` (see
-``missions/dock.yaml``).
+controller, w = 0 and yaw rate = 0 on the velocity controller) until the probes are seated; this project's
+push also asks for pitch 0, which the vehicle's controller holds with the heave pair (``hold_level``: the
+probes sit above the thrust line, and a vehicle free in pitch would pitch bow up about its lower probes,
+docs/stub.md "Roll and pitch"). If the panel is not detected during homing, homing is aborted and the
+vehicle goes back to the approach waypoint: in a mission file that is a ``guard`` on
+``detection.panel.age_s`` around ``home`` inside a ``retry`` (see ``missions/dock.yaml``).
 
 ===========================  ==========================================================================
 ``map_panel``                holds station until the panel is mapped with a small enough covariance;
@@ -16,8 +18,8 @@ mission file that is a ``guard`` on ``detection.panel.age_s`` around ``home`` in
 ``face_panel``               holds the approach waypoint facing the panel until it is seen again
 ``home``                     pose request [x, y, z, yaw] on the docking waypoint; SUCCESS when held
                              within tolerance for ``settle_s``
-``push``                     X = ``force_n``, w = 0, r = 0; SUCCESS when seated for ``seated_hold_s``;
-                             FAILURE ``NOT_SEATED`` after ``timeout_s``
+``push``                     X = ``force_n``, w = 0, r = 0, pitch 0; SUCCESS when seated for
+                             ``seated_hold_s``; FAILURE ``NOT_SEATED`` after ``timeout_s``
 ``hold_docked``              keeps pushing (the panel has no latch); RUNNING while docked, FAILURE
                              ``PUSHED_OUT`` when the probes leave the funnels for ``grace_s``
 ``undock``                   stops pushing and backs away ``distance_m``; SUCCESS when clear
@@ -290,7 +292,8 @@ def _push(behaviour: VehicleBehaviour, force_n: float, pitch_moment_nm: float, h
 
 class Push(VehicleBehaviour):
     """Step iv: push forward (X = ``force_n`` on the wrench controller) with w = 0 and yaw rate = 0 on the
-    velocity controller until all probes are seated."""
+    velocity controller, and pitch 0 on the pose controller (``hold_level``), until all probes are seated
+    (the vehicle's docked-state estimate)."""
 
     class Params(_Params):
         force_n: float = Field(default=35.0, gt=0, description="Forward force (N); the paper uses 35 N.")

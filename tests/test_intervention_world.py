@@ -33,16 +33,19 @@ def docked_vehicle(seed: int = 1, perception: str = "model") -> SimulatedVehicle
         run(vehicle, 0.1)
         if vehicle.docked():
             break
+    run(vehicle, 5.0)          # the pitch hold levels the vehicle in the seats (within a degree when docked)
     assert vehicle.docked() and vehicle.world.docked
     return vehicle
 
 
 def run(vehicle: SimulatedVehicle, seconds: float, qdot: list[float] | None = None) -> None:
-    """Advance while pushing into the dock (as hold_docked does), optionally commanding the joints."""
+    """Advance while pushing into the dock, level (as hold_docked does), optionally commanding the joints."""
     for _ in range(round(seconds / DT_S)):
         vehicle.motion.request(MotionRequest(RequestKind.WRENCH, (35.0, 0.0, 0.0, 0.0, 0.0, 0.0),
                                              axes_mask("x"), requester="test", stamp_s=vehicle.now_s(),
                                              expiry_s=0.3))
+        vehicle.motion.request(MotionRequest(RequestKind.POSE, (0.0,) * 6, axes_mask("pitch"),
+                                             requester="test", stamp_s=vehicle.now_s(), expiry_s=0.3))
         if qdot is not None:
             vehicle.arm.request_joint_velocities(np.asarray(qdot, dtype=float), "test")
         vehicle.advance(DT_S)
@@ -153,11 +156,13 @@ def test_hot_stab_unplugs_only_when_grasped_and_pulled_beyond_the_unplug_distanc
     drive_tool(vehicle, GRASP_P - 0.12 * X_P)
     conn = vehicle.truth()["connector"]
     assert conn["state"] == "free" and conn["held"]
-    # A free stab moves with the tool, sideways too.
-    before = np.asarray(conn["in_panel_m"])
+    # A free stab moves with the tool, sideways too (its grasp offset turning with the jaw, which the 4-DoF
+    # arm does not hold: within a centimetre of the tool's own displacement).
+    before, tool_before = np.asarray(conn["in_panel_m"]), tool_P(vehicle)
     drive_tool(vehicle, GRASP_P - 0.12 * X_P + np.array([0.0, 0.0, -0.05]))
     after = np.asarray(vehicle.truth()["connector"]["in_panel_m"])
-    assert after - before == pytest.approx([0.0, 0.0, -0.05], abs=0.005)
+    assert tool_P(vehicle) - tool_before == pytest.approx([0.0, 0.0, -0.05], abs=0.005)
+    assert np.linalg.norm((after - before) - (tool_P(vehicle) - tool_before)) < 0.01
 
 
 def test_closing_the_jaw_away_from_the_handle_grasps_nothing():
@@ -330,7 +335,7 @@ def test_images_mode_finds_the_valve_the_panel_marker_and_the_jaw_marker():
 
     vehicle = make_stub_vehicle(1, DOCKED, perception="images")
     vehicle.perception.enable(DetectionKind.PANEL, False)     # no front-camera rendering: faster
-    run(vehicle, 0.5)
+    run(vehicle, 5.0)                                   # seated, and levelled by the pitch hold
     iv = vehicle.intervention
     drive_tool(vehicle, np.array([0.16, 0.0, 0.88]))   # the ready pose: between valve and connector
     kinds = {DetectionKind.VALVE, DetectionKind.CONNECTOR, DetectionKind.JAW_MARKER}

@@ -23,7 +23,8 @@ from iauv.vehicles.stub.world import StubWorld
 
 DOCK = Path(__file__).resolve().parent.parent / "missions" / "dock.yaml"
 CONFIG = load_stub_config()
-FREE = CONFIG.with_roll_pitch(True)
+FREE = CONFIG.with_roll_pitch(True)      # the default
+HELD = CONFIG.with_roll_pitch(False)     # the 4-DoF model
 PARAMS = CONFIG.params
 WEIGHT_N = PARAMS.mass_kg * PARAMS.gravity_mps2
 BG_M = -PARAMS.centre_of_buoyancy_m[2]
@@ -39,8 +40,9 @@ def mid_tank(rpy=(0.0, 0.0, 0.0)):
     return RigidBodyState(eta, np.zeros(6))
 
 
-def test_roll_and_pitch_are_held_at_zero_by_default_whatever_the_moments():
-    w = world(mid_tank(), config=CONFIG)
+def test_roll_and_pitch_are_free_by_default_and_held_at_zero_in_the_4dof_model_whatever_the_moments():
+    assert CONFIG.tank.physics.roll_pitch
+    w = world(mid_tank(), config=HELD)
     for _ in range(100):
         w.add_external_wrench([0.0, 0.0, 0.0, 20.0, 20.0, 0.0])
         w.step([0.5, 0.5, 0.5, -0.5, 0.5])
@@ -128,15 +130,15 @@ def test_a_panel_detection_from_a_pitched_vehicle_lands_on_the_panel_only_with_t
 
 
 def test_with_roll_and_pitch_free_the_push_pitches_the_vehicle_and_the_top_probe_stays_off_its_seat():
-    """Why ``physics.roll_pitch`` is off by default (docs/stub.md, "Roll and pitch"): the seats push back
-    0.2-0.45 m above the surge thrusters' line, a couple of 35 N x 0.18 m bow up; the vehicle pitches
-    about its two lower probes, and the top probe stops short of its seat."""
+    """Why the push holds the vehicle level (docs/stub.md, "Roll and pitch"): the seats push back 0.2-0.45 m
+    above the surge thrusters' line, a couple of 35 N x 0.18 m bow up; with pitch free and no hold the
+    vehicle pitches about its two lower probes, and the top probe stops short of its seat."""
     panel, layout = load_panel(), load_layout()
     T_wp = T_world_panel(panel)
     start = T_wp[:3, :3] @ [layout.docking_waypoint_x_m, 0.0, 0.0] + T_wp[:3, 3]
     push = [math.sqrt(17.5 / 140.0)] * 2 + [0.0] * 3
     results = {}
-    for name, cfg in (("held", CONFIG), ("free", FREE)):
+    for name, cfg in (("held", HELD), ("free", FREE)):
         w = world(RigidBodyState.at(start, panel.world_pose.yaw_rad), config=cfg)
         for _ in range(int(round(20.0 / w.dt_s))):
             nu = w.state.nu

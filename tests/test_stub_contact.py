@@ -6,6 +6,8 @@ import math
 import numpy as np
 import pytest
 
+from iauv.controllers.config import load_gains
+from iauv.controllers.pid import PID
 from iauv.vehicles.layout import T_world_panel, load_layout, load_panel
 from iauv.vehicles.stub.config import load_stub_config
 from iauv.vehicles.stub.contact import ContactModel
@@ -14,6 +16,7 @@ from iauv.vehicles.stub.scenario import parse_scenario
 from iauv.vehicles.stub.world import StubWorld
 
 CONFIG = load_stub_config()
+PITCH_HOLD = load_gains().pitch_hold.pitch
 PANEL = load_panel()
 LAYOUT = load_layout()
 DOCKED_X = LAYOUT.docked_x_m                   # body origin in P with the probe tips on the seats
@@ -40,11 +43,15 @@ def world_at(x_p, y_p=0.0, z_p=0.0, yaw_p=0.0, *, jet=False, panel_yaw=0.0, seed
 
 def run(world, seconds, setpoints):
     """Step with fixed thruster setpoints and hold heave and yaw rate at zero with a P controller on the
-    body (as the paper's push does: X = 35 N, w = 0, yaw rate = 0)."""
+    body (as the paper's push does: X = 35 N, w = 0, yaw rate = 0), and the pitch level with the vehicle
+    controller's pitch hold (gains.yaml ``pitch_hold``, as the push asks for it; roll and pitch are free)."""
+    g = PITCH_HOLD
+    hold = PID(g.kp, g.ki, g.kd)
     history = []
     for _ in range(int(round(seconds / world.dt_s))):
-        nu = world.state.nu
-        world.add_external_wrench([0.0, 0.0, -300.0 * nu[2], 0.0, 0.0, -40.0 * nu[5]])
+        eta, nu = world.state.eta, world.state.nu
+        m = hold.update(-eta[4], eta[4], world.dt_s, measurement_rate=nu[4])
+        world.add_external_wrench([0.0, 0.0, -300.0 * nu[2], 0.0, m, -40.0 * nu[5]])
         world.step(setpoints)
         history.append(world.docked)
     return history

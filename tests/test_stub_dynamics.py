@@ -7,7 +7,15 @@ import pytest
 
 from iauv.vehicles.params import load_vehicle_params
 from iauv.vehicles.stub.config import load_stub_config
-from iauv.vehicles.stub.dynamics import RigidBodyState, ThrusterBank, dynamics_step
+from iauv.vehicles.stub.dynamics import (
+    RigidBodyState,
+    ThrusterBank,
+    coefficients,
+    dynamics_step,
+    step_6dof,
+    step_6dof_compiled,
+    step_lists_6dof,
+)
 from iauv.vehicles.stub.scenario import load_scenario
 from iauv.vehicles.stub.world import StubWorld
 
@@ -173,3 +181,22 @@ def test_the_physics_step_keeps_close_to_a_1_ms_reference_under_random_thrust_st
     else:
         assert not np.any(reference[:, 3:5])
     assert np.linalg.norm(np.diff(reference[:, :3], axis=0), axis=1).sum() > 5.0    # it did move
+
+
+def test_the_compiled_6dof_step_is_the_python_step_bit_for_bit():
+    """The world runs the 6-DoF step compiled by numba (``step_6dof_compiled``); the same source run as
+    Python is the reference. Random states, wrenches and currents, headings near the +-pi wrap included."""
+    c = coefficients(load_vehicle_params())
+    rng = np.random.default_rng(3)
+    for i in range(3000):
+        eta = rng.normal(0.0, 0.5, 6).tolist()
+        if i % 3 == 0:
+            eta[5] = float(rng.choice([-1.0, 1.0]) * (math.pi - abs(rng.normal(0.0, 0.01))))
+        nu, tau, cur = rng.normal(0.0, 0.3, 6).tolist(), rng.normal(0.0, 50.0, 6).tolist(), \
+            rng.normal(0.0, 0.2, 3).tolist()
+        eta1, nu1 = step_lists_6dof(eta, nu, tau, cur, c, 0.05)
+        assert eta1 + nu1 == list(step_6dof(eta, nu, tau, cur, c.packed_6dof, 0.05))
+    # Integers are converted, not compiled for again.
+    assert step_lists_6dof([0, 0, 1, 0, 0, 0], [0] * 6, [1, 0, 0, 0, 0, 0], [0, 0, 0], c, 0.05) == \
+        step_lists_6dof([0.0, 0.0, 1.0, 0, 0, 0], [0.0] * 6, [1.0, 0, 0, 0, 0, 0], [0.0] * 3, c, 0.05)
+    assert len(step_6dof_compiled.signatures) == 1

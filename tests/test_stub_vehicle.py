@@ -117,8 +117,10 @@ def vehicle_at_docking_waypoint(seed, scenario=None, offset_m=(0.0, 0.0, 0.0)):
 
 
 def push(vehicle, force_n=35.0):
+    """The push behaviour's requests (behaviours/docking.py): X, w = 0 and yaw rate = 0, pitch held level."""
     request(vehicle, RequestKind.WRENCH, requester="push", x=force_n)
     request(vehicle, RequestKind.TWIST, requester="push", z=0.0, yaw=0.0)
+    request(vehicle, RequestKind.POSE, requester="push", pitch=0.0)
 
 
 def test_push_at_35n_seats_all_probes_and_the_dock_holds_under_the_current():

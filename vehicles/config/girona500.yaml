@@ -17,7 +17,9 @@ quadratic_damping: [148.0, 148.0, 148.0, 180.0, 180.0, 180.0]  # kg/m (translati
 # below the centre of buoyancy" for passive roll/pitch stability. With the three hulls displacing about
 # equal volumes and their axes about 0.5 m apart vertically, the centre of buoyancy sits 2/3 of that (0.33 m)
 # above the lower hull's axis; with 45 % of the weight in the lower hull the centre of gravity sits at
-# 0.55 x 0.5 = 0.28 m: BG about 0.05 m. Trimmed level (centre of buoyancy straight above the centre of gravity).
+# 0.55 x 0.5 = 0.28 m: BG about 0.05 m. The UWSim configuration cited above gives the same figure (its
+# gravity_center [0, 0, 0.05]: the centre of gravity 5 cm below the body origin, where its buoyancy acts).
+# Trimmed level (centre of buoyancy straight above the centre of gravity).
 # The stub also lets the translational drag (and the tank jet's force) act at this point: the hulls' frontal
 # and side areas are centred at their geometric centre, taken as the centre of buoyancy.
 centre_of_buoyancy_m: [0.0, 0.0, -0.05]

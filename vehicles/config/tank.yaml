@@ -16,11 +16,12 @@ physics:
   contact_substeps: 5              # this project's choice: 10 ms steps while in contact (the stiff springs and the
                                    # vehicle's light yaw inertia need them; see contact below)
   contact_margin_m: 0.1            # sub-step while a contact point is this close to the panel face
-  roll_pitch: false                # true: roll and pitch as passively stable degrees of freedom (vehicles/stub/dynamics.py,
+  roll_pitch: true                 # true: roll and pitch as passively stable degrees of freedom (vehicles/stub/dynamics.py,
                                    # restoring moments from girona500.yaml's centre_of_buoyancy_m); false holds them at
-                                   # zero (the 4-DoF model). Off by default: with them free, the 35 N push pitches the
-                                   # vehicle 3-5 deg bow up about its lower probes and the top probe never seats
-                                   # (0 of 40 dock runs docked in truth; docs/stub.md, "Roll and pitch")
+                                   # zero (the 4-DoF model, faster). On: held, they change results (the paper's push
+                                   # pitches the vehicle 3-5 deg and never seats the top probe; the push that holds the
+                                   # vehicle level seats every probe in more runs than the 4-DoF model; docs/stub.md,
+                                   # "Roll and pitch")
 
 walls:                             # this project's choice: soft walls so a stray vehicle stays in the tank
   hull_radius_m: 0.75              # half the Girona 500's 1.5 m length

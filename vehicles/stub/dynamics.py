@@ -1,9 +1,10 @@
 """Rigid-body dynamics of the stub Girona 500 and its thrusters, in Fossen's style.
 
-Two models, chosen by ``tank.yaml`` ``physics.roll_pitch``: :func:`step_lists` in 4 DoF (surge, sway, heave,
-yaw; roll and pitch held at zero, the default) and :func:`step_lists_6dof` with roll and pitch as passively
-stable degrees of freedom. With body velocity ``nu = [u, v, w, p, q, r]`` and the velocity relative to the
-water ``nu_r = nu - nu_c`` (``nu_c`` the current rotated into the body frame), the model is Fossen's
+Two models, chosen by ``tank.yaml`` ``physics.roll_pitch``: :func:`step_lists_6dof` with roll and pitch as
+passively stable degrees of freedom (the default; compiled by numba from :func:`step_6dof`) and
+:func:`step_lists` in 4 DoF (surge, sway, heave, yaw; roll and pitch held at zero). With body velocity
+``nu = [u, v, w, p, q, r]`` and the velocity relative to the water ``nu_r = nu - nu_c`` (``nu_c`` the
+current rotated into the body frame), the model is Fossen's
 (Handbook of Marine Craft Hydrodynamics and Motion Control, 2011: ch. 6 for the rigid body and
 hydrodynamics, ch. 4 for the restoring forces, ch. 10 for currents)::
 
@@ -63,9 +64,11 @@ centre of buoyancy not drawn per run.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
 from iauv.geometry import Array
@@ -135,7 +138,8 @@ class _Coefficients:
     dq_pq: tuple[float, float] = (0.0, 0.0)  # quadratic damping p, q
     wb: tuple[float, float, float] = (0.0, 0.0, 0.0)   # W r_b: weight times the centre of buoyancy (N m)
     r_cp: tuple[float, float, float] = (0.0, 0.0, 0.0)  # where the translational drag acts (m, body)
-    packed_6dof: tuple[float, ...] = ()     # the 6-DoF step's constants in one tuple (one unpacking per step)
+    packed_6dof: tuple[float, ...] = ()     # the 6-DoF step's constants in one tuple
+    packed_6dof_array: Array = field(default_factory=lambda: np.zeros(0), compare=False)   # as float64
 
 
 _COEFFICIENTS: dict[int, tuple[VehicleParams, _Coefficients]] = {}
@@ -168,6 +172,7 @@ def coefficients(params: VehicleParams) -> _Coefficients:
         dl[0], dl[1], dl[2], dl[3], dq[0], dq[1], dq[2], dq[3],
         c.dl_pq[0], c.dl_pq[1], c.dq_pq[0], c.dq_pq[1],
         *c.wb, *c.r_cp))
+    c = replace(c, packed_6dof_array=np.array(c.packed_6dof, dtype=np.float64))
     _COEFFICIENTS[id(params)] = (params, c)
     return c
 
@@ -218,10 +223,13 @@ def step_lists(eta: list[float], nu: list[float], tau: list[float], current_ned_
     )
 
 
-def step_lists_6dof(eta: list[float], nu: list[float], tau: list[float], current_ned_mps: list[float],
-                    c: _Coefficients, dt_s: float) -> tuple[list[float], list[float]]:
-    """The 6-DoF dynamics step on plain lists: :func:`step_lists` with roll and pitch as passively stable
-    degrees of freedom (see the module docstring for the equations)."""
+def step_6dof(eta: Sequence[float], nu: Sequence[float], tau: Sequence[float],
+              current_ned_mps: Sequence[float], packed: Array, dt_s: float) -> tuple[float, ...]:
+    """The 6-DoF dynamics step (see the module docstring for the equations) on scalars: ``eta``, ``nu``,
+    ``tau`` (6 each), the current (3), the model constants ``packed`` (``_Coefficients.packed_6dof``, as a
+    float64 array) -> the new ``eta`` and ``nu`` as one 12-tuple. The world runs it compiled
+    (:data:`step_6dof_compiled`, the same source); as Python it is the reference the compiled step is
+    checked against, bit for bit (``tests/test_stub_dynamics.py``)."""
     x, y, z, phi, theta, psi = eta
     u, v, w, p, q, r = nu
     cf, sf = math.cos(phi), math.sin(phi)
@@ -238,8 +246,11 @@ def step_lists_6dof(eta: list[float], nu: list[float], tau: list[float], current
     ur = u - uc
     vr = v - vc
     wr = w - wc
-    (m, xu, yv, zw, m11, m22, m33, m44, m55, m66, ix, iy, iz, lu, lv, lw, lr, qu, qv, qw, qr, lp, lq, qp, qq,
-     wbx, wby, wbz, xp, yp, zp) = c.packed_6dof
+    k = packed
+    m, xu, yv, zw, m11, m22, m33, m44 = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7]
+    m55, m66, ix, iy, iz, lu, lv, lw = k[8], k[9], k[10], k[11], k[12], k[13], k[14], k[15]
+    lr, qu, qv, qw, qr, lp, lq, qp = k[16], k[17], k[18], k[19], k[20], k[21], k[22], k[23]
+    qq, wbx, wby, wbz, xp, yp, zp = k[24], k[25], k[26], k[27], k[28], k[29], k[30]
     du = lu + qu * abs(ur)
     dv = lv + qv * abs(vr)
     dw = lw + qw * abs(wr)
@@ -283,10 +294,25 @@ def step_lists_6dof(eta: list[float], nu: list[float], tau: list[float], current
     dz = r20 * ub + r21 * vb + r22 * wb
     if psi1 >= math.pi or psi1 < -math.pi:
         psi1 = (psi1 + math.pi) % (2.0 * math.pi) - math.pi
-    return (
-        [x + dt_s * dx, y + dt_s * dy, z + dt_s * dz, phi1, theta1, psi1],
-        [u1, v1, w1, p1, q1, r1],
-    )
+    return (x + dt_s * dx, y + dt_s * dy, z + dt_s * dz, phi1, theta1, psi1, u1, v1, w1, p1, q1, r1)
+
+
+
+
+# The same function compiled by numba (cache=True: compiled once per machine, as the filter's kernels).
+# The explicit signature makes numba convert a caller's integers rather than compile another version.
+step_6dof_compiled = njit(
+    "UniTuple(f8, 12)(UniTuple(f8, 6), UniTuple(f8, 6), UniTuple(f8, 6), UniTuple(f8, 3), f8[::1], f8)",
+    cache=True)(step_6dof)
+
+
+def step_lists_6dof(eta: list[float], nu: list[float], tau: list[float], current_ned_mps: list[float],
+                    c: _Coefficients, dt_s: float) -> tuple[list[float], list[float]]:
+    """The 6-DoF dynamics step on plain lists: :func:`step_lists` with roll and pitch as passively stable
+    degrees of freedom (:func:`step_6dof`, compiled)."""
+    r = step_6dof_compiled(tuple(eta), tuple(nu), tuple(tau), tuple(current_ned_mps), c.packed_6dof_array,
+                           dt_s)
+    return list(r[:6]), list(r[6:])
 
 
 def dynamics_step(state: RigidBodyState, tau_body: ArrayLike, current_ned_mps: ArrayLike,
