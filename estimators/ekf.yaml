@@ -85,8 +85,9 @@ remap_after_transient_rejections: 3
 # "Delayed DVL readings"). A DVL averages the Doppler shift over its ping, so its velocity refers to the
 # middle of the ping cycle, about half a cycle before the reading is sent: 0.1 s at the Girona 500's 5 Hz
 # (PARAMETERS.md). It must equal the DVL's actual latency, here the stub's (vehicles/config/sensors.yaml
-# dvl.latency_s), which is 0 for now: with both at 0.1 the bundled dock mission docks in 194 of 200 runs
-# anywhere in the tank against 200 of 200 with both at 0 (docs/stub.md, "DVL latency"). 0: no journal.
+# dvl.latency_s), which is 0 for now: with both at 0.1 the bundled dock mission docks in 197 of 200 runs
+# anywhere in the tank against 200 of 200 with both at 0, its homing running into timeouts (docs/stub.md,
+# "DVL latency"). 0: no journal.
 dvl_latency_s: 0.0
 
 # Covariance hygiene: the fast path keeps P exactly symmetric; every this many steps P is symmetrised (for
