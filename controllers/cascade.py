@@ -150,7 +150,8 @@ class CascadeController:
         # a behaviour renewing its request every tick) merge to the same command, so it is reused.
         self._merge_key: tuple | None = None
         self._merged: MergedCommand | None = None
-        self._modes_of: tuple = (None, None, True)      # (merged command, its modes, idle)
+        # (merged command, its modes, idle, whether the pose loop has a DoF: x, y, z or yaw in POSE)
+        self._modes_of: tuple = (None, None, True, False)
         # Diagnostics of the last update.
         self.last_command: MergedCommand | None = None
         self.last_twist_setpoint: Array = np.full(6, np.nan)   # body twist setpoint; NaN where unused
@@ -273,10 +274,11 @@ class CascadeController:
             modes[3] = None                   # roll is passive; pitch takes a pose (the hold) or a wrench
             if modes[PITCH] is ControlMode.TWIST:
                 modes[PITCH] = None
-            self._modes_of = (command, modes, command.idle())
+            pose_loop = any(modes[d] is ControlMode.POSE for d in CONTROLLED_DOFS)
+            self._modes_of = (command, modes, command.idle(), pose_loop)
         # The same command as last time (a renewed request): its modes are the list already in force,
         # and switching to them changes nothing (read-only from here on).
-        _, modes, idle = self._modes_of
+        _, modes, idle, pose_loop = self._modes_of
         if modes is not self._modes:
             self._switch_modes(modes)
         self.last_command = command
@@ -284,7 +286,7 @@ class CascadeController:
         twist_sp = [math.nan] * 6
         accel = [0.0] * 6                  # reference-model acceleration (TWIST DoFs)
         tau = [0.0] * 6
-        if ControlMode.POSE in modes:
+        if pose_loop:                      # (a pose on pitch alone is the pitch hold's, below)
             self._pose_loop(command, modes, eta_pos, rpy, nu, dt, twist_sp)
         for d in CONTROLLED_DOFS:
             cmd = command.dofs[d]
