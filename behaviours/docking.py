@@ -268,9 +268,8 @@ class Home(VehicleBehaviour):
 
 def _pitch_moment_field() -> object:
     return Field(default=0.0, ge=-155.0, le=155.0, description=(
-        "Pitch moment requested with the push (N m, positive bow up; 0: the paper's push). The probes sit "
-        "above the thrust line, so a push pitches the bow up where roll and pitch are free; a negative "
-        "moment (the heave pair's, bow against stern) holds the vehicle level."))
+        "Pitch moment requested with the push (N m, positive bow up; 0: none): the feed-forward of the "
+        "level hold, or with hold_level false a constant moment of the heave pair, bow against stern."))
 
 
 def _hold_level_field() -> object:

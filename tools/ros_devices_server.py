@@ -44,6 +44,7 @@ loopback binding are as in cola2 mode (:mod:`iauv.tools.ros_sim`).
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import time
 from typing import Any
@@ -287,10 +288,9 @@ class DevicesServer:
             return
         frame = self._answer(trigger, trigger.camera)
         dropped = d.dropped_detectors()
-        if trigger.id == WARM_UP_TRIGGER_ID:
-            with d.detection_draws_undone():
-                found = d.read_detections(trigger.camera, kinds) if kinds else []
-        else:
+        # An executive's warm-up frame is not part of the run: it leaves the detection noise as it was.
+        undone = d.detection_draws_undone() if trigger.id == WARM_UP_TRIGGER_ID else contextlib.nullcontext()
+        with undone:
             found = d.read_detections(trigger.camera, kinds) if kinds else []
         frame.detections = [convert.detection_to_msg(self.ros, self.msgs, det) for det in found
                             if det is not None and det.kind.value not in dropped]

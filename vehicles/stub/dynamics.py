@@ -138,8 +138,8 @@ class _Coefficients:
     dq_pq: tuple[float, float] = (0.0, 0.0)  # quadratic damping p, q
     wb: tuple[float, float, float] = (0.0, 0.0, 0.0)   # W r_b: weight times the centre of buoyancy (N m)
     r_cp: tuple[float, float, float] = (0.0, 0.0, 0.0)  # where the translational drag acts (m, body)
-    packed_6dof: tuple[float, ...] = ()     # the 6-DoF step's constants in one tuple
-    packed_6dof_array: Array = field(default_factory=lambda: np.zeros(0), compare=False)   # as float64
+    # the 6-DoF step's constants in one float64 array (its compiled step takes them so)
+    packed_6dof: Array = field(default_factory=lambda: np.zeros(0), compare=False)
 
 
 _COEFFICIENTS: dict[int, tuple[VehicleParams, _Coefficients]] = {}
@@ -167,12 +167,11 @@ def coefficients(params: VehicleParams) -> _Coefficients:
         wb=(weight * rb[0], weight * rb[1], weight * rb[2]), r_cp=(rb[0], rb[1], rb[2]),  # type: ignore[arg-type]
     )
     dl, dq = c.dl, c.dq
-    c = replace(c, packed_6dof=(
+    c = replace(c, packed_6dof=np.array((
         c.m, c.xu, c.yv, c.zw, c.m11, c.m22, c.m33, c.m44, c.m55, c.m66, c.ix, c.iy, c.iz,
         dl[0], dl[1], dl[2], dl[3], dq[0], dq[1], dq[2], dq[3],
         c.dl_pq[0], c.dl_pq[1], c.dq_pq[0], c.dq_pq[1],
-        *c.wb, *c.r_cp))
-    c = replace(c, packed_6dof_array=np.array(c.packed_6dof, dtype=np.float64))
+        *c.wb, *c.r_cp), dtype=np.float64))
     _COEFFICIENTS[id(params)] = (params, c)
     return c
 
@@ -226,8 +225,8 @@ def step_lists(eta: list[float], nu: list[float], tau: list[float], current_ned_
 def step_6dof(eta: Sequence[float], nu: Sequence[float], tau: Sequence[float],
               current_ned_mps: Sequence[float], packed: Array, dt_s: float) -> tuple[float, ...]:
     """The 6-DoF dynamics step (see the module docstring for the equations) on scalars: ``eta``, ``nu``,
-    ``tau`` (6 each), the current (3), the model constants ``packed`` (``_Coefficients.packed_6dof``, as a
-    float64 array) -> the new ``eta`` and ``nu`` as one 12-tuple. The world runs it compiled
+    ``tau`` (6 each), the current (3), the model constants ``packed`` (``_Coefficients.packed_6dof``) ->
+    the new ``eta`` and ``nu`` as one 12-tuple. The world runs it compiled
     (:data:`step_6dof_compiled`, the same source); as Python it is the reference the compiled step is
     checked against, bit for bit (``tests/test_stub_dynamics.py``)."""
     x, y, z, phi, theta, psi = eta
@@ -297,8 +296,6 @@ def step_6dof(eta: Sequence[float], nu: Sequence[float], tau: Sequence[float],
     return (x + dt_s * dx, y + dt_s * dy, z + dt_s * dz, phi1, theta1, psi1, u1, v1, w1, p1, q1, r1)
 
 
-
-
 # The same function compiled by numba (cache=True: compiled once per machine, as the filter's kernels).
 # The explicit signature makes numba convert a caller's integers rather than compile another version.
 step_6dof_compiled = njit(
@@ -310,8 +307,7 @@ def step_lists_6dof(eta: list[float], nu: list[float], tau: list[float], current
                     c: _Coefficients, dt_s: float) -> tuple[list[float], list[float]]:
     """The 6-DoF dynamics step on plain lists: :func:`step_lists` with roll and pitch as passively stable
     degrees of freedom (:func:`step_6dof`, compiled)."""
-    r = step_6dof_compiled(tuple(eta), tuple(nu), tuple(tau), tuple(current_ned_mps), c.packed_6dof_array,
-                           dt_s)
+    r = step_6dof_compiled(tuple(eta), tuple(nu), tuple(tau), tuple(current_ned_mps), c.packed_6dof, dt_s)
     return list(r[:6]), list(r[6:])
 
 
