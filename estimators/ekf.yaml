@@ -11,13 +11,14 @@
 implementation: kernels
 
 # Process noise: the zero-mean white acceleration noise n = [n_u n_v n_w] of the constant-velocity model,
-# eq. (2), in the body frame. Source: this project's choice; the paper gives no value. 0.3 m/s^2 (1 sigma)
-# covers the accelerations of the Girona 500 under the cascade controller, which can reach a good part of
-# what the thrusters give (280 N of surge on 147 kg with added mass: 1.9 m/s^2). With 0.1 m/s^2 the
-# close-range panel detections (sub-millimetre noise in the modelled mode) came out at d^2 of 30-170
-# during the final approach and were gated out for seconds on end, leaving the homing on a stale map
-# (cm-level errors on some seeds).
-acceleration_noise_std_mps2: [0.3, 0.3, 0.3]
+# eq. (2), in the body frame. Source: derived, the paper gives no value: the model must not call the
+# accelerations the cascade controller commands outliers, and these reach what the thrusters give (280 N of
+# surge or heave on 147 kg with added mass: 1.9 m/s^2, PARAMETERS.md and vehicles/config/girona500.yaml),
+# so 1 sigma is a third of that, 1.9 m/s^2 at about 3 sigma. With 0.3 m/s^2 a fast heave or surge change got
+# its DVL readings gated out until one was forced through; with the DVL's 0.1 s latency that coasting made
+# the homing limit-cycle in heave (docs/stub.md, "DVL latency"). With 0.1 m/s^2 the close-range panel
+# detections came out at d^2 of 30-170 during the final approach and were gated out for seconds on end.
+acceleration_noise_std_mps2: [0.6, 0.6, 0.6]
 
 # AHRS attitude noise [roll, pitch, yaw] (1 sigma). The paper takes the AHRS orientation as a noise-free
 # control input; this filter propagates this noise into the prediction (through Rot in eq. 2) and into the
@@ -85,10 +86,8 @@ remap_after_transient_rejections: 3
 # "Delayed DVL readings"). A DVL averages the Doppler shift over its ping, so its velocity refers to the
 # middle of the ping cycle, about half a cycle before the reading is sent: 0.1 s at the Girona 500's 5 Hz
 # (PARAMETERS.md). It must equal the DVL's actual latency, here the stub's (vehicles/config/sensors.yaml
-# dvl.latency_s), which is 0 for now: with both at 0.1 the bundled dock mission docks in 197 of 200 runs
-# anywhere in the tank against 200 of 200 with both at 0, its homing running into timeouts (docs/stub.md,
-# "DVL latency"). 0: no journal.
-dvl_latency_s: 0.0
+# dvl.latency_s). 0: no journal.
+dvl_latency_s: 0.1
 
 # Covariance hygiene: the fast path keeps P exactly symmetric; every this many steps P is symmetrised (for
 # the reference path) and checked by Cholesky, and if the check fails its eigenvalues are floored at

@@ -78,9 +78,14 @@ What this filter adds to the paper, all of it standard EKF practice:
   before the first rejected reading of a streak and the calls since (at most ``_MAX_STREAK_CALLS``), and
   when the streak ends in a forced reading it restores that state and applies the calls again with the
   streak's DVL readings through the gate (``refiltered_streaks``): the result is exactly the filter that
-  had accepted them (the test suite checks it). A streak that ends in a reading the gate accepts was
-  spikes, and is forgotten. Kept only with ``dvl_latency_s`` 0 (with a latency the journal above
-  re-filters the readings, and the two are not combined).
+  had accepted them (the test suite checks it). A streak can also end in a reading the gate accepts,
+  the covariance having grown while the readings were rejected: if that reading agrees with the streak's
+  last one (their difference within the gate, for the velocity change the model allows between them),
+  the velocity really changed and the streak is taken back the same way; if not, the rejected readings
+  were spikes and are forgotten. With a latency the streak is kept in the journal above instead: it is not
+  trimmed past the streak's first reading while the streak is open, and the take-back re-applies the
+  journalled calls from there; the result is the filter that had received the streak's readings in time
+  and accepted them (the test suite checks both).
 - **Navigation transients.** A depth or GPS update forced through the gate means the vehicle's position
   estimate was wrong by more than its covariance allowed (a depth sensor that read a spike and came back,
   a GPS fix after a long dive). The panel was mapped from that estimate, so it is moved with the vehicle
@@ -346,6 +351,9 @@ class EkfSlam(ExtendedKalmanFilter):
         # A DVL streak rejected by the gate (see "A rejected DVL streak that was real"): the state before
         # its first reading and the calls since; re-applied with the streak's readings through the gate.
         self._dvl_streak: tuple[dict, list[tuple[str, tuple]]] | None = None
+        # The same with delayed readings: the journal entry of the open streak's first reading.
+        self._late_streak: tuple[float, dict, str, tuple] | None = None
+        self._streak_last: tuple[float, Array] = (0.0, np.zeros((3, 1)))   # its last reading (t_m, z)
         self._force_dvl = False
         self.refiltered_streaks = 0
 
@@ -422,10 +430,11 @@ class EkfSlam(ExtendedKalmanFilter):
             self._R_dvl = _I3 * (reading.std_mps * reading.std_mps)
         R = self._R_dvl
         t_m = float(reading.t_s) - self._dvl_latency_s
-        if self._history_s > 0.0 or self._force_dvl:      # (a re-filter in progress: applied as usual)
-            return self._at_time(t_m, "update_dvl", (reading, rpy_rad),
-                                 lambda late: self._velocity_update(t_m, z, R,
-                                                                    self._last_rpy if late else rpy_rad))
+        if self._history_s > 0.0:
+            return self._delayed_dvl_update(t_m, z, R, reading, rpy_rad)
+        if self._force_dvl:                                # (a streak's re-filter: applied as usual)
+            self._log(t_m, "update_dvl", (reading, rpy_rad))
+            return self._velocity_update(t_m, z, R, rpy_rad)
         streak = self._dvl_streak
         forced = self.forced_updates
         self._log(t_m, "update_dvl", (reading, rpy_rad))
@@ -439,13 +448,78 @@ class EkfSlam(ExtendedKalmanFilter):
                 before["rejected_outliers"] -= 1
                 before["_rejections_in_a_row"][3] = 0
                 self._dvl_streak = (before, [("update_dvl", (reading, rpy_rad))])
+                self._streak_last = (t_m, z)
             return applied
         if applied:
-            if self.forced_updates > forced:
+            if self.forced_updates > forced or self._agrees_with_the_streak(t_m, z, R):
                 self._refilter_streak()
             else:
-                self._dvl_streak = None        # the gate took this one: the rejected ones were spikes
+                self._dvl_streak = None        # the rejected ones were spikes
+        elif self._rejections_in_a_row[3] > 0:
+            self._streak_last = (t_m, z)
         return applied
+
+    def _agrees_with_the_streak(self, t_m: float, z: Array, R: Array) -> bool:
+        """Whether a DVL reading the gate accepted after a rejected streak agrees with the streak's last
+        reading: their difference within the same gate, for the velocity change the model allows between
+        them (``acceleration_noise_std_mps2`` over the time between) and both readings' noise. Then the
+        velocity really changed, and the filter's covariance, grown while the readings were rejected, let
+        this one in; the streak is taken back as a forced one would be. Otherwise the rejected readings
+        were spikes."""
+        t_r, z_r = self._streak_last
+        dt = t_m - t_r
+        variance = self._sigma_n2 * (dt * dt) + 2.0 * np.diag(R)
+        d = (z - z_r).ravel()
+        return float(np.sum(d * d / variance)) <= self._gate[3]
+
+    def _delayed_dvl_update(self, t_m: float, z: Array, R: Array, reading: DvlReading,
+                            rpy_rad: ArrayLike) -> bool:
+        """A DVL reading that measured at ``t_m``, fused there through the journal (``_at_time``), with
+        the rejected streak of "A rejected DVL streak that was real" kept in the journal itself: the
+        journal is not trimmed past the streak's first reading while it is open, and when the streak ends
+        in a forced reading, the filter goes back to the state before that first reading and applies every
+        later call again with the streak's readings through the gate."""
+        relock = self.config.relock_after_rejections
+        rejections_before = self._rejections_in_a_row[3]   # no DVL call lies between t_m and now: in order
+        dropped = self.dropped_stale
+        def apply(late: bool) -> bool:
+            return self._velocity_update(t_m, z, R, self._last_rpy if late else rpy_rad)
+
+        applied, entry = self._at_time(t_m, "update_dvl", (reading, rpy_rad), apply)
+        if self._force_dvl or self.dropped_stale != dropped:
+            return applied
+        if self._late_streak is None:
+            if not applied and rejections_before == 0:      # rejected: a streak opens at this reading
+                self._late_streak = entry
+                self._streak_last = (t_m, z)
+        elif applied:
+            if rejections_before >= relock or self._agrees_with_the_streak(t_m, z, R):
+                self._refilter_late_streak()
+            else:
+                self._late_streak = None        # the rejected ones were spikes
+        else:
+            self._streak_last = (t_m, z)
+        return applied
+
+    def _refilter_late_streak(self) -> None:
+        """The delayed-reading form of :meth:`_refilter_streak`: from the journal entry of the streak's first
+        reading (the state before it), every journalled call applied again, the streak's readings forced."""
+        entry = self._late_streak
+        self._late_streak = None
+        journal = self._journal
+        i = next(k for k in range(len(journal) - 1, -1, -1) if journal[k] is entry)
+        later = journal[i:]
+        del journal[i:]
+        refiltered = self.refiltered
+        self.__dict__.update(entry[1])
+        self._force_dvl = True
+        try:
+            for _, _, name, args in later:
+                getattr(self, name)(*args)
+        finally:
+            self._force_dvl = False
+        self.refiltered = refiltered
+        self.refiltered_streaks += 1
 
     def _refilter_streak(self) -> None:
         """The streak of rejected DVL readings ended in a forced one: back to the state before its first
@@ -494,7 +568,7 @@ class EkfSlam(ExtendedKalmanFilter):
     # -----------------------------------------------------------------------------------------------------
     # Delayed readings: the journal of the last history_s and re-filtering from a reading's time
 
-    def _log(self, t_s: float, method: str, args: tuple) -> None:
+    def _log(self, t_s: float, method: str, args: tuple) -> tuple | None:
         """Journal a call (its time, the filter's state before it, how to call it again), while delayed
         readings are expected (``dvl_latency_s`` > 0); entries older than the history are dropped. While a
         rejected DVL streak is open, the call is also kept for its re-filtering."""
@@ -505,54 +579,68 @@ class EkfSlam(ExtendedKalmanFilter):
             else:
                 streak[1].append((method, args))
         if self._history_s <= 0.0:
-            return
+            return None
         journal = self._journal
-        journal.append((float(t_s), self._snapshot(), method, args))
+        entry = (float(t_s), self._snapshot(), method, args)
+        journal.append(entry)
         horizon_s = float(t_s) - self._history_s
+        late_streak = self._late_streak
+        if late_streak is not None:             # kept back to the open streak's first reading
+            if len(journal) > _MAX_STREAK_CALLS:
+                self._late_streak = None        # (the DVL went quiet after a rejection: nothing to redo)
+            else:
+                horizon_s = min(horizon_s, late_streak[0])
         if journal[0][0] < horizon_s:
             keep = 0
             while keep < len(journal) and journal[keep][0] < horizon_s:
                 keep += 1
             del journal[:keep]
+        return entry
 
     def _snapshot(self) -> dict:
         """The filter's whole state: every attribute, with the ones updated in place copied."""
         state = self.__dict__.copy()
         del state["_journal"]
         del state["_dvl_streak"]
+        del state["_late_streak"]
+        del state["_streak_last"]
+        del state["_force_dvl"]        # (a re-filter's mode, not the filter's state)
         state["x"] = self.x.copy()
         state["P"] = self.P.copy()
         state["_rejections_in_a_row"] = dict(self._rejections_in_a_row)
         return state
 
-    def _at_time(self, t_m: float, method: str, args: tuple, apply: Callable[[bool], bool]) -> bool:
+    def _at_time(self, t_m: float, method: str, args: tuple,
+                 apply: Callable[[bool], bool]) -> tuple[bool, tuple | None]:
         """Apply a reading that measured the state at ``t_m``. At or after the filter's time: as usual
         (``apply(False)``). Before it, within the journal: the state before the first journalled call later
         than ``t_m`` is restored, the reading applied at ``t_m`` (``apply(True)``: predicted there with the
         attitude the filter had then, not the caller's newer one), and the later calls applied again in
         their order, so the result is the filter that had received the reading in time. Older than the
-        journal: dropped as stale (``dropped_stale``)."""
+        journal: dropped as stale (``dropped_stale``). Returns whether it was applied, and its journal
+        entry (None if stale)."""
         if t_m >= self.t_s - STALE_TOLERANCE_S or self._history_s <= 0.0:
-            self._log(t_m, method, args)
-            return apply(False)
+            entry = self._log(t_m, method, args)
+            return apply(False), entry
         journal = self._journal
         i = len(journal)
         while i > 0 and journal[i - 1][0] > t_m:
             i -= 1
         if i == len(journal) or journal[i][1]["t_s"] > t_m + STALE_TOLERANCE_S:
             self.dropped_stale += 1
-            return False
+            return False, None
         later = journal[i:]
         state = journal[i][1]
         del journal[i:]
         self.__dict__.update(state)
         # Journalled with the attitude it is predicted with, so that applying it again gives the same.
-        self._journal.append((t_m, self._snapshot(), method, (*args[:-1], self._last_rpy)))
+        entry = (t_m, self._snapshot(), method, (*args[:-1], self._last_rpy))
+        self._journal.append(entry)
         applied = apply(True)
         self.refiltered += 1
         for _, _, name, call_args in later:
             getattr(self, name)(*call_args)
-        return applied
+        return applied, entry
 
     def update_depth(self, reading: DepthReading) -> bool:
         """Pressure depth [z]: H = [0 0 1 0 ...]. Predicted with the last attitude given (no AHRS here)."""

@@ -105,21 +105,27 @@ def test_a_short_dvl_dropout_during_the_approach_is_ridden_out(iauv_trial):
     assert [f.params["sensor"] for _, f in trial.fired] == ["dvl"]
 
 
-def test_a_lasting_dvl_dropout_makes_homing_lose_the_panel_and_the_vehicle_is_left_safe(iauv_mission,
-                                                                                         iauv_trial):
-    # Dead reckoning without the DVL drifts: the vehicle misses the docking waypoint, the panel leaves the
-    # camera's view and the guard aborts homing (with this seed; another drift could end the attempt in
-    # one of the docking branch's other failures: with the device imperfections, seed 1 drifts onto the
-    # panel and ends NOT_SEATED).
+def test_a_lasting_dvl_dropout_leaves_the_stop_at_the_seats_unseen_and_the_vehicle_safe(iauv_mission,
+                                                                                        iauv_trial):
+    # Without the DVL the filter dead-reckons on its constant-velocity model, corrected by the panel
+    # detections while the camera sees the panel: homing still reaches the docking waypoint and the push
+    # seats the probes. But once the camera is too close to see the panel nothing measures the vehicle's
+    # velocity, so the stop at the seats is not seen: the filter's forward speed stays where it was (0.29
+    # m/s, sigma 0.57, with this seed), the docked-state estimate, which needs the vehicle still, never says
+    # docked, and the push ends NOT_SEATED although the probes are seated in truth. (With the 0.3 m/s^2
+    # model of earlier versions the panel detections corrected the dead reckoning less, the vehicle missed
+    # the docking waypoint and the guard aborted homing: PANEL_LOST.)
     trial = iauv_trial(iauv_mission(DOCK, attempts=1), seed=2)
     trial.inject("sensor_dropout", {"sensor": "dvl"}, when_node_started="Approach", after_s=2.0)
     trace = trial.run()
     assert trace.status == "FAILURE"
-    assert trace.failure_reasons == ["PANEL_LOST"]
-    assert trace.outcomes("Homing") == ["FAILURE"]
+    assert trace.failure_reasons == ["NOT_SEATED"]
+    assert trace.outcomes("Homing") == ["SUCCESS"]
+    assert trace.last_failure["node"] == "push"
     assert trace.last_failure["t_s"] > trace.first_time_s("Approach") + 2.0
     assert trial.fired[0][1].params["sensor"] == "dvl"
-    assert not trial.world["docked"]
+    assert trial.world["docked"]                       # seated in truth: the estimate could not see it
+    assert abs(trial.vehicle.navigation.estimate().velocity_mps[0]) > 0.1
     assert_vehicle_safe(trial, trace)
 
 

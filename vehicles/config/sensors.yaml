@@ -12,11 +12,10 @@ dvl:                               # Doppler velocity log: body velocity over th
   dropout_rate_hz: 0.0167          # assumption: bottom lock lost about once a minute (bubbles of the thrusters,
                                    # wall and floor multipath in a 5 m tank) ...
   dropout_mean_s: 1.0              # ... for about 1 s (a few pings); readings are missing meanwhile
-  latency_s: 0.0                   # a real DVL's velocity is about half a ping cycle (0.1 s) old on arrival; the
-                                   # vehicle's filter can fuse such readings at their measurement time (set
-                                   # estimators/ekf.yaml dvl_latency_s to the same value), but with both at 0.1 the
-                                   # dock mission still docks less often than without (docs/stub.md, "DVL latency"),
-                                   # so the default stays 0. Set both here to see the effect.
+  latency_s: 0.1                   # assumption: a DVL's velocity is averaged over its ping, so it is about half a
+                                   # ping cycle old on arrival: 0.1 s at 5 Hz (PARAMETERS.md). The vehicle's filter
+                                   # fuses it at its measurement time (estimators/ekf.yaml dvl_latency_s, which must
+                                   # equal this; docs/stub.md, "DVL latency")
 
 ahrs:                              # attitude and heading reference: roll, pitch, yaw and angular rates
   rate_hz: 20.0                    # PARAMETERS.md: 20 Hz
