@@ -8,15 +8,15 @@
     python benchmarks/push_seating.py missions/dock.yaml 0 40 ... --paper-push
 
 Runs ``MISSION`` (modelled perception) on seeds ``FIRST`` .. ``LAST - 1``, the scenarios taken in turn
-(none: the default scenario), with ``tank.yaml`` ``physics.roll_pitch`` on (roll and pitch free), or as
-configured with ``--held`` (the default configuration holds them). The ``push`` and ``hold_docked``
-behaviours run as the mission says, or, substituted without editing the mission, with ``--paper-push``
-(``hold_level: false``: the paper's push, the pitch left to the vehicle) and ``--pitch-moment-nm`` (a
-constant pitch moment with the push). Prints one JSON line per run: the mission's status and failure
-reasons, and from the truth at the end: whether the vehicle is docked (all three probes seated), which
-probes are seated, its pitch (deg, positive bow up) and the contact's pitch moment (N m) and vertical force
-(N, down positive) on the vehicle; then a summary line. docs/stub.md, "Roll and pitch", gives the figures.
-A measurement, not a benchmark: it prints no rate.
+(none: the default scenario), with ``tank.yaml`` ``physics.roll_pitch`` on (roll and pitch free, the
+default), or off with ``--held`` (roll and pitch held at zero, the 4-DoF model). The ``push`` and
+``hold_docked`` behaviours run as the mission says, or, substituted without editing the mission, with
+``--paper-push`` (``hold_level: false``: the paper's push, the pitch left to the vehicle) and
+``--pitch-moment-nm`` (a constant pitch moment with the push). Prints one JSON line per run: the
+mission's status and failure reasons, and from the truth at the end: whether the vehicle is docked (all
+three probes seated), which probes are seated, its pitch (deg, positive bow up) and the contact's pitch
+moment (N m) and vertical force (N, down positive) on the vehicle; then a summary line. docs/stub.md,
+"Roll and pitch", gives the figures. A measurement, not a benchmark: it prints no rate.
 """
 
 from __future__ import annotations
@@ -35,8 +35,7 @@ from iauv.vehicles.stub.config import load_stub_config
 def measure(mission: str, seed: int, scenario: str | None, *, free: bool,
             update: dict[str, Any]) -> dict[str, Any]:
     config = load_stub_config()
-    if free:
-        config = config.with_roll_pitch(True)
+    config = config.with_roll_pitch(free)
     holder: dict[str, SimulatedVehicle] = {}
 
     def factory(seed: int, scenario: Any, perception: str = "model", **options: Any) -> SimulatedVehicle:
@@ -64,7 +63,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("first", type=int)
     parser.add_argument("last", type=int)
     parser.add_argument("scenarios", nargs="*")
-    parser.add_argument("--held", action="store_true", help="roll and pitch as configured (held by default)")
+    parser.add_argument("--held", action="store_true",
+                        help="roll and pitch held at zero (tank.yaml physics.roll_pitch off)")
     parser.add_argument("--paper-push", action="store_true", help="the push without the level hold")
     parser.add_argument("--pitch-moment-nm", type=float, default=None, help="a pitch moment with the push")
     args = parser.parse_args(argv)
