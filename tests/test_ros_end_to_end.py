@@ -289,7 +289,10 @@ def test_a_failed_mission_with_on_failure_surface_brings_the_served_vehicle_up(t
     out = tmp_path / "ros.json"
     watch = DepthWatch(mode)
     try:
-        with served_stub(tmp_path, "--seed", "1", "--perception", "model", mode=mode):
+        # At 4 simulated seconds per wall second, not the 10 of the other tests: in cola2 mode the served
+        # vehicle runs free, and a second's stall of the executive on a busy machine would be 10 s of
+        # coasting without a renewed request (the ascent then measured 16 s once).
+        with served_stub(tmp_path, "--seed", "1", "--perception", "model", mode=mode, rate="4"):
             done = subprocess.run([sys.executable, "-c", IAUV, "run", str(mission), "--vehicle", "ros",
                                    "--ros-mode", mode, "--perception", "model", "--on-failure", "surface",
                                    "--json", str(out), "--quiet"], cwd=ROOT, capture_output=True, text=True,
@@ -301,6 +304,8 @@ def test_a_failed_mission_with_on_failure_surface_brings_the_served_vehicle_up(t
     assert json.loads(out.read_text())["failures"][0]["reason"] == "NOT_SEATED"
     assert watch.depths, "no depth on the wire"
     assert max(d for _, d in watch.depths) > 2.5
-    left_s = next(t for t, d in watch.depths if d < 2.5)              # on its way up
-    up_s = next((t for t, d in watch.depths if d < 0.5), None)
+    # From the first sample deeper than 2.5 m: samples from before the vehicle was there can arrive first.
+    deep = next(i for i, (_, d) in enumerate(watch.depths) if d > 2.5)
+    left_s = next(t for t, d in watch.depths[deep:] if d < 2.5)       # on its way up
+    up_s = next((t for t, d in watch.depths[deep:] if d < 0.5), None)
     assert up_s is not None and up_s - left_s < 15.0, (left_s, up_s, watch.depths[-1])
