@@ -82,7 +82,10 @@ What this filter adds to the paper, all of it standard EKF practice:
   the covariance having grown while the readings were rejected: if that reading agrees with the streak's
   last one (their difference within the gate, for the velocity change the model allows between them),
   the velocity really changed and the streak is taken back the same way; if not, the rejected readings
-  were spikes and are forgotten. With a latency the streak is kept in the journal above instead: it is not
+  were spikes and are forgotten. A reading after ``relock_after_rejections`` rejections counts as forced only
+  if the gate would have rejected it: one inside the gate ends the streak as an accepted one does (three
+  spikes, then a reading like those before them, stay rejected). With a latency the streak is kept in the
+  journal above instead: it is not
   trimmed past the streak's first reading while the streak is open, and the take-back re-applies the
   journalled calls from there; the result is the filter that had received the streak's readings in time
   and accepted them (the test suite checks both).
@@ -479,11 +482,16 @@ class EkfSlam(ExtendedKalmanFilter):
         journal is not trimmed past the streak's first reading while it is open, and when the streak ends
         in a forced reading, the filter goes back to the state before that first reading and applies every
         later call again with the streak's readings through the gate."""
-        relock = self.config.relock_after_rejections
         rejections_before = self._rejections_in_a_row[3]   # no DVL call lies between t_m and now: in order
         dropped = self.dropped_stale
+        forced = False                  # whether this reading's own update was forced through the gate
+
         def apply(late: bool) -> bool:
-            return self._velocity_update(t_m, z, R, self._last_rpy if late else rpy_rad)
+            nonlocal forced
+            before = self.forced_updates
+            applied = self._velocity_update(t_m, z, R, self._last_rpy if late else rpy_rad)
+            forced = self.forced_updates > before
+            return applied
 
         applied, entry = self._at_time(t_m, "update_dvl", (reading, rpy_rad), apply)
         if self._force_dvl or self.dropped_stale != dropped:
@@ -493,7 +501,10 @@ class EkfSlam(ExtendedKalmanFilter):
                 self._late_streak = entry
                 self._streak_last = (t_m, z)
         elif applied:
-            if rejections_before >= relock or self._agrees_with_the_streak(t_m, z, R):
+            # Forced, or let in by the gate and agreeing with the streak: the streak was real. Let in and
+            # disagreeing (after the relock count too, when the gate is open but this reading was inside
+            # it anyway): the rejected ones were spikes, as for readings in time (update_dvl).
+            if forced or self._agrees_with_the_streak(t_m, z, R):
                 self._refilter_late_streak()
             else:
                 self._late_streak = None        # the rejected ones were spikes

@@ -345,15 +345,21 @@ def _feed(ekf: EkfSlam, events) -> None:
         getattr(ekf, name)(*args, rpy) if name == "update_dvl" else getattr(ekf, name)(*args)
 
 
+def _in_time_and_late(structured: bool, latency_s: float, position_std_m: float = 0.1):
+    """Two filters alike but for the DVL's latency: one fed readings in time, one told they come late."""
+    in_time = EkfSlam(CONFIG, [0.0, 0.0, 3.0], position_std_m, 0.0, structured=structured)
+    late = EkfSlam(CONFIG.model_copy(update={"dvl_latency_s": latency_s}), [0.0, 0.0, 3.0], position_std_m,
+                   0.0, structured=structured)
+    return in_time, late
+
+
 @pytest.mark.parametrize("structured", [True, False])
 def test_a_delayed_dvl_reading_gives_the_filter_that_received_it_in_time(structured):
     # The same readings, once stamped with their measurement time and fed in time, once 0.1 s late
     # (stamped on arrival) to a filter that knows the DVL's latency: the journal's re-filtering gives the
     # same filter, gate decisions included.
     latency_s = 0.1
-    in_time = EkfSlam(CONFIG, [0.0, 0.0, 3.0], 0.1, 0.0, structured=structured)
-    late = EkfSlam(CONFIG.model_copy(update={"dvl_latency_s": latency_s}), [0.0, 0.0, 3.0], 0.1, 0.0,
-                   structured=structured)
+    in_time, late = _in_time_and_late(structured, latency_s)
     _feed(in_time, _event_stream(np.random.default_rng(7), 20.0, 0.0))
     _feed(late, _event_stream(np.random.default_rng(7), 20.0, latency_s))
     assert late.refiltered == 100 and late.dropped_stale == 0     # every DVL reading came late
@@ -375,9 +381,7 @@ def test_a_rejected_streak_of_delayed_dvl_readings_is_taken_back_as_readings_in_
         return np.array([0.2, 0.0, -0.5 if t_s > 6.0 else 0.0])
 
     latency_s = 0.1
-    in_time = EkfSlam(CONFIG, [0.0, 0.0, 3.0], 0.1, 0.0, structured=structured)
-    late = EkfSlam(CONFIG.model_copy(update={"dvl_latency_s": latency_s}), [0.0, 0.0, 3.0], 0.1, 0.0,
-                   structured=structured)
+    in_time, late = _in_time_and_late(structured, latency_s)
     _feed(in_time, _event_stream(np.random.default_rng(3), 10.0, 0.0, heave_step))
     _feed(late, _event_stream(np.random.default_rng(3), 10.0, latency_s, heave_step))
     assert late.refiltered_streaks == in_time.refiltered_streaks >= 1
@@ -385,6 +389,34 @@ def test_a_rejected_streak_of_delayed_dvl_readings_is_taken_back_as_readings_in_
     assert late.forced_updates == in_time.forced_updates >= 1
     for ekf in (in_time, late):
         ekf.predict_to(10.2, np.zeros(3))
+    np.testing.assert_allclose(late.x, in_time.x, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(late.P, in_time.P, rtol=0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("structured", [True, False])
+def test_three_delayed_dvl_spikes_stay_rejected_as_readings_in_time_do(structured):
+    # Three spikes in a row, then steady readings again: the reading after them passes the gate on its own
+    # (it is not forced) and disagrees with the spikes, so the streak was spikes and is not taken back. A
+    # filter fed the readings 0.1 s late must decide as the in-time one does (it took the streak back
+    # whenever it had reached the relock count, forcing the spikes in).
+    latency_s = 0.1
+    in_time, late = _in_time_and_late(structured, latency_s, position_std_m=0.05)
+    rpy = np.zeros(3)
+    for ekf, delay_s in ((in_time, 0.0), (late, latency_s)):
+        events = [(0.05 * k, 0, "predict_to", (0.05 * k, rpy)) for k in range(1, 201)]
+        for j in range(1, 48):
+            t_m = 0.2 * j + 0.013
+            speed = 2.0 if j in (20, 21, 22) else 0.2
+            events.append((t_m + delay_s, 1, "update_dvl",
+                           (DvlReading(t_m + delay_s, np.array([speed, 0.0, 0.0]), 0.003),)))
+        _feed(ekf, sorted(events, key=lambda e: (e[0], e[1])))
+    assert CONFIG.relock_after_rejections == 3
+    assert late.rejected_outliers == in_time.rejected_outliers == 3
+    assert late.refiltered_streaks == in_time.refiltered_streaks == 0
+    assert late.forced_updates == in_time.forced_updates == 0
+    for ekf in (in_time, late):
+        ekf.predict_to(10.0, rpy)
+        assert abs(ekf.x[3, 0] - 0.2) < 1e-3
     np.testing.assert_allclose(late.x, in_time.x, rtol=0.0, atol=1e-9)
     np.testing.assert_allclose(late.P, in_time.P, rtol=0.0, atol=1e-12)
 
