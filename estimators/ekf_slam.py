@@ -75,17 +75,17 @@ What this filter adds to the paper, all of it standard EKF practice:
   second; the constant-velocity model cannot follow, the three readings at zero are gated out, and the
   estimate coasts on at the old speed for those 0.6 s, ending 13 cm deeper than the seats in every docking
   (measured on the bundled dock mission, seeds 300-309, before this). So the filter keeps the state
-  before the first rejected reading of a streak and the calls since (at most ``_MAX_STREAK_CALLS``), and
-  when the streak ends in a forced reading it restores that state and applies the calls again with the
-  streak's DVL readings through the gate (``refiltered_streaks``): the result is exactly the filter that
-  had accepted them (the test suite checks it). A streak can also end in a reading the gate accepts,
+  before the first rejected reading of a streak and the calls since (at most ``_MAX_STREAK_CALLS``) in
+  its journal (below; without a latency the journal holds only an open streak), and when the streak ends
+  in a forced reading it restores that state and applies the calls again with the streak's DVL readings
+  through the gate (``refiltered_streaks``): the result is exactly the filter that had accepted them (the
+  test suite checks it). A streak can also end in a reading the gate accepts,
   the covariance having grown while the readings were rejected: if that reading agrees with the streak's
   last one (their difference within the gate, for the velocity change the model allows between them),
   the velocity really changed and the streak is taken back the same way; if not, the rejected readings
   were spikes and are forgotten. A reading after ``relock_after_rejections`` rejections counts as forced only
   if the gate would have rejected it: one inside the gate ends the streak as an accepted one does (three
-  spikes, then a reading like those before them, stay rejected). With a latency the streak is kept in the
-  journal above instead: it is not
+  spikes, then a reading like those before them, stay rejected). With a latency the journal is not
   trimmed past the streak's first reading while the streak is open, and the take-back re-applies the
   journalled calls from there; the result is the filter that had received the streak's readings in time
   and accepted them (the test suite checks both).
@@ -351,11 +351,9 @@ class EkfSlam(ExtendedKalmanFilter):
         self._history_s = 2.0 * self._dvl_latency_s
         self._journal: list[tuple[float, dict, str, tuple]] = []
         self.refiltered = 0                  # delayed readings fused at their time by re-filtering
-        # A DVL streak rejected by the gate (see "A rejected DVL streak that was real"): the state before
-        # its first reading and the calls since; re-applied with the streak's readings through the gate.
-        self._dvl_streak: tuple[dict, list[tuple[str, tuple]]] | None = None
-        # The same with delayed readings: the journal entry of the open streak's first reading.
-        self._late_streak: tuple[float, dict, str, tuple] | None = None
+        # A DVL streak rejected by the gate (see "A rejected DVL streak that was real"): the journal entry
+        # of its first reading (the state before it); the journal keeps every call since while it is open.
+        self._streak: tuple[float, dict, str, tuple] | None = None
         self._streak_last: tuple[float, Array] = (0.0, np.zeros((3, 1)))   # its last reading (t_m, z)
         self._force_dvl = False
         self.refiltered_streaks = 0
@@ -433,32 +431,43 @@ class EkfSlam(ExtendedKalmanFilter):
             self._R_dvl = _I3 * (reading.std_mps * reading.std_mps)
         R = self._R_dvl
         t_m = float(reading.t_s) - self._dvl_latency_s
-        if self._history_s > 0.0:
-            return self._delayed_dvl_update(t_m, z, R, reading, rpy_rad)
-        if self._force_dvl:                                # (a streak's re-filter: applied as usual)
-            self._log(t_m, "update_dvl", (reading, rpy_rad))
-            return self._velocity_update(t_m, z, R, rpy_rad)
-        streak = self._dvl_streak
-        forced = self.forced_updates
-        self._log(t_m, "update_dvl", (reading, rpy_rad))
-        applied = self._velocity_update(t_m, z, R, rpy_rad)
-        if streak is None:
-            if not applied and self._rejections_in_a_row[3] == 1:    # rejected, not stale: a streak opens
-                # A rejected update changes nothing but the gate's counters, so the state now is the one
-                # predicted to the reading's time (applying the reading again from it predicts nothing):
-                # kept with the rejection uncounted, it is the state before the reading.
-                before = self._snapshot()
-                before["rejected_outliers"] -= 1
-                before["_rejections_in_a_row"][3] = 0
-                self._dvl_streak = (before, [("update_dvl", (reading, rpy_rad))])
-                self._streak_last = (t_m, z)
+        rejections_before = self._rejections_in_a_row[3]   # no DVL call lies between t_m and now: in order
+        dropped = self.dropped_stale
+        forced = False                  # whether this reading's own update was forced through the gate
+
+        def apply(late: bool) -> bool:
+            nonlocal forced
+            before = self.forced_updates
+            applied = self._velocity_update(t_m, z, R, self._last_rpy if late else rpy_rad)
+            forced = self.forced_updates > before
             return applied
-        if applied:
-            if self.forced_updates > forced or self._agrees_with_the_streak(t_m, z, R):
+
+        applied, entry = self._at_time(t_m, "update_dvl", (reading, rpy_rad), apply)
+        if self._force_dvl or self.dropped_stale != dropped:    # (a streak's re-filter, or stale)
+            return applied
+        if self._streak is None:
+            if not applied and rejections_before == 0:      # rejected: a streak opens at this reading
+                if entry is None:
+                    # Not journalled (no latency): a rejected update changes nothing but the gate's
+                    # counters, so the state now is the one predicted to the reading's time (applying the
+                    # reading again from it predicts nothing); with the rejection uncounted, it is the
+                    # state before the reading.
+                    before = self._snapshot()
+                    before["rejected_outliers"] -= 1
+                    before["_rejections_in_a_row"][3] = 0
+                    entry = (t_m, before, "update_dvl", (reading, rpy_rad))
+                    self._journal.append(entry)
+                self._streak = entry
+                self._streak_last = (t_m, z)
+        elif applied:
+            # Forced, or let in by the gate and agreeing with the streak: the streak was real. Let in and
+            # disagreeing (after the relock count too, when the gate is open but this reading was inside
+            # it anyway): the rejected ones were spikes.
+            if forced or self._agrees_with_the_streak(t_m, z, R):
                 self._refilter_streak()
             else:
-                self._dvl_streak = None        # the rejected ones were spikes
-        elif self._rejections_in_a_row[3] > 0:
+                self._streak = None             # the rejected ones were spikes
+        else:
             self._streak_last = (t_m, z)
         return applied
 
@@ -475,48 +484,12 @@ class EkfSlam(ExtendedKalmanFilter):
         d = (z - z_r).ravel()
         return float(np.sum(d * d / variance)) <= self._gate[3]
 
-    def _delayed_dvl_update(self, t_m: float, z: Array, R: Array, reading: DvlReading,
-                            rpy_rad: ArrayLike) -> bool:
-        """A DVL reading that measured at ``t_m``, fused there through the journal (``_at_time``), with
-        the rejected streak of "A rejected DVL streak that was real" kept in the journal itself: the
-        journal is not trimmed past the streak's first reading while it is open, and when the streak ends
-        in a forced reading, the filter goes back to the state before that first reading and applies every
-        later call again with the streak's readings through the gate."""
-        rejections_before = self._rejections_in_a_row[3]   # no DVL call lies between t_m and now: in order
-        dropped = self.dropped_stale
-        forced = False                  # whether this reading's own update was forced through the gate
-
-        def apply(late: bool) -> bool:
-            nonlocal forced
-            before = self.forced_updates
-            applied = self._velocity_update(t_m, z, R, self._last_rpy if late else rpy_rad)
-            forced = self.forced_updates > before
-            return applied
-
-        applied, entry = self._at_time(t_m, "update_dvl", (reading, rpy_rad), apply)
-        if self._force_dvl or self.dropped_stale != dropped:
-            return applied
-        if self._late_streak is None:
-            if not applied and rejections_before == 0:      # rejected: a streak opens at this reading
-                self._late_streak = entry
-                self._streak_last = (t_m, z)
-        elif applied:
-            # Forced, or let in by the gate and agreeing with the streak: the streak was real. Let in and
-            # disagreeing (after the relock count too, when the gate is open but this reading was inside
-            # it anyway): the rejected ones were spikes, as for readings in time (update_dvl).
-            if forced or self._agrees_with_the_streak(t_m, z, R):
-                self._refilter_late_streak()
-            else:
-                self._late_streak = None        # the rejected ones were spikes
-        else:
-            self._streak_last = (t_m, z)
-        return applied
-
-    def _refilter_late_streak(self) -> None:
-        """The delayed-reading form of :meth:`_refilter_streak`: from the journal entry of the streak's first
-        reading (the state before it), every journalled call applied again, the streak's readings forced."""
-        entry = self._late_streak
-        self._late_streak = None
+    def _refilter_streak(self) -> None:
+        """The streak of rejected DVL readings was real: back to the state before its first reading (its
+        journal entry), and every journalled call since applied again with the streak's readings through
+        the gate."""
+        entry = self._streak
+        self._streak = None
         journal = self._journal
         i = next(k for k in range(len(journal) - 1, -1, -1) if journal[k] is entry)
         later = journal[i:]
@@ -530,21 +503,6 @@ class EkfSlam(ExtendedKalmanFilter):
         finally:
             self._force_dvl = False
         self.refiltered = refiltered
-        self.refiltered_streaks += 1
-
-    def _refilter_streak(self) -> None:
-        """The streak of rejected DVL readings ended in a forced one: back to the state before its first
-        reading, and every call since applied again with the streak's DVL readings through the gate."""
-        assert self._dvl_streak is not None
-        before, calls = self._dvl_streak
-        self._dvl_streak = None
-        self.__dict__.update(before)
-        self._force_dvl = True
-        try:
-            for name, args in calls:
-                getattr(self, name)(*args)
-        finally:
-            self._force_dvl = False
         self.refiltered_streaks += 1
 
     def update_position_anchor(self, t_s: float, position_m: ArrayLike, std_m: float) -> bool:
@@ -580,27 +538,23 @@ class EkfSlam(ExtendedKalmanFilter):
     # Delayed readings: the journal of the last history_s and re-filtering from a reading's time
 
     def _log(self, t_s: float, method: str, args: tuple) -> tuple | None:
-        """Journal a call (its time, the filter's state before it, how to call it again), while delayed
-        readings are expected (``dvl_latency_s`` > 0); entries older than the history are dropped. While a
-        rejected DVL streak is open, the call is also kept for its re-filtering."""
-        streak = self._dvl_streak
-        if streak is not None:
-            if len(streak[1]) >= _MAX_STREAK_CALLS:
-                self._dvl_streak = None        # (the DVL went quiet after a rejection: nothing to redo)
-            else:
-                streak[1].append((method, args))
-        if self._history_s <= 0.0:
-            return None
+        """Journal a call (its time, the filter's state before it, how to call it again) while delayed
+        readings are expected (``dvl_latency_s`` > 0) or a rejected DVL streak is open; entries older than
+        the history, or than the open streak's first reading, are dropped."""
         journal = self._journal
+        streak = self._streak
+        if self._history_s <= 0.0 and streak is None:
+            if journal:
+                journal.clear()                 # (a streak just closed: nothing to keep without a latency)
+            return None
         entry = (float(t_s), self._snapshot(), method, args)
         journal.append(entry)
         horizon_s = float(t_s) - self._history_s
-        late_streak = self._late_streak
-        if late_streak is not None:             # kept back to the open streak's first reading
+        if streak is not None:                  # kept back to the open streak's first reading
             if len(journal) > _MAX_STREAK_CALLS:
-                self._late_streak = None        # (the DVL went quiet after a rejection: nothing to redo)
+                self._streak = None             # (the DVL went quiet after a rejection: nothing to redo)
             else:
-                horizon_s = min(horizon_s, late_streak[0])
+                horizon_s = min(horizon_s, streak[0])
         if journal[0][0] < horizon_s:
             keep = 0
             while keep < len(journal) and journal[keep][0] < horizon_s:
@@ -612,8 +566,7 @@ class EkfSlam(ExtendedKalmanFilter):
         """The filter's whole state: every attribute, with the ones updated in place copied."""
         state = self.__dict__.copy()
         del state["_journal"]
-        del state["_dvl_streak"]
-        del state["_late_streak"]
+        del state["_streak"]
         del state["_streak_last"]
         del state["_force_dvl"]        # (a re-filter's mode, not the filter's state)
         state["x"] = self.x.copy()
