@@ -354,7 +354,10 @@ class HoldDocked(Push):
 
 
 class Undock(VehicleBehaviour):
-    """Stop pushing and back away from the panel along its axis, holding depth and the panel's heading."""
+    """Stop pushing and back away from the panel along its axis, holding depth and the panel's heading.
+    FAILURE ``UNDOCK_TIMEOUT`` if it has not backed ``distance_m`` away within ``timeout_s``."""
+
+    TIMEOUT_REASON = "UNDOCK_TIMEOUT"
 
     class Params(_Params):
         distance_m: float = Field(default=1.0, gt=0, description="How far to back away (m).")
@@ -374,7 +377,7 @@ class Undock(VehicleBehaviour):
         if moved_m >= self.params.distance_m and not self.vehicle.docked():
             return Status.SUCCESS
         if self.now_s() - self._start_s > self.params.timeout_s:
-            return self.fail("UNDOCK_TIMEOUT", f"backed away only {moved_m:.2f} m")
+            return self.fail(self.TIMEOUT_REASON, f"backed away only {moved_m:.2f} m")
         self.send(RequestKind.TWIST, {"x": -self.params.speed_mps})
         self.send(RequestKind.POSE, {"z": self._start[2], "yaw": self._yaw})
         self.feedback_message = f"backed {moved_m:.2f} m"
@@ -438,4 +441,7 @@ class MoveAway(VehicleBehaviour):
 class BackAway(Undock):
     """Back away ``distance_m`` along the heading, holding depth and heading (the panel's once it is
     mapped). The same motion as ``undock``, for a vehicle that is not docked: a wider view of a panel that
-    is partly out of the front camera's frame."""
+    is partly out of the front camera's frame. FAILURE ``BACK_AWAY_TIMEOUT`` if it has not backed
+    ``distance_m`` away within ``timeout_s`` (a tank wall behind it, say)."""
+
+    TIMEOUT_REASON = "BACK_AWAY_TIMEOUT"

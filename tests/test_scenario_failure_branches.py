@@ -48,6 +48,22 @@ def test_a_side_current_during_the_push_leaves_the_probes_unseated(iauv_mission,
     assert_left_safe(trial, trace)
 
 
+def test_a_wall_behind_the_vehicle_stops_a_back_away_with_its_own_reason(iauv_trial):
+    # The dock mission's search backs away to widen the view; from a start against the tank's end wall
+    # it cannot, and says so as BACK_AWAY_TIMEOUT (not the undock's reason: the vehicle was not docked).
+    trial = iauv_trial(str(DATA / "missions/branches/back_away.yaml"),
+                       scenario=DATA / "scenarios/against_the_south_wall.yaml", seed=1)
+    trace = trial.run()
+    assert trace.status == "FAILURE"
+    assert trace.failure_reasons == ["BACK_AWAY_TIMEOUT"]
+    assert trace.statuses("back_away") == ["RUNNING", "FAILURE"]
+    assert trial.summary["sim_time_s"] > 15.0                        # the timeout_s ran out
+    wall_x_m, hull_radius_m = -8.0, 0.75                             # vehicles/config/tank.yaml
+    x_m = trial.world["vehicle"]["position_m"][0]
+    assert -6.95 - x_m < 1.0 and x_m > wall_x_m + hull_radius_m - 0.2   # held at the wall, short of 1.5 m
+    assert_left_safe(trial, trace)
+
+
 def test_a_current_into_the_panel_keeps_the_vehicle_from_undocking(iauv_trial):
     trial = iauv_trial(str(DATA / "missions/branches/undock.yaml"),
                        scenario=DATA / "scenarios/current_against_undocking.yaml", seed=1)
