@@ -289,6 +289,25 @@ def load_yaml(path: str | Path, *, error: type[InputError] = InputError) -> Sour
     return parse_yaml(read_text(path, error=error), path, error=error)
 
 
+def pydantic_message(err: dict[str, Any]) -> str:
+    """The sentence of one pydantic error: a validator's own words without pydantic's "Value error, ", and
+    a hint where the value is text that reads as a number (YAML 1.1 takes ``1e-3``, an exponent without a
+    '.' in the mantissa, for a string)."""
+    if err["type"] == "value_error" and (err.get("ctx") or {}).get("error") is not None:
+        msg = str(err["ctx"]["error"])
+    else:
+        msg = str(err["msg"])
+    value = err.get("input")
+    if isinstance(value, str) and len(value) < 40 and "e" in value.lower():
+        try:
+            number = float(value)
+        except ValueError:
+            return msg
+        if math.isfinite(number):
+            msg += f" (YAML reads {value} as text: write a '.' before the exponent, as in 1.0e-3)"
+    return msg
+
+
 def _describe(err: dict[str, Any]) -> str:
     loc = [str(p) for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
     where = ".".join(loc)
@@ -297,7 +316,7 @@ def _describe(err: dict[str, Any]) -> str:
         return f"unknown key '{loc[-1]}'" + (f" in '{'.'.join(loc[:-1])}'" if len(loc) > 1 else "")
     if kind == "missing":
         return f"missing required key '{where}'"
-    msg = err["msg"]
+    msg = pydantic_message(err)
     return f"'{where}': {msg}" if where else msg
 
 

@@ -36,6 +36,7 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
 from iauv.executive.conditions import Condition
+from iauv.yamlsrc import pydantic_message
 
 NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*$"
 REASON_PATTERN = r"^[A-Z][A-Z0-9_]*$"
@@ -185,7 +186,7 @@ def describe_validation_error(err: dict[str, Any]) -> str:
     if kind in bounds:
         symbol, name = bounds[kind]
         return f"'{where}' must be {symbol} {ctx.get(name)}"
-    msg = err["msg"]
+    msg = pydantic_message(err)
     return f"'{where}': {msg}" if where else msg
 
 

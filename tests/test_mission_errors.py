@@ -47,6 +47,12 @@ CASES = [
         "m.yaml:3:22: wait: 'duration_s': Input should be a valid number",
     ),
     (
+        "a number YAML reads as text",
+        "mission: m\ntree:\n  wait: {duration_s: 5e1}\n",
+        "m.yaml:3:22: wait: 'duration_s': Input should be a valid number (YAML reads 5e1 as text: write "
+        "a '.' before the exponent, as in 1.0e-3)",
+    ),
+    (
         "undeclared $param",
         "mission: m\ntree:\n  wait: {duration_s: $later}\n",
         "m.yaml:3:22: undeclared parameter '$later' in mission 'm'",

@@ -74,6 +74,8 @@ def _axis(value: Any) -> Any:
         return value        # let validation reject it
     if isinstance(value, (int, float)):
         return {"mean": float(value)}
+    if isinstance(value, str):      # (not pydantic's "a dictionary"; iauv.yamlsrc adds the hint for 1e-3)
+        raise ValueError(f"must be a number or a mapping of uniform/mean/std, got the text {value!r}")
     return value
 
 
