@@ -46,6 +46,7 @@ BUILTIN: tuple[tuple[str, type[IauvBehaviour]], ...] = (
     # searching for a panel not in view (behaviours/search.py)
     ("turn_by", search.TurnBy),
     ("go_near", search.GoNear),
+    ("forget_panel", search.ForgetPanel),
     # intervention, secs. V-VII: the arm's motions (behaviours/arm_motion.py)
     ("initialise_arm", arm_motion.InitialiseArm),
     ("move_joints", arm_motion.MoveJoints),

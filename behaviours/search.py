@@ -11,6 +11,9 @@ give it; never the simulator's truth) and looks around from there.
 - ``turn_by``: turn in place by ``angle_rad`` from the heading at its start, holding position and depth.
 - ``go_near``: go to ``standoff_m`` from a world point, on the straight line from where the vehicle is,
   facing the point; the point's depth is held.
+- ``forget_panel``: unmap the panel, so that a search maps it afresh: for a map made from a poor view,
+  whose panel is not where the vehicle then looks for it (``face_panel`` fails ``PANEL_LOST`` after the
+  approach).
 
     sequence:
       - go_near: {position_ned_m: [6.0, 0.0, 3.0], standoff_m: 4.0}
@@ -96,3 +99,21 @@ class GoNear(VehicleBehaviour):
         self.send(RequestKind.POSE, t)
         self.feedback_message = f"{distance_m:.1f} m to the look-out point"
         return Status.RUNNING
+
+
+class ForgetPanel(VehicleBehaviour):
+    """Unmap the panel: the EKF-SLAM drops its landmark, and the next detection maps it afresh (run a search
+    or ``map_panel`` after it). For a map that is wrong: the panel is not where the map says, so the
+    vehicle does not see it where it turns to look. SUCCESS at once; FAILURE ``NOT_SUPPORTED`` on a vehicle
+    whose navigator cannot unmap it (cola2 mode over ROS)."""
+
+    class Params(_Params):
+        pass
+
+    def update(self) -> Status:
+        try:
+            self.vehicle.navigation.forget_panel()
+        except NotImplementedError as exc:
+            return self.fail("NOT_SUPPORTED", str(exc))
+        self.feedback_message = "panel unmapped"
+        return Status.SUCCESS

@@ -73,6 +73,10 @@ class _Navigation:
     def estimate(self) -> NavigationEstimate:
         return self._v._estimate()
 
+    def forget_panel(self) -> None:
+        raise NotImplementedError("the panel's map is the vehicle's navigator's in cola2 mode, and its "
+                                  "interface has no way to unmap it")
+
 
 class _Perception:
     def __init__(self, v: Cola2Vehicle) -> None:

@@ -156,6 +156,11 @@ class NavigationService:
         """The filter's state vector (12,) as it is now, without building an estimate (eq. 1)."""
         return self.ekf.x[:, 0]
 
+    def forget_panel(self) -> None:
+        """Unmap the panel (the filter's ``forget_landmark``): its next detection maps it afresh."""
+        self.ekf.forget_landmark()
+        self._version += 1
+
     def estimate(self) -> NavigationEstimate:
         cached = self._cache
         if cached is not None and cached[0] == self._version:

@@ -367,6 +367,10 @@ class _NavigationProxy:
             rec.note("nav", est, encode_navigation)
         return est
 
+    def forget_panel(self) -> None:
+        self._rec.output("navigation.forget_panel", None)
+        self._inner.forget_panel()
+
 
 class _PerceptionProxy:
     def __init__(self, rec: RecordingVehicle) -> None:

@@ -90,6 +90,9 @@ class _Navigation:
     def estimate(self) -> NavigationEstimate:
         return self._v.serve("nav", decode_navigation)
 
+    def forget_panel(self) -> None:
+        self._v.capture()
+
 
 class _Perception:
     def __init__(self, v: ReplayVehicle) -> None:

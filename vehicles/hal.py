@@ -200,6 +200,11 @@ class Clock(Protocol):
 class Navigation(Protocol):
     def estimate(self) -> NavigationEstimate: ...
 
+    def forget_panel(self) -> None:
+        """Unmap the panel: its next detection maps it afresh. The remedy when the map is wrong (the panel
+        is not where the map says, so the vehicle does not see it where it looks)."""
+        ...
+
 
 @runtime_checkable
 class Perception(Protocol):
