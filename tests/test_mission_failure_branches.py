@@ -53,11 +53,16 @@ def test_when_every_attempt_loses_the_panel_the_mission_fails_with_the_last_reas
     assert trace.status == "FAILURE"
     trace.assert_attempts("Approach", 2)
     assert trace.statuses("Docking attempts") == ["RUNNING", "FAILURE"]
-    # Attempt 1 loses the panel while homing; attempt 2 never sees it again to face it.
-    assert trace.failure_reasons == ["PANEL_LOST", "PANEL_LOST"]
-    assert [f["node"] for f in trace.failures] == ["guard", "face_panel"]
+    # Attempt 1 loses the panel while homing; attempt 2 never sees it again to face it, so it forgets the map
+    # and looks for the panel again: a look, a wider look, eight turns, none sees anything (the camera is
+    # blind for good), and the mission fails with that search's reason.
+    assert trace.failure_reasons == ["PANEL_LOST", "PANEL_LOST"] + ["PANEL_NOT_FOUND"] * 10
+    assert [f["node"] for f in trace.failures][:2] == ["guard", "face_panel"]
     assert trace.outcomes("face_panel") == ["SUCCESS", "FAILURE"]
-    assert trial.summary["failures"][-1]["reason"] == "PANEL_LOST"
+    assert trace.outcomes("forget_panel") == ["SUCCESS"]
+    assert trace.statuses("Map it again") == ["RUNNING", "FAILURE"]
+    assert trace.starts("Face the panel again") == 0
+    assert trial.summary["failures"][-1]["reason"] == "PANEL_NOT_FOUND"
     assert not trial.world["docked"]
     assert_vehicle_safe(trial, trace)
 

@@ -148,10 +148,13 @@ def test_every_bundled_and_test_mission_validates_against_the_json_schema(path, 
 
 
 # Find the panel (look; back away and look; turn in place and look; go near its survey position, look and
-# turn), then sec. IV's steps ii-iv.
+# turn), then sec. IV's steps ii-iv, with the map made again when the panel is not where the map says (forget
+# it; look, back away and look, turn in place and look; approach again and face it).
 DOCKING_STEPS = ["map_panel", "back_away", "map_panel", "turn_by", "map_panel", "go_near", "map_panel",
-                 "turn_by", "map_panel", "go_to_approach_waypoint", "face_panel", "home", "push"]
-DOCKING_PHASES = ["Mapping", "Approach", "Homing", "Push"]
+                 "turn_by", "map_panel", "go_to_approach_waypoint", "face_panel", "forget_panel", "map_panel",
+                 "back_away", "map_panel", "turn_by", "map_panel", "go_to_approach_waypoint", "face_panel",
+                 "home", "push"]
+DOCKING_PHASES = ["Mapping", "Approach", "Approach again", "Homing", "Push"]
 
 
 def _steps(mission):
@@ -185,8 +188,8 @@ def test_the_bundled_dock_mission_loads_as_the_papers_docking_procedure():
     assert mission.parameters == {"attempts": 3, "panel_lost_s": 2.0, "push_force_n": 35.0}
     steps, phases = _steps(mission)
     assert steps == DOCKING_STEPS and phases == DOCKING_PHASES     # sec. IV, steps i-iv
-    # the two turn-in-place searches (8 x 45 deg), then the docking attempts
-    assert [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"] == [8, 8, 3]
+    # the two turn-in-place searches (8 x 45 deg), the docking attempts, the search of the map made again
+    assert [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"] == [8, 8, 3, 8]
     push, = [n for n in mission.tree.walk() if n.behaviour == "push"]
     assert push.params.force_n == 35.0                               # the paper's push
 
@@ -203,7 +206,8 @@ def test_the_bundled_triton_mission_docks_works_undocks_and_redocks_in_order():
     # the stab is pulled out (move_along_tool) before the vehicle moves away, pushed in after it redocks
     pull, push_in = [i for i, s in enumerate(steps) if s == "move_along_tool"]
     assert steps.index("rotate_jaw") < pull < steps.index("move_away") < push_in
-    assert [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"] == [8, 8, 3, 8, 8, 3, 2]
+    retries = [n.options["attempts"] for n in mission.tree.walk() if n.kind == "retry"]
+    assert retries == [8, 8, 3, 8, 8, 8, 3, 8, 2]      # each docking's searches and attempts, the insertion
     move_away, = [n for n in mission.tree.walk() if n.behaviour == "move_away"]
     assert move_away.params.random is True
 

@@ -57,7 +57,34 @@ subtrees:
                   timeout:
                     timeout_s: $approach_timeout_s
                     child: {go_to_approach_waypoint: {}}
-                - face_panel: {}
+                - name: Face the panel
+                  selector:
+                    - face_panel: {}
+                    # Not in view where the map says: the map was made from a poor view (far, grazing, part
+                    # of the panel out of the frame). Forget it, find the panel again and approach the new map.
+                    - name: Map it again
+                      sequence:
+                        - forget_panel: {}
+                        - name: Find the panel again
+                          selector:
+                            - map_panel: {timeout_s: $look_s}
+                            - name: Look wider again
+                              sequence:
+                                - force_success: {child: {name: Back away again, back_away: {distance_m: 1.5}}}
+                                - map_panel: {timeout_s: $look_s}
+                            - on_failure: PANEL_NOT_FOUND
+                              retry:
+                                attempts: 8
+                                child:
+                                  sequence:
+                                    - turn_by: {angle_rad: 0.785}
+                                    - map_panel: {timeout_s: $look_s}
+                        - phase: Approach again
+                          timeout:
+                            timeout_s: $approach_timeout_s
+                            child: {name: Go to the new approach waypoint, go_to_approach_waypoint: {}}
+                        - name: Face the panel again
+                          face_panel: {}
                 - phase: Homing
                   timeout:
                     timeout_s: $homing_timeout_s
