@@ -2,7 +2,8 @@
 # i) detect and map the panel, ii) approach a waypoint 2 m in front of it (eqs. 5-6), iii) home to the
 # docking waypoint with pose control on [x, y, z, yaw], iv) push at 35 N until the probes are seated.
 # If the panel is not detected during homing, homing is aborted and the vehicle goes back to the
-# approach waypoint (the guard below fails, the retry starts a new attempt from the approach).
+# approach waypoint (the guard below fails, the retry starts a new attempt from the approach). If the
+# panel is not in view where the map says after the approach, the map is made again (lib/docking.yaml).
 mission: dock
 description: Detect and map the panel, approach, home and push into the funnels; abort and retry.
 parameters:

@@ -3,7 +3,7 @@
 description: Docking subtrees (Palomeras et al., IROS 2014, sec. IV).
 subtrees:
   dock:
-    description: Find and map the panel (look, turn in place, then search near its survey position), then approach, home (guarded by the panel detection) and push; retried.
+    description: Find and map the panel (look, turn in place, then search near its survey position), then approach (the map made again if the panel is not where it says), home (guarded by the panel detection) and push; retried.
     parameters:
       attempts: {type: int, default: 3, description: docking attempts}
       panel_lost_s: {type: float, default: 2.0, description: homing aborts when the panel is unseen this long (s)}
