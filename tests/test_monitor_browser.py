@@ -74,7 +74,7 @@ def test_the_live_page_of_a_dock_run_shows_every_node_its_changing_statuses_and_
         child.stop()
 
 
-@pytest.mark.parametrize("times", [(9.05, 12.65, 15.4)])   # the checked-in log: homing 12.5-15.4 s
+@pytest.mark.parametrize("times", [(9.05, 12.75, 15.6)])   # the checked-in log: homing 12.6-15.6 s
 def test_the_replay_page_scrubbed_to_three_times_shows_the_timelines_statuses(browser, capsys, times):
     paths = [n["path"] for n in read_log(LOG).tree]
     child = Child(["monitor", str(LOG), "--port", "0"])
