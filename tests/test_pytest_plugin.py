@@ -85,7 +85,7 @@ def test_the_fixtures_run_missions_and_replays_in_a_session_and_coverage_is_repo
         "  root/attempts/sequence: failure",
         "  root/attempts/sequence/try: success",
         "  root/never: never ran",
-        "mission dock: 11/30 nodes ran",   # the checked-in log: the panel is found at the first look
+        "mission dock: 12/47 nodes ran",   # the checked-in log: the panel is found at the first look
         "  Docking mission/Docking attempts/sequence/guard: failure",
         "  Docking mission/Docking attempts/sequence/guard/timeout/home: halted",
         "  Docking mission/Docking attempts/sequence/push: never ran",
