@@ -91,7 +91,7 @@ def test_the_replay_page_scrubbed_to_three_times_shows_the_timelines_statuses(br
             page.wait_for_function(f"document.body.dataset.shownT === '{t_s}'")
             shown = dict(page.evaluate(STATUS_JS))
             assert shown == {path: expected.get(path, "INVALID") for path in paths}, t_s
-            if t_s == 12.65:
+            if t_s == 12.75:
                 assert page.inner_text("#phase") == "Homing"
         guard = page.locator(".node[title$='/guard'] .why")
         assert "PANEL_LOST" in guard.inner_text()
