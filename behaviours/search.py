@@ -28,6 +28,7 @@ import numpy as np
 from py_trees.common import Status
 from pydantic import Field
 
+from iauv.behaviours.base import IauvBehaviour
 from iauv.behaviours.docking import VehicleBehaviour, _Params
 from iauv.geometry import wrap_angle
 from iauv.vehicles.hal import DetectionKind, RequestKind
@@ -101,14 +102,11 @@ class GoNear(VehicleBehaviour):
         return Status.RUNNING
 
 
-class ForgetPanel(VehicleBehaviour):
+class ForgetPanel(IauvBehaviour):
     """Unmap the panel: the EKF-SLAM drops its landmark, and the next detection maps it afresh (run a search
     or ``map_panel`` after it). For a map that is wrong: the panel is not where the map says, so the
     vehicle does not see it where it turns to look. SUCCESS at once; FAILURE ``NOT_SUPPORTED`` on a vehicle
-    whose navigator cannot unmap it (cola2 mode over ROS)."""
-
-    class Params(_Params):
-        pass
+    whose navigator cannot unmap it (cola2 mode over ROS). It moves nothing (no motion request to cancel)."""
 
     def update(self) -> Status:
         try:
