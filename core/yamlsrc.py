@@ -308,14 +308,27 @@ def pydantic_message(err: dict[str, Any]) -> str:
     return msg
 
 
-def _describe(err: dict[str, Any]) -> str:
+# The tags pydantic puts in an error's location for the member of a union that failed: not keys of the file.
+_UNION_TAGS = frozenset(("int", "float", "str", "literal['forever']", "constrained-int"))
+_BOUNDS = {"greater_than_equal": (">=", "ge"), "greater_than": (">", "gt"),
+           "less_than_equal": ("<=", "le"), "less_than": ("<", "lt")}
+
+
+def describe(err: dict[str, Any], *, name_parent: bool = True) -> str:
+    """One readable phrase for one pydantic error: ``'attempts' must be >= 1``, ``unknown key 'x' in
+    'current'`` (the mapping named only with ``name_parent``: where the caller says no more)."""
     loc = [str(p) for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
+    loc = [p for p in loc if p not in _UNION_TAGS]
     where = ".".join(loc)
     kind = err["type"]
     if kind == "extra_forbidden":
-        return f"unknown key '{loc[-1]}'" + (f" in '{'.'.join(loc[:-1])}'" if len(loc) > 1 else "")
+        parent = f" in '{'.'.join(loc[:-1])}'" if name_parent and len(loc) > 1 else ""
+        return f"unknown key '{loc[-1]}'{parent}"
     if kind == "missing":
         return f"missing required key '{where}'"
+    if kind in _BOUNDS:
+        symbol, name = _BOUNDS[kind]
+        return f"'{where}' must be {symbol} {(err.get('ctx') or {}).get(name)}"
     msg = pydantic_message(err)
     return f"'{where}': {msg}" if where else msg
 
@@ -333,7 +346,7 @@ def validation_errors(exc: pydantic.ValidationError, doc: SourcedYaml, error: ty
     for problem in exc.errors(include_url=False):
         loc = tuple(prefix) + tuple(problem["loc"])
         line, col = doc.mark(loc, key=problem["type"] == "extra_forbidden")
-        out.append(error(_describe(problem), file=doc.file, line=line, column=col))
+        out.append(error(describe(problem), file=doc.file, line=line, column=col))
     return out
 
 

@@ -44,11 +44,10 @@ from iauv.executive.model import (
     NodeSpec,
     ParameterDecl,
     SubtreeDef,
-    describe_validation_error,
     first_error,
 )
 from iauv.numbers import first_out_of_range
-from iauv.yamlsrc import SourcedYaml, load_yaml, parse_yaml
+from iauv.yamlsrc import SourcedYaml, describe, load_yaml, parse_yaml
 
 #: ``include: [iauv:lib/docking.yaml]`` names a file of the bundled missions (package ``iauv.missions``).
 PACKAGE_PREFIX = "iauv:"
@@ -474,7 +473,7 @@ class _Loader:
             loc, on_key = loc[:-1], True
             err = {**err, "loc": loc}
         path = prefix + loc
-        message = describe_validation_error(err)
+        message = describe(err, name_parent=False)   # (the mission names what it is in: ``what``)
         if refs:
             ref = next(
                 (refs[path[:n]] for n in range(len(path), len(prefix), -1) if path[:n] in refs), None

@@ -36,7 +36,6 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field
 
 from iauv.executive.conditions import Condition
-from iauv.yamlsrc import pydantic_message
 
 NAME_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*$"
 REASON_PATTERN = r"^[A-Z][A-Z0-9_]*$"
@@ -168,26 +167,6 @@ class Mission:
     parameters: dict[str, Any]          # resolved values
     tree: NodeSpec
     files: list[str] = field(default_factory=list)   # every file read (the mission and its includes)
-
-
-def describe_validation_error(err: dict[str, Any]) -> str:
-    """One readable phrase for one pydantic error: ``'attempts' must be >= 1``."""
-    loc = [str(p) for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
-    loc = [p for p in loc if p not in ("int", "float", "str", "literal['forever']", "constrained-int")]
-    where = ".".join(loc)
-    kind = err["type"]
-    ctx = err.get("ctx") or {}
-    if kind == "extra_forbidden":
-        return f"unknown key '{loc[-1]}'"
-    if kind == "missing":
-        return f"missing required key '{where}'"
-    bounds = {"greater_than_equal": (">=", "ge"), "greater_than": (">", "gt"),
-              "less_than_equal": ("<=", "le"), "less_than": ("<", "lt")}
-    if kind in bounds:
-        symbol, name = bounds[kind]
-        return f"'{where}' must be {symbol} {ctx.get(name)}"
-    msg = pydantic_message(err)
-    return f"'{where}': {msg}" if where else msg
 
 
 def first_error(exc: pydantic.ValidationError) -> dict[str, Any]:
