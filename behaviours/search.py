@@ -106,7 +106,8 @@ class ForgetPanel(IauvBehaviour):
     """Unmap the panel: the EKF-SLAM drops its landmark, and the next detection maps it afresh (run a search
     or ``map_panel`` after it). For a map that is wrong: the panel is not where the map says, so the
     vehicle does not see it where it turns to look. SUCCESS at once; FAILURE ``NOT_SUPPORTED`` on a vehicle
-    whose navigator cannot unmap it (cola2 mode over ROS). It moves nothing (no motion request to cancel)."""
+    whose navigator cannot unmap it (over ROS in cola2 mode, when nothing serves iauv's unmapping
+    request). It moves nothing (no motion request to cancel)."""
 
     def update(self) -> Status:
         try:

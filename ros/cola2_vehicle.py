@@ -4,7 +4,9 @@
 What behaviours call, and what goes over the wire (topic names: :mod:`iauv.ros.topics`, ``docs/ros.md``):
 
 - ``navigation.estimate()``: the latest ``nav_sts``, with the full covariances of ``iauv/navigation/
-  covariance`` and the mapped panel of ``iauv/navigation/landmark``.
+  covariance`` and the mapped panel of ``iauv/navigation/landmark``; ``navigation.forget_panel()`` asks
+  on ``iauv/navigation/forget_landmark`` and waits for its id in ``iauv/navigation/landmark`` (refused,
+  ``NotImplementedError``, where nothing listens: cola2's navigator alone has no panel to unmap).
 - ``motion.request(req)``: published at once on ``world_waypoint_req`` / ``body_velocity_req`` /
   ``body_force_req`` with its disable-axis mask, requester and priority. cola2's messages carry no expiry:
   the controller drops a request that is not renewed within its timeout (:data:`WIRE_EXPIRY_S`). So a
@@ -64,6 +66,7 @@ SURFACE_DEPTH_M = 0.5      # this project's choice: near enough the surface to s
 CONNECT_TIMEOUT_S = 15.0   # wall time to wait for the first navigation and arm state
 CALIBRATION_TIMEOUT_S = 10.0   # wall time to wait for the vehicle's answer to a calibration request
 ARM_ZERO_TIMEOUT_S = 10.0      # wall time to wait for the vehicle to apply the arm's initialisation
+FORGET_TIMEOUT_S = 10.0        # wall time to wait for the vehicle's navigator to unmap the panel
 
 
 class _Navigation:
@@ -74,8 +77,7 @@ class _Navigation:
         return self._v._estimate()
 
     def forget_panel(self) -> None:
-        raise NotImplementedError("the panel's map is the vehicle's navigator's in cola2 mode, and its "
-                                  "interface has no way to unmap it")
+        self._v._forget_landmark()
 
 
 class _Perception:
@@ -210,7 +212,7 @@ class Cola2Vehicle:
         self._goal_status: Any = None
         self._T_base_camera: Array | None = None
         self._calibration_answers: dict[int, Any] = {}
-        self._calibration_cond = threading.Condition(self._lock)
+        self._answered = threading.Condition(self._lock)   # an answer arrived: calibration, zero, unmapping
         self._docked = False
         self._events: deque[Event] = deque()
         self._enabled: set[DetectionKind] = {DetectionKind.PANEL}
@@ -234,6 +236,7 @@ class Cola2Vehicle:
                                               queue_size=10)
         self._pub_jaw = rospy.Publisher(name(topics.ARM_JAW), std.Bool, queue_size=10)
         self._pub_zero = rospy.Publisher(name(topics.ARM_SET_ZERO), std.UInt32, queue_size=10)
+        self._pub_forget = rospy.Publisher(name(topics.FORGET_LANDMARK), std.UInt32, queue_size=10)
         self._subs = [
             rospy.Subscriber(name(topics.NAV_STS), c.NavSts, self._on_nav, queue_size=10),
             rospy.Subscriber(name(topics.NAV_COVARIANCE), i.NavCovariance, self._on_nav_cov, queue_size=10),
@@ -269,6 +272,7 @@ class Cola2Vehicle:
     def _on_landmark(self, msg: Any) -> None:
         with self._lock:
             self._landmark = msg
+            self._answered.notify_all()
 
     def _on_detection(self, msg: Any) -> None:
         det = convert.msg_to_detection(msg)
@@ -280,19 +284,37 @@ class Cola2Vehicle:
         with self._lock:
             self._arm_state = state
             self._arm_zero_id = int(msg.zero_id)
-            self._calibration_cond.notify_all()
+            self._answered.notify_all()
 
     def _set_zero(self) -> None:
         zero_id = _request_id()
         self._pub_zero.publish(self.ros.std_msgs.UInt32(data=zero_id))
         deadline = time.monotonic() + ARM_ZERO_TIMEOUT_S
-        with self._calibration_cond:
+        with self._answered:
             while self._arm_zero_id != zero_id:
                 left_s = deadline - time.monotonic()
                 if left_s <= 0:
                     raise RuntimeError(f"the vehicle did not apply the arm's initialisation within "
                                        f"{ARM_ZERO_TIMEOUT_S:g} s")
-                self._calibration_cond.wait(timeout=left_s)
+                self._answered.wait(timeout=left_s)
+
+    def _forget_landmark(self) -> None:
+        """Ask the navigator to unmap the panel, and wait (at most FORGET_TIMEOUT_S of wall time) until
+        ``iauv/navigation/landmark`` shows the request's id: the next estimate is of the unmapped filter, as
+        in process. A vehicle whose navigator does not listen (cola2's own has no panel to unmap) refuses."""
+        if self._pub_forget.get_num_connections() == 0:
+            raise NotImplementedError(
+                f"the vehicle's navigator offers no way to unmap the panel (nothing subscribes to "
+                f"{topics.FORGET_LANDMARK.resolve(self.namespace)}: cola2's navigator alone does not)")
+        forget_id = _request_id()
+        self._pub_forget.publish(self.ros.std_msgs.UInt32(data=forget_id))
+        deadline = time.monotonic() + FORGET_TIMEOUT_S
+        with self._answered:
+            while self._landmark is None or int(self._landmark.forget_id) != forget_id:
+                left_s = deadline - time.monotonic()
+                if left_s <= 0:
+                    raise RuntimeError(f"the vehicle did not unmap the panel within {FORGET_TIMEOUT_S:g} s")
+                self._answered.wait(timeout=left_s)
 
     def _on_goal_status(self, msg: Any) -> None:
         with self._lock:
@@ -304,7 +326,7 @@ class Cola2Vehicle:
                 self._T_base_camera = convert.transform_to_T(msg.T_base_camera)
             if msg.request_id:
                 self._calibration_answers[int(msg.request_id)] = msg
-            self._calibration_cond.notify_all()
+            self._answered.notify_all()
 
     def _calibrate(self, since_s: float) -> Array:
         request_id = _request_id()
@@ -314,13 +336,13 @@ class Cola2Vehicle:
         msg.since = convert.stamp(self.ros, since_s)
         self._pub_calibrate.publish(msg)
         deadline = time.monotonic() + CALIBRATION_TIMEOUT_S
-        with self._calibration_cond:
+        with self._answered:
             while request_id not in self._calibration_answers:
                 left_s = deadline - time.monotonic()
                 if left_s <= 0:
                     raise RuntimeError(f"no answer from the vehicle to the calibration request within "
                                        f"{CALIBRATION_TIMEOUT_S:g} s")
-                self._calibration_cond.wait(timeout=left_s)
+                self._answered.wait(timeout=left_s)
             answer = self._calibration_answers.pop(request_id)
         if not answer.ok:
             raise RuntimeError(answer.error)

@@ -143,8 +143,10 @@ def withdrawal(req: MotionRequest) -> MotionRequest:
 # Navigation
 
 
-def estimate_to_msgs(ros: Any, msgs: Any, est: NavigationEstimate) -> tuple[Any, Any, Any]:
-    """NavSts, NavCovariance and LandmarkEstimate of one estimate, all stamped ``est.t_s``."""
+def estimate_to_msgs(ros: Any, msgs: Any, est: NavigationEstimate,
+                     forget_id: int = 0) -> tuple[Any, Any, Any]:
+    """NavSts, NavCovariance and LandmarkEstimate of one estimate, all stamped ``est.t_s``; ``forget_id`` is
+    the last unmapping request applied to the filter that made it."""
     nav = msgs.cola2.NavSts()
     nav.header.stamp = stamp(ros, est.t_s)
     p, rpy, vel, om = est.position_m, est.rpy_rad, est.velocity_mps, est.angular_velocity_radps
@@ -164,6 +166,7 @@ def estimate_to_msgs(ros: Any, msgs: Any, est: NavigationEstimate) -> tuple[Any,
     lm_msg.header.stamp = nav.header.stamp
     lm = est.landmark
     lm_msg.mapped = lm is not None
+    lm_msg.forget_id = int(forget_id)
     if lm is not None:
         lp, lr = lm.position_m, lm.rpy_rad
         lm_msg.position.north, lm_msg.position.east, lm_msg.position.depth = (float(x) for x in lp)

@@ -48,6 +48,8 @@ NAV_COVARIANCE = Topic("iauv/navigation/covariance", "iauv_msgs/NavCovariance", 
                        "full position and velocity covariances of each nav_sts")
 LANDMARK = Topic("iauv/navigation/landmark", "iauv_msgs/LandmarkEstimate", "in",
                  "the mapped panel (EKF-SLAM landmark)")
+FORGET_LANDMARK = Topic("iauv/navigation/forget_landmark", "std_msgs/UInt32", "out",
+                        "unmap the panel (an id, echoed in iauv/navigation/landmark)")
 DETECTIONS = Topic("iauv/perception/detections", "iauv_msgs/Detection", "in", "detector outputs")
 DETECTORS_ENABLED = Topic("iauv/perception/enabled", "iauv_msgs/DetectorsEnabled", "out",
                           "the detectors the executive needs (latched)")
@@ -117,9 +119,10 @@ ARM_JOINT_VELOCITY_CMD = Topic("iauv/arm/joint_velocity_cmd", "sensor_msgs/Joint
 CLOCK = Topic("/clock", "rosgraph_msgs/Clock", "in", "simulated time (when use_sim_time is set)")
 
 COLA2_TOPICS: tuple[Topic, ...] = (NAV_STS, WORLD_WAYPOINT_REQ, BODY_VELOCITY_REQ, BODY_FORCE_REQ,
-                                   THRUSTERS_DATA, NAV_COVARIANCE, LANDMARK, DETECTIONS, DETECTORS_ENABLED,
-                                   ARM_STATE, ARM_JOINT_STATES, ARM_REQ, ARM_GOAL_STATUS, ARM_CALIBRATE,
-                                   ARM_CAMERA_CALIBRATION, ARM_JAW, ARM_SET_ZERO, DOCKED, EVENTS)
+                                   THRUSTERS_DATA, NAV_COVARIANCE, LANDMARK, FORGET_LANDMARK, DETECTIONS,
+                                   DETECTORS_ENABLED, ARM_STATE, ARM_JOINT_STATES, ARM_REQ, ARM_GOAL_STATUS,
+                                   ARM_CALIBRATE, ARM_CAMERA_CALIBRATION, ARM_JAW, ARM_SET_ZERO, DOCKED,
+                                   EVENTS)
 
 DEVICES_TOPICS: tuple[Topic, ...] = (DVL, AHRS, DEPTH, GPS, INITIAL_FIX, CAMERA_TRIGGER, MODELLED_DETECTIONS,
                                      IMAGE_TRIGGER, IMAGE_FRAMES, FRONT_IMAGE, STEREO_LEFT_IMAGE,

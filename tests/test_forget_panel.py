@@ -8,6 +8,7 @@ from pathlib import Path
 from test_runner import FakeVehicle, run
 
 from iauv.executive.loader import load_mission
+from iauv.ros.cola2_vehicle import Cola2Vehicle
 from iauv.ros.cola2_vehicle import _Navigation as Cola2Navigation
 from iauv.tools import replay as replay_module
 from iauv.tools.assembly import RunSpec, assemble
@@ -33,10 +34,25 @@ def test_a_forgotten_panel_is_mapped_again_from_a_new_detection_and_the_log_repl
     assert replay_module.main([str(path), "--verify"]) == 0
 
 
+class _Unheard:
+    """A ROS publisher nobody subscribes to."""
+
+    def get_num_connections(self) -> int:
+        return 0
+
+    def publish(self, msg: object) -> None:
+        raise AssertionError("published to nobody")
+
+
 def test_a_navigator_that_cannot_unmap_fails_the_behaviour_with_not_supported():
+    # The cola2 adapter's forget_panel where nothing serves iauv/navigation/forget_landmark (cola2's own
+    # navigator); the served stub's unmapping over a real roscore: tests/test_ros_end_to_end.py.
+    cola2 = object.__new__(Cola2Vehicle)
+    cola2._pub_forget, cola2.namespace = _Unheard(), "/girona500"
     vehicle = FakeVehicle()
-    vehicle.navigation.forget_panel = Cola2Navigation(None).forget_panel    # the cola2 adapter's
+    vehicle.navigation.forget_panel = Cola2Navigation(cola2).forget_panel
     _, result, _ = run("mission: m\ntree: {forget_panel: {}}\n", vehicle)
     assert result.status == "FAILURE"
     (failure,) = result.report.failures
-    assert failure.reason == "NOT_SUPPORTED" and "cola2 mode" in failure.message
+    assert failure.reason == "NOT_SUPPORTED"
+    assert "/girona500/iauv/navigation/forget_landmark" in failure.message

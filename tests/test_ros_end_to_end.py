@@ -33,6 +33,7 @@ from iauv.tools.cli import main
 DOCK = "missions/dock.yaml"
 TRITON = "missions/triton.yaml"
 BLACKOUT = "tests/data/scenarios/front_blackout_during_homing.yaml"
+REMAP = ROOT / "tests" / "data" / "missions" / "branches" / "remap.yaml"
 RATE = "10"                    # simulated seconds per wall second for the served stub
 CONTROL_PERIOD_S = 0.1         # the stub's controller runs at 10 Hz (stack/stack.yaml)
 PHYSICS_STEP_S = 0.05          # the served stub publishes /clock once per physics step
@@ -204,6 +205,19 @@ def test_an_executive_killed_mid_push_leaves_the_served_stub_with_zero_thrust_wi
         + 2 * PHYSICS_STEP_S
     assert zero_at[0] - kill_s <= bound_s + 1e-6
     assert all(m == 0.0 for t, m in after if t >= zero_at[0])     # and it stays zero
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_panel_unmapped_over_ros_is_mapped_again_from_a_new_detection(tmp_path, mode):
+    """forget_panel over ROS: in cola2 mode the served stub's filter unmaps the panel on
+    iauv/navigation/forget_landmark; in devices mode the executive's own filter does. Mapped, the second
+    map_panel (the phase "Mapping again") would succeed at its first tick; unmapped, it waits for a
+    detection, as in process (tests/test_forget_panel.py)."""
+    code, summary = run_over_ros(tmp_path, str(REMAP), ("--seed", "1", "--perception", "model"), mode)
+    assert code == 0 and summary["status"] == "SUCCESS", summary["failures"]
+    (first, again) = summary["phases"]
+    assert (first["name"], again["name"]) == ("Mapping", "Mapping again")
+    assert again["end_s"] - again["start_s"] >= 0.1 - 1e-9
 
 
 @pytest.mark.parametrize("mode", MODES)

@@ -11,7 +11,8 @@ already runs iauv's own filter, controller and detectors. In ``cola2`` mode, on 
    ``body_velocity_req`` / ``body_force_req`` are stamped with the stub's time on arrival and given
    cola2's timeout (:data:`iauv.ros.cola2_vehicle.WIRE_EXPIRY_S`): the stub's controller merges them per
    DoF by priority and drops those not renewed in time, exactly as it does in process; arm requests,
-   the jaw, the initialisation and the needed detectors likewise;
+   the jaw, the initialisation, the needed detectors and an unmapping of the panel (the filter's
+   ``forget_landmark``, its id echoed in the next ``iauv/navigation/landmark``) likewise;
 2. advances the stub by one step;
 3. publishes ``/clock``, ``nav_sts`` (the stub's EKF-SLAM estimate) with its covariances and the mapped
    panel, new detections, the arm's state, contact sensing, vehicle events and ``thrusters_data`` (the
@@ -110,6 +111,7 @@ class Cola2Server:
         self._joint_names = [f"arm_joint_{i + 1}" for i in range(n_joints)]
         self._last_landmark: Any = None
         self._zero_id = 0            # the last arm initialisation applied (iauv/arm/set_zero)
+        self._forget_id = 0          # the last unmapping applied (iauv/navigation/forget_landmark)
 
         def name(topic: topics.Topic) -> str:
             return topic.resolve(namespace)
@@ -142,6 +144,7 @@ class Cola2Server:
             sub(name(topics.ARM_CALIBRATE), i.CameraCalibrationReq, self._put, "calibrate", queue_size=10),
             sub(name(topics.ARM_JAW), std.Bool, self._put, "jaw", queue_size=10),
             sub(name(topics.ARM_SET_ZERO), std.UInt32, self._put, "zero", queue_size=10),
+            sub(name(topics.FORGET_LANDMARK), std.UInt32, self._put, "forget", queue_size=10),
         ]
         self.stop_requested = False
 
@@ -201,6 +204,9 @@ class Cola2Server:
             elif what == "zero":
                 v.arm.set_zero()
                 self._zero_id = int(msg.data)
+            elif what == "forget":
+                v.navigation.forget_panel()
+                self._forget_id = int(msg.data)
 
     def _apply_arm(self, msg: Any) -> None:
         """One ``iauv_msgs/ArmReq``: a malformed one (wrong number of values) is refused with a warning."""
@@ -247,7 +253,7 @@ class Cola2Server:
         clock.clock = convert.stamp(ros, t)
         self._pub_clock.publish(clock)
         est = v.navigation.estimate()
-        nav, cov, landmark = convert.estimate_to_msgs(ros, msgs, est)
+        nav, cov, landmark = convert.estimate_to_msgs(ros, msgs, est, self._forget_id)
         self._pub_nav.publish(nav)
         self._pub_cov.publish(cov)
         if est.landmark is not self._last_landmark or est.landmark is None:
