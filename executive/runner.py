@@ -192,6 +192,7 @@ class MissionRunner:
         self.tree: BuiltTree = build_tree(mission, self.context, substitutions)
         self.observers: list[Callable[[TickInfo], None]] = []
         self.gate: Callable[[float], bool] | None = None
+        self._release_gate: Callable[[], None] | None = None
         self.ticks = 0
         #: True once the tree has ended and the runner halts, runs the cleanups and stops the vehicle.
         self.finishing = False
@@ -210,10 +211,19 @@ class MissionRunner:
         """Call ``observer(TickInfo)`` after every tick (recorders, live displays, tests)."""
         self.observers.append(observer)
 
-    def set_gate(self, gate: Callable[[float], bool] | None) -> None:
+    def set_gate(self, gate: Callable[[float], bool] | None,
+                 release: Callable[[], None] | None = None) -> None:
         """Call ``gate(t_s)`` at the start of every cycle; it returns once the run may go on, True if it
-        held the run (then a wall-clock run restarts its pacing from now)."""
+        held the run (then a wall-clock run restarts its pacing from now). ``release()`` lets the run
+        through the gate for good: :meth:`release_gate` calls it when the run is asked to stop."""
         self.gate = gate
+        self._release_gate = release
+
+    def release_gate(self) -> None:
+        """Let a held run go on to its end (a stop was asked for: a paused run must reach its next tick to
+        stop there). Safe to call from a signal handler in the thread the gate holds."""
+        if self._release_gate is not None:
+            self._release_gate()
 
     # -- the loop -----------------------------------------------------------------------------------
     def run(self) -> RunResult:

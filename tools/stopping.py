@@ -78,6 +78,7 @@ class CleanStop:
         self.signals_received += 1
         if self.target.stop_requested is None and not self.runner.finishing:
             self.target.stop_requested = signal.Signals(signum).name
+            self.runner.release_gate()      # a run held paused goes on to its next tick, and stops there
         else:                     # asked again, or while finishing: shorten the clean stop, never abandon it
             self.runner.cut_cleanups()
 

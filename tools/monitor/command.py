@@ -81,7 +81,7 @@ class RunWatch:
             control = RunControl(paused=self.paused, speed=self.speed)
             live = LiveMonitor(runner, vehicle, control)
             runner.add_observer(live)
-            runner.set_gate(control)
+            runner.set_gate(control, release=control.close)
             try:
                 server = MonitorServer(live, host=self.host, port=self.monitor_port)
             except OSError as exc:

@@ -6,7 +6,7 @@ resumes and single-steps the run.
     control = RunControl(paused=False)
     live = LiveMonitor(runner, vehicle, control)      # vehicle: the device itself, not a recording proxy
     runner.add_observer(live)
-    runner.set_gate(control)
+    runner.set_gate(control, release=control.close)   # a stop asked for lets a paused run go on
     with MonitorServer(live, port=0) as server:       # iauv.tools.monitor.server
         print(server.url)
         result = runner.run()
