@@ -21,7 +21,7 @@ from iauv.vehicles.hal import DvlReading
 
 CYCLES = 3000
 REPEATS = 5
-DT_S = 0.2            # DVL period (5 Hz, PARAMETERS.md)
+DT_S = 0.2            # DVL period (5 Hz, docs/parameters.md, "Sensors")
 
 
 Readings = tuple[list[DvlReading], list[np.ndarray], list[np.ndarray]]

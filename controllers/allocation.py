@@ -11,8 +11,9 @@ The last stage of the cascade of Fig. 3. With the thruster allocation matrix ``B
 3. each thrust is turned into a setpoint by inverting the thruster model ``f = f_max * u * |u|``:
    ``u = sign(f) * sqrt(|f| / f_max)``.
 
-Simplifications: the thruster model is the static quadratic map of PARAMETERS.md (no dependence on the
-vehicle's speed through the water, no dead band); the first-order lag of the thrusters is left to the plant.
+Simplifications: the thruster model is the static quadratic map of ``docs/parameters.md``, "Vehicle dynamics
+and thrusters" (no dependence on the vehicle's speed through the water, no dead band); the first-order lag of
+the thrusters is left to the plant.
 On the Girona 500 the sway thruster sits 2 cm below the centre, so a sway force comes with a small roll
 moment (0.02 N m per N); a wrench asking for sway with exactly zero roll moment is not in the range of
 ``B`` and the least-squares solution gives up 0.04 % of the sway force for it.

@@ -13,10 +13,11 @@
 # - kept moderate so that up to 0.3 s of extra delay in the navigation estimate (a 5 Hz DVL) still does not
 #   make the loops oscillate (higher velocity-loop gains rejected disturbances faster but limit-cycled then).
 # tests/test_controllers_cascade.py checks these step responses. For comparison, the 2012 public Girona 500
-# configuration (control_g500, PARAMETERS.md) used pose z kp 1.2 ki 0.2 kd 5 and yaw kp 2.0 ki 0.2 kd 2 on
-# a loop structure of its own, so its numbers do not carry over.
+# configuration (control_g500; docs/parameters.md, "Controller") used pose z kp 1.2 ki 0.2 kd 5 and yaw
+# kp 2.0 ki 0.2 kd 2 on a loop structure of its own, so its numbers do not carry over.
 
-control_period_s: 0.1          # 10 Hz; cola2's request expiry of ~3 periods is 0.3 s (PARAMETERS.md)
+control_period_s: 0.1          # 10 Hz; cola2's request expiry of ~3 periods is 0.3 s (docs/parameters.md,
+                               # "Controller")
 max_update_interval_s: 0.5     # this project's choice: a longer gap between updates resets every loop
 request_expiry_s: 0.3          # expiry behaviours should stamp on their requests: ~3 control periods (cola2)
 max_request_age_s: 1.0         # this project's choice: no request outlives 1 s without renewal, whatever its expiry_s
@@ -50,18 +51,19 @@ pitch_hold:                    # body pitch -> pitch moment (N m/rad, N m/(rad s
                                # (tests/test_controllers_cascade.py).
   pitch: {kp: 144.0, ki: 144.0, kd: 0.0}
 
-max_velocity:                  # PARAMETERS.md, Girona 500 controller settings: [0.5, 0.2, 0.5, -, -, 0.3]
+max_velocity:                  # docs/parameters.md, "Controller": control_g500's [0.5, 0.2, 0.5, -, -, 0.3]
   u_mps: 0.5
   v_mps: 0.2
   w_mps: 0.5
   r_radps: 0.3
 
-max_wrench:                    # what the thrusters give (PARAMETERS.md): 2 x 140 N surge and heave, 1 x 140 N sway,
+max_wrench:                    # what the thrusters give (docs/parameters.md, "Vehicle dynamics and
+                               # thrusters"): 2 x 140 N surge and heave, 1 x 140 N sway,
   x_n: 280.0                   # about 72 N m of yaw moment from the surge pair (140 N x 2 x 0.26 m)
   y_n: 140.0
   z_n: 280.0
-  m_nm: 155.0                  # pitch moment of the heave pair, 140 N x (0.53 + 0.58) m (PARAMETERS.md): a requested
-                               # wrench on pitch, or the pitch hold's
+  m_nm: 155.0                  # pitch moment of the heave pair, 140 N x (0.53 + 0.58) m (docs/parameters.md):
+                               # a requested wrench on pitch, or the pitch hold's
   n_nm: 72.0
 
 approach:                      # eqs. (5)-(6) and the approach waypoint tolerance (the paper, Sec. IV)

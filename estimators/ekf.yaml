@@ -13,7 +13,7 @@ implementation: kernels
 # Process noise: the zero-mean white acceleration noise n = [n_u n_v n_w] of the constant-velocity model,
 # eq. (2), in the body frame. Source: derived, the paper gives no value: the model must not call the
 # accelerations the cascade controller commands outliers, and these reach what the thrusters give (280 N of
-# surge or heave on 147 kg with added mass: 1.9 m/s^2, PARAMETERS.md and vehicles/config/girona500.yaml),
+# surge or heave on 147 kg with added mass: 1.9 m/s^2, docs/parameters.md and vehicles/config/girona500.yaml),
 # so 1 sigma is a third of that, 1.9 m/s^2 at about 3 sigma. With 0.3 m/s^2 a fast heave or surge change got
 # its DVL readings gated out until one was forced through; with the DVL's 0.1 s latency that coasting made
 # the homing limit-cycle in heave (docs/stub.md, "DVL latency"). With 0.1 m/s^2 the close-range panel
@@ -22,7 +22,8 @@ acceleration_noise_std_mps2: [0.6, 0.6, 0.6]
 
 # AHRS attitude noise [roll, pitch, yaw] (1 sigma). The paper takes the AHRS orientation as a noise-free
 # control input; this filter propagates this noise into the prediction (through Rot in eq. 2) and into the
-# landmark update (through Rot^T in eqs. 3-4). Source: PARAMETERS.md (AHRS: about 0.5 deg on yaw).
+# landmark update (through Rot^T in eqs. 3-4). Source: docs/parameters.md, "Sensors" (AHRS: about 0.5 deg on
+# yaw).
 # Set all three to 0 for the paper's filter exactly.
 ahrs_std_rad: [0.0087, 0.0087, 0.0087]
 
@@ -85,8 +86,8 @@ remap_after_transient_rejections: 3
 # the filter fuses it at that time by re-filtering the calls it received since then (estimators/ekf_slam.py,
 # "Delayed DVL readings"). A DVL averages the Doppler shift over its ping, so its velocity refers to the
 # middle of the ping cycle, about half a cycle before the reading is sent: 0.1 s at the Girona 500's 5 Hz
-# (PARAMETERS.md). It must equal the DVL's actual latency, here the stub's (vehicles/config/sensors.yaml
-# dvl.latency_s). 0: no journal.
+# (docs/parameters.md, "Sensors"). It must equal the DVL's actual latency, here the stub's
+# (vehicles/config/sensors.yaml dvl.latency_s). 0: no journal.
 dvl_latency_s: 0.1
 
 # Covariance hygiene: the fast path keeps P exactly symmetric; every this many steps P is symmetrised (for

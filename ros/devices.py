@@ -71,7 +71,7 @@ from iauv.vehicles.hal import (
 #: How long the vehicle holds a thruster setpoint or a joint-velocity command without a new one (s): three
 #: control periods at 10 Hz, cola2's request timeout (:data:`iauv.ros.cola2_vehicle.WIRE_EXPIRY_S`).
 COMMAND_EXPIRY_S = 0.3
-#: The stack's cycle in the executive (s): one per AHRS period at 20 Hz (``shared/reference/PARAMETERS.md``),
+#: The stack's cycle in the executive (s): one per AHRS period at 20 Hz (``docs/parameters.md``, "Sensors"),
 #: the stub's physics step (``vehicles/config/tank.yaml``).
 CYCLE_S = 0.05
 CONNECT_TIMEOUT_S = 15.0      # wall time to wait for the vehicle's first messages

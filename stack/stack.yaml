@@ -1,10 +1,11 @@
 # The vehicle stack (stack/vehicle.py): rates and expiries of the vehicle's own software. SI units.
 
-# The cascade controller's period. Source: cola2 runs its controllers at 10 Hz (PARAMETERS.md).
+# The cascade controller's period. Source: cola2 runs its controllers at 10 Hz (docs/parameters.md,
+# "Controller").
 control_rate_hz: 10.0
 
 # Joint-velocity requests expire like motion requests. Source: cola2's request expiry, three control
-# periods at 10 Hz (PARAMETERS.md), so a silent executive leaves the arm still.
+# periods at 10 Hz (docs/parameters.md, "Controller"), so a silent executive leaves the arm still.
 arm_request_expiry_s: 0.3
 
 # The mechanical limits are detected as on the real arm, from the hall counts alone (stack/arm.py): a

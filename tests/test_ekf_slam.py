@@ -43,7 +43,7 @@ STUB = load_stub_config()
 # is checked against that; with the stub's biases and drift (docs/stub.md) it is not consistent.
 SCENARIO = Scenario(name="white_noise", imperfections=Imperfections(sensors=False, thrusters=False,
                                                                      plant=False))
-DETECTION_PERIOD_S = 0.2      # 5 Hz panel detections (front camera, PARAMETERS.md)
+DETECTION_PERIOD_S = 0.2      # 5 Hz panel detections (front camera, docs/parameters.md, "Cameras")
 
 
 # ---------------------------------------------------------------------------------------------------------

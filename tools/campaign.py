@@ -83,7 +83,8 @@ from iauv.tools.start_pose import panel_in_view, start_in_panel
 from iauv.vehicles.stub.scenario import Scenario, load_scenario
 from iauv.yamlsrc import read_text
 
-# The paper's tank results (Palomeras et al., IROS 2014, sec. VIII; PARAMETERS.md).
+# The paper's tank results (Palomeras et al., IROS 2014, sec. VIII; docs/parameters.md, "The paper's results
+# used for comparison").
 PAPER = {
     "dockings": 12,
     "successes": 11,

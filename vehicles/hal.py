@@ -17,7 +17,7 @@ once, for the stub and for a real vehicle alike.
 A third, separate interface, :class:`SimulationControl`, belongs to simulations only: advancing time, the
 true world state for reports and tests, and fault injection. No decision may use it.
 
-Motion requests follow cola2's conventions (``shared/reference/PARAMETERS.md``): each carries a 6-DoF
+Motion requests follow cola2's conventions (``docs/parameters.md``, "Motion requests"): each carries a 6-DoF
 disable-axis mask ``[x, y, z, roll, pitch, yaw]`` (True = this request leaves that axis alone), a requester
 name, a priority and an expiry. Requests are merged per DoF by priority; a request that is not renewed
 expires, so a silent executive leaves the vehicle with zero thrust.

@@ -1,9 +1,8 @@
 # The ECA / CSIP ARM 5E manipulator: 4 DoF (slew, shoulder, elbow, jaw rotation) plus a jaw.
 #
 # Angles in rad, lengths in m, speeds in rad/s. Sources:
-# - DH table, limits, minimum commanded speeds: the reference PARAMETERS.md, "ECA / CSIP ARM 5E"
-#   (from the IRSLab arm5e model).
-# - Everything marked "this project's choice" is not given by the paper or PARAMETERS.md; the reason is
+# - DH table, limits, minimum commanded speeds: the IRSLab arm5e model (docs/parameters.md, "Arm").
+# - Everything marked "this project's choice" is not given by the paper or the arm5e model; the reason is
 #   given beside it.
 #
 # Standard Denavit-Hartenberg: T_{i-1,i} = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i), with
@@ -13,13 +12,13 @@
 joints:
   - name: slew
     init_limit: lower                 # initialisation (paper sec. VI) presses the joint against this limit
-    a_m: 0.08052                      # PARAMETERS.md
-    alpha_rad: 1.5707963267948966     # pi/2, PARAMETERS.md
+    a_m: 0.08052                      # docs/parameters.md, "Arm"
+    alpha_rad: 1.5707963267948966     # pi/2, docs/parameters.md
     d_m: 0.0
     theta_offset_rad: 0.0
-    lower_rad: -1.5707963267948966    # -90 deg, PARAMETERS.md
-    upper_rad: 0.5235987755982988     # +30 deg, PARAMETERS.md
-    min_speed_radps: 0.06             # PARAMETERS.md: the drivers do not move slower than this
+    lower_rad: -1.5707963267948966    # -90 deg, docs/parameters.md
+    upper_rad: 0.5235987755982988     # +30 deg, docs/parameters.md
+    min_speed_radps: 0.06             # docs/parameters.md: the drivers do not move slower than this
     max_speed_radps: 0.3              # this project's choice: a slow electric arm (ECA gives no figure)
     deadband_radps: 0.01              # this project's choice: smaller commands are read as "stop"
     link_radius_m: 0.06               # this project's choice: capsule of the slew housing (occlusion)
@@ -34,7 +33,7 @@ joints:
     a_m: 0.44278
     alpha_rad: 0.0
     d_m: 0.0
-    theta_offset_rad: 0.1392772743091475  # 7.98 deg, PARAMETERS.md
+    theta_offset_rad: 0.1392772743091475  # 7.98 deg, docs/parameters.md
     lower_rad: 0.0                    # 0 deg
     upper_rad: 1.5707963267948966     # 90 deg
     min_speed_radps: 0.06
@@ -52,7 +51,7 @@ joints:
     a_m: -0.083
     alpha_rad: 1.5707963267948966
     d_m: 0.0
-    theta_offset_rad: 1.9722220547535925  # 113 deg, PARAMETERS.md
+    theta_offset_rad: 1.9722220547535925  # 113 deg, docs/parameters.md
     lower_rad: 0.0                    # 0 deg
     upper_rad: 2.0943951023931953     # 120 deg
     min_speed_radps: 0.06
@@ -69,11 +68,11 @@ joints:
     init_limit: lower
     a_m: 0.0
     alpha_rad: 0.0
-    d_m: 0.49938                      # PARAMETERS.md: from the elbow to the jaw
+    d_m: 0.49938                      # docs/parameters.md: from the elbow to the jaw
     theta_offset_rad: 0.0
     lower_rad: -3.141592653589793     # -180 deg
     upper_rad: 3.141592653589793      # +180 deg
-    min_speed_radps: 0.2              # PARAMETERS.md
+    min_speed_radps: 0.2              # docs/parameters.md
     max_speed_radps: 0.6              # this project's choice
     deadband_radps: 0.03              # this project's choice
     link_radius_m: 0.04               # this project's choice: forearm tube and jaw
@@ -115,7 +114,7 @@ model_errors:
   link_length_std_m: 0.001
   theta_offset_std_rad: 0.003
 
-command_timeout_s: 0.3                # like motion requests (PARAMETERS.md cola2: about 3 periods)
+command_timeout_s: 0.3                # like motion requests (cola2: ~3 periods; docs/parameters.md, "Arm")
 stowed_q_rad: [-0.5, 0.2, 1.6, 0.0]   # this project's choice: folded under the bow at power-up
 # Pose for the camera calibration of eq. (12): the stereo camera sees the jaw marker clearly and nearly
 # face-on, about 0.45 m away, near the image centre (this project's choice; 0, 30, 45, 0 deg).

@@ -4,10 +4,10 @@
 # renders undistorted images; a real camera would be rectified first). Sources per value below.
 
 front:                   # forward-looking camera that sees the textured panel (paper sec. III)
-  rate_hz: 5.0           # PARAMETERS.md: front camera 5-10 Hz
-  width: 640             # PARAMETERS.md lists 1360 x 1024; we render 640 x 480 to keep the simulation
+  rate_hz: 5.0           # docs/parameters.md, "Cameras": front camera 5-10 Hz
+  width: 640             # the Stonefish scenario has 1360 x 1024; we render 640 x 480 to keep the simulation
   height: 480            #   fast (this project's choice); the field of view is kept
-  hfov_deg: 55.0         # PARAMETERS.md: 55 deg horizontal field of view
+  hfov_deg: 55.0         # docs/parameters.md: 55 deg horizontal field of view
   calibration_error:     # this unit's residual calibration errors: the stub renders with them, the detectors
                          # assume the nominal values above and layout.yaml's mount (docs/stub.md). Assumptions:
     focal_rel: 0.005     #   0.5 % focal error (an in-water checkerboard calibration through a flat port)

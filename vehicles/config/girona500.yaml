@@ -1,7 +1,7 @@
 # Girona 500 rigid-body and thruster parameters, in the body frame (x forward, y starboard, z down).
-# Sources (see shared reference PARAMETERS.md): the UWSim dynamics configuration of the Girona 500
-# (underwater_vehicle_dynamics/config/dynamics_g500.yaml, uji-ros-pkg/underwater_simulation) and the
-# Stonefish scenario girona500.scn (cola2_stonefish).
+# Sources (see docs/parameters.md, "Vehicle dynamics and thrusters"): the UWSim dynamics configuration of
+# the Girona 500 (underwater_vehicle_dynamics/config/dynamics_g500.yaml, uji-ros-pkg/underwater_simulation)
+# and the Stonefish scenario girona500.scn (cola2_stonefish).
 
 mass_kg: 98.0                       # neutrally buoyant
 inertia_kgm2: [8.0, 8.0, 8.0]       # diag(Ixx, Iyy, Izz)

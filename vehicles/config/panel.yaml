@@ -7,7 +7,7 @@
 # Source: the paper (Palomeras et al., IROS 2014, sec. II and Fig. 2) gives the layout (three funnels on the
 # upper part around a flat textured panel; a 1/4-turn valve and a funnel-shaped hot-stab receptacle on two
 # lower panels, aligned with the forearm axis of a docked vehicle) but no dimensions. The numbers below are
-# this project's, chosen as ../PARAMETERS.md suggests: funnel mouths of 0.14 m radius give passive
+# this project's (docs/parameters.md, "Panel and tank"): funnel mouths of 0.14 m radius give passive
 # accommodation for the paper's homing errors (about 4 cm at 1 sigma).
 
 world_pose:              # where the panel stands in the tank (NED, m and rad)

@@ -3,7 +3,7 @@
 # All values are stated assumptions (docs/stub.md, "Imperfections"); a scenario with `imperfections: false`
 # runs the nominal plant. Every draw comes from the run's generator (StubWorld spawns a stream for it).
 
-thrusters:                         # the five Seaeye MCT1-class thrusters (PARAMETERS.md: 14.3 kgf each)
+thrusters:                         # the five Seaeye MCT1-class thrusters (14.3 kgf each; docs/parameters.md)
   deadband: 0.05                   # assumption: below 5 % setpoint the motor controller does not turn the propeller
   reverse_ratio: 0.8               # assumption: reverse thrust 80 % of forward at the same setpoint (a propeller
                                    # pitched for forward thrust; Blue Robotics' public T200 curves show 4.1 vs 5.1 kgf)

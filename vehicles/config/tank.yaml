@@ -1,7 +1,8 @@
 # The stub's water tank, its current-making thruster, and the contact mechanics with the panel.
 # The panel's pose in the tank comes from panel.yaml (world_pose); the vehicle's probes from layout.yaml.
 
-size_m: [16.0, 8.0, 5.0]           # PARAMETERS.md / paper sec. VIII: a 16 x 8 x 5 m tank (x north, y east, z down)
+size_m: [16.0, 8.0, 5.0]           # a 16 x 8 x 5 m tank (x north, y east, z down), from the paper's sec. VIII
+                                   # (docs/parameters.md, "Panel and tank")
 origin_ned_m: [-8.0, -4.0, 0.0]    # this project's choice: the tank's north-west corner at the surface, so the
                                    # world origin is at the tank's centre and the panel (x = 6 m) 2 m from its north wall
 
