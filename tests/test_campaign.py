@@ -23,6 +23,7 @@ from iauv.tools.campaign import (
     read_rows,
     recovered_reasons,
     run_campaign,
+    run_trial,
     summary_table,
     wilson_interval,
 )
@@ -108,6 +109,22 @@ def test_rows_round_trip_exactly_through_runs_csv(campaign, tmp_path: Path) -> N
     path.write_text(",".join(COLUMNS) + "\n" + "".join(format_row(r) for r in rows))
     assert read_rows(path) == rows
     assert campaign_statistics(read_rows(path)) == campaign_statistics(rows)
+
+
+def test_a_run_that_raised_is_an_error_row_that_reads_back_and_is_counted(tmp_path: Path) -> None:
+    # A campaign's own ERROR row (a run that raised: here its mission cannot be loaded) must read back, or
+    # the campaign could never be summarised nor resumed.
+    row = run_trial(str(tmp_path / "missing.yaml"), None, 7)
+    assert row["status"] == "ERROR" and row["failure_reasons"].startswith("EXCEPTION_")
+    path = tmp_path / "runs.csv"
+    path.write_text(",".join(COLUMNS) + "\n" + format_row(row))
+    (back,) = read_rows(path)
+    assert back["seed"] == 7 and back["status"] == "ERROR" and back["arm_waypoints"] == 0
+    stats = campaign_statistics([back])
+    assert stats["runs"] == 1 and stats["successes"] == 0
+    # A row written before the counts were zeros (an empty arm_waypoints) reads too.
+    path.write_text(",".join(COLUMNS) + "\n" + format_row({**row, "arm_waypoints": None}))
+    assert read_rows(path)[0]["arm_waypoints"] is None
 
 
 def test_interrupted_campaign_resumes_without_rerunning_and_reproduces_runs_csv(campaign, tmp_path) -> None:

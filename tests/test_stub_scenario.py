@@ -107,6 +107,7 @@ BAD_SCENARIOS = [
     ("name: x\nstart:\n  y_m: left\n", 3, "must be a number or a mapping of uniform/mean/std"),
     ("name: x\nstart:\n  y_m: {mean: 0.0, std: -0.1}\n", 3, "'start.y_m.std' must be >= 0"),
     ("name: x\ncurrents:\n  constant_ned_mps: [0.1, 0.0]\n", 3, "at least 3"),
+    ("name: x\ncurrents:\n  constant_ned_mps: [30.0, 40.0, 0.0]\n", 3, "a current of 50 m/s: at most 5 m/s"),
     ("name: x\ncurrents:\n  tank_thruster: {setpoint_range: [0.2, 1.5]}\n", 3, "must be <= 1"),
     ("name: x\nsensors:\n  dvl: {velocity_std_mps: -1.0}\n", 3, "velocity_std_mps' must be >= 0"),
     ("name: x\nsensors:\n  sonar: {rate_hz: 1.0}\n", 3, "unknown key 'sonar'"),

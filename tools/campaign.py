@@ -181,7 +181,7 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
         row.update(start)
     except Exception as exc:  # noqa: BLE001 - recorded in the row, the campaign goes on
         row = {c: None for c in COLUMNS}
-        row.update(seed=seed, status="ERROR", dockings=0, docking_attempts=0,
+        row.update(seed=seed, status="ERROR", dockings=0, docking_attempts=0, arm_waypoints=0,
                    failure_reasons=f"EXCEPTION_{type(exc).__name__}")
     row["seed"] = int(seed)
     row["scenario"] = scenario_name
@@ -254,6 +254,8 @@ def _parse(name: str, text: str) -> Any:
             raise ValueError(f"'{name}' is not a finite number: {text[:40]!r}")
         return value
     if name in _INT_COLUMNS:
+        if text == "" and name != "seed":
+            return None     # (an ERROR row written before its counts were zeros)
         return int(text)
     return text
 

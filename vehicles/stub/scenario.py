@@ -123,9 +123,25 @@ class TankThrusterOverride(Strict):
         return {k: v for k, v in self.model_dump().items() if v is not None}
 
 
+#: The strongest water current a scenario may give: about the fastest tidal streams there are (some 5 m/s,
+#: ten knots, in Norway's Saltstraumen and Scotland's Pentland Firth), over three times the Girona 500's
+#: top speed (docs/parameters.md, "Vehicle dynamics and thrusters": 1.4 m/s). Beyond it the stub is not a
+#: model of anything (at 50 m/s the vehicle is thrown through the tank and the filter diverges).
+MAX_CURRENT_MPS = 5.0
+
+
 class Currents(Strict):
     constant_ned_mps: Vec3 = [0.0, 0.0, 0.0]
     tank_thruster: TankThrusterOverride | None = None
+
+    @field_validator("constant_ned_mps")
+    @classmethod
+    def _physical(cls, value: list[float]) -> list[float]:
+        speed = math.sqrt(sum(v * v for v in value))
+        if not speed <= MAX_CURRENT_MPS:
+            raise ValueError(f"a current of {speed:.3g} m/s: at most {MAX_CURRENT_MPS:g} m/s, about the "
+                             f"fastest tidal streams")
+        return value
 
 
 class DvlOverride(Strict):
