@@ -178,10 +178,11 @@ def test_wilson_interval_matches_the_published_values() -> None:
     (["campaign", MISSION, "--runs", "2", "--scenario", "nope.yaml", "--out", "OUT"], "--scenario"),
     (["campaign", MISSION, "--runs", "2", "--scheduler", "tcp://127.0.0.1:1", "--out", "OUT"], "--scheduler"),
     (["campaign", MISSION, "--runs", "2", "--scheduler", "nonsense", "--out", "OUT"], "--scheduler"),
-    (["campaign", MISSION, "--runs", "2", "--out", "NOPARENT/deeper"], "--out"),
+    (["campaign", MISSION, "--runs", "2", "--out", ""], "--out: give the folder"),
+    (["campaign", MISSION, "--runs", "2", "--out", "/proc/no/such"], "--out: cannot make '/proc/no/such'"),
 ])
 def test_bad_campaign_input_is_one_line_and_exit_2(argv, message, tmp_path, capsys) -> None:
-    argv = [a.replace("OUT", str(tmp_path / "out")).replace("NOPARENT", str(tmp_path / "none")) for a in argv]
+    argv = [a.replace("OUT", str(tmp_path / "out")) for a in argv]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and message in err and "Traceback" not in err

@@ -111,6 +111,16 @@ def test_on_failure_surface_makes_the_stub_stack_drive_the_vehicle_up_and_stop_l
         (["run", "no/such/mission.yaml"], "no/such/mission.yaml: no such file"),
         (["run", BASIC, "--scenario", "no/such/scenario.yaml"], "--scenario: no such file"),
         (["run", BASIC, "--json", "no/such/dir/out.json"], "--json: no such directory"),
+        # Checked before the run, so that the summary is not lost after it.
+        (["run", BASIC, "--json", "."], "--json: '.' is a directory"),
+        (["run", BASIC, "--json", ""], "--json: '' is not a file name"),
+        (["run", BASIC, "--json", "x" * 300], "iauv: 'xxxx"),
+        # A path the system refuses, wherever it is first used: one line naming it.
+        (["run", BASIC, "--scenario", "a" * 300 + ".yaml"], "iauv: 'aaaa"),
+        (["replay", "b/" * 3000 + "x.mcap"], "iauv: 'b/b/"),
+        (["show", BASIC, "--log", "x.mcap", "--at", "nan"], "iauv show: argument --at: invalid mission time"),
+        (["run", BASIC, "--monitor", "0", "--speed", "1e-11"], "iauv run: argument --speed: invalid speed"),
+        (["run", BASIC, "--live", "0", "--rate", "1e-11"], "iauv run: argument --rate: invalid rate"),
         (["show", BASIC, "--format", "png"], "iauv show: argument --format: invalid choice: 'png'"),
         (["check"], "iauv check: give at least one file"),
         (["fly"], "iauv: argument command: invalid choice: 'fly'"),

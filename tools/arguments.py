@@ -40,6 +40,38 @@ def positive_seconds(text: str) -> float:
     return value
 
 
+def mission_time_s(text: str) -> float:
+    """A mission time in seconds: >= 0 and within the bound of durations."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not (0 <= value <= UNIT_BOUNDS["s"]):
+        raise argparse.ArgumentTypeError(f"invalid mission time '{text}': expected seconds in [0, "
+                                         f"{UNIT_BOUNDS['s']:g}]")
+    return value
+
+
+#: The range of a pace (mission time per wall-clock time): from a thousandth of real time (a 0.1 s tick
+#: every 100 s) to a million times it; beyond, a run would sleep for ages or the pacing's arithmetic
+#: leaves the clock's range.
+MIN_TIME_FACTOR, MAX_TIME_FACTOR = 1e-3, 1e6
+
+
+def time_factor(text: str, *, what: str = "rate", zero: str | None = None) -> float:
+    """A pace (``--rate``, ``--speed``): mission seconds per wall-clock second in [1e-3, 1e6]; 0 too when
+    ``zero`` says what it means."""
+    expected = (f"expected mission seconds per wall-clock second in [{MIN_TIME_FACTOR:g}, "
+                f"{MAX_TIME_FACTOR:g}] (1 = real time{', 0 = ' + zero if zero else ''})")
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid {what} '{text}': {expected}") from None
+    if (value == 0 and zero) or MIN_TIME_FACTOR <= value <= MAX_TIME_FACTOR:
+        return value
+    raise argparse.ArgumentTypeError(f"invalid {what} '{text}': {expected}")
+
+
 def port(text: str) -> int:
     """A TCP port to listen on: 0 (a free one the system chooses) to 65535."""
     try:

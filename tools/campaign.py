@@ -642,6 +642,14 @@ def _dask_results(jobs: Sequence[tuple], client: Any) -> Iterator[dict[str, Any]
         client.cancel([f for f in futures if not f.done()])
 
 
+def _make_dir(out_dir: Path) -> None:
+    """``--out``, made with its parents (as ``iauv plot --out``) where it does not exist."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CommandLineError(f"--out: cannot make '{out_dir}': {exc.strerror}") from None
+
+
 def _lock_dir(out_dir: Path) -> Any:
     """An exclusive lock on ``out_dir/campaign.lock`` (released when the returned file is closed), so two
     campaigns never write the same directory."""
@@ -649,9 +657,7 @@ def _lock_dir(out_dir: Path) -> Any:
 
     if out_dir.exists() and not out_dir.is_dir():
         raise CommandLineError(f"--out: '{out_dir}' exists and is not a directory")
-    if not out_dir.parent.is_dir():
-        raise CommandLineError(f"--out: no such directory '{out_dir.parent}'")
-    out_dir.mkdir(exist_ok=True)
+    _make_dir(out_dir)
     handle = open(out_dir / "campaign.lock", "w")  # noqa: SIM115 - held for the whole campaign
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -665,9 +671,7 @@ def _prepare_dir(out_dir: Path, spec: CampaignSpec, fresh: bool) -> list[dict[st
     """Make ``out_dir`` ready; returns the rows already finished there (resumed campaign)."""
     if out_dir.exists() and not out_dir.is_dir():
         raise CommandLineError(f"--out: '{out_dir}' exists and is not a directory")
-    if not out_dir.parent.is_dir():
-        raise CommandLineError(f"--out: no such directory '{out_dir.parent}'")
-    out_dir.mkdir(exist_ok=True)
+    _make_dir(out_dir)
     spec_path, runs_path = out_dir / "campaign.json", out_dir / "runs.csv"
     rows: list[dict[str, Any]] = []
     if spec_path.is_file() and not fresh:
@@ -817,6 +821,8 @@ def main(args: Any) -> int:
     """``iauv campaign``: 0 when every run succeeded, 1 otherwise, 2 on bad input (raised)."""
     if not 0 <= args.seed < 2**63:
         raise CommandLineError(f"--seed: expected a whole number in [0, 2^63), got {args.seed}")
+    if not args.out:
+        raise CommandLineError("--out: give the folder to write the campaign to")
     spec = CampaignSpec(mission=args.mission, scenarios=tuple(args.scenario), perception=args.perception,
                         first_seed=args.seed, timeout_s=args.timeout_s)
     def on_term(signum: int, frame: Any) -> None:

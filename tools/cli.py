@@ -29,6 +29,7 @@ option), reported as one line on stderr without a traceback.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib.metadata
 import json
 import os
@@ -182,6 +183,20 @@ def main(argv: Sequence[str] | None = None, *, vehicle_factory: VehicleFactory |
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())   # so the interpreter's final flush does not fail again
         return 0
+    except OSError as exc:
+        if exc.errno not in _PATH_ERRNOS:
+            raise
+        # A path given on the command line that the system refuses (too long, a loop of links, a folder
+        # where a file is expected...), wherever it is first used: an input error, named.
+        name = str(exc.filename if exc.filename is not None else "")
+        shown = name if len(name) <= 120 else name[:60] + "..." + name[-40:]
+        print(f"iauv: '{shown}': {exc.strerror}", file=sys.stderr)
+        return 2
+
+
+#: The errors of a path itself (the name, or what it names), not of the machine (a full disk, I/O).
+_PATH_ERRNOS = frozenset({errno.ENAMETOOLONG, errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EACCES,
+                          errno.EPERM, errno.ELOOP, errno.EROFS, errno.EEXIST})
 
 
 def _check(paths: Sequence[str], scenarios: Sequence[str] = ()) -> int:
@@ -217,12 +232,30 @@ def _stderr(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
+def _writable(option: str, text: str) -> Path:
+    """The file ``option`` names, checked before the run that writes it, so that a summary is not lost to a
+    path that cannot be written after the mission ran (nothing is left behind by the check)."""
+    path = Path(text)
+    if not text or path.is_dir():
+        raise CommandLineError(f"{option}: '{text}' is not a file name" if not text else
+                               f"{option}: '{text}' is a directory")
+    if not path.parent.is_dir():
+        raise CommandLineError(f"{option}: no such directory '{path.parent}'")
+    existed = path.exists()
+    try:
+        with open(path, "a", encoding="utf-8"):
+            pass
+    except OSError as exc:
+        raise CommandLineError(f"{option}: cannot write '{text}': {exc.strerror}") from None
+    if not existed:
+        path.unlink(missing_ok=True)
+    return path
+
+
 def _run(args: argparse.Namespace, vehicle_factory: VehicleFactory | None) -> int:
     json_out = None
     if args.json not in (None, "-"):
-        json_out = Path(args.json)
-        if not json_out.parent.is_dir():
-            raise CommandLineError(f"--json: no such directory '{json_out.parent}'")
+        json_out = _writable("--json", args.json)
     if args.seed is None:    # the command line's explicit seed wins, else the scenario's, else 0
         args.seed = scenario_seed(args.scenario)
     watch = monitor.RunWatch(monitor_port=args.monitor, paused=args.paused, speed=args.speed,

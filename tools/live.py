@@ -30,7 +30,7 @@ import foxglove
 import orjson
 
 from iauv.errors import CommandLineError
-from iauv.tools.arguments import port
+from iauv.tools.arguments import port, time_factor
 from iauv.tools.foxglove_channels import FoxgloveOptions
 from iauv.tools.log_schemas import SCHEMAS
 
@@ -167,14 +167,8 @@ def announce(sinks: Sequence[Any]) -> None:
 
 
 def rate(text: str) -> float:
-    """``--rate R``: mission seconds per wall-clock second, > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = -1.0
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"invalid rate '{text}': expected a number > 0 (1 = real time)")
-    return value
+    """``--rate R``: mission seconds per wall-clock second (:func:`iauv.tools.arguments.time_factor`)."""
+    return time_factor(text)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -43,6 +43,7 @@ from iauv.ros import convert, topics
 from iauv.ros.cola2_vehicle import WIRE_EXPIRY_S
 from iauv.ros.messages import load_messages, require_ros
 from iauv.stack.perception import PERCEPTION_MODES
+from iauv.tools.arguments import positive_seconds, time_factor
 from iauv.tools.ros_devices_server import DevicesServer
 from iauv.tools.simulated import SimulatedVehicle, make_stub_vehicle
 from iauv.vehicles.hal import DetectionKind, RequestKind
@@ -54,14 +55,7 @@ IDLE_PUBLISH_PERIOD_S = 0.1   # wall time between publications of the initial st
 
 
 def _rate(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid rate '{text}': expected a factor of real time > 0") \
-            from None
-    if not (0 < value < 1e6):
-        raise argparse.ArgumentTypeError(f"invalid rate '{text}': expected a factor of real time > 0")
-    return value
+    return time_factor(text)
 
 
 def add_ros_arguments(parser: argparse.ArgumentParser) -> None:
@@ -83,7 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser, seed_type: Any) -> None:
                         help="render camera images and run the detectors (default), or the detection model")
     parser.add_argument("--rate", type=_rate, default=1.0,
                         help="simulated time per wall-clock time (default 1: real time)")
-    parser.add_argument("--duration-s", type=float, default=None,
+    parser.add_argument("--duration-s", type=positive_seconds, default=None,
                         help="stop after this much simulated time (default: run until SIGINT/SIGTERM)")
 
 

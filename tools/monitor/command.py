@@ -22,7 +22,7 @@ from rich.console import Console
 from iauv.errors import CommandLineError
 from iauv.executive.display import build_for_display, describe_nodes, render, text_tree
 from iauv.executive.loader import load_mission
-from iauv.tools.arguments import port
+from iauv.tools.arguments import mission_time_s, port, time_factor
 from iauv.tools.monitor.live import LiveMonitor, RunControl
 from iauv.tools.monitor.playback import Playback
 from iauv.tools.monitor.server import MonitorServer
@@ -31,14 +31,8 @@ from iauv.tools.recorder import read_log
 
 
 def speed(text: str) -> float:
-    """A pace for a watched run: mission seconds per wall-clock second, >= 0 (0: as fast as it can)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid speed '{text}': expected a number >= 0") from None
-    if not 0 <= value < float("inf"):
-        raise argparse.ArgumentTypeError(f"invalid speed '{text}': expected a number >= 0")
-    return value
+    """A pace for a watched run: mission seconds per wall-clock second (0: as fast as it can)."""
+    return time_factor(text, what="speed", zero="as fast as it can")
 
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
@@ -137,7 +131,8 @@ def main(args: argparse.Namespace, *, ready: Callable[[MonitorServer], None] | N
 
 def add_show_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--log", metavar="LOG", help="with --at: colour the nodes by their status in LOG")
-    parser.add_argument("--at", type=float, metavar="T", help="mission time (s) of the statuses to show")
+    parser.add_argument("--at", type=mission_time_s, metavar="T",
+                        help="mission time (s) of the statuses to show")
 
 
 def show(args: argparse.Namespace, out: TextIO | None = None) -> int:

@@ -37,6 +37,7 @@ from py_trees.common import Status
 
 from iauv.executive.display import describe_nodes, preorder
 from iauv.executive.report import json_safe
+from iauv.tools.arguments import MAX_TIME_FACTOR, MIN_TIME_FACTOR
 from iauv.tools.monitor.frames import place_failures, pose_2d, truth_view
 from iauv.tools.monitor.hub import Hub
 from iauv.tools.recorder import node_paths
@@ -86,8 +87,9 @@ class RunControl:
         return held
 
     def set_speed(self, speed: float | None) -> None:
-        if speed is not None and not speed > 0:
-            raise ValueError(f"invalid speed {speed!r}: expected mission seconds per second > 0")
+        if speed is not None and not MIN_TIME_FACTOR <= speed <= MAX_TIME_FACTOR:
+            raise ValueError(f"invalid speed {speed!r}: expected mission seconds per second in "
+                             f"[{MIN_TIME_FACTOR:g}, {MAX_TIME_FACTOR:g}]")
         with self._cond:
             self.speed = speed
             self._origin = None
