@@ -18,7 +18,8 @@ retry with its attempt number):
 =====================  =========================================================
 
 ``substitutions`` replace behaviours by test doubles from outside, without editing the mission file:
-``build_tree(mission, context, substitutions={"approach": lambda name, params, ctx: Succeed(...)})``.
+``build_tree(mission, context, substitutions={"go_to_approach_waypoint": lambda name, params, ctx:
+Succeed(name, params, ctx)})`` (``Succeed`` from :mod:`iauv.behaviours.common`).
 """
 
 from __future__ import annotations

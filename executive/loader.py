@@ -4,7 +4,8 @@ Everything is checked before anything runs, and every problem is a one-line
 :class:`iauv.errors.MissionError` naming file, line and column::
 
     dock.yaml:14:9: retry: 'attempts' must be >= 1
-    dock.yaml:22:11: unknown behaviour or construct 'aproach'; did you mean 'approach'?
+    dock.yaml:22:11: unknown behaviour or construct 'go_to_approach_waypont'; did you mean
+        'go_to_approach_waypoint'?
     dock.yaml:30:24: wait: 'duration_s' (from $settle_s): Input should be a valid number
     dock.yaml:3:5: include '../other/lib.yaml' leaves the mission's folder
 
