@@ -291,8 +291,9 @@ def load_yaml(path: str | Path, *, error: type[InputError] = InputError) -> Sour
 
 def pydantic_message(err: dict[str, Any]) -> str:
     """The sentence of one pydantic error: a validator's own words without pydantic's "Value error, ", and
-    a hint where the value is text that reads as a number (YAML 1.1 takes ``1e-3``, an exponent without a
-    '.' in the mantissa, for a string)."""
+    a hint where the value is text that reads as a number (YAML 1.1 takes a number with an exponent for a
+    string unless it has a '.' in the mantissa and a sign in the exponent: ``1e-3`` and ``1.0e8`` are
+    text, ``1.0e-3`` and ``1.0e+8`` numbers)."""
     if err["type"] == "value_error" and (err.get("ctx") or {}).get("error") is not None:
         msg = str(err["ctx"]["error"])
     else:
@@ -304,7 +305,8 @@ def pydantic_message(err: dict[str, Any]) -> str:
         except ValueError:
             return msg
         if math.isfinite(number):
-            msg += f" (YAML reads {value} as text: write a '.' before the exponent, as in 1.0e-3)"
+            msg += (f" (YAML reads {value} as text: write a '.' in the number and a sign after the 'e', "
+                    f"as in 1.0e-3 or 1.0e+8)")
     return msg
 
 

@@ -50,7 +50,13 @@ CASES = [
         "a number YAML reads as text",
         "mission: m\ntree:\n  wait: {duration_s: 5e1}\n",
         "m.yaml:3:22: wait: 'duration_s': Input should be a valid number (YAML reads 5e1 as text: write "
-        "a '.' before the exponent, as in 1.0e-3)",
+        "a '.' in the number and a sign after the 'e', as in 1.0e-3 or 1.0e+8)",
+    ),
+    (
+        "a number YAML reads as text although it has a '.'",
+        "mission: m\ntree:\n  wait: {duration_s: 5.0e1}\n",
+        "m.yaml:3:22: wait: 'duration_s': Input should be a valid number (YAML reads 5.0e1 as text: write "
+        "a '.' in the number and a sign after the 'e', as in 1.0e-3 or 1.0e+8)",
     ),
     (
         "undeclared $param",
