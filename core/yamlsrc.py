@@ -148,7 +148,7 @@ def _scalar(node: yaml.ScalarNode, loader: yaml.SafeLoader, doc: SourcedYaml,
 #: stored (the "Trojan Source" class of CVE-2021-42574). Refused here and in logs (tools/logcheck.py).
 BIDI_OVERRIDES = "\u202a-\u202e\u2066-\u2069"
 # Control characters could drive the terminal that prints a name, and surrogates do not encode.
-_BAD_CHARS = re.compile(f"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f{BIDI_OVERRIDES}\ud800-\udfff]")
+_BAD_CHARS = re.compile(f"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f{BIDI_OVERRIDES}\ud800-\udfff]")
 
 
 class _Converter:

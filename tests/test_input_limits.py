@@ -127,7 +127,8 @@ def test_a_symlink_loop_among_includes_is_a_located_error(tmp_path):
         load_mission(path)
 
 
-@pytest.mark.parametrize("text", ['"\\0"', '"\\x07"', '"\\ud800"', '"a\\0b.yaml"'])
+# (U+009B is C1's CSI: the recorded log refuses it, so the mission must too; tools/logcheck.py)
+@pytest.mark.parametrize("text", ['"\\0"', '"\\x07"', '"\\ud800"', '"a\\0b.yaml"', '"a\\x9bb"', '"\\x85"'])
 def test_control_and_surrogate_characters_in_text_are_located_errors(text):
     with pytest.raises(MissionError, match=r"^<mission>:2:\d+: text with a NUL, control, surrogate"):
         parse_mission(f"mission: m\ninclude: [{text}]\ntree: {{succeed: }}\n")
