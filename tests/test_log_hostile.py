@@ -187,3 +187,87 @@ def test_crafted_runner_settings_in_the_metadata_give_one_line(runner, tmp_path,
     log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", metadata=craft)
     code, err = run_cli(["replay", "--verify", str(log)], capsys)
     assert code in (0, 1, 2) and err.count("\n") == 0, err     # never an exception out of main
+
+
+@pytest.mark.parametrize("name", ["test", "__init__", "default_rng", "bit_generator", 7])
+def test_the_generator_a_log_names_is_one_of_numpys_bit_generators_and_nothing_else(name, tmp_path, capsys,
+                                                                                     monkeypatch):
+    # np.random.test() would run numpy's test suite (writing a .pytest_cache where it runs).
+    def craft(data):
+        state = json.loads(data["rng_state"])
+        state["bit_generator"] = name
+        data["rng_state"] = json.dumps(state)
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", metadata=craft)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    code, err = run_cli(["replay", "--verify", str(log)], capsys)
+    assert code == 2 and err.count("\n") == 0 and "corrupted log" in err, err
+    assert list(work.iterdir()) == []
+
+
+@pytest.mark.parametrize("names", [("lib2", "lib2/x.yaml"), ("lib2/x.yaml", "lib2"),
+                                   ("a" * 300 + "/x.yaml",)])
+def test_stored_file_names_that_cannot_be_written_together_are_one_line(names, tmp_path, capsys):
+    def craft(data):
+        texts = json.loads(data["mission_texts"])
+        for name in names:
+            texts[name] = "x: 1\n"
+        data["mission_texts"] = json.dumps(texts)
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", metadata=craft)
+    code, err = run_cli(["replay", "--verify", str(log)], capsys)
+    assert code == 2 and err.count("\n") == 0 and "cannot be written" in err, err
+
+
+def test_an_error_in_a_stored_mission_names_the_log_and_the_stored_file_not_a_temporary_one(tmp_path,
+                                                                                             capsys):
+    def craft(data):
+        data["mission_parameters"] = json.dumps({"attempts": "many"})
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", metadata=craft)
+    code, err = run_cli(["replay", "--verify", str(log)], capsys)
+    assert code == 2 and err.startswith(f"{log}: the stored mission dock.yaml:"), err
+    assert "iauv-replay-" not in err
+
+
+@pytest.mark.parametrize("key, value", [("mission_name", "dock\x1b]0;x\x07"), ("scenario_name", "a\nb"),
+                                        ("mission_name", "m" * 5000), ("mission_file", 3)])
+def test_names_in_the_metadata_are_short_text_without_control_characters(key, value, tmp_path, capsys):
+    def craft(data):
+        data[key] = json.dumps(value)
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", metadata=craft)
+    code, err = run_cli(["replay", "--timeline", str(log)], capsys)
+    assert code == 2 and f"the metadata's {key}" in err and "\x1b" not in err, err
+
+
+@pytest.mark.parametrize("edit", [
+    lambda m: {**m, "status": [[0, "BOGUS"]]},
+    lambda m: {**m, "outputs": [["motion.cancel", "\x1b]0;owned\x07"]]},
+    lambda m: {**m, "outputs": [["motion.cancel", json.loads("[" * 900 + "]" * 900)]]},
+])
+def test_statuses_are_known_words_and_outputs_plain_text(edit, tmp_path, capsys):
+    def craft(topic, message):
+        if topic == "/iauv/tick" and message.get("segment") == 5:
+            return edit(message)
+        return message
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=craft)
+    for command in (["replay", "--verify", str(log)], ["replay", "--timeline", str(log)]):
+        code, err = run_cli(command, capsys)
+        assert code == 2 and err.count("\n") == 0 and "segment 5" in err and "\x1b" not in err, err
+
+
+def test_the_monitor_and_show_answer_a_badly_typed_recorded_value_with_one_line(tmp_path, capsys):
+    def craft(topic, message):
+        if topic == "/iauv/tick" and message.get("segment") == 5:
+            nav = {**message["reads"]["nav"][0][1], "position_m": 5}
+            return {**message, "reads": {**message["reads"], "nav": [[0, nav]]}}
+        return message
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=craft)
+    code, err = run_cli(["show", str(ROOT / "missions" / "dock.yaml"), "--log", str(log), "--at", "10"],
+                        capsys)
+    assert code == 2 and err.count("\n") == 0 and "in the monitor" in err, err

@@ -188,6 +188,10 @@ def _is_num(value: Any) -> bool:
 _CONTROL = re.compile(f"[\x00-\x08\x0b-\x1f\x7f-\x9f{BIDI_OVERRIDES}]")
 
 
+# The statuses a node can have (py_trees.common.Status), as the recorder writes them.
+_STATUSES = frozenset(("INVALID", "RUNNING", "SUCCESS", "FAILURE"))
+
+
 def _text_ok(value: Any, depth: int = 0) -> bool:
     """No control characters (a crafted log must not drive the terminal that prints its timeline)."""
     if isinstance(value, str):
@@ -236,7 +240,7 @@ def check_tick(message: Any, n_nodes: int, path: str | Path) -> dict[str, Any]:
     status = message.get("status", [])
     if not isinstance(status, list) or not all(
             isinstance(s, list) and len(s) == 2 and _is_int(s[0]) and 0 <= s[0] < n_nodes
-            and isinstance(s[1], str) for s in status):
+            and s[1] in _STATUSES for s in status):
         raise corrupt(path, f"{where}: malformed node statuses")
     for key in ("failures", "outputs", "faults"):
         value = message.get(key, [])
@@ -257,10 +261,32 @@ def check_tick(message: Any, n_nodes: int, path: str | Path) -> dict[str, Any]:
         raise corrupt(path, f"{where}: the blackboard is not a mapping")
     if "result" in message and not isinstance(message["result"], dict):
         raise corrupt(path, f"{where}: the result is not a mapping")
-    if not all(_text_ok(message.get(k)) for k in ("kind", "phase", "failures", "faults", "blackboard",
-                                                   "result")):
-        raise corrupt(path, f"{where}: control characters in its text")
+    if not all(_text_ok(message.get(k)) for k in ("kind", "phase", "failures", "outputs", "faults",
+                                                   "blackboard", "result")):
+        raise corrupt(path, f"{where}: control characters, or nesting deeper than 20, in its text")
     return message
+
+
+#: The metadata's names, printed by the tools (headers, figure titles): text of at most this many characters.
+_METADATA_NAMES = ("mission_name", "mission_file", "scenario_name", "scenario_file")
+MAX_NAME_CHARS = 1024
+
+
+def check_metadata(metadata: Any, path: str | Path) -> dict[str, Any]:
+    """The ``iauv`` metadata record's names: text (or none) of at most :data:`MAX_NAME_CHARS` characters,
+    without control characters (the rest is checked where it is used: the mission texts when they are
+    written out, the generator's state when it is rebuilt)."""
+    if not isinstance(metadata, dict):
+        raise corrupt(path, "the metadata is malformed")
+    for key in _METADATA_NAMES:
+        value = metadata.get(key)
+        if value is None:
+            continue
+        if (not isinstance(value, str) or len(value) > MAX_NAME_CHARS or not _text_ok(value)
+                or "\n" in value or "\t" in value):
+            raise corrupt(path, f"the metadata's {key} is not a name of at most {MAX_NAME_CHARS} characters "
+                                f"without control characters")
+    return metadata
 
 
 def check_inputs(reads: Any, path: str | Path) -> dict[str, Any]:
@@ -279,8 +305,7 @@ def log_content(path: str | Path, what: str = "log") -> Iterator[None]:
     record checks above, e.g. a navigation estimate missing a field) into one located line."""
     try:
         yield
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError, ArithmeticError,
-            RecursionError) as exc:
+    except (LookupError, TypeError, ValueError, AttributeError, ArithmeticError, RecursionError) as exc:
         if isinstance(exc, InputError):
             raise
         detail = type(exc).__name__
@@ -311,7 +336,10 @@ def write_stored_files(folder: str | Path, texts: Any, log: str | Path) -> None:
         if not isinstance(text, str) or len(text) > limits.MAX_FILE_BYTES:
             raise corrupt(log, f"stored file {name[:80]!r} is not a text within the size limit")
         target = root.joinpath(*rel.parts)
-        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:      # a stored file where a folder must be, a name too long...
+            raise corrupt(log, f"stored file {name[:80]!r} cannot be written ({exc.strerror})") from None
         if not target.parent.resolve().is_relative_to(root):
             raise corrupt(log, f"stored file name {name[:80]!r} leaves the replay's folder")
         flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_NOFOLLOW", 0)

@@ -1020,8 +1020,18 @@ def generator_state(rng: np.random.Generator) -> dict[str, Any]:
     return copy.deepcopy(rng.bit_generator.state)
 
 
+#: numpy's bit generators, by the name their state gives: a log names one of these, nothing else of numpy.
+BIT_GENERATORS = {"PCG64": np.random.PCG64, "PCG64DXSM": np.random.PCG64DXSM, "MT19937": np.random.MT19937,
+                  "Philox": np.random.Philox, "SFC64": np.random.SFC64}
+
+
 def generator_from_state(state: Mapping[str, Any]) -> np.random.Generator:
-    bit_generator = getattr(np.random, state["bit_generator"])()
+    """The generator a recorded state describes (a ``ValueError`` for a state that is not one of numpy's
+    bit generators: a log is untrusted input)."""
+    cls = BIT_GENERATORS.get(state.get("bit_generator")) if isinstance(state, Mapping) else None
+    if cls is None:
+        raise ValueError("the run generator's state names no bit generator of numpy")
+    bit_generator = cls()
     bit_generator.state = dict(state)
     return np.random.Generator(bit_generator)
 
@@ -1170,8 +1180,7 @@ def read_log(path: str | Path) -> RecordedLog:
                                      f"{messages}")
     if not tree:
         raise InputError("not an iauv log: no /iauv/tree message", file=str(path))
-    if not isinstance(metadata, dict):
-        raise logcheck.corrupt(path, "the metadata is malformed")
+    logcheck.check_metadata(metadata, path)
     complete = bool(ticks) and ticks[-1].get("kind") == "end"
     return RecordedLog(metadata=metadata, tree=tree, inputs=inputs, truths=truths, ticks=ticks,
                        complete=complete, path=str(path))

@@ -308,7 +308,16 @@ def load_recorded_mission(log: RecordedLog, folder: str | Path) -> Any:
     params = log.metadata.get("mission_parameters") or None
     if params is not None and not isinstance(params, dict):
         raise corrupt(log.path, "the recorded mission parameters are malformed")
-    return load_mission(root.joinpath(*stored_name(name, log.path).parts), overrides=params)
+    try:
+        return load_mission(root.joinpath(*stored_name(name, log.path).parts), overrides=params)
+    except InputError as exc:
+        # Named as the log's stored file, not the replay's temporary folder (gone when this is read).
+        where = exc.file
+        if where is not None and Path(where).is_relative_to(root):
+            where = Path(where).relative_to(root).as_posix()
+        at = ":".join(str(p) for p in (where, exc.line, exc.column) if p is not None)
+        raise InputError(f"the stored mission {at}: {exc.message}" if at else
+                         f"the stored mission: {exc.message}", file=log.path) from None
 
 
 def replay(log: RecordedLog | str | Path, mission: Any = None,
@@ -596,7 +605,11 @@ def run_command(args: argparse.Namespace, out: Callable[[str], None] = print) ->
         if not (args.verify or args.mission):
             return 0
     with log_content(path, "replay"):
-        result = replay(log, args.mission)
+        try:
+            result = replay(log, args.mission)
+        except MissingInput as exc:
+            raise InputError(f"{exc}: the replayed tree reads what the recorded run did not (an edited "
+                             f"mission, or a damaged log)", file=path) from None
     if args.json:
         out(json.dumps(_as_json(result), indent=2))
     else:

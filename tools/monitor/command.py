@@ -23,6 +23,7 @@ from iauv.errors import CommandLineError
 from iauv.executive.display import build_for_display, describe_nodes, render, text_tree
 from iauv.executive.loader import load_mission
 from iauv.tools.arguments import mission_time_s, port, time_factor
+from iauv.tools.logcheck import log_content
 from iauv.tools.monitor.live import LiveMonitor, RunControl
 from iauv.tools.monitor.playback import Playback
 from iauv.tools.monitor.server import MonitorServer
@@ -109,7 +110,9 @@ def main(args: argparse.Namespace, *, ready: Callable[[MonitorServer], None] | N
     path = Path(args.log)
     if not path.is_file():
         raise CommandLineError(f"monitor: no such log '{args.log}'")
-    playback = Playback(read_log(path))
+    log = read_log(path)
+    with log_content(path, "monitor"):
+        playback = Playback(log)
     try:
         server = MonitorServer(playback, host=args.host, port=args.port)
     except OSError as exc:
@@ -152,7 +155,8 @@ def show(args: argparse.Namespace, out: TextIO | None = None) -> int:
     entries = describe_nodes(built)
     if [e["name"] for e in entries] != [n["name"] for n in log.tree]:
         raise CommandLineError(f"--log: the log's tree is not the tree of {args.mission}")
-    frame = Playback(log).at(args.at)
+    with log_content(args.log, "monitor"):
+        frame = Playback(log).at(args.at)
     lines = text_tree(built, args.format, frame["status"], entries)
     reasons = {f["index"]: f"!! {f['reason']}: {f['message']}" for f in frame["failures"]
                if f["index"] is not None and frame["status"][f["index"]] == "FAILURE"}
