@@ -22,6 +22,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from iauv.limits import MAX_REPORTED_FAILURES
+
 
 @dataclass(frozen=True)
 class Failure:
@@ -84,10 +86,17 @@ class RunReport:
     phases: list[Phase] = field(default_factory=list)
     dockings: list[Docking] = field(default_factory=list)
     arm_waypoints: list[ArmWaypoint] = field(default_factory=list)
+    failures_dropped: int = 0     # failures beyond MAX_REPORTED_FAILURES, counted only
 
-    def add_failure(self, *, node: str, reason: str, message: str, t_s: float) -> Failure:
+    def add_failure(self, *, node: str, reason: str, message: str, t_s: float,
+                    keep: bool = False) -> Failure:
+        """Record a failure; beyond :data:`iauv.limits.MAX_REPORTED_FAILURES` only counted, unless
+        ``keep`` (the runner's own failures, which end the run)."""
         failure = Failure(node=node, reason=reason, message=" ".join(str(message).split()), t_s=float(t_s))
-        self.failures.append(failure)
+        if len(self.failures) < MAX_REPORTED_FAILURES or keep:
+            self.failures.append(failure)
+        else:
+            self.failures_dropped += 1
         return failure
 
     @property
@@ -121,4 +130,5 @@ class RunReport:
             "dockings": [asdict(d) for d in self.dockings],
             "failures": [asdict(f) for f in self.failures],
             "arm_waypoints": [asdict(w) for w in self.arm_waypoints],
+            **({"failures_dropped": self.failures_dropped} if self.failures_dropped else {}),
         }

@@ -36,3 +36,11 @@ MAX_CALL_DEPTH = 32
 MAX_REPORTED_ERRORS = 20
 #: Largest log (MCAP) file replayed, plotted or verified (bytes).
 MAX_LOG_BYTES = 4 << 30
+#: Largest message of a log's replay channels read back (bytes): the tree of the largest mission allowed
+#: (MAX_TREE_NODES) is about 4.5 MB, a tick message of TRITON under 10 kB; a bigger one is refused before
+#: its JSON is parsed (a crafted 200 MB message took 6 GB to parse).
+MAX_LOG_MESSAGE_BYTES = 8 << 20
+#: Failures a run's report keeps (the runner's own, which end the run, always): a tree that fails
+#: thousands of nodes a tick (a parallel of retries around failing leaves) would otherwise fill memory for
+#: as long as it runs; the rest are counted (``failures_dropped`` in the summary).
+MAX_REPORTED_FAILURES = 10_000

@@ -249,14 +249,15 @@ class MissionRunner:
                 self.context.events = list(self.vehicle.events())
                 reason = self._watchdogs(now_s)
                 if reason is not None:
-                    self.report.add_failure(node="watchdog", reason=reason[0], message=reason[1], t_s=now_s)
+                    self.report.add_failure(node="watchdog", reason=reason[0], message=reason[1], t_s=now_s,
+                                            keep=True)
                     watchdog_abort = True
                     status = Status.FAILURE
                     break
                 if now_s - start_s >= self.timeout_s - 1e-9:
                     self.report.add_failure(node="runner", reason="MISSION_TIMEOUT",
                                             message=f"mission still running after {self.timeout_s:g} s",
-                                            t_s=now_s)
+                                            t_s=now_s, keep=True)
                     status = Status.FAILURE
                     break
                 root.tick_once()
@@ -389,5 +390,6 @@ class MissionRunner:
             "dockings": report["dockings"],
             "arm_waypoints": report["arm_waypoints"],
             "failures": report["failures"],
+            **({"failures_dropped": report["failures_dropped"]} if "failures_dropped" in report else {}),
             "world": world,
         })

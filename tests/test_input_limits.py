@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from iauv import limits
+from iauv.behaviours.record import RunReport
 from iauv.errors import MissionError
 from iauv.executive.loader import load_mission, parse_mission
 from iauv.tools.cli import main
@@ -189,3 +190,16 @@ def test_a_package_reference_may_not_leave_the_bundled_missions(tmp_path):
     path = write(tmp_path / "m.yaml", "mission: m\ninclude: ['iauv:../limits.py']\ntree: {succeed: }\n")
     with pytest.raises(MissionError, match="leaves the bundled missions"):
         load_mission(path)
+
+
+def test_a_run_keeps_a_bounded_number_of_failures_and_counts_the_rest():
+    # A parallel of retries around failing leaves fails thousands of nodes a tick: the report keeps the
+    # first MAX_REPORTED_FAILURES, counts the rest, and always keeps the runner's own (which end the run).
+    report = RunReport()
+    for i in range(limits.MAX_REPORTED_FAILURES + 5):
+        report.add_failure(node=f"n{i}", reason="X", message="m", t_s=0.1 * i)
+    report.add_failure(node="runner", reason="MISSION_TIMEOUT", message="m", t_s=1e3, keep=True)
+    assert len(report.failures) == limits.MAX_REPORTED_FAILURES + 1
+    assert report.failures_dropped == 5 and report.last_failure.reason == "MISSION_TIMEOUT"
+    assert report.as_dict()["failures_dropped"] == 5
+    assert "failures_dropped" not in RunReport().as_dict()

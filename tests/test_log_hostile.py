@@ -271,3 +271,16 @@ def test_the_monitor_and_show_answer_a_badly_typed_recorded_value_with_one_line(
     code, err = run_cli(["show", str(ROOT / "missions" / "dock.yaml"), "--log", str(log), "--at", "10"],
                         capsys)
     assert code == 2 and err.count("\n") == 0 and "in the monitor" in err, err
+
+
+def test_a_message_beyond_the_size_limit_is_refused_before_it_is_parsed(tmp_path, capsys):
+    from iauv import limits
+
+    def craft(topic, message):
+        if topic == "/iauv/truth" and message.get("segment") == 10:
+            return {**message, "truth": [[]] * (limits.MAX_LOG_MESSAGE_BYTES // 4 + 1)}
+        return message
+
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=craft)
+    code, err = run_cli(["replay", "--timeline", str(log)], capsys)
+    assert code == 2 and "a /iauv/truth message of" in err and err.count("\n") == 0, err

@@ -80,6 +80,7 @@ from mcap.records import (
 from mcap.stream_reader import StreamReader
 from py_trees.behaviour import Behaviour
 
+from iauv import limits
 from iauv.errors import InputError
 from iauv.tools import logcheck
 from iauv.tools.appendfile import open_append
@@ -1146,6 +1147,9 @@ def read_log(path: str | Path) -> RecordedLog:
                         if record.channel_id in declared:
                             continue               # a Foxglove channel's message: covered by the CRCs
                         raise logcheck.corrupt(path, "a message on an undeclared channel")
+                    if len(record.data) > limits.MAX_LOG_MESSAGE_BYTES:
+                        raise logcheck.corrupt(path, f"a {topic} message of {len(record.data)} bytes "
+                                                     f"(at most {limits.MAX_LOG_MESSAGE_BYTES})")
                     try:
                         data = orjson.loads(record.data)   # strict: no NaN, infinity or lone surrogates
                     except ValueError:
