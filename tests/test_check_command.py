@@ -172,3 +172,16 @@ def test_a_directory_given_as_a_file_is_one_line(command, tmp_path, capsys):
     assert main([*command, str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err == f"{tmp_path}: is a directory, not a file"
+
+
+def test_a_mission_and_a_scenario_are_checked_together_as_a_run_assembles_them(tmp_path, capsys):
+    # A fault's when.node_started must name a node or phase of the mission: iauv run refuses it, so
+    # iauv check given both refuses it too (each file alone is fine).
+    dock = str(Path(__file__).resolve().parents[1] / "missions" / "dock.yaml")
+    scenario = write(tmp_path / "s.yaml", "name: s\nfaults:\n  - {kind: sensor_dropout, when: {node_started: "
+                                          "NoSuchNode}, params: {sensor: dvl}}\n")
+    assert main(["check", str(scenario)]) == 0
+    capsys.readouterr()
+    assert main(["check", dock, "--scenario", str(scenario)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{scenario}:3:5:" in err and "'NoSuchNode' names no node" in err

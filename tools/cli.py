@@ -44,6 +44,7 @@ from iauv import missions
 from iauv.errors import CommandLineError, InputError, ScenarioError
 from iauv.executive import registry
 from iauv.executive.display import FORMATS
+from iauv.executive.loader import load_mission
 from iauv.executive.schema import mission_json_schema
 from iauv.tools import campaign, live, plots, ros_run, ros_sim
 from iauv.tools.arguments import Parser, positive_seconds, seed
@@ -212,7 +213,28 @@ def _check(paths: Sequence[str], scenarios: Sequence[str] = ()) -> int:
             bad += 1
             continue
         print(f"{path}: {description}")
+    if not bad and paths and scenarios:
+        bad += _check_pairs(paths, scenarios)
     return 2 if bad else 0
+
+
+def _check_pairs(paths: Sequence[str], scenarios: Sequence[str]) -> int:
+    """Each mission with each scenario, assembled as ``iauv run`` assembles them (a fault's
+    ``when.node_started`` must name a node or phase of the mission); libraries are skipped."""
+    bad = 0
+    for path in paths:
+        try:
+            mission = load_mission(path)
+        except InputError:
+            continue                 # a subtree library (checked above): no run to assemble
+        for scenario in scenarios:
+            try:
+                assemble(RunSpec(mission, scenario=scenario, seed=0, perception="model"))
+            except InputError as exc:
+                for error in errors_of(exc):
+                    print(f"{error} (with {path})", file=sys.stderr)
+                bad += 1
+    return bad
 
 
 def _behaviours(as_json: bool) -> int:
