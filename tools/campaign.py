@@ -28,11 +28,14 @@ the tank current) give the paper's "half of the dockings with the current".
 
 Resuming: when ``DIR`` already holds a ``campaign.json`` for the same mission file, scenario files,
 perception, first seed and timeout, the campaign resumes by default: runs already in ``runs.csv`` are not
-run again (a row cut short by a killed process is dropped and its seed re-run), and ``--runs`` may be larger
-than before to extend the campaign. A ``DIR`` holding a different campaign is an error (exit 2) unless
-``--fresh`` is given, which starts over. Ctrl-C or SIGTERM stops the campaign (exit 130): the finished rows
-stay in ``runs.csv``, the trials in flight are dropped. A ``campaign.lock`` file lock keeps a second
-campaign out of a directory in use (exit 2).
+run again (a row cut short by a killed process is dropped and its seed re-run, :func:`read_rows`), and
+``--runs`` may be larger than before to extend the campaign. ``runs.csv`` and ``campaign.json`` are read as
+untrusted input (a damaged one is one line naming the file and line, exit 2, the folder left as it was), and
+the campaign writes nowhere but in ``DIR``: a symbolic link there is replaced or refused, never written
+through (the comment "The campaign's folder" in the code). A ``DIR`` holding a different campaign is an
+error (exit 2) unless ``--fresh`` is given, which starts over. Ctrl-C or SIGTERM stops the campaign (exit
+130): the finished rows stay in ``runs.csv``, the trials in flight are dropped. A ``campaign.lock`` file
+lock keeps a second campaign out of a directory in use (exit 2).
 
 Statistics (:func:`campaign_statistics`): success rate with its 95 % Wilson score interval; homing error
 mean and sample standard deviation (``ddof=1``) in x, y, z (m, in the docking waypoint's frame) and yaw, over
@@ -52,14 +55,20 @@ all of them.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import errno
 import io
 import json
 import math
 import os
+import re
+import shutil
 import signal
 import socket
+import stat
 import sys
+import tempfile
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -74,14 +83,14 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from iauv.errors import CommandLineError
 from iauv.executive.loader import load_mission
-from iauv.executive.model import Mission
-from iauv.numbers import UNIT_BOUNDS
+from iauv.executive.model import REASON_PATTERN, Mission
+from iauv.numbers import UNIT_BOUNDS, bound_for, first_out_of_range
 from iauv.tools.assembly import RunSpec, assemble
 from iauv.tools.lifeline import die_with_parent
 from iauv.tools.plots import campaign_figures, plotting_available
 from iauv.tools.start_pose import panel_in_view, start_in_panel
 from iauv.vehicles.stub.scenario import Scenario, load_scenario
-from iauv.yamlsrc import read_text
+from iauv.yamlsrc import BIDI_OVERRIDES, read_text
 
 # The paper's tank results (Palomeras et al., IROS 2014, sec. VIII; docs/parameters.md, "The paper's results
 # used for comparison").
@@ -108,10 +117,31 @@ _FLOAT_COLUMNS = ("sim_time_s", "docking_time_s", "homing_x_m", "homing_y_m", "h
                   "start_x_m", "start_y_m", "start_z_m", "start_yaw_rad", "arm_error_estimate_m",
                   "arm_error_true_m", "wall_time_s")
 _INT_COLUMNS = ("seed", "dockings", "docking_attempts", "arm_waypoints")
+#: Durations, distances and counts: never negative.
+_NON_NEGATIVE = ("sim_time_s", "docking_time_s", "arm_error_estimate_m", "arm_error_true_m", "wall_time_s",
+                 "dockings", "docking_attempts", "arm_waypoints")
+#: The largest magnitude of each numeric column (but the seed), by its unit as in a mission (core/numbers.py:
+#: metres, seconds, radians; a count is held to the bound of any number).
+_BOUNDS = {name: bound_for(name)[0] for name in (*_FLOAT_COLUMNS, *_INT_COLUMNS) if name != "seed"}
+#: The statuses a campaign's run ends with: the runner's SUCCESS or FAILURE, or ERROR (the run raised,
+#: :func:`run_trial`). A campaign never records an INTERRUPTED run: the trials a signal stops are dropped.
+STATUSES = ("SUCCESS", "FAILURE", "ERROR")
+#: A failure reason: the missions' reason pattern, or the EXCEPTION_<Name> of a run that raised.
+_REASON = re.compile(f"{REASON_PATTERN.strip('^$')}|EXCEPTION_[A-Za-z_][A-Za-z0-9_]*")   # fullmatch
+#: Characters no cell may hold: C0 and C1 controls (a line break, CR, ESC ... would cut or forge a record or
+#: drive the terminal that prints the summary table), DEL, the Unicode line and paragraph separators, the
+#: bidirectional embeddings, overrides and isolates (as in YAML text, core/yamlsrc.py) and surrogates.
+_BAD_CHARS = re.compile(f"[\x00-\x1f\x7f-\x9f\u2028\u2029{BIDI_OVERRIDES}\ud800-\udfff]")
+_WHOLE_NUMBER = re.compile(r"[0-9]{1,20}")
 #: Bounds of a campaign's command-line values and of the runs.csv it reads back.
 MAX_RUNS = 1_000_000
 MAX_WORKERS = 256
 MAX_RUNS_CSV_BYTES = 1 << 30
+#: Rows of a runs.csv: a campaign has at most MAX_RUNS runs; the rest of this bound leaves room for rows
+#: written twice.
+MAX_RUNS_CSV_ROWS = 2 * MAX_RUNS
+#: campaign.json holds the mission's and the scenarios' paths: 1 MiB is hundreds of 4 KiB paths.
+MAX_CAMPAIGN_JSON_BYTES = 1 << 20
 Z_95 = 1.959963984540054   # the 97.5th percentile of the standard normal
 
 
@@ -181,8 +211,11 @@ def run_trial(mission: str, scenario: str | None, seed: int, perception: str = "
         row.update(start)
     except Exception as exc:  # noqa: BLE001 - recorded in the row, the campaign goes on
         row = {c: None for c in COLUMNS}
+        # (a class name is an identifier, which may hold letters beyond ASCII: those are written as _ so
+        # that the row reads back, read_rows)
+        name = "".join(c if c.isascii() and (c.isalnum() or c == "_") else "_" for c in type(exc).__name__)
         row.update(seed=seed, status="ERROR", dockings=0, docking_attempts=0, arm_waypoints=0,
-                   failure_reasons=f"EXCEPTION_{type(exc).__name__}")
+                   failure_reasons=f"EXCEPTION_{name}")
     row["seed"] = int(seed)
     row["scenario"] = scenario_name
     row["wall_time_s"] = time.perf_counter() - wall_start
@@ -245,78 +278,312 @@ def format_row(row: Mapping[str, Any]) -> str:
     return buffer.getvalue()
 
 
+def _excerpt(text: str, size: int = 40) -> str:
+    """``text`` quoted (control characters escaped), cut to ``size`` characters: an error line stays short."""
+    return repr(text[:size]) + (f"... ({len(text)} characters)" if len(text) > size else "")
+
+
 def _parse(name: str, text: str) -> Any:
+    """The value of a cell of column ``name``; a ValueError naming the column when the column cannot hold
+    it. Numbers are held to the bound of their unit, as the numbers of a mission are (core/numbers.py: a
+    ``_m`` column to metres, ``_s`` to seconds, ``_rad`` to radians; a count to any number's bound)."""
     if name in _FLOAT_COLUMNS:
         if text == "":
             return None
-        value = float(text)
+        try:
+            if len(text) > 40:      # (a float's repr has 24 characters at most)
+                raise ValueError
+            value: float | int = float(text)
+        except ValueError:
+            raise ValueError(f"'{name}' is not a number: {_excerpt(text)}") from None
         if not math.isfinite(value):
-            raise ValueError(f"'{name}' is not a finite number: {text[:40]!r}")
-        return value
-    if name in _INT_COLUMNS:
+            raise ValueError(f"'{name}' is not a finite number: {_excerpt(text)}")
+    elif name in _INT_COLUMNS:
         if text == "" and name != "seed":
             return None     # (an ERROR row written before its counts were zeros)
-        return int(text)
-    return text
+        if not _WHOLE_NUMBER.fullmatch(text):
+            raise ValueError(f"'{name}' is not a whole number >= 0: {_excerpt(text)}")
+        value = int(text)
+        if name == "seed":
+            if value >= 2**63:
+                raise ValueError(f"'seed' = {value} is out of range: seeds are in [0, 2^63)")
+            return value
+    elif name == "status":
+        if text not in STATUSES:
+            raise ValueError(f"'status' is {_excerpt(text)}, not the status of a run ({', '.join(STATUSES)})")
+        return text
+    elif name == "failure_reasons":
+        for reason in text.split(";") if text else ():
+            if not _REASON.fullmatch(reason):
+                raise ValueError(f"'failure_reasons' holds {_excerpt(reason)}, not a failure reason "
+                                 "(capitals, digits and _, as a mission's reasons, or EXCEPTION_<Name>)")
+        return text
+    else:
+        return text     # the scenario's name (its characters are checked with the whole line's)
+    if abs(value) > _BOUNDS[name]:
+        problem = first_out_of_range({name: value})
+        raise ValueError(problem[1] if problem else f"'{name}' is out of range")
+    if value < 0 and name in _NON_NEGATIVE:
+        raise ValueError(f"'{name}' = {value!r} is negative (a duration, a distance or a count)")
+    return value
+
+
+def _records(text: str) -> Iterator[tuple[int, str, bool]]:
+    """(line number, line without its end, whether it ended) of each line of ``text``. Only "\\n" ends a
+    line (one "\\r" before it is part of the end): not the form feed, vertical tab, CR, U+2028 ... that
+    ``str.splitlines`` also breaks at, so that no character inside a row can cut it in two."""
+    start, number = 0, 1
+    while start < len(text):
+        end = text.find("\n", start)
+        if end < 0:
+            line = text[start:]
+            yield number, line[:-1] if line.endswith("\r") else line, False
+            return
+        yield number, text[start:end - 1] if end > start and text[end - 1] == "\r" else text[start:end], True
+        start, number = end + 1, number + 1
+
+
+def _control_character(path: str | Path, number: int, line: str, header: bool = False) -> CommandLineError:
+    found = _BAD_CHARS.search(line)
+    assert found is not None
+    char, at = found.group(), found.start()
+    tail = " (a line ends at \\n or \\r\\n only)" if char == "\r" else ""
+    if header:
+        return CommandLineError(f"{path}:{number}: a control character {char!r} at character {at + 1} of the "
+                                f"header{tail}")
+    try:    # the cell it is in (the part of the line before it is clean)
+        index = len(next(csv.reader([line[:at] + "x"]))) - 1
+    except csv.Error:
+        index = len(COLUMNS)
+    where = f"in the '{COLUMNS[index]}' cell" if index < len(COLUMNS) else f"at character {at + 1}"
+    return CommandLineError(f"{path}:{number}: a control character {char!r} {where}{tail}")
+
+
+def _read_row(path: str | Path, number: int, line: str, ended: bool) -> dict[str, Any] | None:
+    """The row of line ``number``; None for a last line cut short (see :func:`read_rows`)."""
+    if not ended:   # the file's last line, without its "\n": whole, or the row being written when killed?
+        try:
+            cells = next(csv.reader([line], strict=True))
+        except csv.Error:
+            return None                                     # cut inside a quoted cell
+        if len(cells) < len(COLUMNS):
+            return None                                     # cut before its last cell
+        if len(cells) == len(COLUMNS):
+            try:
+                _parse(COLUMNS[-1], cells[-1])
+            except ValueError:
+                return None                                 # cut inside its last cell (the wall clock)
+    if _BAD_CHARS.search(line):
+        raise _control_character(path, number, line)
+    try:
+        cells = next(csv.reader([line], strict=True))
+    except csv.Error as exc:
+        raise CommandLineError(f"{path}:{number}: not a CSV row ({exc})") from None
+    if len(cells) != len(COLUMNS):
+        raise CommandLineError(f"{path}:{number}: expected {len(COLUMNS)} cells, got {len(cells)}")
+    try:
+        return {c: _parse(c, v) for c, v in zip(COLUMNS, cells, strict=True)}
+    except ValueError as exc:
+        raise CommandLineError(f"{path}:{number}: {exc}") from None
 
 
 def read_rows(path: str | Path) -> list[dict[str, Any]]:
-    """The complete rows of a ``runs.csv``; a last line cut short (a killed campaign) is left out.
+    """The finished rows of a ``runs.csv``, in file order.
 
-    The file is checked as any user input: valid UTF-8, the header of this version, every cell of the
-    right type (finite numbers, seeds in [0, 2^63)), one row a seed. A seed found twice with the same
-    result (the same run written twice) is kept once; twice with different results is refused, naming both
-    lines (remove one, or start over with ``--fresh``)."""
+    The file is checked as any user input; each problem is one line naming the file and line (exit 2):
+    valid UTF-8, at most :data:`MAX_RUNS_CSV_BYTES` bytes and :data:`MAX_RUNS_CSV_ROWS` rows, the header of
+    this version, and every cell of its column's kind: numbers finite and within the bound of their unit
+    (core/numbers.py), durations, distances and counts >= 0, seeds whole numbers in [0, 2^63), a status a
+    run ends with (:data:`STATUSES`), failure reasons of the missions' reason pattern or the
+    ``EXCEPTION_<Name>`` of a run that raised, and no control character (:data:`_BAD_CHARS`) in any cell.
+
+    Lines end at "\\n" only ("\\r\\n" too): a CR, form feed, U+2028 ... inside a line is a control
+    character, refused, never the end of a row. The file's last line, when it does not end with "\\n", is
+    kept when it is a whole row (every cell there and valid: the writer writes a row's cells in order, so
+    a row cut short by a killed campaign with all its cells was cut in its last one, the wall clock, and
+    its result is whole); otherwise (fewer cells, a quote left open, a last cell that is not a number) it
+    is the row being written when the campaign was killed: left out, and its seed run again. No other line
+    is ever left out. A seed found twice with the same result (the same run written twice) is kept once;
+    twice with different results is refused, naming both lines (remove one, or start over with
+    ``--fresh``)."""
     text = read_text(path, error=CommandLineError, max_bytes=MAX_RUNS_CSV_BYTES)
-    lines = text.splitlines(keepends=True)
-    if not lines:
-        return []
-    header = next(csv.reader([lines[0]]))
-    if tuple(header) != COLUMNS:
-        raise CommandLineError(f"{path}: not a runs.csv of this version (columns {','.join(header)})")
-    rows = []
-    first_line: dict[int, int] = {}
-    for number, line in enumerate(lines[1:], start=2):
-        if not line.endswith("\n"):
-            break   # the row being written when the campaign was killed
-        try:
-            cells = next(csv.reader([line]))
-        except (csv.Error, StopIteration):
-            raise CommandLineError(f"{path}:{number}: not a CSV row") from None
-        if len(cells) != len(COLUMNS):
-            raise CommandLineError(f"{path}:{number}: expected {len(COLUMNS)} cells, got {len(cells)}")
-        try:
-            row = {c: _parse(c, v) for c, v in zip(COLUMNS, cells, strict=True)}
-        except ValueError as exc:
-            raise CommandLineError(f"{path}:{number}: {exc}") from None
+    rows: list[dict[str, Any]] = []
+    seen: dict[int, tuple[int, dict[str, Any]]] = {}      # seed: (its first line, its row)
+    for number, line, ended in _records(text):
+        if number == 1:
+            if _BAD_CHARS.search(line):
+                raise _control_character(path, number, line, header=True)
+            try:
+                header = next(csv.reader([line], strict=True))
+            except csv.Error:
+                header = []
+            if tuple(header) != COLUMNS:
+                raise CommandLineError(f"{path}:1: not a runs.csv of this version (its header is "
+                                       f"{_excerpt(line, 80)})")
+            continue
+        if number > MAX_RUNS_CSV_ROWS + 1:
+            raise CommandLineError(f"{path}:{number}: more than {MAX_RUNS_CSV_ROWS} rows (a campaign has at "
+                                   f"most {MAX_RUNS} runs)")
+        row = _read_row(path, number, line, ended)
+        if row is None:
+            break       # the row being written when the campaign was killed
         seed = row["seed"]
-        if not 0 <= seed < 2**63 or not row["status"]:
-            raise CommandLineError(f"{path}:{number}: a seed in [0, 2^63) and a status are needed")
-        if seed in first_line:
-            previous = rows[[r["seed"] for r in rows].index(seed)]
+        if seed in seen:
+            first, previous = seen[seed]
             if deterministic_rows([previous]) != deterministic_rows([row]):
-                raise CommandLineError(f"{path}:{number}: seed {seed} is also on line {first_line[seed]} "
+                raise CommandLineError(f"{path}:{number}: seed {seed} is also on line {first} "
                                        f"with a different result; remove one of them or use --fresh")
             continue   # the same run written twice: counted once
-        first_line[seed] = number
+        seen[seed] = (number, row)
         rows.append(row)
     return rows
 
 
-def write_rows(path: str | Path, rows: Iterable[Mapping[str, Any]]) -> None:
-    """Write a complete ``runs.csv`` (header and rows) atomically."""
+def write_rows(path: str | Path, rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Write a complete ``runs.csv`` (header and rows) atomically, and return its rows as read back.
+
+    It is written as ``runs.csv.tmp`` and read back (:func:`read_rows`) before it is renamed over
+    ``runs.csv`` (:func:`_replacing`: a symbolic link there is replaced, never written through): a file
+    that would hold fewer runs than ``rows`` is refused and ``runs.csv`` left as it was, so a rewrite
+    never loses a finished run."""
     path = Path(path)
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", encoding="utf-8", newline="") as fh:
+    rows = list(rows)
+    with _replacing(path) as (fh, tmp):
         fh.write(",".join(COLUMNS) + "\n")
         for row in rows:
             fh.write(format_row(row))
-    os.replace(tmp, path)
+        fh.flush()
+        back = read_rows(tmp)
+        if len(back) < len({r["seed"] for r in rows}):
+            raise CommandLineError(f"{path}: {len(rows)} runs to write, {len(back)} read back; the file is "
+                                   "left as it was")
+    return back
 
 
 def deterministic_rows(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """The rows without the wall-clock columns: what the same seeds must reproduce exactly."""
     return [{c: r[c] for c in COLUMNS if c not in WALL_COLUMNS} for r in rows]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The campaign's folder: files read as untrusted input, files written only in it
+#
+# The campaign's outputs (campaign.json, runs.csv when rewritten, summary.json, the figures) are written
+# whole into a new file beside them and renamed over their name: a symbolic link at that name is replaced,
+# its target never opened for writing. Replacing rather than refusing such a link: these files are rewritten
+# whole anyway (nothing of the old one is kept), the rename is what makes the write atomic (a killed
+# campaign never leaves half a summary), and the rename's own semantics are the check (an lstat before an
+# open can be outrun by a swap). Two files are used in place, so a link there is refused instead (opened
+# with O_NOFOLLOW): campaign.lock, which must stay the file a second campaign locks, and runs.csv while
+# rows are appended to it; runs.csv is also input, read at the start only when it is a regular file.
+
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+_CLOEXEC = getattr(os, "O_CLOEXEC", 0)
+
+
+def _kind(path: Path) -> str | None:
+    """What is at ``path`` itself (a link is not followed): None when nothing is."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise CommandLineError(f"{path}: cannot look at it: {exc.strerror}") from None
+    if stat.S_ISREG(mode):
+        return "file"
+    if stat.S_ISDIR(mode):
+        return "directory"
+    if stat.S_ISLNK(mode):
+        return "symbolic link"
+    return "FIFO" if stat.S_ISFIFO(mode) else "socket or device"
+
+
+def _cannot_open(path: Path, exc: OSError) -> CommandLineError:
+    why = {errno.ELOOP: "is a symbolic link; the campaign does not write through links in its folder",
+           errno.EISDIR: "is a directory, not a file",
+           errno.ENXIO: "is a FIFO or socket, not a regular file"}.get(exc.errno or 0)
+    return CommandLineError(f"{path}: {why} (remove it)" if why else
+                            f"{path}: cannot open it: {exc.strerror}")
+
+
+def _no_directory(path: Path) -> None:
+    if _kind(path) == "directory":
+        raise CommandLineError(f"{path}: is a directory, not a file; the campaign writes a file there "
+                               "(remove it)")
+
+
+def _rename(source: Path, target: Path) -> None:
+    try:
+        os.replace(source, target)
+    except OSError as exc:
+        if exc.errno in (errno.EISDIR, errno.ENOTEMPTY, errno.EEXIST):
+            raise CommandLineError(f"{target}: is a directory, not a file; the campaign writes a file there "
+                                   "(remove it)") from None
+        raise CommandLineError(f"{target}: cannot write it: {exc.strerror}") from None
+
+
+@contextlib.contextmanager
+def _replacing(path: Path) -> Iterator[tuple[Any, Path]]:
+    """(a text file, its name): written, it is renamed over ``path`` (a link there is replaced, not
+    followed). It is ``path.tmp``, made afresh (O_EXCL and O_NOFOLLOW): a stale one, left by a killed
+    campaign (or a link planted there), is removed first, never written through."""
+    tmp = path.with_name(path.name + ".tmp")
+    _no_directory(tmp)
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(tmp)
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _CLOEXEC, 0o666)
+    except OSError as exc:
+        raise _cannot_open(tmp, exc) from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            yield fh, tmp
+        _rename(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _write_text(path: Path, text: str) -> None:
+    with _replacing(path) as (fh, _):
+        fh.write(text)
+
+
+def _open_to_append(path: Path) -> Any:
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | _NOFOLLOW | _CLOEXEC)
+    except OSError as exc:
+        raise _cannot_open(path, exc) from None
+    return os.fdopen(fd, "a", encoding="utf-8", newline="")
+
+
+def _draw_figures(rows: Sequence[Mapping[str, Any]], out: Path, docking: bool) -> list[Path]:
+    """The campaign figures (:func:`iauv.tools.plots.campaign_figures`), drawn in a private folder made
+    inside ``out`` (``mkdtemp``: new, ours, mode 0700; matplotlib saves by name and follows links) and each
+    renamed over its name in ``out``: a link there is replaced, its target never written."""
+    scratch = Path(tempfile.mkdtemp(prefix=".figures-", dir=out))
+    try:
+        placed = []
+        for figure in campaign_figures(rows, scratch, docking=docking):
+            _rename(figure, out / figure.name)
+            placed.append(out / figure.name)
+        return placed
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _read_campaign_json(path: Path) -> dict[str, Any]:
+    """A ``campaign.json``: a JSON object of at most :data:`MAX_CAMPAIGN_JSON_BYTES` bytes; anything else
+    (too large, not UTF-8, not JSON, nested too deep for the parser, not an object) is one line."""
+    text = read_text(path, error=CommandLineError, max_bytes=MAX_CAMPAIGN_JSON_BYTES)
+    try:
+        value = json.loads(text)
+    except (ValueError, RecursionError):
+        value = None
+    if not isinstance(value, dict):
+        raise CommandLineError(f"{path}: not a campaign description; use --fresh to start over")
+    return value
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -652,13 +919,23 @@ def _make_dir(out_dir: Path) -> None:
 
 def _lock_dir(out_dir: Path) -> Any:
     """An exclusive lock on ``out_dir/campaign.lock`` (released when the returned file is closed), so two
-    campaigns never write the same directory."""
+    campaigns never write the same directory. The lock is held in place, so a link there is refused
+    (O_NOFOLLOW), not replaced: a second campaign would lock the new file. A directory, FIFO ... there is
+    refused too (O_NONBLOCK: opening a FIFO does not wait for a reader)."""
     import fcntl
 
     if out_dir.exists() and not out_dir.is_dir():
         raise CommandLineError(f"--out: '{out_dir}' exists and is not a directory")
     _make_dir(out_dir)
-    handle = open(out_dir / "campaign.lock", "w")  # noqa: SIM115 - held for the whole campaign
+    path = out_dir / "campaign.lock"
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_NONBLOCK | _NOFOLLOW | _CLOEXEC, 0o666)
+    except OSError as exc:
+        raise _cannot_open(path, exc) from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise CommandLineError(f"{path}: is not a regular file (remove it)")
+    handle = os.fdopen(fd, "w")
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
@@ -668,30 +945,39 @@ def _lock_dir(out_dir: Path) -> Any:
 
 
 def _prepare_dir(out_dir: Path, spec: CampaignSpec, fresh: bool) -> list[dict[str, Any]]:
-    """Make ``out_dir`` ready; returns the rows already finished there (resumed campaign)."""
+    """Make ``out_dir`` ready; returns the rows already finished there (resumed campaign). Everything is
+    checked before anything is written: a refused folder is left as it was."""
     if out_dir.exists() and not out_dir.is_dir():
         raise CommandLineError(f"--out: '{out_dir}' exists and is not a directory")
     _make_dir(out_dir)
     spec_path, runs_path = out_dir / "campaign.json", out_dir / "runs.csv"
+    for name in ("campaign.json", "runs.csv", "summary.json"):   # (and the new files they are written as)
+        _no_directory(out_dir / name)
+        _no_directory(out_dir / f"{name}.tmp")
+    spec_kind, runs_kind = _kind(spec_path), _kind(runs_path)
     rows: list[dict[str, Any]] = []
-    if spec_path.is_file() and not fresh:
-        try:
-            previous = json.loads(spec_path.read_text(encoding="utf-8"))
-        except ValueError:
-            raise CommandLineError(f"{spec_path}: not a campaign description; "
-                                   "use --fresh to start over") from None
-        if not isinstance(previous, dict):
-            raise CommandLineError(f"{spec_path}: not a campaign description; use --fresh to start over")
+    # With --fresh, a link, FIFO ... at campaign.json or runs.csv is replaced by the new file below.
+    if spec_kind is not None and not fresh:
+        if spec_kind != "file":
+            raise CommandLineError(f"{spec_path}: is a {spec_kind}, not a regular file; use --fresh to start "
+                                   "over")
+        previous = _read_campaign_json(spec_path)
         if previous != spec.key():
-            changed = sorted(k for k in spec.key() if previous.get(k) != spec.key()[k])
+            changed = sorted(k for k in spec.key() if previous.get(k) != spec.key()[k]) or ["other keys"]
             raise CommandLineError(f"--out: '{out_dir}' holds a different campaign ({', '.join(changed)} "
                                    "differ); use another --out or --fresh to start over")
-        if runs_path.is_file():
+        if runs_kind is not None:
+            if runs_kind != "file":
+                # Its rows are the campaign's record, read here and appended to: never replaced unread.
+                raise CommandLineError(f"{runs_path}: is a {runs_kind}, not a regular file; put the file "
+                                       "itself there, or use --fresh to start over")
             rows = read_rows(runs_path)
-    elif runs_path.is_file() and not fresh:
+    elif runs_kind is not None and not fresh:
         raise CommandLineError(f"--out: '{out_dir}' has a runs.csv but no campaign.json; use --fresh")
-    spec_path.write_text(json.dumps(spec.key(), indent=2) + "\n", encoding="utf-8")
+    # runs.csv first: a write that fails in between leaves the old campaign.json with the rows it had or
+    # none (--fresh), never the new one with the rows of another campaign.
     write_rows(runs_path, rows)   # drops a cut-short last row
+    _write_text(spec_path, json.dumps(spec.key(), indent=2) + "\n")
     return rows
 
 
@@ -711,6 +997,9 @@ def run_campaign(spec: CampaignSpec, runs: int, out_dir: str | Path, *, workers:
     if not 1 <= workers <= MAX_WORKERS:
         raise CommandLineError(f"--workers: expected 1 to {MAX_WORKERS} workers, got {workers}")
     _check_inputs(spec)
+    if len(json.dumps(spec.key(), indent=2)) + 1 > MAX_CAMPAIGN_JSON_BYTES:   # (it must read back)
+        raise CommandLineError(f"--scenario: {len(spec.scenarios)} scenario files are too many for one "
+                               "campaign")
     out = Path(out_dir)
     seeds = [spec.first_seed + i for i in range(runs)]
     if seeds[-1] >= 2**63:
@@ -730,13 +1019,14 @@ def run_campaign(spec: CampaignSpec, runs: int, out_dir: str | Path, *, workers:
             jobs = jobs[:stop_after]
         else:
             interrupted = False
-        in_range = [r for r in existing if r["seed"] in set(seeds)]
+        wanted = set(seeds)
+        in_range = [r for r in existing if r["seed"] in wanted]
         meter = _Progress(runs, len(in_range), sum(r["status"] == "SUCCESS" for r in in_range),
                           stream or sys.stderr, progress)
         results = _dask_results(jobs, client) if client is not None else _local_results(jobs, workers)
         new_rows: list[dict[str, Any]] = []
         try:
-            with open(out / "runs.csv", "a", encoding="utf-8", newline="") as fh:
+            with _open_to_append(out / "runs.csv") as fh:
                 for row in results:
                     fh.write(format_row(row))
                     fh.flush()
@@ -748,7 +1038,8 @@ def run_campaign(spec: CampaignSpec, runs: int, out_dir: str | Path, *, workers:
             meter.close()
             if hasattr(results, "close"):
                 results.close()
-        return finish_campaign(out, seeds, ran=len(new_rows), interrupted=interrupted, plots=plots)
+        return finish_campaign(out, seeds, ran=len(new_rows), interrupted=interrupted, plots=plots,
+                               campaign=spec.key(), finished=done_seeds | {r["seed"] for r in new_rows})
     finally:
         if own_client is not None:
             own_client.close()
@@ -757,25 +1048,38 @@ def run_campaign(spec: CampaignSpec, runs: int, out_dir: str | Path, *, workers:
 
 
 def finish_campaign(out: Path, seeds: Sequence[int], *, ran: int = 0, interrupted: bool = False,
-                    plots: bool = True) -> CampaignResult:
-    """Sort ``runs.csv`` by seed, read it back, write ``summary.json`` (and the plots) for ``seeds``."""
+                    plots: bool = True, campaign: Mapping[str, Any] | None = None,
+                    finished: Iterable[int] | None = None) -> CampaignResult:
+    """Sort ``runs.csv`` by seed, read it back, write ``summary.json`` (and the plots) for ``seeds``.
+
+    ``campaign`` is the campaign's key (default: read from ``campaign.json``); ``finished``, the seeds known
+    to be in ``runs.csv``: when one is not read back from it, the file is left as it is (one line, exit 2)
+    rather than rewritten without it."""
     runs_path = out / "runs.csv"
-    rows = sorted(read_rows(runs_path), key=lambda r: r["seed"])
-    write_rows(runs_path, rows)
+    rows = read_rows(runs_path)
+    missing = set(finished or ()) - {r["seed"] for r in rows}
+    if missing:
+        raise CommandLineError(f"{runs_path}: {len(missing)} finished runs (seed {min(missing)} ...) were "
+                               "not read back from it; it is left as it is")
+    rows = write_rows(runs_path, sorted(rows, key=lambda r: r["seed"]))
     wanted = set(seeds)
-    rows = [r for r in read_rows(runs_path) if r["seed"] in wanted]
+    rows = [r for r in rows if r["seed"] in wanted]
     stats = campaign_statistics(rows)
-    campaign = json.loads((out / "campaign.json").read_text(encoding="utf-8"))
+    if campaign is None:
+        campaign = _read_campaign_json(out / "campaign.json")
+        if not isinstance(campaign.get("mission"), str):
+            raise CommandLineError(f"{out / 'campaign.json'}: not a campaign description; use --fresh")
     docking = mission_docks(_mission(campaign["mission"]))
     # The seeds are one range, first to last (inclusive): S, S+1, ... S+N-1.
-    summary = {"campaign": campaign,
+    summary = {"campaign": dict(campaign),
                "seeds": {"first": seeds[0], "last": seeds[-1], "count": len(seeds)},
                "complete": len(rows) == len(seeds), "docking": docking,
                "paper": PAPER if docking else None, "statistics": stats}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    # (allow_nan=False: summary.json is always valid JSON; the rows' numbers are bounded, read_rows)
+    _write_text(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
     figures: list[Path] = []
     if plots and rows and plotting_available():   # matplotlib is an optional extra
-        figures = campaign_figures(rows, out, docking=docking)
+        figures = _draw_figures(rows, out, docking)
     return CampaignResult(out_dir=out, rows=rows, summary=summary, ran=ran, interrupted=interrupted,
                           figures=figures)
 
@@ -789,7 +1093,9 @@ def _check_inputs(spec: CampaignSpec) -> None:
     for scenario in spec.scenarios:
         if not Path(scenario).is_file():
             raise CommandLineError(f"--scenario: no such file '{scenario}'")
-        _scenario(str(scenario))
+        name = _scenario(str(scenario)).name
+        if _BAD_CHARS.search(name):   # (runs.csv refuses such a cell: the campaign could not read it back)
+            raise CommandLineError(f"--scenario: '{scenario}': the scenario's name holds a control character")
     if spec.timeout_s is not None and not 0 < spec.timeout_s <= UNIT_BOUNDS["s"]:
         raise CommandLineError(f"--timeout-s: expected seconds in (0, {UNIT_BOUNDS['s']:g}], "
                                f"got {spec.timeout_s}")
@@ -846,7 +1152,7 @@ def main(args: Any) -> int:
     return 0 if stats["successes"] == stats["runs"] else 1
 
 
-__all__ = ["COLUMNS", "PAPER", "WALL_COLUMNS", "CampaignResult", "CampaignSpec",
+__all__ = ["COLUMNS", "PAPER", "STATUSES", "WALL_COLUMNS", "CampaignResult", "CampaignSpec",
            "campaign_header", "campaign_statistics", "connect_scheduler", "mission_docks",
            "recovered_reasons", "deterministic_rows", "finish_campaign",
            "panel_in_view", "read_rows", "row_from_summary", "run_campaign", "run_trial", "start_in_panel",
