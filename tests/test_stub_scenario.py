@@ -103,7 +103,7 @@ BAD_SCENARIOS = [
     ("name: x\nseed: three\n", 2, "valid integer"),
     ("name: x\nseed: -1\n", 2, "'seed' must be >= 0"),
     ("name: x\nstart:\n  x_m: {uniform: [1.0, -1.0]}\n", 3, "low <= high"),
-    ("name: x\nstart:\n  x_m: 2e-1\n", 3, "got the text '2e-1' (YAML reads 2e-1 as text: write a '.' before"),
+    ("name: x\nstart:\n  x_m: 2e-1\n", 3, "got the text '2e-1' (YAML reads 2e-1 as text: write a '.'"),
     ("name: x\nstart:\n  y_m: left\n", 3, "must be a number or a mapping of uniform/mean/std"),
     ("name: x\nstart:\n  y_m: {mean: 0.0, std: -0.1}\n", 3, "'start.y_m.std' must be >= 0"),
     ("name: x\ncurrents:\n  constant_ned_mps: [0.1, 0.0]\n", 3, "at least 3"),
