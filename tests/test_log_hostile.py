@@ -54,6 +54,15 @@ def rewrite(source: Path, target: Path, *, metadata=None, message=None) -> Path:
     return target
 
 
+def at_segment(segment: int, edit):
+    """A ``rewrite`` message editor: ``edit`` applied to the tick message of ``segment`` only."""
+    def craft(topic, message):
+        if topic == "/iauv/tick" and message.get("segment") == segment:
+            return edit(message)
+        return message
+    return craft
+
+
 def run_cli(args, capsys) -> tuple[int, str]:
     code = main(args)
     err = capsys.readouterr().err.strip()
@@ -148,12 +157,7 @@ def test_corruption_in_the_middle_of_a_cut_short_log_is_corruption_but_the_cut_i
     lambda m: [],
 ])
 def test_malformed_records_in_a_valid_file_give_one_line_and_exit_2(edit, tmp_path, capsys):
-    def craft(topic, message):
-        if topic == "/iauv/tick" and message.get("segment") == 5:
-            return edit(message)
-        return message
-
-    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=craft)
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=at_segment(5, edit))
     code, err = run_cli(["replay", "--verify", str(log)], capsys)
     assert code in (1, 2) and err.count("\n") == 0, err      # refused, or a divergence reported
     # The timeline and the plot may not read the edited value at all; when they do, one line and exit 2.
@@ -249,12 +253,7 @@ def test_names_in_the_metadata_are_short_text_without_control_characters(key, va
     lambda m: {**m, "outputs": [["motion.cancel", json.loads("[" * 900 + "]" * 900)]]},
 ])
 def test_statuses_are_known_words_and_outputs_plain_text(edit, tmp_path, capsys):
-    def craft(topic, message):
-        if topic == "/iauv/tick" and message.get("segment") == 5:
-            return edit(message)
-        return message
-
-    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=craft)
+    log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=at_segment(5, edit))
     for command in (["replay", "--verify", str(log)], ["replay", "--timeline", str(log)]):
         code, err = run_cli(command, capsys)
         assert code == 2 and err.count("\n") == 0 and "segment 5" in err and "\x1b" not in err, err
