@@ -1,7 +1,7 @@
 """Thruster allocation: a body wrench ``[X, Y, Z, K, M, N]`` -> one setpoint per thruster in [-1, 1].
 
 The last stage of the cascade of Fig. 3. With the thruster allocation matrix ``B`` (6 x n, from
-:meth:`vehicles.params.VehicleParams.thruster_allocation_matrix`, wrench = B @ f for thrusts f in N):
+:meth:`iauv.vehicles.params.VehicleParams.thruster_allocation_matrix`, wrench = B @ f for thrusts f in N):
 
 1. thrusts ``f = pinv(B) @ tau``, the least-squares (minimum-norm) solution; a wrench in the range of
    ``B`` is reproduced exactly;
@@ -18,7 +18,7 @@ On the Girona 500 the sway thruster sits 2 cm below the centre, so a sway force 
 moment (0.02 N m per N); a wrench asking for sway with exactly zero roll moment is not in the range of
 ``B`` and the least-squares solution gives up 0.04 % of the sway force for it.
 
->>> from vehicles.params import load_vehicle_params
+>>> from iauv.vehicles.params import load_vehicle_params
 >>> alloc = ThrusterAllocator(load_vehicle_params())
 >>> u = alloc.allocate([70.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 >>> [round(float(v), 3) for v in u[:2]]    # two surge thrusters share 70 N: 35 N = 140 N * 0.5**2

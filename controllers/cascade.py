@@ -48,7 +48,7 @@ only one of ``x`` and ``y`` acts through the body axis of the same index only, s
 aligned with the world axes part of that correction is dropped; poses on ``x`` and ``y`` go together in
 practice (homing).
 
->>> from vehicles.hal import MotionRequest, NavigationEstimate, RequestKind, axes_mask
+>>> from iauv.vehicles.hal import MotionRequest, NavigationEstimate, RequestKind, axes_mask
 >>> ctl = CascadeController()
 >>> ctl.request(MotionRequest(RequestKind.POSE, (0, 0, 5.0, 0, 0, 0), axes_mask("z"), "depth", stamp_s=0.0))
 >>> u = ctl.update(0.0, [0, 0, 4.0], [0, 0, 0], [0, 0, 0], [0, 0, 0])

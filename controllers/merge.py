@@ -24,7 +24,7 @@ The paper's manoeuvres never put two kinds on one DoF: the approach is pose on `
 (Palomeras et al., IROS 2014, Sec. IV and Fig. 3). Each DoF is merged independently, as the cascade of
 Fig. 3 treats each DoF independently.
 
->>> from vehicles.hal import MotionRequest, RequestKind, axes_mask
+>>> from iauv.vehicles.hal import MotionRequest, RequestKind, axes_mask
 >>> push = MotionRequest(RequestKind.WRENCH, (35.0, 0, 0, 0, 0, 0), axes_mask("x"), "push")
 >>> hold = MotionRequest(RequestKind.TWIST, (0, 0, 0.0, 0, 0, 0.0), axes_mask("z", "yaw"), "push")
 >>> merged = merge_requests([push, hold], now_s=0.0)

@@ -29,7 +29,7 @@ times the position error (that is what is computed). On top of the paper's law:
 - **Jaw rotation** (joint 4, which does not move the tool point): optionally driven to a target angle
   with a proportional law and the same speed handling; otherwise held still.
 
->>> from vehicles.arm_kinematics import ArmKinematics, load_arm_config
+>>> from iauv.vehicles.arm_kinematics import ArmKinematics, load_arm_config
 >>> kin = ArmKinematics(load_arm_config())
 >>> ctrl = ResolvedRateController(kin)
 >>> q = np.array(kin.cfg.calibration_q_rad)

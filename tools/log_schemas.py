@@ -6,7 +6,7 @@ and Raw Messages panels), so each schema names the fields a message has and what
 holds free-form data (the blackboard, a read's value) is described as an object without fixing its keys.
 
 >>> sorted(TICK_SCHEMA["properties"])[:4]
-['active_requests_after', 'blackboard', 'faults', 'failures']
+['active_requests_after', 'blackboard', 'failures', 'faults']
 
 The tree state's schema is made per mission (:func:`tree_state_schema`): one property per node, named by the
 node's key (:func:`node_keys`) and titled with its path, whose value is one of :data:`STATUSES`.

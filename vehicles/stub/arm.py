@@ -46,7 +46,7 @@ compliance, no load-dependent deflection), and the piston geometry is this proje
 ECA's.
 
 >>> import numpy as np
->>> from vehicles.arm_kinematics import load_arm_config
+>>> from iauv.vehicles.arm_kinematics import load_arm_config
 >>> arm = StubArm(load_arm_config(), np.random.default_rng(0))
 >>> arm.set_joint_velocities([0.0, 0.03, 0.0, 0.0])  # raised to the 0.06 rad/s minimum
 >>> arm.step(1.0)

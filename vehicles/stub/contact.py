@@ -43,8 +43,8 @@ stiffness within what the integrator's step resolves and the world sub-steps nea
 soft (about 1 mm under the 35 N push) and the damper cannot pull, so a push released as a step in force
 lets the seats throw the vehicle back at a few mm/s; released through the thrusters' lag it does not.
 
->>> from vehicles.layout import load_layout, load_panel, T_world_panel
->>> from vehicles.stub.dynamics import RigidBodyState
+>>> from iauv.vehicles.layout import load_layout, load_panel, T_world_panel
+>>> from iauv.vehicles.stub.dynamics import RigidBodyState
 >>> model = ContactModel(load_panel(), load_layout())
 >>> tau, seated = model.wrench(T_world_panel(load_panel()), RigidBodyState.at([-3.0, 0.0, 3.0]))
 >>> float(abs(tau).sum()), seated

@@ -52,7 +52,7 @@ on the arm's configuration), no rotational added mass (girona500.yaml has none),
 the body origin, the drag's point of action fixed (not dependent on the direction of the flow), the
 centre of buoyancy not drawn per run.
 
->>> from vehicles.params import load_vehicle_params
+>>> from iauv.vehicles.params import load_vehicle_params
 >>> params = load_vehicle_params()
 >>> s = RigidBodyState.at([0.0, 0.0, 2.0], 0.0)
 >>> for _ in range(1500):
@@ -357,7 +357,7 @@ class ThrusterBank:
     2.1 cm; ``tests/test_stub_dynamics.py``). A failed thruster produces no thrust whatever its setpoint
     until it is restored (then it spins up from zero through its lag).
 
-    >>> from vehicles.params import load_vehicle_params
+    >>> from iauv.vehicles.params import load_vehicle_params
     >>> bank = ThrusterBank(load_vehicle_params())
     >>> for _ in range(100):
     ...     tau = bank.step([1.0, 1.0, 0.0, 0.0, 0.0], 0.02)

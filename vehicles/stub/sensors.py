@@ -32,7 +32,7 @@ step at or after its scheduled time (with the stub's 0.05 s step every rate of `
 step; a 20 Hz AHRS on a 0.02 s step would alternate 0.04 s and 0.06 s intervals).
 
 >>> import numpy as np
->>> from vehicles.stub.config import load_sensors_config
+>>> from iauv.vehicles.stub.config import load_sensors_config
 >>> sensors = NavigationSensors(load_sensors_config(), np.random.default_rng(1))
 >>> for k in range(1, 51):
 ...     sensors.sample(k * 0.02, [0.0, 0.0, 2.0, 0.0, 0.0, 0.0], [0.0] * 6)

@@ -27,13 +27,13 @@ thruster and the sensors, and once more into the plant and the thruster units), 
 bit-identical trajectories and readings.
 
 >>> import numpy as np
->>> from vehicles.stub.config import load_stub_config
->>> from vehicles.stub.scenario import Scenario
+>>> from iauv.vehicles.stub.config import load_stub_config
+>>> from iauv.vehicles.stub.scenario import Scenario
 >>> world = StubWorld(load_stub_config(), Scenario.default(), np.random.default_rng(0))
 >>> for _ in range(50):
 ...     world.step(np.zeros(5))
 >>> round(world.t_s, 6), len(world.read_dvl()), world.docked
-(1.0, 5, False)
+(2.5, 12, False)
 """
 
 from __future__ import annotations
