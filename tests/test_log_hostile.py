@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import random
+import re
 from pathlib import Path
 
 import pytest
@@ -283,3 +284,19 @@ def test_a_message_beyond_the_size_limit_is_refused_before_it_is_parsed(tmp_path
     log = rewrite(CHECKED_IN, tmp_path / "crafted.mcap", message=craft)
     code, err = run_cli(["replay", "--timeline", str(log)], capsys)
     assert code == 2 and "a /iauv/truth message of" in err and err.count("\n") == 0, err
+
+
+def test_a_damaged_length_in_the_middle_of_a_cut_short_log_is_corruption_not_a_shorter_log(tmp_path, capsys):
+    # A length made larger runs past the end of a cut log: read as "the cut", it would silently end the log
+    # there. The checkpoints after that record show the log went on.
+    data = CHECKED_IN.read_bytes()
+    cut = bytearray(data[: len(data) * 2 // 3])
+    (tmp_path / "cut.mcap").write_bytes(cut)
+    assert run_cli(["replay", "--verify", str(tmp_path / "cut.mcap")], capsys)[0] == 0
+    starts = [int(m.group(1)) for m in re.finditer(rb'\{"offset":([0-9]+),"crc"', bytes(cut))]
+    at = starts[len(starts) // 3]                   # a checkpoint record a third of the way in
+    length = int.from_bytes(cut[at + 1:at + 9], "little")
+    cut[at + 1:at + 9] = (length + (1 << 22)).to_bytes(8, "little")
+    (tmp_path / "bad.mcap").write_bytes(cut)
+    code, err = run_cli(["replay", "--verify", str(tmp_path / "bad.mcap")], capsys)
+    assert code == 2 and f"the record at byte {at} runs past the end" in err, err

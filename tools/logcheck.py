@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import mmap
 import os
 import re
 import struct
@@ -108,6 +109,24 @@ class Prefix:
 
     def tell(self) -> int:
         return self._stream.tell()
+
+
+_CHECKPOINT_TEXT = re.compile(rb'\{"offset":([0-9]{1,20}),"crc":[0-9]{1,10}\}')
+
+
+def goes_on_after(path: str | Path, start: int, size: int) -> bool:
+    """Whether a checkpoint's text (the recorder's ``{"offset":N,"crc":M}``, :meth:`iauv.tools.recorder.
+    McapSink.checkpoint`) lies after byte ``start`` of the file and names a record beginning after it: then
+    the record at ``start``, which seemed to run past the end of a cut-short log, has a damaged length. A
+    log really cut inside its last segment holds no later checkpoint (the one of the segment being written
+    names its own start, at most ``start``)."""
+    if start >= size:
+        return False
+    with open(path, "rb") as file, mmap.mmap(file.fileno(), 0, access=mmap.ACCESS_READ) as data:
+        for match in _CHECKPOINT_TEXT.finditer(data, start, size):
+            if int(match.group(1)) > start:
+                return True
+    return False
 
 
 def check_integrity(path: str | Path) -> tuple[bool, int]:

@@ -1130,8 +1130,10 @@ def read_log(path: str | Path) -> RecordedLog:
     with open(path, "rb") as file:
         stream = logcheck.Prefix(file, size)
         reader = StreamReader(stream, record_size_limit=1 << 28, validate_crcs=True)
+        good_end = stream.tell()                   # where the last record read ends
         try:
             for record in reader.records:
+                good_end = stream.tell()
                 if isinstance(record, Channel):
                     declared.add(record.id)
                     if record.topic in TOPICS:     # (the Foxglove channels are for viewers, not replay)
@@ -1177,7 +1179,11 @@ def read_log(path: str | Path) -> RecordedLog:
             at_end = isinstance(exc, EndOfFile) or stream.tell() >= size
             if finished or not at_end:
                 raise logcheck.corrupt(path, f"unreadable record ({type(exc).__name__})") from None
-            # else a run cut short: the file ends inside its last record
+            # else a run cut short: the file ends inside its last record -- unless a checkpoint further on
+            # shows the log went on after that record's start (its length field damaged, the file not cut)
+            if logcheck.goes_on_after(path, good_end, size):
+                raise logcheck.corrupt(path, f"the record at byte {good_end} runs past the end of the file, "
+                                             f"yet the log goes on after it") from None
     logcheck.check_checkpoints(path, checkpoints)
     if finished and expected_messages is not None and expected_messages != messages:
         raise logcheck.corrupt(path, f"the summary counts {expected_messages} messages, the file holds "
