@@ -223,6 +223,14 @@ class _Loader:
             scope = _Scope(values, f"mission '{top.mission}'", frozenset(self._broken_parameters))
             tree = self.collecting(lambda: self._node(doc, top.tree, ("tree",), scope, calls=(),
                                                       parent_kind=None))
+        if self.collect and measured is not None:
+            # iauv check: the file's own subtrees that the tree does not call are checked as a library's
+            # are (expanded with their defaults), so that a broken one is found before a mission calls it.
+            for name, definition in top.subtrees.items():
+                if not any(decl.required for decl in definition.parameters.values()):
+                    call = {"call": {"subtree": name}}
+                    self.collecting(lambda call=call, name=name: self._node(
+                        doc, call, ("subtrees", name), _Scope({}, f"mission '{top.mission}'"), (), None))
         self.finish(None)
         assert tree is not None   # every reason for no tree is an error, raised by finish()
         return Mission(

@@ -185,3 +185,17 @@ def test_a_mission_and_a_scenario_are_checked_together_as_a_run_assembles_them(t
     assert main(["check", dock, "--scenario", str(scenario)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{scenario}:3:5:" in err and "'NoSuchNode' names no node" in err
+
+
+def test_a_mission_files_own_subtrees_are_checked_even_when_the_tree_does_not_call_them(tmp_path, capsys):
+    # As a library's are: a broken subtree is found before a mission calls it (iauv run, which expands
+    # only what is called, still runs the file).
+    path = write(tmp_path / "m.yaml", "mission: m\nsubtrees:\n  unused:\n"
+                                      "    tree: {wait: {duration_s: -1.0}}\n"
+                                      "  odd:\n    tree: {nosuch: {}}\n  used:\n    tree: {succeed: {}}\n"
+                                      "tree: {call: {subtree: used}}\n")
+    assert main(["check", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split(": ")[0] for line in lines] == [f"{path}:4:31", f"{path}:6:12"]
+    assert "'duration_s' must be >= 0" in lines[0] and "unknown behaviour or construct 'nosuch'" in lines[1]
+    assert main(["run", str(path), "--perception", "model", "--quiet"]) == 0
