@@ -42,6 +42,7 @@ from typing import Any
 
 from iauv import limits
 from iauv.errors import InputError
+from iauv.tools.log_schemas import STATUSES
 from iauv.yamlsrc import BIDI_OVERRIDES
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -207,10 +208,6 @@ def _is_num(value: Any) -> bool:
 _CONTROL = re.compile(f"[\x00-\x08\x0b-\x1f\x7f-\x9f{BIDI_OVERRIDES}]")
 
 
-# The statuses a node can have (py_trees.common.Status), as the recorder writes them.
-_STATUSES = frozenset(("INVALID", "RUNNING", "SUCCESS", "FAILURE"))
-
-
 def _text_ok(value: Any, depth: int = 0) -> bool:
     """No control characters (a crafted log must not drive the terminal that prints its timeline)."""
     if isinstance(value, str):
@@ -259,7 +256,7 @@ def check_tick(message: Any, n_nodes: int, path: str | Path) -> dict[str, Any]:
     status = message.get("status", [])
     if not isinstance(status, list) or not all(
             isinstance(s, list) and len(s) == 2 and _is_int(s[0]) and 0 <= s[0] < n_nodes
-            and s[1] in _STATUSES for s in status):
+            and s[1] in STATUSES for s in status):
         raise corrupt(path, f"{where}: malformed node statuses")
     for key in ("failures", "outputs", "faults"):
         value = message.get(key, [])
